@@ -1,1 +1,31 @@
-//! placeholder
+//! # flatbed-ftc
+//!
+//! What runs on the vehicle's computer in flatbed: flat systems and their flat-output sets,
+//! polynomial trajectories, derivative estimation (high-gain observer + low-pass filter), LQR,
+//! residuals (parity equations), thresholds, isolation against a signature table, fault-size
+//! estimation and reconfiguration (fault hiding). It depends on no simulator, renderer or logger.
+//!
+//! Units are SI throughout: levels in m, flows in m³/s, time in s, angles in rad.
+//!
+//! ```
+//! use flatbed_ftc::models::three_tank::{AlphaSet, ThreeTankParams};
+//! use flatbed_ftc::{FlatOutputSet, Jet};
+//!
+//! // The flat map of z_α = (x1, x3) at rest: x2 and the pump flows that hold the levels.
+//! let alpha = AlphaSet(ThreeTankParams::default());
+//! let p = alpha.reverse(&Jet::<2, 3>::from_row_slice(&[0.5, 0.0, 0.0, 0.4, 0.0, 0.0])).unwrap();
+//! assert!(p.x[1] < 0.4 && p.u[0] > 0.0);
+//! ```
+
+pub mod error;
+pub mod estimator;
+pub mod flat;
+pub mod jet;
+pub mod models;
+pub mod trajectory;
+
+pub use error::{DesignError, FlatError};
+pub use estimator::{DerivativeEstimator, EstimatorTuning};
+pub use flat::{FlatOutputSet, FlatPoint, Model, Scalar};
+pub use jet::Jet;
+pub use trajectory::Polynomial;
