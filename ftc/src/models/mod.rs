@@ -2,4 +2,5 @@
 //! higher-fidelity plants in `flatbed-physics` use the same parameter structs, so there is one
 //! source of truth for f(x, u) and its parameters.
 
+pub mod quadrotor;
 pub mod three_tank;

@@ -1,0 +1,28 @@
+//! The plant role: something that advances a true state under actuator commands.
+
+use crate::failure::PlantFailure;
+use nalgebra::SVector;
+use serde::Serialize;
+
+/// A simulated process with `NX` states and `NU` inputs, expressed in the coordinates of the
+/// analytical model the FTC layer is designed on (so every fidelity exposes the same state).
+pub trait Plant<const NX: usize, const NU: usize>: Send {
+    /// Advances the plant by `dt_s` seconds with the actuator values `u` (already through the
+    /// actuator chain: saturated, faults applied), in the model's input units.
+    fn step(&mut self, u: &SVector<f64, NU>, dt_s: f64) -> Result<(), PlantFailure>;
+    /// The true state, in the analytical model's coordinates and units.
+    fn state(&self) -> SVector<f64, NX>;
+    /// Simulation time, s.
+    fn time_s(&self) -> f64;
+    /// Effects of this fidelity worth reporting in a run summary (e.g. overflowed volume).
+    fn report(&self) -> PlantReport {
+        PlantReport::default()
+    }
+}
+
+/// Extra, fidelity-specific facts about a run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PlantReport {
+    /// Named quantities with their units in the name (e.g. `"overflow_volume_m3"`).
+    pub quantities: Vec<(String, f64)>,
+}
