@@ -106,7 +106,7 @@ mod tests {
         let q = Quadrotor::default();
         let mut x = [0.0; 12];
         x[idx::Z] = 1.0;
-        let dx = q.f(&x, &[0.52 * 9.81, 0.0, 0.0, 0.0]);
-        assert!(dx.iter().all(|d| d.abs() < 1e-15), "{dx:?}");
+        let dx: [f64; 12] = q.f(&x, &[0.52 * 9.81, 0.0, 0.0, 0.0]);
+        assert!(dx.iter().all(|d: &f64| d.abs() < 1e-15), "{dx:?}");
     }
 }
