@@ -17,15 +17,26 @@
 //! assert!(p.x[1] < 0.4 && p.u[0] > 0.0);
 //! ```
 
+pub mod controller;
 pub mod error;
 pub mod estimator;
 pub mod flat;
 pub mod jet;
+pub mod lqr;
 pub mod models;
+pub mod monitor;
+pub mod residuals;
+pub mod signature;
+pub mod thresholds;
 pub mod trajectory;
 
 pub use error::{DesignError, FlatError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, Model, Scalar};
 pub use jet::Jet;
+pub use controller::{LqrController, LqrWeights};
+pub use monitor::{FaultEstimate, FtcLayer, FtcSettings, ReconfigMethod, Reconfiguration};
+pub use residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
+pub use signature::{Expect, SignatureTable};
+pub use thresholds::ThresholdSet;
 pub use trajectory::Polynomial;

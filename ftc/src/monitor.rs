@@ -1,0 +1,369 @@
+//! The FTC layer's tick: derivative estimation, flat maps, residuals, decision, isolation,
+//! fault-size estimation and reconfiguration, in that order, without heap allocation.
+//!
+//! Tick order (one call of [`FtcLayer::tick`] per control sample):
+//! 1. every needed measured state and every measured input passes through its own
+//!    [`DerivativeEstimator`] (low-pass + high-gain observer);
+//! 2. each flat-output set's reverse map turns its outputs' jets into flat estimates of all
+//!    states and inputs;
+//! 3. each residual = filtered measurement − flat estimate (both sides through identical
+//!    filters, so their delays match), normalised by its threshold;
+//! 4. after the start-up transient, a residual with |r/threshold| > 1 fires; fired residuals are
+//!    latched; the first firing is the detection;
+//! 5. an isolation window after detection, the latched pattern is matched against the signature
+//!    table;
+//! 6. if a single sensor fault is isolated and a flat-output set that does not read that sensor
+//!    exists, the controller is handed a fault-free version of that state (the flat estimate,
+//!    or the measurement minus the estimated fault), blended in over `blend_s`.
+
+use crate::estimator::{DerivativeEstimator, EstimatorTuning};
+use crate::error::DesignError;
+use crate::flat::{FlatOutputSet, FlatPoint};
+use crate::jet::Jet;
+use crate::residuals::{FaultSite, Measured, ResidualSpec};
+use crate::signature::SignatureTable;
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+/// How the controller is handed a fault-free signal after an isolated sensor fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReconfigMethod {
+    /// Never reconfigure (the passive baseline).
+    Off,
+    /// Replace the measurement by its flat estimate (the thesis' switch).
+    #[default]
+    FlatEstimate,
+    /// Replace the measurement by the measurement minus the estimated fault: no added lag in
+    /// the loop, only in the fault estimate.
+    MeasurementMinusFault,
+}
+
+/// Settings of the FTC layer's decision and reconfiguration stages.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FtcSettings {
+    /// Derivative estimator tuning, shared by every signal.
+    pub estimator: EstimatorTuning,
+    /// Residuals take decisions only after this time (start-up transient), s.
+    pub decision_start_s: f64,
+    /// Time between the first firing and the isolation decision, s.
+    pub isolation_window_s: f64,
+    /// Reconfiguration method.
+    pub reconfiguration: ReconfigMethod,
+    /// Duration of the blend from the measurement to its replacement, s (0: a hard switch).
+    pub blend_s: f64,
+}
+
+/// A reconfiguration in force.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Reconfiguration {
+    /// The state whose measurement is replaced.
+    pub state: usize,
+    /// The flat-output set that supplies the replacement.
+    pub set: usize,
+    /// Switch time, s.
+    pub t_s: f64,
+    /// Method used.
+    pub method: ReconfigMethod,
+}
+
+/// The estimated size of an isolated fault.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FaultEstimate {
+    /// The fault site.
+    pub site: FaultSite,
+    /// Additive size estimate, in the signal's units (faulty − fault-free).
+    pub additive: f64,
+    /// Multiplicative size estimate, (faulty − fault-free)/fault-free.
+    pub relative: f64,
+}
+
+/// Flatness-based FTC for a model with `NX` states and `NU` inputs, jets of `K` entries and
+/// estimators with `N` states (`N − K` low-pass sections).
+pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: usize> {
+    sets: Vec<Box<dyn FlatOutputSet<NX, NU, K>>>,
+    specs: Vec<ResidualSpec>,
+    table: SignatureTable,
+    thresholds: Vec<f64>,
+    settings: FtcSettings,
+    state_est: [DerivativeEstimator<K, N>; NX],
+    input_est: [DerivativeEstimator<K, N>; NU],
+    needed_state: [bool; NX],
+    flat: Vec<FlatPoint<NX, NU>>,
+    flat_valid: Vec<bool>,
+    residuals: Vec<f64>,
+    normalised: Vec<f64>,
+    fired_now: u64,
+    fired_latched: u64,
+    detection_t_s: Option<f64>,
+    isolation_t_s: Option<f64>,
+    isolated: u64,
+    reconfig: Option<Reconfiguration>,
+    fault_estimate: Option<FaultEstimate>,
+    map_failures: u64,
+    x_used: SVector<f64, NX>,
+}
+
+impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<NX, NU, K, N> {
+    /// Builds the layer. `thresholds[i]` belongs to `specs[i]` (use `f64::INFINITY` before
+    /// calibration: nothing fires); `dt_s` is the control sample time.
+    pub fn new(
+        sets: Vec<Box<dyn FlatOutputSet<NX, NU, K>>>,
+        specs: Vec<ResidualSpec>,
+        table: SignatureTable,
+        thresholds: Vec<f64>,
+        settings: FtcSettings,
+        dt_s: f64,
+    ) -> Result<Self, DesignError> {
+        if specs.len() > 64 || table.faults.len() > 64 {
+            return Err(DesignError::InvalidParameter {
+                name: "number of residuals or faults",
+                value: specs.len().max(table.faults.len()) as f64,
+                why: "at most 64",
+            });
+        }
+        if thresholds.len() != specs.len() || thresholds.iter().any(|t| !(*t > 0.0)) {
+            return Err(DesignError::InvalidParameter {
+                name: "thresholds",
+                value: thresholds.len() as f64,
+                why: "need one positive threshold per residual",
+            });
+        }
+        if let Some(bad) = specs.iter().find(|s| s.set >= sets.len()) {
+            return Err(DesignError::InvalidParameter { name: "residual set index", value: bad.set as f64, why: "no such flat-output set" });
+        }
+        let est = DerivativeEstimator::<K, N>::new(settings.estimator, dt_s)?;
+        let mut needed_state = [false; NX];
+        for s in &sets {
+            for o in s.outputs() {
+                needed_state[o] = true;
+            }
+        }
+        for spec in &specs {
+            if let Measured::State(k) = spec.measured {
+                needed_state[k] = true;
+            }
+        }
+        let n_sets = sets.len();
+        let n_res = specs.len();
+        Ok(Self {
+            sets,
+            specs,
+            table,
+            thresholds,
+            settings,
+            state_est: std::array::from_fn(|_| est.clone()),
+            input_est: std::array::from_fn(|_| est.clone()),
+            needed_state,
+            flat: vec![FlatPoint { x: SVector::zeros(), u: SVector::zeros() }; n_sets],
+            flat_valid: vec![false; n_sets],
+            residuals: vec![0.0; n_res],
+            normalised: vec![0.0; n_res],
+            fired_now: 0,
+            fired_latched: 0,
+            detection_t_s: None,
+            isolation_t_s: None,
+            isolated: 0,
+            reconfig: None,
+            fault_estimate: None,
+            map_failures: 0,
+            x_used: SVector::zeros(),
+        })
+    }
+
+    /// Starts every estimator at rest at the first measurements.
+    pub fn reset(&mut self, y0: &SVector<f64, NX>, u0: &SVector<f64, NU>) {
+        for (i, e) in self.state_est.iter_mut().enumerate() {
+            e.reset(y0[i]);
+        }
+        for (i, e) in self.input_est.iter_mut().enumerate() {
+            e.reset(u0[i]);
+        }
+        self.x_used = *y0;
+    }
+
+    /// Replaces the thresholds (e.g. after calibration).
+    pub fn set_thresholds(&mut self, thresholds: &[f64]) {
+        self.thresholds.copy_from_slice(thresholds);
+    }
+
+    /// One tick at time `t_s` with measured states `y` and the measured (commanded) inputs `u_m`
+    /// of the last interval. Returns the state the controller should use.
+    pub fn tick(&mut self, t_s: f64, y: &SVector<f64, NX>, u_m: &SVector<f64, NU>) -> SVector<f64, NX> {
+        // 1. Derivative estimates.
+        for i in 0..NX {
+            if self.needed_state[i] {
+                self.state_est[i].update(y[i]);
+            }
+        }
+        for (i, e) in self.input_est.iter_mut().enumerate() {
+            e.update(u_m[i]);
+        }
+        // 2. Flat maps.
+        for (s, set) in self.sets.iter().enumerate() {
+            let outputs = set.outputs();
+            let jet = Jet::<NU, K>::from_fn(|r, c| self.state_est[outputs[r]].derivative(c));
+            match set.reverse(&jet) {
+                Ok(p) => {
+                    self.flat[s] = p;
+                    self.flat_valid[s] = true;
+                }
+                Err(_) => {
+                    // Keep the last valid estimate; a failure is counted, never NaN.
+                    self.map_failures += 1;
+                }
+            }
+        }
+        // 3.–4. Residuals and decision.
+        self.fired_now = 0;
+        let deciding = t_s >= self.settings.decision_start_s;
+        for (i, spec) in self.specs.iter().enumerate() {
+            if !self.flat_valid[spec.set] {
+                continue;
+            }
+            let p = &self.flat[spec.set];
+            let r = match spec.measured {
+                Measured::State(k) => self.state_est[k].derivative(0) - p.x[k],
+                Measured::Input(l) => self.input_est[l].derivative(0) - p.u[l],
+            };
+            self.residuals[i] = r;
+            self.normalised[i] = r / self.thresholds[i];
+            if deciding && self.normalised[i].abs() > 1.0 {
+                self.fired_now |= 1 << i;
+            }
+        }
+        self.fired_latched |= self.fired_now;
+        if self.detection_t_s.is_none() && self.fired_now != 0 {
+            self.detection_t_s = Some(t_s);
+        }
+        // 5. Isolation.
+        if let (Some(td), None) = (self.detection_t_s, self.isolation_t_s) {
+            if t_s >= td + self.settings.isolation_window_s {
+                self.isolation_t_s = Some(t_s);
+                self.isolated = self.table.isolate(self.fired_latched);
+                self.reconfig = self.plan_reconfiguration(t_s);
+            }
+        }
+        self.update_fault_estimate();
+        // 6. Reconfiguration.
+        self.x_used = *y;
+        if let Some(rc) = self.reconfig {
+            let k = rc.state;
+            let replacement = match rc.method {
+                ReconfigMethod::FlatEstimate => self.flat[rc.set].x[k],
+                ReconfigMethod::MeasurementMinusFault => y[k] - (self.state_est[k].derivative(0) - self.flat[rc.set].x[k]),
+                ReconfigMethod::Off => y[k],
+            };
+            let w = if self.settings.blend_s > 0.0 { ((t_s - rc.t_s) / self.settings.blend_s).clamp(0.0, 1.0) } else { 1.0 };
+            self.x_used[k] = (1.0 - w) * y[k] + w * replacement;
+        }
+        self.x_used
+    }
+
+    /// The single sensor fault isolated, if any, and a set that does not read that sensor.
+    fn plan_reconfiguration(&self, t_s: f64) -> Option<Reconfiguration> {
+        if self.settings.reconfiguration == ReconfigMethod::Off || self.isolated.count_ones() != 1 {
+            return None;
+        }
+        let f = self.isolated.trailing_zeros() as usize;
+        let FaultSite::Sensor(k) = self.table.faults[f].site else { return None };
+        let set = self.sets.iter().position(|s| !s.outputs().contains(&k))?;
+        Some(Reconfiguration { state: k, set, t_s, method: self.settings.reconfiguration })
+    }
+
+    fn update_fault_estimate(&mut self) {
+        if self.isolated.count_ones() != 1 {
+            return;
+        }
+        let f = self.isolated.trailing_zeros() as usize;
+        let site = self.table.faults[f].site;
+        let pair = match site {
+            FaultSite::Sensor(k) => self
+                .sets
+                .iter()
+                .enumerate()
+                .find(|(s, set)| !set.outputs().contains(&k) && self.flat_valid[*s])
+                .map(|(s, _)| (self.state_est[k].derivative(0), self.flat[s].x[k])),
+            FaultSite::Actuator(l) => self
+                .flat_valid
+                .iter()
+                .position(|v| *v)
+                .map(|s| (self.flat[s].u[l], self.input_est[l].derivative(0))),
+        };
+        if let Some((faulty, free)) = pair {
+            let additive = faulty - free;
+            let relative = if free.abs() > f64::MIN_POSITIVE { additive / free } else { 0.0 };
+            self.fault_estimate = Some(FaultEstimate { site, additive, relative });
+        }
+    }
+
+    /// Residual specifications, in output order.
+    pub fn specs(&self) -> &[ResidualSpec] {
+        &self.specs
+    }
+    /// The signature table used for isolation.
+    pub fn table(&self) -> &SignatureTable {
+        &self.table
+    }
+    /// The latest raw residuals, in the measured quantity's units.
+    pub fn residuals(&self) -> &[f64] {
+        &self.residuals
+    }
+    /// The latest residuals divided by their thresholds (±1 is the threshold).
+    pub fn normalised(&self) -> &[f64] {
+        &self.normalised
+    }
+    /// Thresholds, one per residual.
+    pub fn thresholds(&self) -> &[f64] {
+        &self.thresholds
+    }
+    /// Residuals firing at this tick (bit i: residual i).
+    pub fn fired_now(&self) -> u64 {
+        self.fired_now
+    }
+    /// Residuals that fired at any tick so far.
+    pub fn fired_latched(&self) -> u64 {
+        self.fired_latched
+    }
+    /// Time of the first firing, s.
+    pub fn detection_t_s(&self) -> Option<f64> {
+        self.detection_t_s
+    }
+    /// Time of the isolation decision, s.
+    pub fn isolation_t_s(&self) -> Option<f64> {
+        self.isolation_t_s
+    }
+    /// Isolation result as a bit mask over the signature table's rows.
+    pub fn isolated(&self) -> u64 {
+        self.isolated
+    }
+    /// The reconfiguration in force, if any.
+    pub fn reconfiguration(&self) -> Option<Reconfiguration> {
+        self.reconfig
+    }
+    /// The latest estimate of the isolated fault's size.
+    pub fn fault_estimate(&self) -> Option<FaultEstimate> {
+        self.fault_estimate
+    }
+    /// The latest flat estimates of set `s`.
+    pub fn flat_estimate(&self, s: usize) -> &FlatPoint<NX, NU> {
+        &self.flat[s]
+    }
+    /// Filtered measurement of state `k` (the measured side of the residuals).
+    pub fn filtered_state(&self, k: usize) -> f64 {
+        self.state_est[k].derivative(0)
+    }
+    /// How many times a flat map could not be evaluated.
+    pub fn map_failures(&self) -> u64 {
+        self.map_failures
+    }
+    /// The delay of every estimate, s.
+    pub fn estimator_delay_s(&self) -> f64 {
+        self.state_est[0].delay_s()
+    }
+    /// The names of the flat-output sets.
+    pub fn set_names(&self) -> Vec<&'static str> {
+        self.sets.iter().map(|s| s.name()).collect()
+    }
+}

@@ -1,0 +1,187 @@
+//! Fault signature tables and isolation by matching the fired pattern against them.
+
+use crate::error::FlatError;
+use crate::flat::FlatOutputSet;
+use crate::jet::Jet;
+use crate::residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
+use serde::{Deserialize, Serialize};
+
+/// What a fault is expected to do to one residual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Expect {
+    /// The residual does not read the faulty signal: it must stay inside its band.
+    Quiet,
+    /// The residual reads the faulty signal: it is expected to fire (it may stay below the
+    /// threshold for small faults).
+    Fires,
+    /// Either may happen (closed-loop effects): not used for isolation.
+    Either,
+}
+
+/// Rows: fault hypotheses; columns: residuals.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SignatureTable {
+    /// Fault hypotheses, one per row.
+    pub faults: Vec<FaultHypothesis>,
+    /// Residual names, one per column.
+    pub residuals: Vec<String>,
+    /// `cells[fault][residual]`.
+    pub cells: Vec<Vec<Expect>>,
+}
+
+/// How strongly an unexplained fired residual counts against a hypothesis, relative to one
+/// expected residual that stayed quiet.
+const UNEXPLAINED_WEIGHT: usize = 100;
+
+impl SignatureTable {
+    /// The structural table, derived from the flat maps: residual `r` (set s, measured q) reads
+    /// the sensor of q (if q is a state) and the sensors of the flat outputs of s that its estimate
+    /// depends on; it reads actuator l if q is input l. Dependence is probed by central
+    /// differences of the reverse map at the given jets (e.g. samples of the reference), so a map
+    /// that ignores an output at the operating points does not count as reading it.
+    pub fn structural<const NX: usize, const NU: usize, const K: usize>(
+        sets: &[&dyn FlatOutputSet<NX, NU, K>],
+        residuals: &[ResidualSpec],
+        faults: &[FaultHypothesis],
+        probe_jets: &[Jet<NU, K>],
+    ) -> Result<Self, FlatError> {
+        let mut cells = vec![vec![Expect::Quiet; residuals.len()]; faults.len()];
+        for (c, spec) in residuals.iter().enumerate() {
+            let set = sets[spec.set];
+            let outputs = set.outputs();
+            let reads_output = output_dependence(set, spec.measured, probe_jets)?;
+            for (f, hyp) in faults.iter().enumerate() {
+                let reads = match (hyp.site, spec.measured) {
+                    (FaultSite::Actuator(l), Measured::Input(q)) => l == q,
+                    (FaultSite::Actuator(_), Measured::State(_)) => false,
+                    (FaultSite::Sensor(k), measured) => {
+                        measured == Measured::State(k) || outputs.iter().zip(&reads_output).any(|(&o, &dep)| o == k && dep)
+                    }
+                };
+                if reads {
+                    cells[f][c] = Expect::Fires;
+                }
+            }
+        }
+        Ok(Self { faults: faults.to_vec(), residuals: residuals.iter().map(|r| r.name.clone()).collect(), cells })
+    }
+
+    /// An empirical table from training runs: `fired[f][r]` is the fraction of runs with fault
+    /// `f` in which residual `r` fired. Fractions at or above `1 − tolerance` give `Fires`, at or
+    /// below `tolerance` give `Quiet`, the rest `Either`.
+    pub fn empirical(faults: Vec<FaultHypothesis>, residuals: Vec<String>, fired: &[Vec<f64>], tolerance: f64) -> Self {
+        let cells = fired
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .map(|&p| {
+                        if p >= 1.0 - tolerance {
+                            Expect::Fires
+                        } else if p <= tolerance {
+                            Expect::Quiet
+                        } else {
+                            Expect::Either
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        Self { faults, residuals, cells }
+    }
+
+    /// Isolates: the hypotheses that best explain the fired residuals (bit r of `fired` set when
+    /// residual r fired). A hypothesis is charged heavily for each fired residual it says must be
+    /// quiet, and lightly for each residual it expects that stayed quiet; the lowest charge wins,
+    /// ties give an ambiguity. Returns a bit mask over the rows (0 when nothing fired).
+    pub fn isolate(&self, fired: u64) -> u64 {
+        if fired == 0 {
+            return 0;
+        }
+        let mut best = usize::MAX;
+        let mut mask = 0u64;
+        for (f, row) in self.cells.iter().enumerate() {
+            let mut score = 0;
+            for (r, e) in row.iter().enumerate() {
+                let on = fired & (1 << r) != 0;
+                match (e, on) {
+                    (Expect::Quiet, true) => score += UNEXPLAINED_WEIGHT,
+                    (Expect::Fires, false) => score += 1,
+                    _ => {}
+                }
+            }
+            if score < best {
+                best = score;
+                mask = 1 << f;
+            } else if score == best {
+                mask |= 1 << f;
+            }
+        }
+        mask
+    }
+
+    /// The label of an isolation result: `"Fx2"`, `"Fx1|Fx3"`, or `"none"`.
+    pub fn label(&self, mask: u64) -> String {
+        let names: Vec<&str> = self
+            .faults
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| mask & (1 << i) != 0)
+            .map(|(_, f)| f.label.as_str())
+            .collect();
+        if names.is_empty() { "none".to_string() } else { names.join("|") }
+    }
+
+    /// The cells as 0/1/· strings, for printing.
+    pub fn symbol(e: Expect) -> &'static str {
+        match e {
+            Expect::Quiet => "0",
+            Expect::Fires => "1",
+            Expect::Either => "·",
+        }
+    }
+}
+
+/// For each flat output of `set`, whether the estimate of `measured` depends on it (any
+/// derivative order) at any of the probe jets.
+fn output_dependence<const NX: usize, const NU: usize, const K: usize>(
+    set: &dyn FlatOutputSet<NX, NU, K>,
+    measured: Measured,
+    probe_jets: &[Jet<NU, K>],
+) -> Result<[bool; NU], FlatError> {
+    let pick = |jet: &Jet<NU, K>| -> Result<f64, FlatError> {
+        let p = set.reverse(jet)?;
+        Ok(match measured {
+            Measured::State(k) => p.x[k],
+            Measured::Input(l) => p.u[l],
+        })
+    };
+    // Step per jet entry: relative to the entry, or to the largest entry of that derivative
+    // order over the probes (derivatives are zero at rest).
+    let mut col_scale = [[1e-8f64; K]; NU];
+    for jet in probe_jets {
+        for (row, scales) in col_scale.iter_mut().enumerate() {
+            for (col, s) in scales.iter_mut().enumerate() {
+                *s = s.max(jet[(row, col)].abs());
+            }
+        }
+    }
+    let mut deps = [false; NU];
+    for jet in probe_jets {
+        let base = pick(jet)?;
+        for (row, dep) in deps.iter_mut().enumerate() {
+            for col in 0..K {
+                let h = 1e-6 * jet[(row, col)].abs().max(col_scale[row][col]);
+                let (mut jp, mut jm) = (*jet, *jet);
+                jp[(row, col)] += h;
+                jm[(row, col)] -= h;
+                let d = (pick(&jp)? - pick(&jm)?) / (2.0 * h);
+                // Sensitivity relative to the size of the estimate: a change in the 10th digit
+                // for a relative step of 1e-6 is rounding, not dependence.
+                if d.abs() * h > 1e-10 * base.abs().max(1e-12) {
+                    *dep = true;
+                }
+            }
+        }
+    }
+    Ok(deps)
+}
