@@ -1,1 +1,184 @@
-fn main() {}
+//! `flatbed`: the command line of the flatness-based FTC testbed.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use flatbed::output::write_atomic;
+use flatbed::scenario::{PlantKind, Scenario, THREE_TANK_TOML};
+use flatbed::summary::RunSummary;
+use flatbed::{reproduce, three_tank};
+use flatbed_ftc::ThresholdSet;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "flatbed",
+    version,
+    about = "Headless testbed for flatness-based active fault-tolerant control"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs one scenario (default: the built-in three-tank scenario) and writes its outputs.
+    Run {
+        /// Scenario file (TOML). Without it, the built-in default scenario runs.
+        scenario: Option<PathBuf>,
+        /// Output directory. Default: out/<scenario name>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Calibrates the detection thresholds of a scenario (thesis 2.5.4) and saves them as JSON.
+    Thresholds {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output file. Default: <scenario>.thresholds.json beside the scenario.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Noise realisations per parameter variation.
+        #[arg(long, default_value_t = 2)]
+        seeds: u64,
+    },
+    /// Runs the thesis experiments and prints the signature tables and reconfiguration results.
+    Reproduce {
+        /// Which system.
+        system: System,
+        /// Print exactly one JSON object on stdout instead of tables.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum System {
+    /// The three-tank process (thesis 3.3).
+    ThreeTank,
+}
+
+fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
+    match path {
+        Some(p) => Scenario::load(p),
+        None => Scenario::from_toml(THREE_TANK_TOML, "built-in assets/scenarios/three-tank.toml"),
+    }
+}
+
+fn thresholds_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<ThresholdSet> {
+    if let Some(file) = &sc.ftc.thresholds {
+        let base = scenario_path
+            .and_then(Path::parent)
+            .unwrap_or(Path::new("."));
+        let path = base.join(file);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading thresholds {}", path.display()))?;
+        let th: ThresholdSet = serde_json::from_str(&text)
+            .with_context(|| format!("parsing thresholds {}", path.display()))?;
+        return Ok(th);
+    }
+    eprintln!("calibrating thresholds (no `ftc.thresholds` file given)…");
+    match sc.plant {
+        PlantKind::ThreeTank => three_tank::calibrate(sc, 2),
+    }
+}
+
+fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<bool> {
+    let sc = load_scenario(scenario)?;
+    let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
+    let th = thresholds_for(&sc, scenario)?;
+    let (summary, csv) = match sc.plant {
+        PlantKind::ThreeTank => {
+            let table = three_tank::structural_table(&sc, sc.ftc.case)?;
+            if th.values.len() != table.residuals.len() {
+                bail!(
+                    "thresholds file has {} residuals, scenario case needs {}",
+                    th.values.len(),
+                    table.residuals.len()
+                );
+            }
+            let out = three_tank::simulate(&sc, Some(&th.values), &table, true)?;
+            let onset = sc.faults.iter().map(|f| f.onset_s).reduce(f64::min);
+            (
+                RunSummary::new(&sc.name, sc.seed, &out, onset, &["x1", "x2", "x3"]),
+                out.series.to_csv(),
+            )
+        }
+    };
+    write_atomic(
+        &out_dir.join("thresholds.json"),
+        serde_json::to_string_pretty(&th)?.as_bytes(),
+    )?;
+    write_atomic(&out_dir.join("timeseries.csv"), csv.as_bytes())?;
+    write_atomic(
+        &out_dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    println!(
+        "{}: {} at t = {:.1} s; detected {}, isolated {}, reconfigured {}",
+        sc.name,
+        match &summary.exit {
+            flatbed::closed_loop::ExitStatus::Completed => "completed".to_string(),
+            other => format!("{other:?}"),
+        },
+        summary.t_end_s,
+        summary
+            .detection_t_s
+            .map_or("never".to_string(), |t| format!("at {t:.1} s")),
+        summary.isolated,
+        summary
+            .reconfiguration
+            .map_or("no".to_string(), |r| format!("at {:.1} s", r.t_s)),
+    );
+    for t in &summary.tracking {
+        println!(
+            "  {}: RMS tracking error {:.4}, final |error| {:.4}",
+            t.state, t.rms, t.final_abs_error
+        );
+    }
+    println!("outputs in {}", out_dir.display());
+    Ok(summary.exit == flatbed::closed_loop::ExitStatus::Completed)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { scenario, out } => run(scenario.as_deref(), out.as_deref()),
+        Command::Thresholds {
+            scenario,
+            out,
+            seeds,
+        } => (|| {
+            let sc = Scenario::load(&scenario)?;
+            let th = match sc.plant {
+                PlantKind::ThreeTank => three_tank::calibrate(&sc, seeds)?,
+            };
+            let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
+            write_atomic(&path, serde_json::to_string_pretty(&th)?.as_bytes())?;
+            for (n, v) in th.residuals.iter().zip(&th.values) {
+                println!("{n:<12} {v:.4e}");
+            }
+            println!("saved {}", path.display());
+            Ok(true)
+        })(),
+        Command::Reproduce { system, json } => (|| {
+            let rep = match system {
+                System::ThreeTank => reproduce::three_tank(&load_scenario(None)?)?,
+            };
+            if json {
+                println!("{}", serde_json::to_string(&rep)?);
+            } else {
+                print!("{}", rep.render_text());
+            }
+            Ok(true)
+        })(),
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(2),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -56,15 +56,24 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
         u_max: SVector<f64, NU>,
         dt_s: f64,
     ) -> Result<Self, DesignError> {
-        if weights.q_state.len() != NX || weights.q_integral.len() != NI || weights.r_input.len() != NU {
+        if weights.q_state.len() != NX
+            || weights.q_integral.len() != NI
+            || weights.r_input.len() != NU
+        {
             return Err(DesignError::InvalidParameter {
                 name: "LQR weight lengths",
-                value: (weights.q_state.len() * 100 + weights.q_integral.len() * 10 + weights.r_input.len()) as f64,
+                value: (weights.q_state.len() * 100
+                    + weights.q_integral.len() * 10
+                    + weights.r_input.len()) as f64,
                 why: "need one weight per state, per integrator and per input",
             });
         }
         let (a, b) = linearise(model, x0, u0);
-        let (ad, bd) = discretise(&DMatrix::from_column_slice(NX, NX, a.as_slice()), &DMatrix::from_column_slice(NX, NU, b.as_slice()), dt_s);
+        let (ad, bd) = discretise(
+            &DMatrix::from_column_slice(NX, NX, a.as_slice()),
+            &DMatrix::from_column_slice(NX, NU, b.as_slice()),
+            dt_s,
+        );
         let n = NX + NI;
         let mut aa = DMatrix::<f64>::identity(n, n);
         aa.view_mut((0, 0), (NX, NX)).copy_from(&ad);
@@ -76,7 +85,10 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
                 aa[(NX + i, j)] = dt_s * if j == s { 1.0 } else { 0.0 };
             }
         }
-        let q = DMatrix::from_diagonal(&DVector::from_iterator(n, weights.q_state.iter().chain(&weights.q_integral).copied()));
+        let q = DMatrix::from_diagonal(&DVector::from_iterator(
+            n,
+            weights.q_state.iter().chain(&weights.q_integral).copied(),
+        ));
         let r = DMatrix::from_diagonal(&DVector::from_column_slice(&weights.r_input));
         let (k, p) = dlqr(&aa, &ba, &q, &r)?;
         Ok(Self {
@@ -107,7 +119,12 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
 
     /// One control step: the saturated command for the state `x` the controller is given, the
     /// reference state `x_ref` and feedforward `u_ref`.
-    pub fn step(&mut self, x: &SVector<f64, NX>, x_ref: &SVector<f64, NX>, u_ref: &SVector<f64, NU>) -> SVector<f64, NU> {
+    pub fn step(
+        &mut self,
+        x: &SVector<f64, NX>,
+        x_ref: &SVector<f64, NX>,
+        u_ref: &SVector<f64, NU>,
+    ) -> SVector<f64, NU> {
         let e = x - x_ref;
         let u = u_ref - self.k_x * e - self.k_i * self.xi;
         let sat = SVector::<f64, NU>::from_fn(|i, _| u[i].clamp(self.u_min[i], self.u_max[i]));

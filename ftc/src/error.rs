@@ -47,7 +47,9 @@ pub enum DesignError {
         duration_s: f64,
     },
     /// The Riccati iteration did not converge.
-    #[error("discrete Riccati equation did not converge after {iterations} iterations (change {change:e})")]
+    #[error(
+        "discrete Riccati equation did not converge after {iterations} iterations (change {change:e})"
+    )]
     RiccatiDiverged {
         /// Iterations done.
         iterations: usize,

@@ -64,9 +64,17 @@ impl<const K: usize, const N: usize> DerivativeEstimator<K, N> {
                 why: "must be at least the observer order K",
             });
         }
-        for (name, v) in [("cutoff_rad_s", tuning.cutoff_rad_s), ("epsilon_s", tuning.epsilon_s), ("dt_s", dt_s)] {
+        for (name, v) in [
+            ("cutoff_rad_s", tuning.cutoff_rad_s),
+            ("epsilon_s", tuning.epsilon_s),
+            ("dt_s", dt_s),
+        ] {
             if !(v > 0.0) || !v.is_finite() {
-                return Err(DesignError::InvalidParameter { name, value: v, why: "must be positive" });
+                return Err(DesignError::InvalidParameter {
+                    name,
+                    value: v,
+                    why: "must be positive",
+                });
             }
         }
         let m = N - K;
@@ -102,21 +110,40 @@ impl<const K: usize, const N: usize> DerivativeEstimator<K, N> {
                 1.0
             }
         });
-        let inv_scale = DMatrix::<f64>::from_fn(N + 2, N + 2, |i, j| if i == j { 1.0 / scale[(i, i)] } else { 0.0 });
+        let inv_scale =
+            DMatrix::<f64>::from_fn(
+                N + 2,
+                N + 2,
+                |i, j| if i == j { 1.0 / scale[(i, i)] } else { 0.0 },
+            );
         let phi = &inv_scale * (&scale * aug * &inv_scale * dt_s).exp() * &scale;
         let ad = SMatrix::<f64, N, N>::from_fn(|i, j| phi[(i, j)]);
         // x⁺ = Φ·x + Γu·y_prev + Γs·(y − y_prev)/dt.
         let g_u = SVector::<f64, N>::from_fn(|i, _| phi[(i, input)]);
         let g_s = SVector::<f64, N>::from_fn(|i, _| phi[(i, slope)] / dt_s);
         let (b_prev, b_now) = (g_u - g_s, g_s);
-        if !ad.iter().chain(b_prev.iter()).chain(b_now.iter()).all(|v| v.is_finite()) {
+        if !ad
+            .iter()
+            .chain(b_prev.iter())
+            .chain(b_now.iter())
+            .all(|v| v.is_finite())
+        {
             return Err(DesignError::InvalidParameter {
                 name: "epsilon_s",
                 value: eps,
                 why: "observer too fast for the sample time (discretisation overflowed)",
             });
         }
-        Ok(Self { ad, b_prev, b_now, state: SVector::zeros(), y_prev: 0.0, lpf_order: m, tuning, dt_s })
+        Ok(Self {
+            ad,
+            b_prev,
+            b_now,
+            state: SVector::zeros(),
+            y_prev: 0.0,
+            lpf_order: m,
+            tuning,
+            dt_s,
+        })
     }
 
     /// Sets the estimator to rest at a constant signal `y0` (no start-up transient).
@@ -206,7 +233,14 @@ mod tests {
     fn observer_alone_recovers_polynomial_derivatives() {
         // K = 3, no filter: tracks a quadratic's value, slope and curvature.
         let dt = 0.01;
-        let mut est = DerivativeEstimator::<3, 3>::new(EstimatorTuning { cutoff_rad_s: 1.0, epsilon_s: 0.05 }, dt).expect("design");
+        let mut est = DerivativeEstimator::<3, 3>::new(
+            EstimatorTuning {
+                cutoff_rad_s: 1.0,
+                epsilon_s: 0.05,
+            },
+            dt,
+        )
+        .expect("design");
         let f = |t: f64| 0.2 + 0.3 * t - 0.05 * t * t;
         est.reset(f(0.0));
         let mut t = 0.0;
@@ -218,16 +252,36 @@ mod tests {
         // parabola are off by at most |f''|·dt²/8.
         let tc = t - dt;
         let slope = 0.3 - 0.1 * tc;
-        assert!((est.derivative(0) - f(tc)).abs() < 0.1 * dt * dt / 8.0 + 1e-9, "{} vs {}", est.derivative(0), f(tc));
-        assert!((est.derivative(1) - slope).abs() < 1e-3, "{}", est.derivative(1));
-        assert!((est.derivative(2) + 0.1).abs() < 1e-3, "{}", est.derivative(2));
+        assert!(
+            (est.derivative(0) - f(tc)).abs() < 0.1 * dt * dt / 8.0 + 1e-9,
+            "{} vs {}",
+            est.derivative(0),
+            f(tc)
+        );
+        assert!(
+            (est.derivative(1) - slope).abs() < 1e-3,
+            "{}",
+            est.derivative(1)
+        );
+        assert!(
+            (est.derivative(2) + 0.1).abs() < 1e-3,
+            "{}",
+            est.derivative(2)
+        );
     }
 
     #[test]
     fn filter_delays_by_m_over_wc_and_derivatives_follow() {
         // Ramp through a 2nd-order filter (ωc = 2): the value lags by 1 s, the slope is exact.
         let dt = 0.001;
-        let mut est = DerivativeEstimator::<2, 4>::new(EstimatorTuning { cutoff_rad_s: 2.0, epsilon_s: 0.02 }, dt).expect("design");
+        let mut est = DerivativeEstimator::<2, 4>::new(
+            EstimatorTuning {
+                cutoff_rad_s: 2.0,
+                epsilon_s: 0.02,
+            },
+            dt,
+        )
+        .expect("design");
         assert!((est.delay_s() - 1.0).abs() < 1e-12);
         est.reset(0.0);
         let mut t = 0.0;
@@ -236,19 +290,32 @@ mod tests {
             t += dt;
         }
         let expected = 0.5 * (t - dt - est.delay_s());
-        assert!((est.derivative(0) - expected).abs() < 1e-3, "{} vs {expected}", est.derivative(0));
+        assert!(
+            (est.derivative(0) - expected).abs() < 1e-3,
+            "{} vs {expected}",
+            est.derivative(0)
+        );
         assert!((est.derivative(1) - 0.5).abs() < 1e-6);
     }
 
     #[test]
     fn noise_gain_matches_a_monte_carlo_estimate() {
         let dt = 0.01;
-        let mut est = DerivativeEstimator::<2, 3>::new(EstimatorTuning { cutoff_rad_s: 5.0, epsilon_s: 0.05 }, dt).expect("design");
+        let mut est = DerivativeEstimator::<2, 3>::new(
+            EstimatorTuning {
+                cutoff_rad_s: 5.0,
+                epsilon_s: 0.05,
+            },
+            dt,
+        )
+        .expect("design");
         let gains = est.noise_gain();
         // Deterministic uniform noise with unit variance (a simple LCG; variance 1).
         let mut s: u64 = 12345;
         let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 12f64.sqrt()
         };
         est.reset(0.0);
@@ -269,7 +336,25 @@ mod tests {
 
     #[test]
     fn bad_tuning_is_an_error() {
-        assert!(DerivativeEstimator::<2, 3>::new(EstimatorTuning { cutoff_rad_s: 0.0, epsilon_s: 0.1 }, 0.1).is_err());
-        assert!(DerivativeEstimator::<3, 2>::new(EstimatorTuning { cutoff_rad_s: 1.0, epsilon_s: 0.1 }, 0.1).is_err());
+        assert!(
+            DerivativeEstimator::<2, 3>::new(
+                EstimatorTuning {
+                    cutoff_rad_s: 0.0,
+                    epsilon_s: 0.1
+                },
+                0.1
+            )
+            .is_err()
+        );
+        assert!(
+            DerivativeEstimator::<3, 2>::new(
+                EstimatorTuning {
+                    cutoff_rad_s: 1.0,
+                    epsilon_s: 0.1
+                },
+                0.1
+            )
+            .is_err()
+        );
     }
 }

@@ -30,12 +30,14 @@ pub mod signature;
 pub mod thresholds;
 pub mod trajectory;
 
+pub use controller::{LqrController, LqrWeights};
 pub use error::{DesignError, FlatError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, Model, Scalar};
 pub use jet::Jet;
-pub use controller::{LqrController, LqrWeights};
-pub use monitor::{FaultEstimate, FtcLayer, FtcSettings, ReconfigMethod, Reconfiguration};
+pub use monitor::{
+    FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration,
+};
 pub use residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
 pub use signature::{Expect, SignatureTable};
 pub use thresholds::ThresholdSet;

@@ -16,8 +16,10 @@ pub fn linearise<M: Model<NX, NU>, const NX: usize, const NU: usize>(
     let mut a = SMatrix::<f64, NX, NX>::zeros();
     let mut b = SMatrix::<f64, NX, NU>::zeros();
     for j in 0..NX + NU {
-        let x: [Dual64; NX] = std::array::from_fn(|i| Dual64::new(x0[i], if i == j { 1.0 } else { 0.0 }));
-        let u: [Dual64; NU] = std::array::from_fn(|i| Dual64::new(u0[i], if NX + i == j { 1.0 } else { 0.0 }));
+        let x: [Dual64; NX] =
+            std::array::from_fn(|i| Dual64::new(x0[i], if i == j { 1.0 } else { 0.0 }));
+        let u: [Dual64; NU] =
+            std::array::from_fn(|i| Dual64::new(u0[i], if NX + i == j { 1.0 } else { 0.0 }));
         let dx = model.f(&x, &u);
         for (i, d) in dx.iter().enumerate() {
             if j < NX {
@@ -37,15 +39,25 @@ pub fn discretise(a: &DMatrix<f64>, b: &DMatrix<f64>, dt_s: f64) -> (DMatrix<f64
     aug.view_mut((0, 0), (n, n)).copy_from(a);
     aug.view_mut((0, n), (n, m)).copy_from(b);
     let phi = (aug * dt_s).exp();
-    (phi.view((0, 0), (n, n)).into_owned(), phi.view((0, n), (n, m)).into_owned())
+    (
+        phi.view((0, 0), (n, n)).into_owned(),
+        phi.view((0, n), (n, m)).into_owned(),
+    )
 }
 
 /// The stabilising solution P of the discrete algebraic Riccati equation
 /// P = Aᵀ·P·A − Aᵀ·P·B·(R + Bᵀ·P·B)⁻¹·Bᵀ·P·A + Q, by the structured doubling algorithm
 /// (quadratic convergence).
-pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, DesignError> {
+pub fn solve_dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, DesignError> {
     let n = a.nrows();
-    let r_inv = r.clone().try_inverse().ok_or(DesignError::Singular { context: "LQR input weight R" })?;
+    let r_inv = r.clone().try_inverse().ok_or(DesignError::Singular {
+        context: "LQR input weight R",
+    })?;
     let mut ak = a.clone();
     let mut gk = b * r_inv * b.transpose();
     let mut hk = q.clone();
@@ -54,7 +66,9 @@ pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
     for it in 0..max_iter {
         let w = (&id + &gk * &hk)
             .try_inverse()
-            .ok_or(DesignError::Singular { context: "Riccati doubling step (I + G·H)" })?;
+            .ok_or(DesignError::Singular {
+                context: "Riccati doubling step (I + G·H)",
+            })?;
         let a_w = &ak * &w;
         let g_next = &gk + &a_w * &gk * ak.transpose();
         let h_next = &hk + ak.transpose() * &hk * &w * &ak;
@@ -64,37 +78,61 @@ pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
         gk = g_next;
         hk = h_next;
         if !change.is_finite() {
-            return Err(DesignError::RiccatiDiverged { iterations: it + 1, change });
+            return Err(DesignError::RiccatiDiverged {
+                iterations: it + 1,
+                change,
+            });
         }
         if change < 1e-14 {
             return Ok((&hk + hk.transpose()) * 0.5);
         }
     }
-    Err(DesignError::RiccatiDiverged { iterations: max_iter, change: f64::NAN })
+    Err(DesignError::RiccatiDiverged {
+        iterations: max_iter,
+        change: f64::NAN,
+    })
 }
 
 /// The optimal gain K = (R + Bᵀ·P·B)⁻¹·Bᵀ·P·A for u = −K·x, and P.
-pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), DesignError> {
+pub fn dlqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), DesignError> {
     let p = solve_dare(a, b, q, r)?;
     let s = r + b.transpose() * &p * b;
     let k = s
         .lu()
         .solve(&(b.transpose() * &p * a))
-        .ok_or(DesignError::Singular { context: "LQR gain (R + Bᵀ·P·B)" })?;
+        .ok_or(DesignError::Singular {
+            context: "LQR gain (R + Bᵀ·P·B)",
+        })?;
     Ok((k, p))
 }
 
 /// Relative residual of the Riccati equation at P: ‖Aᵀ·P·A − Aᵀ·P·B·(R + Bᵀ·P·B)⁻¹·Bᵀ·P·A + Q − P‖ / ‖P‖.
-pub fn riccati_residual(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> f64 {
+pub fn riccati_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> f64 {
     let s = r + b.transpose() * p * b;
-    let Some(s_inv) = s.try_inverse() else { return f64::INFINITY };
+    let Some(s_inv) = s.try_inverse() else {
+        return f64::INFINITY;
+    };
     let rhs = a.transpose() * p * a - a.transpose() * p * b * s_inv * b.transpose() * p * a + q;
     (rhs - p).norm() / p.norm()
 }
 
 /// Spectral radius of a square matrix (largest eigenvalue modulus).
 pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
-    m.complex_eigenvalues().iter().map(|c| c.norm()).fold(0.0, f64::max)
+    m.complex_eigenvalues()
+        .iter()
+        .map(|c| c.norm())
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]
@@ -107,7 +145,11 @@ mod tests {
         let p = ThreeTankParams::default();
         let ss = p.steady_state_alpha(0.5, 0.4).expect("steady state");
         let (a, b) = linearise(&ThreeTank(p), &ss.x, &ss.u);
-        let (ad, bd) = discretise(&DMatrix::from_column_slice(3, 3, a.as_slice()), &DMatrix::from_column_slice(3, 2, b.as_slice()), 0.1);
+        let (ad, bd) = discretise(
+            &DMatrix::from_column_slice(3, 3, a.as_slice()),
+            &DMatrix::from_column_slice(3, 2, b.as_slice()),
+            0.1,
+        );
         let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1e4, 1e4, 1e3]));
         let r = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1e10, 1e10]));
         let (k, pm) = dlqr(&ad, &bd, &q, &r).expect("dlqr");
@@ -136,7 +178,11 @@ mod tests {
             let fm: [f64; 3] = m.f(&xm.into(), &u0.into());
             for i in 0..3 {
                 let fd = (fp[i] - fm[i]) / (2.0 * h);
-                assert!((fd - a[(i, j)]).abs() < 1e-6 * a.amax(), "A[{i},{j}] {} vs {fd}", a[(i, j)]);
+                assert!(
+                    (fd - a[(i, j)]).abs() < 1e-6 * a.amax(),
+                    "A[{i},{j}] {} vs {fd}",
+                    a[(i, j)]
+                );
             }
         }
     }

@@ -16,8 +16,8 @@
 //!    exists, the controller is handed a fault-free version of that state (the flat estimate,
 //!    or the measurement minus the estimated fault), blended in over `blend_s`.
 
-use crate::estimator::{DerivativeEstimator, EstimatorTuning};
 use crate::error::DesignError;
+use crate::estimator::{DerivativeEstimator, EstimatorTuning};
 use crate::flat::{FlatOutputSet, FlatPoint};
 use crate::jet::Jet;
 use crate::residuals::{FaultSite, Measured, ResidualSpec};
@@ -39,6 +39,19 @@ pub enum ReconfigMethod {
     MeasurementMinusFault,
 }
 
+/// How the fired pattern is matched against the signature table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum IsolationRule {
+    /// The thesis' rule: which residuals crossed their fixed threshold, matched against the
+    /// table ([`SignatureTable::isolate`]).
+    Binary,
+    /// Matching on how far each residual went beyond (or stayed inside) its band since the
+    /// detection ([`SignatureTable::isolate_graded`]).
+    #[default]
+    Graded,
+}
+
 /// Settings of the FTC layer's decision and reconfiguration stages.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,6 +66,9 @@ pub struct FtcSettings {
     pub reconfiguration: ReconfigMethod,
     /// Duration of the blend from the measurement to its replacement, s (0: a hard switch).
     pub blend_s: f64,
+    /// Isolation rule. Default graded.
+    #[serde(default)]
+    pub isolation_rule: IsolationRule,
 }
 
 /// A reconfiguration in force.
@@ -96,6 +112,7 @@ pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: u
     normalised: Vec<f64>,
     fired_now: u64,
     fired_latched: u64,
+    peaks_since_detection: Vec<f64>,
     detection_t_s: Option<f64>,
     isolation_t_s: Option<f64>,
     isolated: u64,
@@ -131,7 +148,11 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             });
         }
         if let Some(bad) = specs.iter().find(|s| s.set >= sets.len()) {
-            return Err(DesignError::InvalidParameter { name: "residual set index", value: bad.set as f64, why: "no such flat-output set" });
+            return Err(DesignError::InvalidParameter {
+                name: "residual set index",
+                value: bad.set as f64,
+                why: "no such flat-output set",
+            });
         }
         let est = DerivativeEstimator::<K, N>::new(settings.estimator, dt_s)?;
         let mut needed_state = [false; NX];
@@ -156,12 +177,19 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             state_est: std::array::from_fn(|_| est.clone()),
             input_est: std::array::from_fn(|_| est.clone()),
             needed_state,
-            flat: vec![FlatPoint { x: SVector::zeros(), u: SVector::zeros() }; n_sets],
+            flat: vec![
+                FlatPoint {
+                    x: SVector::zeros(),
+                    u: SVector::zeros()
+                };
+                n_sets
+            ],
             flat_valid: vec![false; n_sets],
             residuals: vec![0.0; n_res],
             normalised: vec![0.0; n_res],
             fired_now: 0,
             fired_latched: 0,
+            peaks_since_detection: vec![0.0; n_res],
             detection_t_s: None,
             isolation_t_s: None,
             isolated: 0,
@@ -190,7 +218,12 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
 
     /// One tick at time `t_s` with measured states `y` and the measured (commanded) inputs `u_m`
     /// of the last interval. Returns the state the controller should use.
-    pub fn tick(&mut self, t_s: f64, y: &SVector<f64, NX>, u_m: &SVector<f64, NU>) -> SVector<f64, NX> {
+    pub fn tick(
+        &mut self,
+        t_s: f64,
+        y: &SVector<f64, NX>,
+        u_m: &SVector<f64, NU>,
+    ) -> SVector<f64, NX> {
         // 1. Derivative estimates.
         for i in 0..NX {
             if self.needed_state[i] {
@@ -239,9 +272,15 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         }
         // 5. Isolation.
         if let (Some(td), None) = (self.detection_t_s, self.isolation_t_s) {
+            for (p, r) in self.peaks_since_detection.iter_mut().zip(&self.normalised) {
+                *p = p.max(r.abs());
+            }
             if t_s >= td + self.settings.isolation_window_s {
                 self.isolation_t_s = Some(t_s);
-                self.isolated = self.table.isolate(self.fired_latched);
+                self.isolated = match self.settings.isolation_rule {
+                    IsolationRule::Binary => self.table.isolate(self.fired_latched),
+                    IsolationRule::Graded => self.table.isolate_graded(&self.peaks_since_detection),
+                };
                 self.reconfig = self.plan_reconfiguration(t_s);
             }
         }
@@ -252,10 +291,16 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             let k = rc.state;
             let replacement = match rc.method {
                 ReconfigMethod::FlatEstimate => self.flat[rc.set].x[k],
-                ReconfigMethod::MeasurementMinusFault => y[k] - (self.state_est[k].derivative(0) - self.flat[rc.set].x[k]),
+                ReconfigMethod::MeasurementMinusFault => {
+                    y[k] - (self.state_est[k].derivative(0) - self.flat[rc.set].x[k])
+                }
                 ReconfigMethod::Off => y[k],
             };
-            let w = if self.settings.blend_s > 0.0 { ((t_s - rc.t_s) / self.settings.blend_s).clamp(0.0, 1.0) } else { 1.0 };
+            let w = if self.settings.blend_s > 0.0 {
+                ((t_s - rc.t_s) / self.settings.blend_s).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
             self.x_used[k] = (1.0 - w) * y[k] + w * replacement;
         }
         self.x_used
@@ -267,9 +312,16 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             return None;
         }
         let f = self.isolated.trailing_zeros() as usize;
-        let FaultSite::Sensor(k) = self.table.faults[f].site else { return None };
+        let FaultSite::Sensor(k) = self.table.faults[f].site else {
+            return None;
+        };
         let set = self.sets.iter().position(|s| !s.outputs().contains(&k))?;
-        Some(Reconfiguration { state: k, set, t_s, method: self.settings.reconfiguration })
+        Some(Reconfiguration {
+            state: k,
+            set,
+            t_s,
+            method: self.settings.reconfiguration,
+        })
     }
 
     fn update_fault_estimate(&mut self) {
@@ -293,11 +345,23 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         };
         if let Some((faulty, free)) = pair {
             let additive = faulty - free;
-            let relative = if free.abs() > f64::MIN_POSITIVE { additive / free } else { 0.0 };
-            self.fault_estimate = Some(FaultEstimate { site, additive, relative });
+            let relative = if free.abs() > f64::MIN_POSITIVE {
+                additive / free
+            } else {
+                0.0
+            };
+            self.fault_estimate = Some(FaultEstimate {
+                site,
+                additive,
+                relative,
+            });
         }
     }
 
+    /// The settings.
+    pub fn settings(&self) -> &FtcSettings {
+        &self.settings
+    }
     /// Residual specifications, in output order.
     pub fn specs(&self) -> &[ResidualSpec] {
         &self.specs
@@ -333,6 +397,10 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     /// Time of the isolation decision, s.
     pub fn isolation_t_s(&self) -> Option<f64> {
         self.isolation_t_s
+    }
+    /// Largest |r|/threshold of each residual between the detection and the isolation decision.
+    pub fn peaks_since_detection(&self) -> &[f64] {
+        &self.peaks_since_detection
     }
     /// Isolation result as a bit mask over the signature table's rows.
     pub fn isolated(&self) -> u64 {

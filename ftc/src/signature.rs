@@ -55,7 +55,11 @@ impl SignatureTable {
                     (FaultSite::Actuator(l), Measured::Input(q)) => l == q,
                     (FaultSite::Actuator(_), Measured::State(_)) => false,
                     (FaultSite::Sensor(k), measured) => {
-                        measured == Measured::State(k) || outputs.iter().zip(&reads_output).any(|(&o, &dep)| o == k && dep)
+                        measured == Measured::State(k)
+                            || outputs
+                                .iter()
+                                .zip(&reads_output)
+                                .any(|(&o, &dep)| o == k && dep)
                     }
                 };
                 if reads {
@@ -63,13 +67,22 @@ impl SignatureTable {
                 }
             }
         }
-        Ok(Self { faults: faults.to_vec(), residuals: residuals.iter().map(|r| r.name.clone()).collect(), cells })
+        Ok(Self {
+            faults: faults.to_vec(),
+            residuals: residuals.iter().map(|r| r.name.clone()).collect(),
+            cells,
+        })
     }
 
     /// An empirical table from training runs: `fired[f][r]` is the fraction of runs with fault
     /// `f` in which residual `r` fired. Fractions at or above `1 − tolerance` give `Fires`, at or
     /// below `tolerance` give `Quiet`, the rest `Either`.
-    pub fn empirical(faults: Vec<FaultHypothesis>, residuals: Vec<String>, fired: &[Vec<f64>], tolerance: f64) -> Self {
+    pub fn empirical(
+        faults: Vec<FaultHypothesis>,
+        residuals: Vec<String>,
+        fired: &[Vec<f64>],
+        tolerance: f64,
+    ) -> Self {
         let cells = fired
             .iter()
             .map(|row| {
@@ -86,7 +99,11 @@ impl SignatureTable {
                     .collect()
             })
             .collect();
-        Self { faults, residuals, cells }
+        Self {
+            faults,
+            residuals,
+            cells,
+        }
     }
 
     /// Isolates: the hypotheses that best explain the fired residuals (bit r of `fired` set when
@@ -119,6 +136,35 @@ impl SignatureTable {
         mask
     }
 
+    /// Isolates from graded evidence: `peaks[r]` is residual r's largest |r|/threshold since
+    /// the detection. A hypothesis pays `peak − 1` for every residual it says must be quiet that
+    /// exceeded its band, and `1 − peak` for every residual it expects that stayed inside; the
+    /// cheapest wins, equal costs (within 1e-9) give an ambiguity. Unlike the binary rule, a
+    /// residual that barely crossed its band through a closed-loop transient weighs little
+    /// against one that stayed deep inside. Returns 0 when no residual exceeded its band.
+    pub fn isolate_graded(&self, peaks: &[f64]) -> u64 {
+        if !peaks.iter().any(|p| *p > 1.0) {
+            return 0;
+        }
+        let cost = |row: &Vec<Expect>| -> f64 {
+            row.iter()
+                .zip(peaks)
+                .map(|(e, &p)| match e {
+                    Expect::Quiet => (p - 1.0).max(0.0),
+                    Expect::Fires => (1.0 - p).max(0.0),
+                    Expect::Either => 0.0,
+                })
+                .sum()
+        };
+        let costs: Vec<f64> = self.cells.iter().map(cost).collect();
+        let best = costs.iter().copied().fold(f64::INFINITY, f64::min);
+        costs
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c <= best + 1e-9)
+            .fold(0u64, |m, (i, _)| m | (1 << i))
+    }
+
     /// The label of an isolation result: `"Fx2"`, `"Fx1|Fx3"`, or `"none"`.
     pub fn label(&self, mask: u64) -> String {
         let names: Vec<&str> = self
@@ -128,7 +174,11 @@ impl SignatureTable {
             .filter(|(i, _)| mask & (1 << i) != 0)
             .map(|(_, f)| f.label.as_str())
             .collect();
-        if names.is_empty() { "none".to_string() } else { names.join("|") }
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join("|")
+        }
     }
 
     /// The cells as 0/1/· strings, for printing.

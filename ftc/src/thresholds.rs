@@ -22,13 +22,33 @@ pub struct ThresholdSet {
 impl ThresholdSet {
     /// Thresholds from per-run peak magnitudes: `peaks_per_run[run][residual]`. A residual
     /// that never moved gets the smallest positive threshold of the others (never zero).
-    pub fn from_peaks(residuals: Vec<String>, runs: Vec<String>, peaks_per_run: &[Vec<f64>], margin: f64) -> Self {
+    pub fn from_peaks(
+        residuals: Vec<String>,
+        runs: Vec<String>,
+        peaks_per_run: &[Vec<f64>],
+        margin: f64,
+    ) -> Self {
         let n = residuals.len();
-        let peaks: Vec<f64> = (0..n).map(|i| peaks_per_run.iter().map(|r| r[i].abs()).fold(0.0, f64::max)).collect();
-        let floor = peaks.iter().copied().filter(|p| *p > 0.0).fold(f64::INFINITY, f64::min);
+        let peaks: Vec<f64> = (0..n)
+            .map(|i| peaks_per_run.iter().map(|r| r[i].abs()).fold(0.0, f64::max))
+            .collect();
+        let floor = peaks
+            .iter()
+            .copied()
+            .filter(|p| *p > 0.0)
+            .fold(f64::INFINITY, f64::min);
         let floor = if floor.is_finite() { floor } else { 1.0 };
-        let values = peaks.iter().map(|p| margin * if *p > 0.0 { *p } else { floor }).collect();
-        Self { residuals, values, peaks, margin, runs }
+        let values = peaks
+            .iter()
+            .map(|p| margin * if *p > 0.0 { *p } else { floor })
+            .collect();
+        Self {
+            residuals,
+            values,
+            peaks,
+            margin,
+            runs,
+        }
     }
 }
 

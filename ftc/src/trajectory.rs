@@ -23,7 +23,12 @@ impl Polynomial {
     /// `end[k]` are the k-th derivatives at `t0` and `t0 + duration` (units of the signal per s^k).
     /// With `n` conditions at each end the degree is `2n − 1` (n = 3: the 5th-order rest-to-rest
     /// polynomial; n = 4: 7th order, zero jerk at both ends; n = 5: 9th order).
-    pub fn plan(t0_s: f64, duration_s: f64, start: &[f64], end: &[f64]) -> Result<Self, DesignError> {
+    pub fn plan(
+        t0_s: f64,
+        duration_s: f64,
+        start: &[f64],
+        end: &[f64],
+    ) -> Result<Self, DesignError> {
         if !(duration_s > 0.0) || !duration_s.is_finite() {
             return Err(DesignError::BadDuration { duration_s });
         }
@@ -45,12 +50,22 @@ impl Polynomial {
             .lu()
             .solve(&b)
             .ok_or(DesignError::SingularTrajectory { duration_s })?;
-        Ok(Self { t0_s, duration_s, coeffs: coeffs.iter().copied().collect() })
+        Ok(Self {
+            t0_s,
+            duration_s,
+            coeffs: coeffs.iter().copied().collect(),
+        })
     }
 
     /// Rest-to-rest from `from` to `to` with `order` = 5, 7 or 9 (odd, ≥ 3): all derivatives up to
     /// (order − 1)/2 vanish at both ends.
-    pub fn rest_to_rest(t0_s: f64, duration_s: f64, from: f64, to: f64, order: usize) -> Result<Self, DesignError> {
+    pub fn rest_to_rest(
+        t0_s: f64,
+        duration_s: f64,
+        from: f64,
+        to: f64,
+        order: usize,
+    ) -> Result<Self, DesignError> {
         if order < 3 || order % 2 == 0 {
             return Err(DesignError::InvalidParameter {
                 name: "polynomial order",

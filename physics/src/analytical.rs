@@ -18,7 +18,12 @@ pub struct AnalyticalPlant<M, const NX: usize, const NU: usize> {
 impl<M: Model<NX, NU>, const NX: usize, const NU: usize> AnalyticalPlant<M, NX, NU> {
     /// A plant at state `x0` at t = 0, integrating with internal steps of at most `max_step_s`.
     pub fn new(model: M, x0: SVector<f64, NX>, max_step_s: f64) -> Self {
-        Self { model, x: x0, t_s: 0.0, max_step_s }
+        Self {
+            model,
+            x: x0,
+            t_s: 0.0,
+            max_step_s,
+        }
     }
 
     /// The model being integrated.
@@ -33,7 +38,9 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> AnalyticalPlant<M, NX, 
     }
 }
 
-impl<M: Model<NX, NU> + Send, const NX: usize, const NU: usize> Plant<NX, NU> for AnalyticalPlant<M, NX, NU> {
+impl<M: Model<NX, NU> + Send, const NX: usize, const NU: usize> Plant<NX, NU>
+    for AnalyticalPlant<M, NX, NU>
+{
     fn step(&mut self, u: &SVector<f64, NU>, dt_s: f64) -> Result<(), PlantFailure> {
         let n = (dt_s / self.max_step_s).ceil().max(1.0) as usize;
         let h = dt_s / n as f64;

@@ -50,7 +50,9 @@ pub fn check_finite(names: &[&str], values: &[f64], t_s: f64) -> Result<(), Plan
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(i) => Err(PlantFailure::Diverged {
-            signal: names.get(i).map_or_else(|| format!("state[{i}]"), |n| (*n).to_string()),
+            signal: names
+                .get(i)
+                .map_or_else(|| format!("state[{i}]"), |n| (*n).to_string()),
             value: values[i],
             t_s,
         }),

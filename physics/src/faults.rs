@@ -61,10 +61,20 @@ mod tests {
 
     #[test]
     fn profiles_step_and_ramp() {
-        let step = FaultProfile { kind: FaultKind::Additive, amplitude: 0.08, onset_s: 250.0, ramp_s: 0.0 };
+        let step = FaultProfile {
+            kind: FaultKind::Additive,
+            amplitude: 0.08,
+            onset_s: 250.0,
+            ramp_s: 0.0,
+        };
         assert_eq!(step.apply(0.3, 249.9), 0.3);
         assert!((step.apply(0.3, 250.0) - 0.38).abs() < 1e-15);
-        let ramp = FaultProfile { kind: FaultKind::Multiplicative, amplitude: -0.2, onset_s: 10.0, ramp_s: 10.0 };
+        let ramp = FaultProfile {
+            kind: FaultKind::Multiplicative,
+            amplitude: -0.2,
+            onset_s: 10.0,
+            ramp_s: 10.0,
+        };
         assert!((ramp.apply(1.0, 15.0) - 0.9).abs() < 1e-15);
         assert!((ramp.apply(1.0, 30.0) - 0.8).abs() < 1e-15);
     }

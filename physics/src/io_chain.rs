@@ -26,7 +26,11 @@ impl WhiteNoise {
 
     /// One sample of N(0, σ²).
     pub fn sample(&mut self, sigma: f64) -> f64 {
-        if sigma == 0.0 { 0.0 } else { sigma * self.unit.sample(&mut self.rng) }
+        if sigma == 0.0 {
+            0.0
+        } else {
+            sigma * self.unit.sample(&mut self.rng)
+        }
     }
 }
 
@@ -44,7 +48,11 @@ pub struct SensorChain<const N: usize> {
 impl<const N: usize> SensorChain<N> {
     /// A chain with noise `sigma` seeded by `(seed, stream)` and no faults.
     pub fn new(sigma: [f64; N], seed: u64, stream: u64) -> Self {
-        Self { sigma, faults: [None; N], noise: WhiteNoise::new(seed, stream) }
+        Self {
+            sigma,
+            faults: [None; N],
+            noise: WhiteNoise::new(seed, stream),
+        }
     }
 
     /// The measurement of `truth` at time `t_s`.
@@ -75,7 +83,11 @@ pub struct ActuatorChain<const N: usize> {
 impl<const N: usize> ActuatorChain<N> {
     /// A chain with limits and no faults.
     pub fn new(min: [f64; N], max: [f64; N]) -> Self {
-        Self { min, max, faults: [None; N] }
+        Self {
+            min,
+            max,
+            faults: [None; N],
+        }
     }
 
     /// Saturates a command to the limits (what a healthy actuator can do).

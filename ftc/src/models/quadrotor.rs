@@ -55,7 +55,10 @@ pub struct QuadrotorParams {
 
 impl Default for QuadrotorParams {
     fn default() -> Self {
-        Self { mass_kg: 0.52, g_m_s2: 9.81 }
+        Self {
+            mass_kg: 0.52,
+            g_m_s2: 9.81,
+        }
     }
 }
 
@@ -65,19 +68,26 @@ pub struct Quadrotor(pub QuadrotorParams);
 
 impl Model<12, 4> for Quadrotor {
     fn state_names(&self) -> [&'static str; 12] {
-        ["x", "y", "z", "vx", "vy", "vz", "psi", "theta", "phi", "dpsi", "dtheta", "dphi"]
+        [
+            "x", "y", "z", "vx", "vy", "vz", "psi", "theta", "phi", "dpsi", "dtheta", "dphi",
+        ]
     }
     fn input_names(&self) -> [&'static str; 4] {
         ["u1", "u2", "u3", "u4"]
     }
     fn state_units(&self) -> [&'static str; 12] {
-        ["m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "rad/s", "rad/s", "rad/s"]
+        [
+            "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "rad/s", "rad/s", "rad/s",
+        ]
     }
     fn input_units(&self) -> [&'static str; 4] {
         ["N", "rad/s^2", "rad/s^2", "rad/s^2"]
     }
     fn f<T: Scalar>(&self, x: &[T; 12], u: &[T; 4]) -> [T; 12] {
-        let QuadrotorParams { mass_kg: m, g_m_s2: g } = self.0;
+        let QuadrotorParams {
+            mass_kg: m,
+            g_m_s2: g,
+        } = self.0;
         let (th, ph) = (x[idx::THETA], x[idx::PHI]);
         let a = u[0] / m;
         [

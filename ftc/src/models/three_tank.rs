@@ -57,7 +57,11 @@ impl Default for ThreeTankParams {
 
 /// sgn(x)·√|x|, the signed root of Torricelli's law.
 fn signed_sqrt<T: Scalar>(x: T) -> T {
-    if x.re() >= 0.0 { x.sqrt() } else { -(-x).sqrt() }
+    if x.re() >= 0.0 {
+        x.sqrt()
+    } else {
+        -(-x).sqrt()
+    }
 }
 
 impl ThreeTankParams {
@@ -119,7 +123,10 @@ impl Model<3, 2> for ThreeTank {
 /// Rejects a head so small that the derivative of √|Δh| blows up.
 fn nonzero_head(quantity: &'static str, dh: f64) -> Result<(), FlatError> {
     if dh.abs() < 1e-9 {
-        Err(FlatError::Singular { quantity, value: dh })
+        Err(FlatError::Singular {
+            quantity,
+            value: dh,
+        })
     } else {
         Ok(())
     }
@@ -151,10 +158,17 @@ impl FlatOutputSet<3, 2, 3> for AlphaSet {
         let (z3, dz3, ddz3) = (jet[(1, 0)], jet[(1, 1)], jet[(1, 2)]);
         nonzero_head("x1 - x3", z1 - z3)?;
         // Time jets: value and first derivative of each argument.
-        let x2 = self.x2(Dual64::new(z1, dz1), Dual64::new(z3, dz3), Dual64::new(dz3, ddz3));
+        let x2 = self.x2(
+            Dual64::new(z1, dz1),
+            Dual64::new(z3, dz3),
+            Dual64::new(dz3, ddz3),
+        );
         let (x2v, dx2) = (finite("x2", x2.re)?, finite("dx2/dt", x2.eps)?);
         if x2v < 0.0 {
-            return Err(FlatError::NegativeRoot { quantity: "x2", value: x2v });
+            return Err(FlatError::NegativeRoot {
+                quantity: "x2",
+                value: x2v,
+            });
         }
         nonzero_head("x3 - x2", z3 - x2v)?;
         let q13 = p.orifice_flow(p.az1, z1 - z3);
@@ -194,9 +208,16 @@ impl FlatOutputSet<3, 2, 3> for BetaSet {
         let (z3, dz3, ddz3) = (jet[(1, 0)], jet[(1, 1)], jet[(1, 2)]);
         nonzero_head("x3 - x2", z3 - z2)?;
         if z2 < 0.0 {
-            return Err(FlatError::NegativeRoot { quantity: "x2", value: z2 });
+            return Err(FlatError::NegativeRoot {
+                quantity: "x2",
+                value: z2,
+            });
         }
-        let x1 = self.x1(Dual64::new(z2, dz2), Dual64::new(z3, dz3), Dual64::new(dz3, ddz3));
+        let x1 = self.x1(
+            Dual64::new(z2, dz2),
+            Dual64::new(z3, dz3),
+            Dual64::new(dz3, ddz3),
+        );
         let (x1v, dx1) = (finite("x1", x1.re)?, finite("dx1/dt", x1.eps)?);
         nonzero_head("x1 - x3", x1v - z3)?;
         let q13 = p.orifice_flow(p.az1, x1v - z3);
@@ -235,25 +256,42 @@ mod tests {
         let p = ThreeTankParams::default();
         let a = AlphaSet(p);
         let b = BetaSet(p);
-        let pa = a.reverse(&Jet::<2, 3>::from_row_slice(&[0.45, 1e-4, 0.0, 0.35, 2e-4, 1e-6])).expect("ok");
+        let pa = a
+            .reverse(&Jet::<2, 3>::from_row_slice(&[
+                0.45, 1e-4, 0.0, 0.35, 2e-4, 1e-6,
+            ]))
+            .expect("ok");
         // β needs (x2, x3) and their derivatives: take ẋ2 from the model at α's point.
         let dx = ThreeTank(p).f(&[pa.x[0], pa.x[1], pa.x[2]], &[pa.u[0], pa.u[1]]);
         // ẍ3 is the same jet entry; ẍ2 is not needed by β's maps beyond ẋ2.
-        let pb = b.reverse(&Jet::<2, 3>::from_row_slice(&[pa.x[1], dx[1], 0.0, 0.35, 2e-4, 1e-6])).expect("ok");
+        let pb = b
+            .reverse(&Jet::<2, 3>::from_row_slice(&[
+                pa.x[1], dx[1], 0.0, 0.35, 2e-4, 1e-6,
+            ]))
+            .expect("ok");
         assert!((pb.x[0] - 0.45).abs() < 1e-12, "{:?}", pb.x);
         assert!((pb.u[1] - pa.u[1]).abs() < 1e-12);
         // u1 needs ẋ1 = 1e-4 which β computes from the jet through AD.
-        assert!((pb.u[0] - pa.u[0]).abs() < 1e-9 * pa.u[0].abs().max(1e-5), "{} vs {}", pb.u[0], pa.u[0]);
+        assert!(
+            (pb.u[0] - pa.u[0]).abs() < 1e-9 * pa.u[0].abs().max(1e-5),
+            "{} vs {}",
+            pb.u[0],
+            pa.u[0]
+        );
     }
 
     #[test]
     fn undefined_points_are_errors_not_nan() {
         let a = AlphaSet(ThreeTankParams::default());
         // Equal heads: the derivative of the root is unbounded.
-        let e = a.reverse(&Jet::<2, 3>::from_row_slice(&[0.3, 0.0, 0.0, 0.3, 0.0, 0.0]));
+        let e = a.reverse(&Jet::<2, 3>::from_row_slice(&[
+            0.3, 0.0, 0.0, 0.3, 0.0, 0.0,
+        ]));
         assert!(matches!(e, Err(FlatError::Singular { .. })), "{e:?}");
         // Tank 3 filling much faster than tank 1 can feed: x2 would be negative.
-        let e = a.reverse(&Jet::<2, 3>::from_row_slice(&[0.31, 0.0, 0.0, 0.3, -0.05, 0.0]));
+        let e = a.reverse(&Jet::<2, 3>::from_row_slice(&[
+            0.31, 0.0, 0.0, 0.3, -0.05, 0.0,
+        ]));
         assert!(e.is_err(), "{e:?}");
     }
 }

@@ -1,0 +1,266 @@
+//! Scenario files: one TOML file describes one run (plant, fidelity, parameters, trajectory,
+//! controller, noise, FTC settings, faults, seed, timing). Parsing is strict: unknown keys and
+//! bad values are errors that name the file, the key and the line.
+
+use anyhow::{Context, Result, bail};
+use flatbed_ftc::models::three_tank::ThreeTankParams;
+use flatbed_ftc::{EstimatorTuning, LqrWeights, ReconfigMethod};
+use flatbed_physics::FaultKind;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Which process a scenario simulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantKind {
+    /// The three-tank process (thesis section 3.3).
+    ThreeTank,
+}
+
+/// How closely the simulated plant follows reality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fidelity {
+    /// The analytical model the FTC layer is designed on.
+    #[default]
+    Analytical,
+}
+
+/// One scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Human-readable name.
+    pub name: String,
+    /// The process.
+    pub plant: PlantKind,
+    /// Plant fidelity. Default `analytical`.
+    #[serde(default)]
+    pub fidelity: Fidelity,
+    /// Seed of every random stream of the run (sensor noise).
+    pub seed: u64,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Control and FTC sample time, s.
+    pub dt_s: f64,
+    /// Three-tank settings (for `plant = "three-tank"`).
+    pub three_tank: Option<ThreeTankSection>,
+    /// FTC layer settings.
+    pub ftc: FtcSection,
+    /// Injected faults (one at a time in the thesis' experiments; several are allowed).
+    #[serde(default)]
+    pub faults: Vec<FaultSection>,
+}
+
+/// The three-tank part of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThreeTankSection {
+    /// Model parameters the FTC layer and controller are designed with.
+    #[serde(default)]
+    pub model: ThreeTankParams,
+    /// Relative deviation of the simulated plant's flow coefficients from the model
+    /// (e.g. `az1 = 0.1`: the plant's az1 is 10 % larger). Default none.
+    #[serde(default)]
+    pub plant_mismatch: FlowMismatch,
+    /// Reference manoeuvre of the flat outputs z_α = (x1, x3).
+    pub trajectory: TankTrajectory,
+    /// LQR weights (states x1, x2, x3; integrators on x1, x2; inputs u1, u2).
+    pub controller: LqrWeights,
+    /// Sensor noise.
+    pub noise: TankNoise,
+    /// Maximum internal RK4 step of the analytical plant, s. Default 0.05.
+    #[serde(default = "default_tank_step")]
+    pub plant_step_s: f64,
+}
+
+fn default_tank_step() -> f64 {
+    0.05
+}
+
+/// Relative deviations of the plant's flow coefficients from the model's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlowMismatch {
+    /// Relative change of az1 (0.1 = +10 %).
+    pub az1: f64,
+    /// Relative change of az2.
+    pub az2: f64,
+    /// Relative change of az3.
+    pub az3: f64,
+}
+
+/// Rest-to-rest polynomial manoeuvre of x1 and x3.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TankTrajectory {
+    /// Start of the manoeuvre, s.
+    pub start_s: f64,
+    /// Its duration, s.
+    pub duration_s: f64,
+    /// Polynomial order: 5 (thesis), 7 or 9.
+    pub order: usize,
+    /// Initial and final level of tank 1, m.
+    pub x1_m: [f64; 2],
+    /// Initial and final level of tank 3, m.
+    pub x3_m: [f64; 2],
+}
+
+/// White noise on the three-tank's measurements.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TankNoise {
+    /// Standard deviation of each level sensor, m.
+    pub level_sigma_m: f64,
+    /// Standard deviation of each measured pump flow, m³/s.
+    pub flow_sigma_m3_s: f64,
+}
+
+/// Which flat-output sets the FTC layer uses (thesis cases A and B).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlatCase {
+    /// One set of flat outputs (z_α): n residuals.
+    A,
+    /// Two sets (z_α and z_β): n + n residuals.
+    B,
+}
+
+/// FTC layer settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FtcSection {
+    /// Flat-output sets used.
+    pub case: FlatCase,
+    /// Derivative estimator tuning.
+    pub estimator: EstimatorTuning,
+    /// Decisions only after this time (start-up transient), s.
+    pub decision_start_s: f64,
+    /// Time from the first firing to the isolation decision, s.
+    pub isolation_window_s: f64,
+    /// Reconfiguration method: `off`, `flat-estimate`, `measurement-minus-fault`.
+    #[serde(default)]
+    pub reconfiguration: ReconfigMethod,
+    /// Blend time of the reconfiguration switch, s. Default 0 (the thesis' hard switch).
+    #[serde(default)]
+    pub blend_s: f64,
+    /// Isolation rule: `graded` (default) or `binary` (the thesis' fixed-threshold pattern).
+    #[serde(default)]
+    pub isolation_rule: flatbed_ftc::IsolationRule,
+    /// Threshold margin factor (threshold = margin × worst fault-free peak). Default 1.25.
+    #[serde(default = "default_margin")]
+    pub margin: f64,
+    /// Thresholds file (JSON written by `flatbed thresholds`), relative to the scenario file.
+    /// Without it, thresholds are calibrated before the run.
+    #[serde(default)]
+    pub thresholds: Option<PathBuf>,
+}
+
+fn default_margin() -> f64 {
+    1.25
+}
+
+/// One injected fault.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSection {
+    /// The faulty signal: a state name (sensor, e.g. `"x2"`) or an input name (actuator, `"u1"`).
+    pub target: FaultTarget,
+    /// Additive or multiplicative.
+    pub kind: FaultKind,
+    /// Size: signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss).
+    pub amplitude: f64,
+    /// Onset time, s.
+    pub onset_s: f64,
+    /// Ramp duration, s. Default 0 (a step).
+    #[serde(default)]
+    pub ramp_s: f64,
+}
+
+/// The named signal a fault acts on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FaultTarget {
+    /// Level sensor of tank 1.
+    X1,
+    /// Level sensor of tank 2.
+    X2,
+    /// Level sensor of tank 3.
+    X3,
+    /// Pump 1.
+    U1,
+    /// Pump 2.
+    U2,
+}
+
+impl FaultTarget {
+    /// The thesis' label of a fault on this target (`"Fx2"`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::X1 => "Fx1",
+            Self::X2 => "Fx2",
+            Self::X3 => "Fx3",
+            Self::U1 => "Fu1",
+            Self::U2 => "Fu2",
+        }
+    }
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text; `origin` names the file in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        let s: Scenario = toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+        s.validate()
+            .with_context(|| format!("{origin}: invalid scenario"))?;
+        Ok(s)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading scenario {}", path.display()))?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// Checks values that the types cannot: positive times, a section for the plant.
+    pub fn validate(&self) -> Result<()> {
+        for (key, v) in [("duration_s", self.duration_s), ("dt_s", self.dt_s)] {
+            if !(v > 0.0) || !v.is_finite() {
+                bail!("key `{key}` must be a positive number of seconds, got {v}");
+            }
+        }
+        if self.dt_s > self.duration_s {
+            bail!(
+                "key `dt_s` ({}) is longer than `duration_s` ({})",
+                self.dt_s,
+                self.duration_s
+            );
+        }
+        if !(self.ftc.margin >= 1.0) {
+            bail!(
+                "key `ftc.margin` must be at least 1, got {}",
+                self.ftc.margin
+            );
+        }
+        match self.plant {
+            PlantKind::ThreeTank => {
+                let Some(tt) = &self.three_tank else {
+                    bail!("plant = \"three-tank\" needs a [three_tank] section")
+                };
+                if ![5, 7, 9].contains(&tt.trajectory.order) {
+                    bail!(
+                        "key `three_tank.trajectory.order` must be 5, 7 or 9, got {}",
+                        tt.trajectory.order
+                    );
+                }
+                if tt.noise.level_sigma_m < 0.0 || tt.noise.flow_sigma_m3_s < 0.0 {
+                    bail!("keys `three_tank.noise.*` must not be negative");
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The built-in default three-tank scenario, also shipped as `assets/scenarios/three-tank.toml`.
+pub const THREE_TANK_TOML: &str = include_str!("../assets/scenarios/three-tank.toml");
