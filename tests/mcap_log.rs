@@ -640,3 +640,38 @@ fn inspect_reports_missing_file_with_its_path() -> Result<()> {
     }
     Ok(())
 }
+
+#[test]
+fn schemas_reject_misspelt_fields_and_unknown_enum_values() -> Result<()> {
+    use flatbed::mcap_log::WellKnownSchema;
+    let scene =
+        jsonschema::validator_for(&SceneUpdate::json_schema()).map_err(|e| anyhow!("{e}"))?;
+    let good = serde_json::to_value(full_scene(0, 3))?;
+    assert!(scene.is_valid(&good), "a full scene validates");
+    let mut misspelt = good.clone();
+    let line = &mut misspelt["entities"][0]["lines"][0];
+    let thickness = line["thickness"].take();
+    if let Value::Object(m) = line {
+        m.remove("thickness");
+        m.insert("thicknes".into(), thickness);
+    }
+    assert!(!scene.is_valid(&misspelt), "a misspelt field is rejected");
+    let mut bad_enum = good;
+    bad_enum["entities"][0]["lines"][0]["type"] = 3.into();
+    assert!(!scene.is_valid(&bad_enum), "LineType 3 is rejected");
+
+    let log = jsonschema::validator_for(&flatbed::mcap_log::Log::json_schema())
+        .map_err(|e| anyhow!("{e}"))?;
+    let mut entry = serde_json::to_value(flatbed::mcap_log::Log::default())?;
+    assert!(log.is_valid(&entry));
+    entry["level"] = 6.into();
+    assert!(!log.is_valid(&entry), "LogLevel 6 is rejected");
+
+    let tf =
+        jsonschema::validator_for(&FrameTransform::json_schema()).map_err(|e| anyhow!("{e}"))?;
+    let mut t = serde_json::to_value(FrameTransform::default())?;
+    assert!(tf.is_valid(&t));
+    t["timestamp"]["nsec"] = 1_000_000_000u64.into();
+    assert!(!tf.is_valid(&t), "nsec above 999 999 999 is rejected");
+    Ok(())
+}
