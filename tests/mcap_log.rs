@@ -201,8 +201,8 @@ fn write_run(
 ) -> Result<(PathBuf, Written)> {
     let mut written = Written::new();
     let mut log = McapLogger::create_with(path, options)?;
-    let tf = log.add_foxglove_channel::<FrameTransform>("/tf")?;
-    let scene = log.add_foxglove_channel::<SceneUpdate>("/scene")?;
+    let tf = log.add_frame_transform_channel("/tf")?;
+    let scene = log.add_scene_update_channel("/scene")?;
     let state =
         log.add_flat_record_channel("/state/true", "flatbed.QuadState", &quad_state_fields())?;
     let residuals = log.add_flat_record_channel(
@@ -428,6 +428,7 @@ fn round_trip_every_message_validates_and_counts_and_times_match() -> Result<()>
         assert!(names.contains(&name), "schema {name} in {names:?}");
     }
     let shown = report.to_string();
+    println!("{shown}");
     for needle in [
         "/tf",
         "foxglove.SceneUpdate [jsonschema]",

@@ -207,10 +207,16 @@ impl fmt::Display for InspectReport {
         }
         writeln!(f, "topics:      {}", self.topics.len())?;
         let width = self.topics.iter().map(|t| t.topic.len()).max().unwrap_or(0);
+        let schema_width = self
+            .topics
+            .iter()
+            .map(|t| t.schema_name.len())
+            .max()
+            .unwrap_or(0);
         for t in &self.topics {
             write!(
                 f,
-                "  {:width$}  {:>8} msgs  {} ({})  ",
+                "  {:width$}  {:>8} msgs  {:schema_width$} ({})  ",
                 t.topic, t.message_count, t.schema_name, t.message_encoding
             )?;
             fmt_range(f, t.first_log_time_ns, t.last_log_time_ns)?;

@@ -1,7 +1,7 @@
 //! [`McapLogger`]: one MCAP file per run, JSON messages stamped with simulation time.
 
 use super::error::LogError;
-use super::foxglove::{Log, LogLevel, Time};
+use super::foxglove::{FrameTransform, Log, LogLevel, SceneUpdate, Time};
 use super::schema::{
     FlatField, FlatSchemaProblem, JSON_MESSAGE_ENCODING, JSON_SCHEMA_ENCODING, WellKnownSchema,
     flat_record_schema,
@@ -241,6 +241,21 @@ impl McapLogger {
         self.add_json_channel(topic, M::SCHEMA_NAME, &schema)
     }
 
+    /// Adds a `foxglove.FrameTransform` channel (e.g. `/tf`, parent `world`).
+    pub fn add_frame_transform_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
+        self.add_foxglove_channel::<FrameTransform>(topic)
+    }
+
+    /// Adds a `foxglove.SceneUpdate` channel (e.g. `/scene`) for the 3D panel.
+    pub fn add_scene_update_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
+        self.add_foxglove_channel::<SceneUpdate>(topic)
+    }
+
+    /// Adds a `foxglove.Log` channel (e.g. [`LOG_TOPIC`]) for the Log panel.
+    pub fn add_log_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
+        self.add_foxglove_channel::<Log>(topic)
+    }
+
     /// Adds a channel of flat records: JSON objects with exactly `fields`
     /// (f64/i64/bool/string), which Foxglove's Plot panel can plot by name.
     pub fn add_flat_record_channel(
@@ -360,7 +375,7 @@ impl McapLogger {
     ) -> Result<(), LogError> {
         let channel = match self.channel(LOG_TOPIC) {
             Some(c) => c,
-            None => self.add_foxglove_channel::<Log>(LOG_TOPIC)?,
+            None => self.add_log_channel(LOG_TOPIC)?,
         };
         let log = Log {
             timestamp: Time::from_nanos(log_time_ns),
