@@ -13,6 +13,7 @@
 //! ```
 
 pub mod closed_loop;
+pub mod mcap_log;
 pub mod output;
 pub mod reproduce;
 pub mod scenario;
