@@ -1,1 +1,48 @@
-//! placeholder
+//! Pictures for flatbed: headless wgpu scenes to PNG and plotters charts, from plain data.
+//!
+//! ```no_run
+//! use flatbed_render::{Color, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle};
+//! use flatbed_render::glam::{Quat, Vec3};
+//!
+//! let mut renderer = Renderer::new(RenderSize::HD)?; // device + pipelines, once
+//! let reference: Vec<Vec3> = (0..200).map(|i| Vec3::new(0.05 * i as f32, 0.0, 1.0)).collect();
+//! let scene = QuadScene {
+//!     vehicles: vec![Vehicle::new(Vec3::new(10.0, 0.0, 1.0), Quat::IDENTITY, Color::srgb(31, 119, 180))],
+//!     paths: vec![Polyline::reference(&reference[..])],
+//!     markers: vec![Marker::fault_onset(Vec3::new(5.0, 0.0, 1.0))],
+//!     ..Default::default()
+//! };
+//! renderer.render_quad(&scene)?.write_png("out/quad.png")?;
+//! # Ok::<(), flatbed_render::RenderError>(())
+//! ```
+//!
+//! # Frames and units
+//! * World frame: **x forward, y left, z up**, metres; the ground is the plane z = 0.
+//! * Vehicle attitude: `world_from_body` quaternion (body x forward, y left, z up).
+//! * [`Color`] is **linear** RGBA in 0..=1; build it from sRGB bytes with [`Color::srgb`].
+//!   Images are 8-bit **sRGB** RGBA, rows from the top.
+//! * Line widths and marker sizes are in **pixels**; everything else in metres.
+//! * Tank levels are metres of water above the tank floor.
+//!
+//! # Cost
+//! [`Renderer::new`] creates the device, pipelines and the 4× MSAA targets once (≈0.3 s);
+//! every `render_*` call reuses them and the instance buffers, so rendering many frames of
+//! a scene with a moving vehicle and growing paths only uploads the per-frame instances.
+
+mod camera;
+mod color;
+mod error;
+mod image;
+mod mesh;
+mod quad;
+mod renderer;
+
+pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
+pub use color::{Color, palette};
+pub use error::{RenderError, Result};
+pub use image::Image;
+pub use quad::{Grid, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
+pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};
+
+/// The glam version used in the public API (positions, rotations).
+pub use glam;

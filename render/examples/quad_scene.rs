@@ -1,0 +1,90 @@
+//! Renders a few quadrotor scenes to PNG: `cargo run -p flatbed-render --example quad_scene [OUT_DIR]`.
+
+use std::path::PathBuf;
+
+use flatbed_render::glam::{Quat, Vec3};
+use flatbed_render::{Color, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle, palette};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out".into()));
+    std::fs::create_dir_all(&out)?;
+    let mut renderer = match Renderer::new(RenderSize::HD) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    println!("adapter: {}", renderer.adapter_name());
+
+    // A figure-eight reference at 1.5 m and three runs that drift off it differently.
+    let n = 2000;
+    let reference: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let t = i as f32 / (n - 1) as f32 * std::f32::consts::TAU;
+            Vec3::new(6.0 * t.sin(), 3.0 * (2.0 * t).sin(), 1.5 + 0.5 * t.sin())
+        })
+        .collect();
+    let runs: Vec<Vec<Vec3>> = (0..3)
+        .map(|k| {
+            reference
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let s = i as f32 / n as f32;
+                    let drift = if s > 0.4 {
+                        (s - 0.4) * (k as f32) * 4.0
+                    } else {
+                        0.0
+                    };
+                    *p + Vec3::new(0.0, drift, -0.6 * drift) + Vec3::splat(0.03 * k as f32)
+                })
+                .collect()
+        })
+        .collect();
+    let k_fault = (0.4 * n as f32) as usize;
+    let k_iso = (0.47 * n as f32) as usize;
+    let upto = n * 3 / 4;
+    let mut scene = QuadScene::default();
+    scene.paths.push(Polyline::reference(&reference[..]));
+    for (k, run) in runs.iter().enumerate() {
+        scene.paths.push(Polyline::run(&run[..upto], k));
+        let p = run[upto - 1];
+        let dir = (run[upto] - run[upto - 2]).normalize_or(Vec3::X);
+        let yaw = dir.y.atan2(dir.x);
+        let att = Quat::from_rotation_z(yaw) * Quat::from_rotation_y(0.25);
+        let mut v = Vehicle::new(p, att, palette(k));
+        v.arm_length = 0.45;
+        scene.vehicles.push(v);
+    }
+    scene.markers.push(Marker::fault_onset(runs[1][k_fault]));
+    scene.markers.push(Marker::fault_isolated(runs[1][k_iso]));
+    scene.markers.push(Marker::fault_onset(runs[2][k_fault]));
+    scene.markers.push(Marker::fault_isolated(runs[2][k_iso]));
+    let t0 = std::time::Instant::now();
+    let img = renderer.render_quad(&scene)?;
+    img.write_png(out.join("quad_scene.png"))?;
+    println!(
+        "quad_scene.png in {:.1} ms",
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+
+    // Close-up of one vehicle with an explicit camera.
+    let mut close = QuadScene {
+        vehicles: vec![Vehicle::new(
+            Vec3::new(0.0, 0.0, 1.0),
+            Quat::from_rotation_z(0.5) * Quat::from_rotation_x(0.2),
+            Color::srgb(31, 119, 180),
+        )],
+        ..Default::default()
+    };
+    close.camera = Some(flatbed_render::Camera::framing_aspect(
+        flatbed_render::Bounds::new(Vec3::new(-0.4, -0.4, 0.7), Vec3::new(0.4, 0.4, 1.2)),
+        RenderSize::HD.aspect(),
+    ));
+    renderer
+        .render_quad(&close)?
+        .write_png(out.join("quad_closeup.png"))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}

@@ -1,0 +1,447 @@
+//! The quadrotor scene: ground grid, vehicles, paths, markers.
+
+use std::borrow::Cow;
+
+use glam::{Mat4, Quat, Vec3};
+
+use crate::camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG};
+use crate::color::{Color, palette};
+use crate::error::Result;
+use crate::image::Image;
+use crate::renderer::{
+    DrawList, LineInstance, MarkerInstance, MeshInstance, MeshKind, RenderSize, Renderer,
+};
+
+/// One quadrotor to draw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vehicle {
+    /// Position of the body origin (centre of mass) in the world frame [m].
+    pub position: Vec3,
+    /// Attitude: rotation taking body-frame vectors (x forward, y left, z up) to world.
+    pub world_from_body: Quat,
+    /// Body colour. The front rotors are light, the rear ones dark, and a white nose
+    /// marks +x of the body.
+    pub color: Color,
+    /// Hub-to-rotor-axis distance [m] of the drawn model (default 0.2 m). Set it larger
+    /// than the physical arm to make small vehicles readable in a large scene.
+    pub arm_length: f32,
+}
+
+impl Vehicle {
+    /// A vehicle at `position` with attitude `world_from_body`, colour `color`, arm 0.2 m.
+    pub fn new(position: Vec3, world_from_body: Quat, color: Color) -> Self {
+        Self {
+            position,
+            world_from_body,
+            color,
+            arm_length: 0.2,
+        }
+    }
+
+    fn world_from_model(&self) -> Mat4 {
+        Mat4::from_scale_rotation_translation(
+            Vec3::splat(self.arm_length),
+            self.world_from_body.normalize(),
+            self.position,
+        )
+    }
+}
+
+/// How a polyline is stroked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LineStyle {
+    /// Continuous line.
+    Solid,
+    /// Dashes of `dash` metres separated by `gap` metres, measured along the path in the
+    /// world (so the pattern does not crawl when the camera moves).
+    Dashed {
+        /// Dash length [m].
+        dash: f32,
+        /// Gap length [m].
+        gap: f32,
+    },
+}
+
+/// A polyline in the world frame, drawn as a camera-facing ribbon of constant pixel width.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polyline<'a> {
+    /// Points [m]. Borrow a prefix (`&path[..k]`) to draw a growing path without copying.
+    pub points: Cow<'a, [Vec3]>,
+    /// Line colour (alpha < 1 blends).
+    pub color: Color,
+    /// Width on screen [px] (default 3 px, reads well at 1280×720).
+    pub width_px: f32,
+    /// Solid or dashed.
+    pub style: LineStyle,
+}
+
+impl<'a> Polyline<'a> {
+    /// A solid 3 px line through `points`.
+    pub fn new(points: impl Into<Cow<'a, [Vec3]>>, color: Color) -> Self {
+        Self {
+            points: points.into(),
+            color,
+            width_px: 3.0,
+            style: LineStyle::Solid,
+        }
+    }
+
+    /// The reference-path look: dark grey, dashed (0.25 m dash, 0.15 m gap), 2.5 px.
+    pub fn reference(points: impl Into<Cow<'a, [Vec3]>>) -> Self {
+        Self {
+            points: points.into(),
+            color: Color::srgb(40, 40, 48),
+            width_px: 2.5,
+            style: LineStyle::Dashed {
+                dash: 0.25,
+                gap: 0.15,
+            },
+        }
+    }
+
+    /// The `i`-th run: solid 3 px line in [`palette`] colour `i`.
+    pub fn run(points: impl Into<Cow<'a, [Vec3]>>, i: usize) -> Self {
+        Self::new(points, palette(i))
+    }
+
+    /// This line with another width [px].
+    pub fn with_width(mut self, width_px: f32) -> Self {
+        self.width_px = width_px;
+        self
+    }
+
+    /// This line with another style.
+    pub fn with_style(mut self, style: LineStyle) -> Self {
+        self.style = style;
+        self
+    }
+}
+
+/// Marker outline shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerShape {
+    /// Disc.
+    Circle,
+    /// Square standing on a corner.
+    Diamond,
+    /// Axis-aligned square.
+    Square,
+}
+
+/// A screen-space marker (filled shape with a dark outline), drawn on top of everything,
+/// e.g. where a fault started (◆) and where it was isolated (●).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Marker {
+    /// Centre in the world frame [m].
+    pub position: Vec3,
+    /// Fill colour.
+    pub color: Color,
+    /// Diameter on screen [px] (default 18 px).
+    pub size_px: f32,
+    /// Shape.
+    pub shape: MarkerShape,
+}
+
+impl Marker {
+    /// An 18 px marker.
+    pub fn new(position: Vec3, shape: MarkerShape, color: Color) -> Self {
+        Self {
+            position,
+            color,
+            size_px: 18.0,
+            shape,
+        }
+    }
+
+    /// Default "fault started" marker: orange diamond.
+    pub fn fault_onset(position: Vec3) -> Self {
+        Self::new(position, MarkerShape::Diamond, Color::srgb(255, 150, 20))
+    }
+
+    /// Default "fault isolated" marker: red disc.
+    pub fn fault_isolated(position: Vec3) -> Self {
+        Self::new(position, MarkerShape::Circle, Color::srgb(220, 30, 40))
+    }
+}
+
+/// The ground grid at z = 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// Draw the ground and grid at all (default true).
+    pub visible: bool,
+    /// Spacing of the thin lines [m] (default 1 m).
+    pub spacing: f32,
+    /// Every `major_every`-th line is drawn stronger (default 5, i.e. every 5 m).
+    pub major_every: u32,
+    /// Grid extent `(min, max)` in x and y [m]; `None` covers the scene bounds plus a
+    /// margin, rounded out to whole major cells.
+    pub extent: Option<([f32; 2], [f32; 2])>,
+    /// Ground colour.
+    pub ground: Color,
+    /// Thin line colour.
+    pub minor: Color,
+    /// Strong line colour.
+    pub major: Color,
+}
+
+impl Default for Grid {
+    fn default() -> Self {
+        Self {
+            visible: true,
+            spacing: 1.0,
+            major_every: 5,
+            extent: None,
+            ground: Color::srgb(222, 226, 231),
+            minor: Color::srgb(178, 184, 193),
+            major: Color::srgb(112, 120, 133),
+        }
+    }
+}
+
+/// Everything the quadrotor view shows. Plain data; the world frame is x forward, y left,
+/// z up, in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuadScene<'a> {
+    /// Vehicles (any number).
+    pub vehicles: Vec<Vehicle>,
+    /// Polylines in draw order (later ones on top): reference, then the runs.
+    pub paths: Vec<Polyline<'a>>,
+    /// Markers, drawn on top of everything.
+    pub markers: Vec<Marker>,
+    /// Ground grid.
+    pub grid: Grid,
+    /// Explicit camera, or `None` to frame [`QuadScene::bounds`] with
+    /// [`Camera::framing_aspect`].
+    pub camera: Option<Camera>,
+    /// Sky colour.
+    pub background: Color,
+    /// Direction towards the light (world), default from above-front-right.
+    pub light_dir: Vec3,
+    /// Ambient fraction 0..=1 of the lighting (default 0.35).
+    pub ambient: f32,
+}
+
+impl Default for QuadScene<'_> {
+    fn default() -> Self {
+        Self {
+            vehicles: Vec::new(),
+            paths: Vec::new(),
+            markers: Vec::new(),
+            grid: Grid::default(),
+            camera: None,
+            background: Color::srgb(246, 247, 250),
+            light_dir: Vec3::new(-0.35, -0.5, 1.0),
+            ambient: 0.35,
+        }
+    }
+}
+
+impl QuadScene<'_> {
+    /// Bounds of everything in the scene (vehicles with their size, paths, markers),
+    /// always including the ground level z = 0; a 2 m box at the origin if empty.
+    pub fn bounds(&self) -> Bounds {
+        let pts = self
+            .paths
+            .iter()
+            .flat_map(|p| p.points.iter().copied())
+            .chain(self.markers.iter().map(|m| m.position));
+        let mut b = Bounds::from_points(pts);
+        for v in &self.vehicles {
+            let r = Vec3::splat(1.6 * v.arm_length);
+            let vb = Bounds::new(v.position - r, v.position + r);
+            b = Some(b.map_or(vb, |b| b.union(vb)));
+        }
+        let b = b.unwrap_or(Bounds::new(Vec3::splat(-1.0), Vec3::splat(1.0)));
+        let b = b.including(Vec3::new(b.min.x, b.min.y, 0.0));
+        b.including(Vec3::new(b.max.x, b.max.y, 0.0))
+    }
+
+    /// The camera used for an image of `size`: [`QuadScene::camera`] or the auto framing.
+    ///
+    /// The auto framing fits a sample of the path points, the markers and the vehicles
+    /// (with their size and ground shadow), not the loose bounding box.
+    pub fn resolved_camera(&self, size: RenderSize) -> Camera {
+        if let Some(c) = self.camera {
+            return c;
+        }
+        let mut pts: Vec<Vec3> = Vec::with_capacity(4096);
+        for p in &self.paths {
+            let step = (p.points.len() / 1000).max(1);
+            pts.extend(p.points.iter().step_by(step).copied());
+            pts.extend(p.points.last().copied());
+        }
+        pts.extend(self.markers.iter().map(|m| m.position));
+        for v in &self.vehicles {
+            let r = 1.4 * v.arm_length;
+            for c in Bounds::new(v.position - Vec3::splat(r), v.position + Vec3::splat(r)).corners()
+            {
+                pts.push(c);
+            }
+            pts.push(Vec3::new(v.position.x, v.position.y, 0.0));
+        }
+        if pts.is_empty() {
+            pts.extend(self.bounds().corners());
+        }
+        Camera::framing_points(
+            &pts,
+            size.aspect(),
+            FRAMING_AZIMUTH_DEG,
+            FRAMING_ELEVATION_DEG,
+        )
+    }
+
+    /// Grid extent actually drawn: `(min, max)` in x and y [m].
+    pub fn grid_extent(&self) -> ([f32; 2], [f32; 2]) {
+        if let Some(e) = self.grid.extent {
+            return e;
+        }
+        let b = self.bounds();
+        let size = (b.max - b.min).truncate().max_element();
+        let margin = (0.15 * size).max(1.0);
+        let cell = self.grid.spacing * self.grid.major_every.max(1) as f32;
+        let lo = |v: f32| ((v - margin) / cell).floor() * cell;
+        let hi = |v: f32| ((v + margin) / cell).ceil() * cell;
+        ([lo(b.min.x), lo(b.min.y)], [hi(b.max.x), hi(b.max.y)])
+    }
+
+    fn fill(&self, list: &mut DrawList) {
+        list.clear = Some(self.background);
+        if self.grid.visible {
+            self.fill_grid(list);
+        }
+        for v in &self.vehicles {
+            list.opaque.push((
+                MeshKind::Quadrotor,
+                MeshInstance::new(v.world_from_model(), v.color, 0.0),
+            ));
+            // Soft shadow disc on the ground under the vehicle.
+            if self.grid.visible && v.position.z > 0.0 {
+                let r = 1.3 * v.arm_length;
+                list.backdrop.push((
+                    MeshKind::Cylinder,
+                    MeshInstance::new(
+                        Mat4::from_scale_rotation_translation(
+                            Vec3::new(r, r, 1e-3),
+                            Quat::IDENTITY,
+                            Vec3::new(v.position.x, v.position.y, 0.0),
+                        ),
+                        Color::linear(0.0, 0.0, 0.0).with_alpha(0.18),
+                        1.0,
+                    ),
+                ));
+            }
+        }
+        for p in &self.paths {
+            let dash = match p.style {
+                LineStyle::Solid => [0.0, 0.0],
+                LineStyle::Dashed { dash, gap } => [dash.max(1e-4), gap.max(0.0)],
+            };
+            let mut s = 0.0f32;
+            for w in p.points.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                if !a.is_finite() || !b.is_finite() {
+                    continue;
+                }
+                let s1 = s + (b - a).length();
+                list.lines
+                    .push(LineInstance::new(a, s, b, s1, p.color, p.width_px, dash));
+                s = s1;
+            }
+        }
+        for m in &self.markers {
+            let shape = match m.shape {
+                MarkerShape::Circle => 0.0,
+                MarkerShape::Diamond => 1.0,
+                MarkerShape::Square => 2.0,
+            };
+            list.markers
+                .push(MarkerInstance::new(m.position, m.size_px, m.color, shape));
+        }
+    }
+
+    fn fill_grid(&self, list: &mut DrawList) {
+        let g = &self.grid;
+        let ([x0, y0], [x1, y1]) = self.grid_extent();
+        let centre = Vec3::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0);
+        list.backdrop.push((
+            MeshKind::Plane,
+            MeshInstance::new(
+                Mat4::from_scale_rotation_translation(
+                    Vec3::new(x1 - x0, y1 - y0, 1.0),
+                    Quat::IDENTITY,
+                    centre,
+                ),
+                g.ground,
+                1.0,
+            ),
+        ));
+        let step = g.spacing.max(1e-3);
+        let major = g.major_every.max(1) as i64;
+        let mut line = |a: Vec3, b: Vec3, k: i64| {
+            let (c, w) = if k % major == 0 {
+                (g.major, 2.0)
+            } else {
+                (g.minor, 1.2)
+            };
+            list.under_lines
+                .push(LineInstance::new(a, 0.0, b, 0.0, c, w, [0.0, 0.0]));
+        };
+        let (i0, i1) = ((x0 / step).round() as i64, (x1 / step).round() as i64);
+        for i in i0..=i1 {
+            let x = i as f32 * step;
+            line(Vec3::new(x, y0, 0.0), Vec3::new(x, y1, 0.0), i);
+        }
+        let (j0, j1) = ((y0 / step).round() as i64, (y1 / step).round() as i64);
+        for j in j0..=j1 {
+            let y = j as f32 * step;
+            line(Vec3::new(x0, y, 0.0), Vec3::new(x1, y, 0.0), j);
+        }
+        // World axes at the origin (x red, y green), 1 m long, if the origin is on the grid.
+        if (x0..=x1).contains(&0.0) && (y0..=y1).contains(&0.0) {
+            let l = step.max(1.0);
+            let z = Vec3::ZERO;
+            list.under_lines.push(LineInstance::new(
+                z,
+                0.0,
+                Vec3::X * l,
+                0.0,
+                Color::srgb(210, 50, 50),
+                3.0,
+                [0.0, 0.0],
+            ));
+            list.under_lines.push(LineInstance::new(
+                z,
+                0.0,
+                Vec3::Y * l,
+                0.0,
+                Color::srgb(40, 160, 60),
+                3.0,
+                [0.0, 0.0],
+            ));
+        }
+    }
+}
+
+impl Renderer {
+    /// Draws `scene` and waits for the GPU, without reading the image back
+    /// (see [`Renderer::read_into`]). Useful to time rendering alone.
+    pub fn draw_quad(&mut self, scene: &QuadScene<'_>) -> Result<()> {
+        let mut list = self.take_list();
+        scene.fill(&mut list);
+        let cam = scene.resolved_camera(self.size());
+        self.draw_list(list, &cam, scene.light_dir, scene.ambient)
+    }
+
+    /// Renders `scene` into a new [`Image`].
+    pub fn render_quad(&mut self, scene: &QuadScene<'_>) -> Result<Image> {
+        let mut img = Image::default();
+        self.render_quad_into(scene, &mut img)?;
+        Ok(img)
+    }
+
+    /// Renders `scene` into `image`, reusing its allocation (for many frames).
+    pub fn render_quad_into(&mut self, scene: &QuadScene<'_>, image: &mut Image) -> Result<()> {
+        self.draw_quad(scene)?;
+        self.read_into(image)
+    }
+}

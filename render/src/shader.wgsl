@@ -1,0 +1,209 @@
+// flatbed-render shaders: lit meshes, screen-space lines, screen-space markers.
+
+struct Globals {
+    view_proj: mat4x4<f32>,
+    // xyz: unit direction towards the light (world), w: ambient fraction
+    light: vec4<f32>,
+    // x, y: viewport size in pixels
+    viewport: vec4<f32>,
+};
+
+@group(0) @binding(0) var<uniform> g: Globals;
+
+// ---------------------------------------------------------------- meshes
+
+struct MeshIn {
+    @location(0) pos: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    @location(3) tint: f32,
+    @location(4) m0: vec4<f32>,
+    @location(5) m1: vec4<f32>,
+    @location(6) m2: vec4<f32>,
+    @location(7) m3: vec4<f32>,
+    @location(8) n0: vec4<f32>,
+    @location(9) n1: vec4<f32>,
+    @location(10) n2: vec4<f32>,
+    @location(11) icolor: vec4<f32>,
+    @location(12) iparams: vec4<f32>,
+};
+
+struct MeshOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) normal: vec3<f32>,
+    @location(1) color: vec4<f32>,
+    @location(2) emissive: f32,
+};
+
+@vertex
+fn vs_mesh(v: MeshIn) -> MeshOut {
+    let model = mat4x4<f32>(v.m0, v.m1, v.m2, v.m3);
+    let nmat = mat3x3<f32>(v.n0.xyz, v.n1.xyz, v.n2.xyz);
+    var out: MeshOut;
+    out.clip = g.view_proj * model * vec4<f32>(v.pos, 1.0);
+    out.normal = nmat * v.normal;
+    out.color = vec4<f32>(mix(v.color, v.icolor.rgb, v.tint), v.icolor.a);
+    out.emissive = v.iparams.x;
+    return out;
+}
+
+@fragment
+fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = normalize(in.normal);
+    if (!front) {
+        n = -n;
+    }
+    let l = g.light.xyz;
+    let ambient = g.light.w * (0.8 + 0.2 * n.z);
+    let diffuse = max(dot(n, l), 0.0);
+    let lit = in.color.rgb * (ambient + (1.0 - g.light.w) * diffuse);
+    let rgb = mix(lit, in.color.rgb, in.emissive);
+    return vec4<f32>(rgb, in.color.a);
+}
+
+// ---------------------------------------------------------------- lines
+
+struct LineIn {
+    @builtin(vertex_index) vi: u32,
+    // xyz: start point, w: arc length at the start [m]
+    @location(0) p0: vec4<f32>,
+    // xyz: end point, w: arc length at the end [m]
+    @location(1) p1: vec4<f32>,
+    @location(2) color: vec4<f32>,
+    // x: width [px], y: dash length [m] (0 = solid), z: gap length [m]
+    @location(3) style: vec4<f32>,
+};
+
+struct LineOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec4<f32>,
+    @location(1) s: f32,
+    @location(2) dash: vec2<f32>,
+};
+
+@vertex
+fn vs_line(v: LineIn) -> LineOut {
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(0.0, -1.0), vec2<f32>(0.0, 1.0), vec2<f32>(1.0, -1.0),
+        vec2<f32>(1.0, -1.0), vec2<f32>(0.0, 1.0), vec2<f32>(1.0, 1.0),
+    );
+    let corner = corners[v.vi % 6u];
+    var out: LineOut;
+    out.color = v.color;
+    out.dash = v.style.yz;
+    var c0 = g.view_proj * vec4<f32>(v.p0.xyz, 1.0);
+    var c1 = g.view_proj * vec4<f32>(v.p1.xyz, 1.0);
+    var s0 = v.p0.w;
+    var s1 = v.p1.w;
+    let eps = 1e-4;
+    if (c0.w < eps && c1.w < eps) {
+        out.clip = vec4<f32>(0.0, 0.0, -2.0, 1.0);
+        out.s = 0.0;
+        return out;
+    }
+    // Clip the segment against the camera plane so the screen-space expansion stays sane.
+    if (c0.w < eps) {
+        let t = (eps - c0.w) / (c1.w - c0.w);
+        c0 = mix(c0, c1, t);
+        s0 = mix(s0, s1, t);
+    }
+    if (c1.w < eps) {
+        let t = (eps - c1.w) / (c0.w - c1.w);
+        c1 = mix(c1, c0, t);
+        s1 = mix(s1, s0, t);
+    }
+    let half_vp = 0.5 * g.viewport.xy;
+    let n0 = c0.xy / c0.w;
+    let n1 = c1.xy / c1.w;
+    let d = (n1 - n0) * half_vp;
+    let len = length(d);
+    var dir = vec2<f32>(1.0, 0.0);
+    if (len > 1e-6) {
+        dir = d / len;
+    }
+    let normal = vec2<f32>(-dir.y, dir.x);
+    let hw = 0.5 * v.style.x;
+    var c = c0;
+    out.s = s0;
+    if (corner.x > 0.5) {
+        c = c1;
+        out.s = s1;
+    }
+    // Widen sideways and extend by half a width at both ends so joints have no gaps.
+    let off_px = normal * corner.y * hw + dir * (corner.x * 2.0 - 1.0) * hw;
+    let off_ndc = off_px / half_vp;
+    out.clip = vec4<f32>(c.xy + off_ndc * c.w, c.z, c.w);
+    return out;
+}
+
+@fragment
+fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
+    if (in.dash.x > 0.0) {
+        let period = in.dash.x + in.dash.y;
+        let phase = in.s - floor(in.s / period) * period;
+        if (phase > in.dash.x) {
+            discard;
+        }
+    }
+    return in.color;
+}
+
+// ---------------------------------------------------------------- markers
+
+struct MarkerIn {
+    @builtin(vertex_index) vi: u32,
+    // xyz: centre, w: diameter [px]
+    @location(0) pos: vec4<f32>,
+    @location(1) color: vec4<f32>,
+    // x: shape (0 circle, 1 diamond, 2 square)
+    @location(2) params: vec4<f32>,
+};
+
+struct MarkerOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) color: vec4<f32>,
+    @location(1) uv: vec2<f32>,
+    @location(2) shape: f32,
+    @location(3) size_px: f32,
+};
+
+@vertex
+fn vs_marker(v: MarkerIn) -> MarkerOut {
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    let corner = corners[v.vi % 6u];
+    var out: MarkerOut;
+    let c = g.view_proj * vec4<f32>(v.pos.xyz, 1.0);
+    let off_ndc = corner * v.pos.w / g.viewport.xy;
+    out.clip = vec4<f32>(c.xy + off_ndc * c.w, c.z, c.w);
+    if (c.w <= 0.0) {
+        out.clip = vec4<f32>(0.0, 0.0, -2.0, 1.0);
+    }
+    out.color = v.color;
+    out.uv = corner;
+    out.shape = v.params.x;
+    out.size_px = v.pos.w;
+    return out;
+}
+
+@fragment
+fn fs_marker(in: MarkerOut) -> @location(0) vec4<f32> {
+    var d = length(in.uv);
+    if (in.shape > 0.5 && in.shape < 1.5) {
+        d = abs(in.uv.x) + abs(in.uv.y);
+    } else if (in.shape > 1.5) {
+        d = max(abs(in.uv.x), abs(in.uv.y));
+    }
+    // One pixel in uv units (uv spans the diameter over 2 units).
+    let px = 2.0 / max(in.size_px, 1.0);
+    let alpha = 1.0 - smoothstep(1.0 - px, 1.0, d);
+    if (alpha <= 0.0) {
+        discard;
+    }
+    // Dark outline about 2 px wide around a filled centre.
+    let edge = smoothstep(1.0 - 5.0 * px, 1.0 - 3.5 * px, d);
+    let rgb = mix(in.color.rgb, in.color.rgb * 0.18, edge);
+    return vec4<f32>(rgb, in.color.a * alpha);
+}
