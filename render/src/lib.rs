@@ -36,6 +36,7 @@ mod image;
 mod mesh;
 mod quad;
 mod renderer;
+mod tanks;
 
 pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
 pub use color::{Color, palette};
@@ -43,6 +44,7 @@ pub use error::{RenderError, Result};
 pub use image::Image;
 pub use quad::{Grid, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
 pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};
+pub use tanks::{PumpId, TankComponent, TankGeometry, TankId, TankScene};
 
 /// The glam version used in the public API (positions, rotations).
 pub use glam;

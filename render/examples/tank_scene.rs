@@ -1,0 +1,36 @@
+//! Renders three-tank scenes to PNG: `cargo run -p flatbed-render --example tank_scene [OUT_DIR]`.
+
+use std::path::PathBuf;
+
+use flatbed_render::{PumpId, RenderSize, Renderer, TankComponent, TankId, TankScene};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out".into()));
+    std::fs::create_dir_all(&out)?;
+    let mut renderer = match Renderer::new(RenderSize::HD) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
+    let mut scene = TankScene {
+        levels: [0.50, 0.30, 0.40],
+        references: [Some(0.50), Some(0.30), Some(0.40)],
+        ..Default::default()
+    };
+    renderer
+        .render_tanks(&scene)?
+        .write_png(out.join("tanks.png"))?;
+    scene.levels = [0.46, 0.33, 0.38];
+    scene.highlight = vec![TankComponent::LevelSensor(TankId::T3)];
+    renderer
+        .render_tanks(&scene)?
+        .write_png(out.join("tanks_sensor_fault.png"))?;
+    scene.highlight = vec![TankComponent::Pump(PumpId::P2)];
+    renderer
+        .render_tanks(&scene)?
+        .write_png(out.join("tanks_pump_fault.png"))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}

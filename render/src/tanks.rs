@@ -1,0 +1,481 @@
+//! The three-tank scene (DTS200-like): vessels, water columns, pipes, pumps, sensors.
+
+use glam::{Mat4, Quat, Vec3};
+
+use crate::camera::{Camera, Projection};
+use crate::color::Color;
+use crate::error::Result;
+use crate::image::Image;
+use crate::renderer::{DrawList, MeshInstance, MeshKind, RenderSize, Renderer};
+
+/// A tank, numbered as in the three-tank literature. Tank 3 sits between tanks 1 and 2:
+/// left to right in the image the order is **T1, T3, T2**.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TankId {
+    /// Tank 1 (left, fed by pump 1).
+    T1,
+    /// Tank 2 (right, fed by pump 2, has the outlet).
+    T2,
+    /// Tank 3 (middle, connected to both).
+    T3,
+}
+
+impl TankId {
+    /// All tanks in the index order of [`TankScene::levels`]: T1, T2, T3.
+    pub const ALL: [TankId; 3] = [TankId::T1, TankId::T2, TankId::T3];
+
+    /// Index into [`TankScene::levels`] (T1 → 0, T2 → 1, T3 → 2).
+    pub fn index(self) -> usize {
+        match self {
+            TankId::T1 => 0,
+            TankId::T2 => 1,
+            TankId::T3 => 2,
+        }
+    }
+
+    /// Horizontal slot: −1 left, 0 middle, +1 right.
+    fn slot(self) -> f32 {
+        match self {
+            TankId::T1 => -1.0,
+            TankId::T3 => 0.0,
+            TankId::T2 => 1.0,
+        }
+    }
+}
+
+/// A pump: pump 1 feeds tank 1, pump 2 feeds tank 2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PumpId {
+    /// Pump 1 (into tank 1).
+    P1,
+    /// Pump 2 (into tank 2).
+    P2,
+}
+
+/// A component that can be highlighted (e.g. after fault isolation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TankComponent {
+    /// The level sensor of a tank.
+    LevelSensor(TankId),
+    /// A pump.
+    Pump(PumpId),
+    /// A vessel itself (e.g. a leak).
+    Tank(TankId),
+}
+
+/// Tank dimensions. Defaults are the DTS200: height 0.62 m, cross-section 0.0154 m²
+/// (a cylinder of radius ≈ 0.070 m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TankGeometry {
+    /// Inner height of each tank [m] (default 0.62).
+    pub height: f64,
+    /// Inner cross-section of each tank [m²] (default 0.0154).
+    pub cross_section: f64,
+    /// Distance between neighbouring tank axes [m] (default 0.36).
+    pub spacing: f64,
+}
+
+impl Default for TankGeometry {
+    fn default() -> Self {
+        Self {
+            height: 0.62,
+            cross_section: 0.0154,
+            spacing: 0.36,
+        }
+    }
+}
+
+impl TankGeometry {
+    /// Radius of the cylinder with the given cross-section [m].
+    pub fn radius(&self) -> f64 {
+        (self.cross_section / std::f64::consts::PI).sqrt()
+    }
+
+    /// Centre of the floor of `tank` in the scene frame [m] (x to the right, y into the
+    /// image, z up; floors at z = 0).
+    pub fn floor_center(&self, tank: TankId) -> Vec3 {
+        Vec3::new(tank.slot() * self.spacing as f32, 0.0, 0.0)
+    }
+}
+
+/// Everything the three-tank view shows. Plain data, metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TankScene {
+    /// Water levels above each tank floor [m], index order T1, T2, T3 (see
+    /// [`TankId::index`]); clamped to 0..=height when drawn.
+    pub levels: [f64; 3],
+    /// Reference level per tank [m] (drawn as a thin amber ring), index order T1, T2, T3.
+    pub references: [Option<f64>; 3],
+    /// Components drawn red with a halo (e.g. the isolated fault).
+    pub highlight: Vec<TankComponent>,
+    /// Dimensions.
+    pub geometry: TankGeometry,
+    /// Explicit camera, or `None` for the default orthographic front view
+    /// ([`TankScene::resolved_camera`]), in which a water column's height in pixels is
+    /// exactly proportional to its level.
+    pub camera: Option<Camera>,
+    /// Background colour.
+    pub background: Color,
+    /// Water colour.
+    pub water: Color,
+}
+
+impl Default for TankScene {
+    fn default() -> Self {
+        Self {
+            levels: [0.0; 3],
+            references: [None; 3],
+            highlight: Vec::new(),
+            geometry: TankGeometry::default(),
+            camera: None,
+            background: Color::srgb(246, 247, 250),
+            water: Color::srgb(38, 118, 220),
+        }
+    }
+}
+
+const HIGHLIGHT: Color = Color::linear(0.85, 0.02, 0.02);
+
+impl TankScene {
+    /// Default camera: orthographic, looking along +y at the front of the plant, z up.
+    pub fn resolved_camera(&self, size: RenderSize) -> Camera {
+        if let Some(c) = self.camera {
+            return c;
+        }
+        let g = &self.geometry;
+        let h = g.height as f32;
+        let (z_lo, z_hi) = (-0.2f32, h + 0.13);
+        let x_half = g.spacing as f32 + 0.33;
+        let height = ((z_hi - z_lo) * 1.06).max(2.0 * x_half * 1.04 / size.aspect());
+        let target = Vec3::new(0.0, 0.0, 0.5 * (z_lo + z_hi));
+        Camera {
+            eye: target - Vec3::Y * 5.0,
+            target,
+            up: Vec3::Z,
+            projection: Projection::Orthographic { height },
+            near: 0.5,
+            far: 10.0,
+        }
+    }
+
+    fn fill(&self, list: &mut DrawList) {
+        let g = &self.geometry;
+        let h = g.height as f32;
+        let r = g.radius() as f32;
+        let s = g.spacing as f32;
+        let lit = |m: Mat4, c: Color| MeshInstance::new(m, c, 0.0);
+        let cyl = |centre_bottom: Vec3, radius: f32, len: f32, rot: Quat| {
+            Mat4::from_scale_rotation_translation(
+                Vec3::new(radius, radius, len),
+                rot,
+                centre_bottom,
+            )
+        };
+        let boxm = |centre: Vec3, size: Vec3| {
+            Mat4::from_scale_rotation_translation(size, Quat::IDENTITY, centre)
+        };
+        let is_hi = |c: TankComponent| self.highlight.contains(&c);
+        let halo = |m: Mat4, list: &mut DrawList| {
+            list.translucent.push((
+                MeshKind::Sphere,
+                MeshInstance::new(m, HIGHLIGHT.with_alpha(0.22), 1.0),
+            ));
+        };
+        list.clear = Some(self.background);
+        let steel = Color::srgb(150, 156, 166);
+        let dark = Color::srgb(60, 64, 72);
+        let along_x = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        let pipe_r = 0.011;
+        let pipe_z = 0.035;
+
+        // Reservoir under the plant, with some water.
+        let res_w = 2.0 * s + 0.5;
+        list.opaque.push((
+            MeshKind::Cube,
+            lit(
+                boxm(Vec3::new(0.0, 0.0, -0.175), Vec3::new(res_w, 0.2, 0.03)),
+                dark,
+            ),
+        ));
+        list.opaque.push((
+            MeshKind::Cube,
+            lit(
+                boxm(
+                    Vec3::new(0.0, 0.0, -0.12),
+                    Vec3::new(res_w - 0.02, 0.18, 0.08),
+                ),
+                self.water.with_alpha(1.0),
+            ),
+        ));
+        list.translucent.push((
+            MeshKind::Cube,
+            lit(
+                boxm(Vec3::new(0.0, 0.0, -0.11), Vec3::new(res_w, 0.2, 0.1)),
+                Color::srgba(200, 214, 232, 60),
+            ),
+        ));
+        // Plinth the tanks stand on.
+        list.opaque.push((
+            MeshKind::Cube,
+            lit(
+                boxm(
+                    Vec3::new(0.0, 0.0, -0.03),
+                    Vec3::new(2.0 * s + 0.26, 0.2, 0.02),
+                ),
+                dark,
+            ),
+        ));
+
+        for tank in TankId::ALL {
+            let base = g.floor_center(tank);
+            let i = tank.index();
+            let level = self.levels[i];
+            let level = if level.is_finite() {
+                level.clamp(0.0, g.height)
+            } else {
+                0.0
+            } as f32;
+            let tank_hi = is_hi(TankComponent::Tank(tank));
+            // Water column.
+            if level > 0.0 {
+                list.opaque.push((
+                    MeshKind::Cylinder,
+                    lit(
+                        cyl(base, 0.985 * r, level, Quat::IDENTITY),
+                        self.water.with_alpha(1.0),
+                    ),
+                ));
+            }
+            // Vessel: translucent wall, opaque rims top and bottom.
+            let glass = if tank_hi {
+                HIGHLIGHT.with_alpha(0.3)
+            } else {
+                Color::srgba(205, 218, 236, 70)
+            };
+            list.translucent.push((
+                MeshKind::Cylinder,
+                lit(cyl(base, 1.03 * r, h, Quat::IDENTITY), glass),
+            ));
+            let rim = if tank_hi { HIGHLIGHT } else { dark };
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(
+                    cyl(base - Vec3::Z * 0.012, 1.1 * r, 0.012, Quat::IDENTITY),
+                    rim,
+                ),
+            ));
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(cyl(base + Vec3::Z * h, 1.1 * r, 0.01, Quat::IDENTITY), rim),
+            ));
+            // Reference ring.
+            if let Some(rf) = self.references[i].filter(|v| v.is_finite()) {
+                let z = rf.clamp(0.0, g.height) as f32;
+                list.opaque.push((
+                    MeshKind::Cylinder,
+                    MeshInstance::new(
+                        cyl(
+                            base + Vec3::Z * (z - 0.003),
+                            1.16 * r,
+                            0.006,
+                            Quat::IDENTITY,
+                        ),
+                        Color::srgb(245, 150, 0),
+                        0.5,
+                    ),
+                ));
+            }
+            // Level sensor: head on the lid, probe rod behind the water's front.
+            let sensor_hi = is_hi(TankComponent::LevelSensor(tank));
+            let head = base + Vec3::new(0.0, 0.0, h + 0.03);
+            let sensor_color = if sensor_hi {
+                HIGHLIGHT
+            } else {
+                Color::srgb(70, 80, 100)
+            };
+            list.opaque.push((
+                MeshKind::Cube,
+                MeshInstance::new(
+                    boxm(head, Vec3::new(0.05, 0.05, 0.04)),
+                    sensor_color,
+                    if sensor_hi { 0.35 } else { 0.0 },
+                ),
+            ));
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(
+                    cyl(
+                        base + Vec3::new(0.0, 0.45 * r, 0.04),
+                        0.005,
+                        h - 0.03,
+                        Quat::IDENTITY,
+                    ),
+                    sensor_color,
+                ),
+            ));
+            if sensor_hi {
+                halo(
+                    Mat4::from_scale_rotation_translation(Vec3::splat(0.06), Quat::IDENTITY, head),
+                    list,
+                );
+            }
+        }
+
+        // Connecting pipes 1–3 and 3–2 near the floor, and the outlet of tank 2.
+        let pipe =
+            |from: f32, to: f32, z: f32| cyl(Vec3::new(from, 0.0, z), pipe_r, to - from, along_x);
+        list.opaque
+            .push((MeshKind::Cylinder, lit(pipe(-s + r, -r, pipe_z), steel)));
+        list.opaque
+            .push((MeshKind::Cylinder, lit(pipe(r, s - r, pipe_z), steel)));
+        let out_x = s + r + 0.12;
+        list.opaque
+            .push((MeshKind::Cylinder, lit(pipe(s + r, out_x, pipe_z), steel)));
+        list.opaque.push((
+            MeshKind::Cylinder,
+            lit(
+                cyl(
+                    Vec3::new(out_x, 0.0, -0.09),
+                    pipe_r,
+                    pipe_z + 0.09 + pipe_r,
+                    Quat::IDENTITY,
+                ),
+                steel,
+            ),
+        ));
+        // Valves (small dark discs) in the three pipes.
+        for x in [-0.5 * s, 0.5 * s, s + r + 0.06] {
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(
+                    cyl(Vec3::new(x - 0.012, 0.0, pipe_z), 0.022, 0.024, along_x),
+                    dark,
+                ),
+            ));
+        }
+
+        // Pumps: from the reservoir up, over, and down into tanks 1 and 2.
+        for (pump, tank, side) in [
+            (PumpId::P1, TankId::T1, -1.0f32),
+            (PumpId::P2, TankId::T2, 1.0),
+        ] {
+            let hi = is_hi(TankComponent::Pump(pump));
+            let x_tank = g.floor_center(tank).x;
+            let x_pump = x_tank + side * (r + 0.13);
+            let z_pump = 0.09;
+            let pump_color = if hi {
+                HIGHLIGHT
+            } else {
+                Color::srgb(46, 140, 90)
+            };
+            // Pump body: a short horizontal drum with a motor block.
+            list.opaque.push((
+                MeshKind::Cylinder,
+                MeshInstance::new(
+                    cyl(Vec3::new(x_pump - 0.045, 0.0, z_pump), 0.045, 0.09, along_x),
+                    pump_color,
+                    if hi { 0.35 } else { 0.0 },
+                ),
+            ));
+            list.opaque.push((
+                MeshKind::Cube,
+                lit(
+                    boxm(
+                        Vec3::new(x_pump + side * 0.065, 0.0, z_pump),
+                        Vec3::new(0.04, 0.06, 0.06),
+                    ),
+                    dark,
+                ),
+            ));
+            // Suction from the reservoir, riser, top run, drop into the tank.
+            let top = h + 0.08;
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(
+                    cyl(
+                        Vec3::new(x_pump, 0.0, -0.1),
+                        pipe_r,
+                        z_pump - 0.045 + 0.1,
+                        Quat::IDENTITY,
+                    ),
+                    steel,
+                ),
+            ));
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(
+                    cyl(
+                        Vec3::new(x_pump, 0.0, z_pump + 0.04),
+                        pipe_r,
+                        top - z_pump - 0.04,
+                        Quat::IDENTITY,
+                    ),
+                    steel,
+                ),
+            ));
+            let x_drop = x_tank + side * 0.6 * r;
+            let (a, b) = if side < 0.0 {
+                (x_pump, x_drop)
+            } else {
+                (x_drop, x_pump)
+            };
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(
+                    cyl(
+                        Vec3::new(a - pipe_r, 0.0, top),
+                        pipe_r,
+                        b - a + 2.0 * pipe_r,
+                        along_x,
+                    ),
+                    steel,
+                ),
+            ));
+            list.opaque.push((
+                MeshKind::Cylinder,
+                lit(
+                    cyl(
+                        Vec3::new(x_drop, 0.0, h - 0.05),
+                        pipe_r,
+                        top - h + 0.05,
+                        Quat::IDENTITY,
+                    ),
+                    steel,
+                ),
+            ));
+            if hi {
+                halo(
+                    Mat4::from_scale_rotation_translation(
+                        Vec3::new(0.1, 0.07, 0.08),
+                        Quat::IDENTITY,
+                        Vec3::new(x_pump + side * 0.01, 0.0, z_pump),
+                    ),
+                    list,
+                );
+            }
+        }
+    }
+}
+
+impl Renderer {
+    /// Draws the three-tank `scene` and waits for the GPU, without reading it back.
+    pub fn draw_tanks(&mut self, scene: &TankScene) -> Result<()> {
+        let mut list = self.take_list();
+        scene.fill(&mut list);
+        let cam = scene.resolved_camera(self.size());
+        self.draw_list(list, &cam, Vec3::new(-0.45, -1.0, 0.7), 0.4)
+    }
+
+    /// Renders the three-tank `scene` into a new [`Image`].
+    pub fn render_tanks(&mut self, scene: &TankScene) -> Result<Image> {
+        let mut img = Image::default();
+        self.render_tanks_into(scene, &mut img)?;
+        Ok(img)
+    }
+
+    /// Renders the three-tank `scene` into `image`, reusing its allocation.
+    pub fn render_tanks_into(&mut self, scene: &TankScene, image: &mut Image) -> Result<()> {
+        self.draw_tanks(scene)?;
+        self.read_into(image)
+    }
+}

@@ -1,0 +1,336 @@
+//! Real renders on whatever adapter exists (lavapipe in CI). Every test prints a message
+//! and returns early when no adapter exists, instead of failing.
+
+use flatbed_render::glam::{Quat, Vec3};
+use flatbed_render::{
+    Color, Grid, Image, Polyline, QuadScene, RenderError, RenderSize, Renderer, TankId, TankScene,
+    Vehicle, palette,
+};
+
+fn renderer(size: RenderSize) -> Option<Renderer> {
+    match Renderer::new(size) {
+        Ok(r) => Some(r),
+        Err(e @ RenderError::NoAdapter { .. }) => {
+            println!("SKIPPED: {e}");
+            None
+        }
+        Err(e) => panic!("renderer creation failed: {e}"),
+    }
+}
+
+fn close(a: [u8; 4], b: [u8; 4], tol: i32) -> bool {
+    (0..3).all(|i| (i32::from(a[i]) - i32::from(b[i])).abs() <= tol)
+}
+
+/// Any pixel within `radius` px of (x, y) satisfying `pred`?
+fn any_near(img: &Image, x: f32, y: f32, radius: i32, pred: impl Fn([u8; 4]) -> bool) -> bool {
+    let (cx, cy) = (x.round() as i32, y.round() as i32);
+    for dy in -radius..=radius {
+        for dx in -radius..=radius {
+            if dx * dx + dy * dy > radius * radius {
+                continue;
+            }
+            let (px, py) = (cx + dx, cy + dy);
+            if px < 0 || py < 0 {
+                continue;
+            }
+            if let Some(p) = img.pixel(px as u32, py as u32) {
+                if pred(p) {
+                    return true;
+                }
+            }
+        }
+    }
+    false
+}
+
+fn no_grid() -> Grid {
+    Grid {
+        visible: false,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn vehicle_colour_appears_at_its_projection_and_background_elsewhere() {
+    let size = RenderSize::new(640, 480);
+    let Some(mut r) = renderer(size) else { return };
+    let pos = Vec3::new(2.0, -1.0, 1.5);
+    let mut v = Vehicle::new(pos, Quat::from_rotation_z(0.3), Color::srgb(230, 0, 230));
+    v.arm_length = 0.3;
+    let scene = QuadScene {
+        vehicles: vec![v],
+        grid: no_grid(),
+        // Frame a larger area so the vehicle is small and far from the corners.
+        paths: vec![Polyline::new(
+            vec![Vec3::new(-2.0, -3.0, 0.0), Vec3::new(6.0, 2.0, 3.0)],
+            Color::srgba(0, 0, 0, 0),
+        )],
+        ..Default::default()
+    };
+    let img = r.render_quad(&scene).expect("render");
+    assert_eq!((img.width, img.height), (640, 480));
+    assert_eq!(img.rgba.len(), 640 * 480 * 4);
+    let cam = scene.resolved_camera(size);
+    let p = cam
+        .project(pos, 640, 480)
+        .expect("vehicle in front of camera");
+    let is_body = |c: [u8; 4]| c[0] > 100 && c[2] > 100 && c[1] < 60;
+    assert!(
+        any_near(&img, p.x, p.y, 8, is_body),
+        "no vehicle colour near {p}"
+    );
+    // Background far from the vehicle.
+    let bg = scene.background.to_srgba8();
+    let mut far = 0;
+    for y in (0..480).step_by(16) {
+        for x in (0..640).step_by(16) {
+            let d = (glam_dist(x as f32, y as f32, p.x, p.y)) as i32;
+            if d > 90 {
+                far += 1;
+                let px = img.pixel(x, y).expect("inside");
+                assert!(
+                    close(px, bg, 3),
+                    "pixel ({x},{y}) = {px:?} is not background {bg:?}"
+                );
+                assert!(!is_body(px));
+            }
+        }
+    }
+    assert!(far > 500, "too few background samples checked: {far}");
+}
+
+fn glam_dist(ax: f32, ay: f32, bx: f32, by: f32) -> f32 {
+    ((ax - bx).powi(2) + (ay - by).powi(2)).sqrt()
+}
+
+#[test]
+fn reference_and_actual_paths_are_drawn_along_their_projection() {
+    let size = RenderSize::new(800, 600);
+    let Some(mut r) = renderer(size) else { return };
+    let reference: Vec<Vec3> = (0..400)
+        .map(|i| {
+            let t = i as f32 / 399.0 * std::f32::consts::TAU;
+            Vec3::new(4.0 * t.cos(), 4.0 * t.sin(), 1.0)
+        })
+        .collect();
+    let actual: Vec<Vec3> = reference.iter().map(|p| *p * 0.6 + Vec3::Z * 0.8).collect();
+    let ref_color = Color::srgb(0, 0, 255);
+    let act_color = Color::srgb(255, 0, 0);
+    let scene = QuadScene {
+        paths: vec![
+            Polyline::new(&reference[..], ref_color).with_width(4.0),
+            Polyline::new(&actual[..], act_color).with_width(4.0),
+        ],
+        grid: no_grid(),
+        ..Default::default()
+    };
+    let img = r.render_quad(&scene).expect("render");
+    let cam = scene.resolved_camera(size);
+    for (pts, col) in [(&reference, ref_color), (&actual, act_color)] {
+        let want = col.to_srgba8();
+        let mut hits = 0;
+        for p in pts.iter().step_by(20) {
+            let s = cam.project(*p, size.width, size.height).expect("in front");
+            assert!(
+                s.x > 0.0 && s.x < 800.0 && s.y > 0.0 && s.y < 600.0,
+                "{p} off screen"
+            );
+            if any_near(&img, s.x, s.y, 2, |c| close(c, want, 40)) {
+                hits += 1;
+            }
+        }
+        // The two rings cross in the picture; allow a couple of samples hidden by the other.
+        assert!(
+            hits >= 18,
+            "only {hits}/20 samples of {want:?} found on the path"
+        );
+    }
+    // Halfway between the rings (in the world) there is only background.
+    let bg = scene.background.to_srgba8();
+    for p in reference.iter().step_by(40) {
+        let mid = *p * 0.8 + Vec3::Z * 0.9;
+        let s = cam.project(mid, size.width, size.height).expect("in front");
+        let px = img.pixel(s.x as u32, s.y as u32).expect("inside");
+        assert!(close(px, bg, 3), "{px:?} at {s} should be background");
+    }
+}
+
+fn full_scene(points: &[Vec<Vec3>]) -> QuadScene<'_> {
+    let mut scene = QuadScene::default();
+    scene.paths.push(Polyline::reference(&points[0][..]));
+    for (k, run) in points[1..].iter().enumerate() {
+        scene.paths.push(Polyline::run(&run[..], k));
+        let mut v = Vehicle::new(
+            run[run.len() - 1],
+            Quat::from_rotation_z(0.2 * k as f32),
+            palette(k),
+        );
+        v.arm_length = 0.4;
+        scene.vehicles.push(v);
+    }
+    scene
+        .markers
+        .push(flatbed_render::Marker::fault_onset(points[1][100]));
+    scene
+}
+
+fn test_paths() -> Vec<Vec<Vec3>> {
+    (0..4)
+        .map(|k| {
+            (0..500)
+                .map(|i| {
+                    let t = i as f32 / 100.0;
+                    Vec3::new(
+                        t * 2.0,
+                        (t + k as f32 * 0.4).sin() * 2.0,
+                        1.0 + 0.2 * k as f32,
+                    )
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn two_renders_of_the_same_scene_agree_within_tolerance() {
+    let size = RenderSize::new(640, 360);
+    let Some(mut r) = renderer(size) else { return };
+    let paths = test_paths();
+    let scene = full_scene(&paths);
+    let a = r.render_quad(&scene).expect("first");
+    let b = r.render_quad(&scene).expect("second");
+    let mut r2 = renderer(size).expect("second renderer");
+    let c = r2.render_quad(&scene).expect("third");
+    for other in [&b, &c] {
+        let diff: u64 = a
+            .rgba
+            .iter()
+            .zip(&other.rgba)
+            .map(|(x, y)| u64::from(x.abs_diff(*y)))
+            .sum();
+        let mean = diff as f64 / a.rgba.len() as f64;
+        assert!(mean < 0.5, "mean abs difference {mean}");
+    }
+    // And the scene is not blank: plenty of non-background pixels.
+    let bg = scene.background.to_srgba8();
+    let non_bg = a
+        .rgba
+        .chunks_exact(4)
+        .filter(|p| !close([p[0], p[1], p[2], p[3]], bg, 4))
+        .count();
+    assert!(
+        non_bg > 640 * 360 / 4,
+        "only {non_bg} non-background pixels"
+    );
+}
+
+#[test]
+fn frames_with_a_growing_path_reuse_the_image_and_change() {
+    let size = RenderSize::new(320, 240);
+    let Some(mut r) = renderer(size) else { return };
+    let paths = test_paths();
+    let mut img = Image::default();
+    let mut last: Option<Vec<u8>> = None;
+    for k in [50, 200, 499] {
+        let mut scene = QuadScene::default();
+        scene.camera = Some(
+            QuadScene {
+                paths: vec![Polyline::new(&paths[1][..], Color::BLACK)],
+                ..Default::default()
+            }
+            .resolved_camera(size),
+        );
+        scene
+            .paths
+            .push(Polyline::run(&paths[1][..k], 0).with_width(5.0));
+        scene
+            .vehicles
+            .push(Vehicle::new(paths[1][k - 1], Quat::IDENTITY, palette(1)));
+        r.render_quad_into(&scene, &mut img).expect("frame");
+        assert_eq!(img.rgba.len(), 320 * 240 * 4);
+        if let Some(prev) = &last {
+            let changed = prev
+                .iter()
+                .zip(&img.rgba)
+                .filter(|(a, b)| a.abs_diff(**b) > 30)
+                .count();
+            assert!(changed > 100, "frame did not change ({changed} bytes)");
+        }
+        last = Some(img.rgba.clone());
+    }
+}
+
+/// Length in pixels of the longest vertical run of water-blue pixels in column `x`.
+fn water_run(img: &Image, x: u32) -> u32 {
+    let (mut best, mut run) = (0, 0);
+    for y in 0..img.height {
+        let p = img.pixel(x, y).expect("inside");
+        let blue = i32::from(p[2]) > i32::from(p[0]) + 60 && i32::from(p[2]) > i32::from(p[1]) + 30;
+        run = if blue { run + 1 } else { 0 };
+        best = best.max(run);
+    }
+    best
+}
+
+#[test]
+fn tank_water_column_height_in_pixels_is_proportional_to_level() {
+    let size = RenderSize::HD;
+    let Some(mut r) = renderer(size) else { return };
+    let scene = TankScene {
+        levels: [0.2, 0.4, 0.3],
+        ..Default::default()
+    };
+    let img = r.render_tanks(&scene).expect("render");
+    let cam = scene.resolved_camera(size);
+    let mut px = [0u32; 3];
+    for t in TankId::ALL {
+        let c = scene.geometry.floor_center(t);
+        // Sample left of the axis so the level-sensor rod (behind, right of the axis) is avoided.
+        let s = cam
+            .project(
+                c - Vec3::X * 0.3 * scene.geometry.radius() as f32,
+                size.width,
+                size.height,
+            )
+            .expect("in front");
+        px[t.index()] = water_run(&img, s.x as u32);
+    }
+    let [h1, h2, h3] = px.map(|p| p as f64);
+    assert!(h1 > 50.0, "water column of tank 1 only {h1} px");
+    let r21 = h2 / h1;
+    let r31 = h3 / h1;
+    assert!(
+        (r21 - 2.0).abs() < 0.06,
+        "T2/T1 pixel ratio {r21} (px {px:?})"
+    );
+    assert!(
+        (r31 - 1.5).abs() < 0.05,
+        "T3/T1 pixel ratio {r31} (px {px:?})"
+    );
+    // Absolute scale: pixels per metre from the orthographic camera.
+    if let flatbed_render::Projection::Orthographic { height } = cam.projection {
+        let want = 0.4 / f64::from(height) * 720.0;
+        assert!((h2 - want).abs() < 0.03 * want, "{h2} px, expected {want}");
+    }
+}
+
+#[test]
+fn highlighted_sensor_is_red() {
+    let size = RenderSize::new(640, 360);
+    let Some(mut r) = renderer(size) else { return };
+    let mut scene = TankScene {
+        levels: [0.3, 0.3, 0.3],
+        ..Default::default()
+    };
+    let cam = scene.resolved_camera(size);
+    let head =
+        scene.geometry.floor_center(TankId::T3) + Vec3::Z * (scene.geometry.height as f32 + 0.03);
+    let s = cam.project(head, size.width, size.height).expect("front");
+    let red = |c: [u8; 4]| c[0] > 150 && c[1] < 80 && c[2] < 80;
+    let plain = r.render_tanks(&scene).expect("render");
+    assert!(!any_near(&plain, s.x, s.y, 3, red));
+    scene.highlight = vec![flatbed_render::TankComponent::LevelSensor(TankId::T3)];
+    let hi = r.render_tanks(&scene).expect("render");
+    assert!(any_near(&hi, s.x, s.y, 3, red));
+}
