@@ -37,7 +37,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     } else {
                         0.0
                     };
-                    *p + Vec3::new(0.0, drift, -0.6 * drift) + Vec3::splat(0.03 * k as f32)
+                    *p + Vec3::new(-0.8 * drift, 0.3 * drift, 0.5 * drift)
+                        + Vec3::splat(0.03 * k as f32)
                 })
                 .collect()
         })

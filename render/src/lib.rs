@@ -30,6 +30,7 @@
 //! a scene with a moving vehicle and growing paths only uploads the per-frame instances.
 
 mod camera;
+mod charts;
 mod color;
 mod error;
 mod image;
@@ -39,6 +40,10 @@ mod renderer;
 mod tanks;
 
 pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
+pub use charts::{
+    Panel, ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart,
+    residual_chart, signature_table, state_chart,
+};
 pub use color::{Color, palette};
 pub use error::{RenderError, Result};
 pub use image::Image;
