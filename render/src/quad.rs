@@ -304,7 +304,7 @@ impl QuadScene<'_> {
         ([lo(b.min.x), lo(b.min.y)], [hi(b.max.x), hi(b.max.y)])
     }
 
-    fn fill(&self, list: &mut DrawList) {
+    fn fill(&self, list: &mut DrawList, camera: &Camera, size: RenderSize) {
         list.clear = Some(self.background);
         if self.grid.visible {
             self.fill_grid(list);
@@ -331,21 +331,52 @@ impl QuadScene<'_> {
                 ));
             }
         }
+        let view_proj = camera.view_proj(size.aspect());
+        let half = glam::Vec2::new(size.width as f32, size.height as f32) * 0.5;
+        // Screen position [px] of a point, or None if (nearly) behind the camera.
+        let screen = |p: Vec3| {
+            let c = view_proj * p.extend(1.0);
+            (c.w > 1e-3).then(|| glam::Vec2::new(c.x, c.y) / c.w * half)
+        };
         for p in &self.paths {
             let dash = match p.style {
                 LineStyle::Solid => [0.0, 0.0],
                 LineStyle::Dashed { dash, gap } => [dash.max(1e-4), gap.max(0.0)],
             };
+            // Dense paths are decimated in screen space: a point is kept once it is at
+            // least MIN_STEP_PX from the last kept one (error well below a pixel-wide
+            // line), which keeps the segment count proportional to the picture, not to
+            // the sample count. Arc length (for dashes) is measured on all points.
+            const MIN_STEP_PX: f32 = 2.0;
+            let n = p.points.len();
+            let mut last: Option<(Vec3, f32, Option<glam::Vec2>)> = None;
             let mut s = 0.0f32;
-            for w in p.points.windows(2) {
-                let (a, b) = (w[0], w[1]);
-                if !a.is_finite() || !b.is_finite() {
+            let mut prev: Option<Vec3> = None;
+            for (i, &b) in p.points.iter().enumerate() {
+                if !b.is_finite() {
                     continue;
                 }
-                let s1 = s + (b - a).length();
-                list.lines
-                    .push(LineInstance::new(a, s, b, s1, p.color, p.width_px, dash));
-                s = s1;
+                if let Some(a) = prev {
+                    s += (b - a).length();
+                }
+                prev = Some(b);
+                let sb = screen(b);
+                match last {
+                    None => last = Some((b, s, sb)),
+                    Some((a, sa, scr_a)) => {
+                        let far_enough = match (scr_a, sb) {
+                            (Some(u), Some(v)) => {
+                                (u - v).length_squared() >= MIN_STEP_PX * MIN_STEP_PX
+                            }
+                            _ => true,
+                        };
+                        if far_enough || i + 1 == n {
+                            list.lines
+                                .push(LineInstance::new(a, sa, b, s, p.color, p.width_px, dash));
+                            last = Some((b, s, sb));
+                        }
+                    }
+                }
             }
         }
         for m in &self.markers {
@@ -427,8 +458,8 @@ impl Renderer {
     /// (see [`Renderer::read_into`]). Useful to time rendering alone.
     pub fn draw_quad(&mut self, scene: &QuadScene<'_>) -> Result<()> {
         let mut list = self.take_list();
-        scene.fill(&mut list);
         let cam = scene.resolved_camera(self.size());
+        scene.fill(&mut list, &cam, self.size());
         self.draw_list(list, &cam, scene.light_dir, scene.ambient)
     }
 

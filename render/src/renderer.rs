@@ -13,7 +13,7 @@ use crate::mesh::{INSTANCE, MeshData, MeshVertex};
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// MSAA sample count of every frame.
+/// Default MSAA sample count of every frame (see [`Renderer::with_samples`]).
 pub const SAMPLE_COUNT: u32 = 4;
 
 /// Size of the images a [`Renderer`] produces, in pixels.
@@ -193,9 +193,11 @@ impl GrowBuffer {
         }
     }
 
-    fn write(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, data: &[u8]) {
+    /// Uploads `data`; returns true if the buffer had to be reallocated.
+    fn write(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, data: &[u8]) -> bool {
         let need = data.len() as u64;
-        if need > self.capacity {
+        let grown = need > self.capacity;
+        if grown {
             self.capacity = need.next_power_of_two();
             self.buf = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(self.label),
@@ -207,11 +209,13 @@ impl GrowBuffer {
         if need > 0 {
             queue.write_buffer(&self.buf, 0, data);
         }
+        grown
     }
 }
 
 struct Targets {
     size: RenderSize,
+    samples: u32,
     msaa_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
     resolve: wgpu::Texture,
@@ -221,7 +225,7 @@ struct Targets {
 }
 
 impl Targets {
-    fn new(device: &wgpu::Device, size: RenderSize) -> Self {
+    fn new(device: &wgpu::Device, size: RenderSize, samples: u32) -> Self {
         let extent = wgpu::Extent3d {
             width: size.width,
             height: size.height,
@@ -241,13 +245,13 @@ impl Targets {
         };
         let msaa = tex(
             "msaa colour",
-            SAMPLE_COUNT,
+            samples,
             COLOR_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
         let depth = tex(
             "msaa depth",
-            SAMPLE_COUNT,
+            samples,
             DEPTH_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
@@ -267,6 +271,7 @@ impl Targets {
         });
         Self {
             size,
+            samples,
             msaa_view: msaa.create_view(&Default::default()),
             depth_view: depth.create_view(&Default::default()),
             resolve_view: resolve.create_view(&Default::default()),
@@ -295,6 +300,8 @@ pub struct Renderer {
     adapter_info: wgpu::AdapterInfo,
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
+    storage_layout: wgpu::BindGroupLayout,
+    storage_group: wgpu::BindGroup,
     mesh_backdrop: wgpu::RenderPipeline,
     mesh_opaque: wgpu::RenderPipeline,
     mesh_translucent: wgpu::RenderPipeline,
@@ -330,10 +337,17 @@ impl Renderer {
     /// [`RenderError::NoAdapter`] when no adapter exists (then install
     /// `mesa-vulkan-drivers` and `libvulkan1`, or set `WGPU_BACKEND=gl`).
     pub fn new(size: RenderSize) -> Result<Self> {
-        pollster::block_on(Self::new_async(size))
+        Self::with_samples(size, SAMPLE_COUNT)
     }
 
-    async fn new_async(size: RenderSize) -> Result<Self> {
+    /// Like [`Renderer::new`] with another MSAA sample count: 4 (default) or 1 (no
+    /// anti-aliasing, faster on CPU rasterisers).
+    pub fn with_samples(size: RenderSize, samples: u32) -> Result<Self> {
+        let samples = if samples >= 4 { 4 } else { 1 };
+        pollster::block_on(Self::new_async(size, samples))
+    }
+
+    async fn new_async(size: RenderSize, samples: u32) -> Result<Self> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle().with_env());
         let adapter = instance
@@ -374,6 +388,20 @@ impl Renderer {
                 count: None,
             }],
         });
+        let storage_entry = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::VERTEX,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let storage_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("lines and markers"),
+            entries: &[storage_entry(0), storage_entry(1)],
+        });
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("globals"),
             size: std::mem::size_of::<Globals>() as u64,
@@ -390,7 +418,7 @@ impl Renderer {
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("flatbed-render"),
-            bind_group_layouts: &[Some(&bgl)],
+            bind_group_layouts: &[Some(&bgl), Some(&storage_layout)],
             immediate_size: 0,
         });
 
@@ -414,20 +442,8 @@ impl Renderer {
                 attributes: &mesh_inst_attrs,
             }),
         ];
-        let line_attrs = wgpu::vertex_attr_array![
-            0 => Float32x4, 1 => Float32x4, 2 => Float32x4, 3 => Float32x4
-        ];
-        let line_buffers = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<LineInstance>() as u64,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &line_attrs,
-        })];
-        let marker_attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4];
-        let marker_buffers = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<MarkerInstance>() as u64,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &marker_attrs,
-        })];
+        let line_buffers: [Option<wgpu::VertexBufferLayout<'_>>; 0] = [];
+        let marker_buffers: [Option<wgpu::VertexBufferLayout<'_>>; 0] = [];
 
         struct P<'a> {
             label: &'a str,
@@ -462,7 +478,7 @@ impl Renderer {
                     bias: Default::default(),
                 }),
                 multisample: wgpu::MultisampleState {
-                    count: SAMPLE_COUNT,
+                    count: samples,
                     ..Default::default()
                 },
                 fragment: Some(wgpu::FragmentState {
@@ -578,11 +594,18 @@ impl Renderer {
             usage: wgpu::BufferUsages::INDEX,
         });
         let v = wgpu::BufferUsages::VERTEX;
+        let st = wgpu::BufferUsages::STORAGE;
+        let line_instances = GrowBuffer::new(&device, "line segments", st);
+        let marker_instances = GrowBuffer::new(&device, "markers", st);
+        let storage_group =
+            make_storage_group(&device, &storage_layout, &line_instances, &marker_instances);
         Ok(Self {
             mesh_instances: GrowBuffer::new(&device, "mesh instances", v),
-            line_instances: GrowBuffer::new(&device, "line instances", v),
-            marker_instances: GrowBuffer::new(&device, "marker instances", v),
-            targets: Targets::new(&device, size),
+            line_instances,
+            marker_instances,
+            storage_layout,
+            storage_group,
+            targets: Targets::new(&device, size, samples),
             device,
             queue,
             adapter_info,
@@ -620,7 +643,7 @@ impl Renderer {
     pub fn resize(&mut self, size: RenderSize) -> Result<()> {
         if size != self.targets.size {
             check_size(size, self.device.limits().max_texture_dimension_2d)?;
-            self.targets = Targets::new(&self.device, size);
+            self.targets = Targets::new(&self.device, size, self.targets.samples);
         }
         Ok(())
     }
@@ -677,19 +700,28 @@ impl Renderer {
         let n_under = list.under_lines.len() as u32;
         let n_lines = list.lines.len() as u32;
         let n_overlay = list.overlay_lines.len() as u32;
-        self.line_instances.write(
+        let grown_lines = self.line_instances.write(
             &self.device,
             &self.queue,
             bytemuck::cast_slice(&self.line_scratch),
         );
-        self.marker_instances.write(
+        let grown_markers = self.marker_instances.write(
             &self.device,
             &self.queue,
             bytemuck::cast_slice(&list.markers),
         );
+        if grown_lines || grown_markers {
+            self.storage_group = make_storage_group(
+                &self.device,
+                &self.storage_layout,
+                &self.line_instances,
+                &self.marker_instances,
+            );
+        }
         let n_markers = list.markers.len() as u32;
         let clear = list.clear.unwrap_or(Color::WHITE);
 
+        let multisampled = self.targets.samples > 1;
         let mut enc = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -699,9 +731,13 @@ impl Renderer {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("frame"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.targets.msaa_view,
+                    view: if multisampled {
+                        &self.targets.msaa_view
+                    } else {
+                        &self.targets.resolve_view
+                    },
                     depth_slice: None,
-                    resolve_target: Some(&self.targets.resolve_view),
+                    resolve_target: multisampled.then_some(&self.targets.resolve_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
                             r: f64::from(clear.r),
@@ -709,7 +745,11 @@ impl Renderer {
                             b: f64::from(clear.b),
                             a: 1.0,
                         }),
-                        store: wgpu::StoreOp::Discard,
+                        store: if multisampled {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
@@ -725,6 +765,7 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.bind_group, &[]);
+            pass.set_bind_group(1, &self.storage_group, &[]);
             let mesh_pass = |pass: &mut wgpu::RenderPass<'_>,
                              pipeline: &wgpu::RenderPipeline,
                              draws: &[(MeshKind, u32, u32)]| {
@@ -752,8 +793,7 @@ impl Renderer {
                     return;
                 }
                 pass.set_pipeline(pipeline);
-                pass.set_vertex_buffer(0, self.line_instances.buf.slice(..));
-                pass.draw(0..6, a..b);
+                pass.draw(6 * a..6 * b, 0..1);
             };
             mesh_pass(&mut pass, &self.mesh_backdrop, &mesh_draws[0]);
             line_pass(&mut pass, &self.line, 0, n_under);
@@ -768,8 +808,7 @@ impl Renderer {
             );
             if n_markers > 0 {
                 pass.set_pipeline(&self.marker);
-                pass.set_vertex_buffer(0, self.marker_instances.buf.slice(..));
-                pass.draw(0..6, 0..n_markers);
+                pass.draw(0..6 * n_markers, 0..1);
             }
         }
         let [backdrop, opaque, translucent] = passes;
@@ -837,6 +876,28 @@ impl Renderer {
         t.staging.unmap();
         Ok(())
     }
+}
+
+fn make_storage_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    lines: &GrowBuffer,
+    markers: &GrowBuffer,
+) -> wgpu::BindGroup {
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("lines and markers"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: lines.buf.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: markers.buf.as_entire_binding(),
+            },
+        ],
+    })
 }
 
 fn check_size(size: RenderSize, max: u32) -> Result<()> {

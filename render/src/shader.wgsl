@@ -63,16 +63,26 @@ fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
 
 // ---------------------------------------------------------------- lines
 
-struct LineIn {
-    @builtin(vertex_index) vi: u32,
+struct Line {
     // xyz: start point, w: arc length at the start [m]
-    @location(0) p0: vec4<f32>,
+    p0: vec4<f32>,
     // xyz: end point, w: arc length at the end [m]
-    @location(1) p1: vec4<f32>,
-    @location(2) color: vec4<f32>,
+    p1: vec4<f32>,
+    color: vec4<f32>,
     // x: width [px], y: dash length [m] (0 = solid), z: gap length [m]
-    @location(3) style: vec4<f32>,
+    style: vec4<f32>,
 };
+
+// Segments are pulled from storage (6 vertices per segment, one non-instanced draw):
+// much cheaper than instancing on CPU rasterisers such as lavapipe.
+@group(1) @binding(0) var<storage, read> lines: array<Line>;
+
+// Corner k of a two-triangle quad: x in {0, 1} (start/end), y in {-1, 1} (side).
+fn quad_corner(k: u32) -> vec2<f32> {
+    let x = select(0.0, 1.0, k == 2u || k == 3u || k == 5u);
+    let y = select(-1.0, 1.0, k == 1u || k == 4u || k == 5u);
+    return vec2<f32>(x, y);
+}
 
 struct LineOut {
     @builtin(position) clip: vec4<f32>,
@@ -82,12 +92,9 @@ struct LineOut {
 };
 
 @vertex
-fn vs_line(v: LineIn) -> LineOut {
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(0.0, -1.0), vec2<f32>(0.0, 1.0), vec2<f32>(1.0, -1.0),
-        vec2<f32>(1.0, -1.0), vec2<f32>(0.0, 1.0), vec2<f32>(1.0, 1.0),
-    );
-    let corner = corners[v.vi % 6u];
+fn vs_line(@builtin(vertex_index) vi: u32) -> LineOut {
+    let v = lines[vi / 6u];
+    let corner = quad_corner(vi % 6u);
     var out: LineOut;
     out.color = v.color;
     out.dash = v.style.yz;
@@ -150,14 +157,15 @@ fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
 
 // ---------------------------------------------------------------- markers
 
-struct MarkerIn {
-    @builtin(vertex_index) vi: u32,
+struct MarkerData {
     // xyz: centre, w: diameter [px]
-    @location(0) pos: vec4<f32>,
-    @location(1) color: vec4<f32>,
+    pos: vec4<f32>,
+    color: vec4<f32>,
     // x: shape (0 circle, 1 diamond, 2 square)
-    @location(2) params: vec4<f32>,
+    params: vec4<f32>,
 };
+
+@group(1) @binding(1) var<storage, read> markers: array<MarkerData>;
 
 struct MarkerOut {
     @builtin(position) clip: vec4<f32>,
@@ -168,12 +176,9 @@ struct MarkerOut {
 };
 
 @vertex
-fn vs_marker(v: MarkerIn) -> MarkerOut {
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
-    );
-    let corner = corners[v.vi % 6u];
+fn vs_marker(@builtin(vertex_index) vi: u32) -> MarkerOut {
+    let v = markers[vi / 6u];
+    let corner = quad_corner(vi % 6u) * vec2<f32>(2.0, 1.0) - vec2<f32>(1.0, 0.0);
     var out: MarkerOut;
     let c = g.view_proj * vec4<f32>(v.pos.xyz, 1.0);
     let off_ndc = corner * v.pos.w / g.viewport.xy;
