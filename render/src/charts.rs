@@ -445,6 +445,9 @@ pub fn state_chart(c: &StateChart<'_>, size: (u32, u32)) -> Result<Image> {
     })
 }
 
+/// A drawn table cell: text, background, text colour.
+type Cell = (String, RGBColor, RGBColor);
+
 /// Draws a fault signature table (and optionally the peak matrix beside it).
 pub fn signature_table(t: &SignatureTable, size: (u32, u32)) -> Result<Image> {
     let (nr, nc) = (t.faults.len(), t.residuals.len());
@@ -458,12 +461,12 @@ pub fn signature_table(t: &SignatureTable, size: (u32, u32)) -> Result<Image> {
             "signature cells must be {nr}×{nc} (faults × residuals)"
         )));
     }
-    if let Some(p) = &t.peaks {
-        if !(p.len() == nr && p.iter().all(|r| r.len() == nc)) {
-            return Err(RenderError::InvalidInput(format!(
-                "peak matrix must be {nr}×{nc} (faults × residuals)"
-            )));
-        }
+    if let Some(p) = &t.peaks
+        && !(p.len() == nr && p.iter().all(|r| r.len() == nc))
+    {
+        return Err(RenderError::InvalidInput(format!(
+            "peak matrix must be {nr}×{nc} (faults × residuals)"
+        )));
     }
     draw_image(size, |root| {
         let root = root
@@ -474,7 +477,7 @@ pub fn signature_table(t: &SignatureTable, size: (u32, u32)) -> Result<Image> {
         } else {
             vec![root]
         };
-        let mut matrices: Vec<(&str, Vec<Vec<(String, RGBColor, RGBColor)>>)> = Vec::new();
+        let mut matrices: Vec<(&str, Vec<Vec<Cell>>)> = Vec::new();
         let sig = t
             .cells
             .iter()

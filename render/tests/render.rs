@@ -34,10 +34,10 @@ fn any_near(img: &Image, x: f32, y: f32, radius: i32, pred: impl Fn([u8; 4]) -> 
             if px < 0 || py < 0 {
                 continue;
             }
-            if let Some(p) = img.pixel(px as u32, py as u32) {
-                if pred(p) {
-                    return true;
-                }
+            if let Some(p) = img.pixel(px as u32, py as u32)
+                && pred(p)
+            {
+                return true;
             }
         }
     }
@@ -233,14 +233,15 @@ fn frames_with_a_growing_path_reuse_the_image_and_change() {
     let mut img = Image::default();
     let mut last: Option<Vec<u8>> = None;
     for k in [50, 200, 499] {
-        let mut scene = QuadScene::default();
-        scene.camera = Some(
-            QuadScene {
-                paths: vec![Polyline::new(&paths[1][..], Color::BLACK)],
-                ..Default::default()
-            }
-            .resolved_camera(size),
-        );
+        let camera = QuadScene {
+            paths: vec![Polyline::new(&paths[1][..], Color::BLACK)],
+            ..Default::default()
+        }
+        .resolved_camera(size);
+        let mut scene = QuadScene {
+            camera: Some(camera),
+            ..Default::default()
+        };
         scene
             .paths
             .push(Polyline::run(&paths[1][..k], 0).with_width(5.0));
