@@ -28,6 +28,9 @@
 //! [`Renderer::new`] creates the device, pipelines and the 4× MSAA targets once (≈0.3 s);
 //! every `render_*` call reuses them and the instance buffers, so rendering many frames of
 //! a scene with a moving vehicle and growing paths only uploads the per-frame instances.
+//! Dense paths are decimated in screen space (2 px steps) before upload. On the CPU
+//! rasteriser (lavapipe) 4× MSAA dominates the frame time; [`Renderer::with_samples`]
+//! with 1 sample is several times faster for long frame sequences.
 
 mod camera;
 mod charts;
