@@ -3,4 +3,5 @@
 //! source of truth for f(x, u) and its parameters.
 
 pub mod quadrotor;
+pub mod quadrotor_flat;
 pub mod three_tank;
