@@ -16,6 +16,7 @@ pub mod closed_loop;
 pub mod mcap_log;
 pub mod output;
 pub mod reproduce;
+pub mod runner;
 pub mod scenario;
 pub mod summary;
 pub mod three_tank;

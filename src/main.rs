@@ -1,12 +1,10 @@
 //! `flatbed`: the command line of the flatness-based FTC testbed.
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use flatbed::output::write_atomic;
-use flatbed::scenario::{PlantKind, Scenario, THREE_TANK_TOML};
-use flatbed::summary::RunSummary;
-use flatbed::{reproduce, three_tank};
-use flatbed_ftc::ThresholdSet;
+use flatbed::scenario::{Scenario, THREE_TANK_TOML};
+use flatbed::{reproduce, runner};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -65,46 +63,15 @@ fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     }
 }
 
-fn thresholds_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<ThresholdSet> {
-    if let Some(file) = &sc.ftc.thresholds {
-        let base = scenario_path
-            .and_then(Path::parent)
-            .unwrap_or(Path::new("."));
-        let path = base.join(file);
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("reading thresholds {}", path.display()))?;
-        let th: ThresholdSet = serde_json::from_str(&text)
-            .with_context(|| format!("parsing thresholds {}", path.display()))?;
-        return Ok(th);
-    }
-    eprintln!("calibrating thresholds (no `ftc.thresholds` file given)…");
-    match sc.plant {
-        PlantKind::ThreeTank => three_tank::calibrate(sc, 2),
-    }
-}
-
 fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<bool> {
     let sc = load_scenario(scenario)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
-    let th = thresholds_for(&sc, scenario)?;
-    let (summary, csv) = match sc.plant {
-        PlantKind::ThreeTank => {
-            let table = three_tank::structural_table(&sc, sc.ftc.case)?;
-            if th.values.len() != table.residuals.len() {
-                bail!(
-                    "thresholds file has {} residuals, scenario case needs {}",
-                    th.values.len(),
-                    table.residuals.len()
-                );
-            }
-            let out = three_tank::simulate(&sc, Some(&th.values), &table, true)?;
-            let onset = sc.faults.iter().map(|f| f.onset_s).reduce(f64::min);
-            (
-                RunSummary::new(&sc.name, sc.seed, &out, onset, &["x1", "x2", "x3"]),
-                out.series.to_csv(),
-            )
-        }
-    };
+    if sc.ftc.thresholds.is_none() {
+        eprintln!("calibrating thresholds (no `ftc.thresholds` file given)…");
+    }
+    let th = runner::thresholds_for(&sc, scenario)?;
+    let art = runner::run_with(&sc, th, true)?;
+    let (summary, csv, th) = (art.summary, art.series.to_csv(), art.thresholds);
     write_atomic(
         &out_dir.join("thresholds.json"),
         serde_json::to_string_pretty(&th)?.as_bytes(),
@@ -150,9 +117,7 @@ fn main() -> ExitCode {
             seeds,
         } => (|| {
             let sc = Scenario::load(&scenario)?;
-            let th = match sc.plant {
-                PlantKind::ThreeTank => three_tank::calibrate(&sc, seeds)?,
-            };
+            let th = runner::calibrate(&sc, seeds)?;
             let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
             write_atomic(&path, serde_json::to_string_pretty(&th)?.as_bytes())?;
             for (n, v) in th.residuals.iter().zip(&th.values) {
