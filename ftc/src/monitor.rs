@@ -71,6 +71,31 @@ pub struct FtcSettings {
     pub isolation_rule: IsolationRule,
 }
 
+/// What to do about an isolated sensor fault, chosen from its estimated amplitude (thesis Table
+/// 3.2, with the amplitude estimated instead of assumed known).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Strategy {
+    /// Small fault: the nominal controller rejects it; nothing is switched.
+    Passive,
+    /// Medium fault: hand the controller a fault-free signal.
+    Reconfigure,
+    /// Large fault: the loop must be restructured (out of scope: reported, not done).
+    Restructure,
+}
+
+/// Amplitude bands of the strategy for faults on one sensor: |f̂| below `passive_below` →
+/// passive, above `restructure_above` → restructure, in between → reconfigure (signal units).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StrategyBand {
+    /// The sensor (state index).
+    pub state: usize,
+    /// Upper amplitude of the passive band.
+    pub passive_below: f64,
+    /// Lower amplitude of the restructuring band.
+    pub restructure_above: f64,
+}
+
 /// A reconfiguration in force.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Reconfiguration {
@@ -117,6 +142,8 @@ pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: u
     isolation_t_s: Option<f64>,
     isolated: u64,
     reconfig: Option<Reconfiguration>,
+    strategy: Option<Strategy>,
+    bands: Vec<StrategyBand>,
     fault_estimate: Option<FaultEstimate>,
     map_failures: u64,
     x_used: SVector<f64, NX>,
@@ -194,6 +221,8 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             isolation_t_s: None,
             isolated: 0,
             reconfig: None,
+            strategy: None,
+            bands: Vec::new(),
             fault_estimate: None,
             map_failures: 0,
             x_used: SVector::zeros(),
@@ -209,6 +238,12 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             e.reset(u0[i]);
         }
         self.x_used = *y0;
+    }
+
+    /// Sets the amplitude bands that choose the strategy for sensor faults (sensors without a
+    /// band are always reconfigured when they can be).
+    pub fn set_strategy_bands(&mut self, bands: Vec<StrategyBand>) {
+        self.bands = bands;
     }
 
     /// Replaces the thresholds (e.g. after calibration).
@@ -281,6 +316,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                     IsolationRule::Binary => self.table.isolate(self.fired_latched),
                     IsolationRule::Graded => self.table.isolate_graded(&self.peaks_since_detection),
                 };
+                self.update_fault_estimate();
                 self.reconfig = self.plan_reconfiguration(t_s);
             }
         }
@@ -409,6 +445,10 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     /// The reconfiguration in force, if any.
     pub fn reconfiguration(&self) -> Option<Reconfiguration> {
         self.reconfig
+    }
+    /// The strategy chosen for an isolated sensor fault.
+    pub fn strategy(&self) -> Option<Strategy> {
+        self.strategy
     }
     /// The latest estimate of the isolated fault's size.
     pub fn fault_estimate(&self) -> Option<FaultEstimate> {

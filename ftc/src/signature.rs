@@ -156,12 +156,12 @@ impl SignatureTable {
                 })
                 .sum()
         };
-        let costs: Vec<f64> = self.cells.iter().map(cost).collect();
-        let best = costs.iter().copied().fold(f64::INFINITY, f64::min);
-        costs
+        // Two passes instead of a vector of costs: isolation runs inside the allocation-free tick.
+        let best = self.cells.iter().map(cost).fold(f64::INFINITY, f64::min);
+        self.cells
             .iter()
             .enumerate()
-            .filter(|(_, c)| **c <= best + 1e-9)
+            .filter(|(_, row)| cost(row) <= best + 1e-9)
             .fold(0u64, |m, (i, _)| m | (1 << i))
     }
 

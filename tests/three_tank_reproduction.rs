@@ -1,0 +1,106 @@
+//! The thesis' three-tank results (section 3.3, Tables 3.4 and 3.5, Figs. 3.25–3.26 and
+//! 3.37–3.38): signature tables, isolation, no false alarms, and reconfiguration that brings the
+//! faulty sensor's tank back to its reference.
+
+use flatbed::reproduce::{self, Reproduction};
+use flatbed::scenario::{Scenario, THREE_TANK_TOML};
+use std::sync::OnceLock;
+
+fn reproduction() -> &'static Reproduction {
+    static REP: OnceLock<Reproduction> = OnceLock::new();
+    REP.get_or_init(|| {
+        let sc = Scenario::from_toml(THREE_TANK_TOML, "built-in").expect("built-in scenario parses");
+        reproduce::three_tank(&sc).expect("reproduction runs")
+    })
+}
+
+/// Expected cells: '1' must fire, '0' must not, '.' either (the thesis' footnoted entries and
+/// closed-loop-only cells).
+const CASE_A: [&str; 5] = ["111", "1..", "111", "010", "00."];
+const CASE_B: [&str; 5] = ["1111..", "1..111", "111111", "010010", "00.001"];
+
+fn check(id: &str, expected: &[&str; 5]) {
+    let rep = reproduction();
+    let e = rep.experiments.iter().find(|e| e.id == id).unwrap_or_else(|| panic!("experiment {id} missing"));
+    assert_eq!(e.faults, ["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"]);
+    assert!(!e.false_alarm_before_onset, "{id}: a residual fired before the onset");
+    for (f, row) in expected.iter().enumerate() {
+        for (r, want) in row.chars().enumerate() {
+            let got = e.signatures[f][r];
+            let ok = match want {
+                '1' => got == 1,
+                '0' => got == 0,
+                _ => true,
+            };
+            assert!(ok, "{id}: {} × {} fired = {got}, thesis {want} (peak {:.2})", e.faults[f], e.residuals[r], e.peak_normalized[f][r]);
+        }
+    }
+}
+
+#[test]
+fn case_a_signatures_match_table_3_4() {
+    check("three-tank/case-a/additive", &CASE_A);
+    check("three-tank/case-a/multiplicative", &CASE_A);
+}
+
+#[test]
+fn case_b_signatures_match_table_3_5() {
+    check("three-tank/case-b/additive", &CASE_B);
+    check("three-tank/case-b/multiplicative", &CASE_B);
+}
+
+#[test]
+fn isolation_names_the_faults_the_thesis_isolates() {
+    for e in &reproduction().experiments {
+        let iso = |f: &str| e.isolated[e.faults.iter().position(|x| x == f).expect("fault row")].as_str();
+        if e.id.contains("case-b") {
+            for f in ["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"] {
+                assert_eq!(iso(f), f, "{}: {f} isolated as {}", e.id, iso(f));
+            }
+        } else {
+            assert_eq!(iso("Fx2"), "Fx2", "{}", e.id);
+            assert_eq!(iso("Fu1"), "Fu1", "{}", e.id);
+            assert_eq!(iso("Fx1"), "Fx1|Fx3", "{}", e.id);
+            assert_eq!(iso("Fx3"), "Fx1|Fx3", "{}", e.id);
+        }
+    }
+}
+
+#[test]
+fn reconfiguration_brings_the_tank_back_to_its_reference() {
+    let rep = reproduction();
+    let ids: Vec<&str> = rep.reconfiguration.iter().map(|r| r.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "three-tank/case-a/additive/Fx2",
+            "three-tank/case-a/multiplicative/Fx2",
+            "three-tank/case-b/additive/Fx1",
+            "three-tank/case-b/multiplicative/Fx1"
+        ]
+    );
+    for r in &rep.reconfiguration {
+        // Without: off by about the fault size; with: within a few millimetres.
+        assert!(r.error_without > 0.05, "{}: without {:.4} m", r.id, r.error_without);
+        assert!(r.error_with < 0.01, "{}: with {:.4} m", r.id, r.error_with);
+        assert!(r.error_with <= r.error_without / 5.0, "{}: {:.4} vs {:.4}", r.id, r.error_with, r.error_without);
+    }
+}
+
+#[test]
+fn isolated_fault_sizes_are_estimated() {
+    // Case B: each sensor with a fault-free flat estimate (x1 from z_β, x2 from z_α) and each
+    // pump. x3 is a flat output of both sets: no fault-free estimate exists (thesis 3.3.3.2).
+    let rep = reproduction();
+    for (id, sensor, pump) in [("three-tank/case-b/additive", 0.08, 0.8e-5), ("three-tank/case-b/multiplicative", -0.2, -0.2)] {
+        let e = rep.experiments.iter().find(|e| e.id == id).expect("experiment");
+        let size = |f: usize| e.estimated_size[f].unwrap_or(f64::NAN);
+        for f in [0, 1] {
+            assert!((size(f) - sensor).abs() < 0.1 * sensor.abs(), "{id} {}: estimated {:.4}", e.faults[f], size(f));
+        }
+        assert!(e.estimated_size[2].is_none(), "{id}: x3 has no fault-free estimate");
+        for f in [3, 4] {
+            assert!((size(f) - pump).abs() < 0.1 * pump.abs(), "{id} {}: estimated {:.3e}", e.faults[f], size(f));
+        }
+    }
+}
