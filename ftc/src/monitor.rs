@@ -317,6 +317,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                     IsolationRule::Graded => self.table.isolate_graded(&self.peaks_since_detection),
                 };
                 self.update_fault_estimate();
+                self.update_fault_estimate();
                 self.reconfig = self.plan_reconfiguration(t_s);
             }
         }
@@ -342,15 +343,26 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         self.x_used
     }
 
-    /// The single sensor fault isolated, if any, and a set that does not read that sensor.
-    fn plan_reconfiguration(&self, t_s: f64) -> Option<Reconfiguration> {
-        if self.settings.reconfiguration == ReconfigMethod::Off || self.isolated.count_ones() != 1 {
+    /// The single sensor fault isolated, if any, its strategy from the estimated amplitude, and a
+    /// set that does not read that sensor.
+    fn plan_reconfiguration(&mut self, t_s: f64) -> Option<Reconfiguration> {
+        if self.isolated.count_ones() != 1 {
             return None;
         }
         let f = self.isolated.trailing_zeros() as usize;
         let FaultSite::Sensor(k) = self.table.faults[f].site else {
             return None;
         };
+        let amplitude = self.fault_estimate.map_or(0.0, |e| e.additive.abs());
+        let strategy = match self.bands.iter().find(|b| b.state == k) {
+            Some(b) if amplitude < b.passive_below => Strategy::Passive,
+            Some(b) if amplitude > b.restructure_above => Strategy::Restructure,
+            _ => Strategy::Reconfigure,
+        };
+        self.strategy = Some(strategy);
+        if self.settings.reconfiguration == ReconfigMethod::Off || strategy != Strategy::Reconfigure {
+            return None;
+        }
         let set = self.sets.iter().position(|s| !s.outputs().contains(&k))?;
         Some(Reconfiguration {
             state: k,
