@@ -24,11 +24,15 @@
 pub mod analytical;
 pub mod failure;
 pub mod faults;
+pub mod invalid_param;
 pub mod io_chain;
 pub mod plant;
+pub mod rapier_quad;
 
 pub use analytical::AnalyticalPlant;
 pub use failure::PlantFailure;
 pub use faults::{FaultKind, FaultProfile};
 pub use io_chain::{ActuatorChain, SensorChain, WhiteNoise};
+pub use invalid_param::InvalidParam;
 pub use plant::{Plant, PlantReport};
+pub use rapier_quad::{RapierQuadParams, RapierQuadrotor};

@@ -1,0 +1,32 @@
+//! A higher-fidelity quadrotor: one Rapier rigid body driven by four rotors.
+//!
+//! # Frames and conventions
+//! - World frame: z up, gravity (0, 0, −g); the ground is a fixed cuboid whose top face is z = 0.
+//! - Body frame: origin at the centre of mass, z along the rotor axes (thrust direction).
+//! - Angles as in the analytical model (`flatbed_ftc::models::quadrotor`):
+//!   world_from_body = Rz(ψ)·Rx(−φ)·Ry(−θ); at ψ = 0 the thrust direction is
+//!   (−sin θ, cos θ·sin φ, cos θ·cos φ). Body rates Ω = Wη·η̇ (see [`euler`]).
+//! - Rotors (thesis eq. 3.13–3.14): rotor 1 at (0, l, 0), rotor 2 at (l, 0, 0), rotor 3 at
+//!   (0, −l, 0), rotor 4 at (−l, 0, 0) in the body frame, so that τ_θ = (f2 − f4)·l and
+//!   τ_φ = (f3 − f1)·l drive +θ̈ and +φ̈; rotors 1 and 3 spin counter-clockwise seen from above,
+//!   2 and 4 clockwise, so τ_ψ = d·(−ω1² + ω2² − ω3² + ω4²).
+//! - Numbers: Rapier computes in f32; this module's interface is f64.
+//!
+//! # One physics step (length `physics_dt_s`, default 1 ms)
+//! 1. The [`Mixer`] turns the held inputs (u1, ψ̈, θ̈, φ̈) and the current angles and rates into
+//!    saturated rotor speed commands.
+//! 2. Motors: ω ← ω + (ω_cmd − ω)·(1 − e^(−h/τ_m)) (exact for the first-order lag), or ω = ω_cmd.
+//! 3. Wind gusts advance (exact Gauss–Markov update).
+//! 4. Forces are reset, then each rotor's thrust e_i·k·ω_i² along body z is applied at the
+//!    rotor's world position, the reaction torques ±e_i·d·ω_i² about body z and the drag force
+//!    at the centre of mass (e_i: rotor effectiveness).
+//! 5. Rapier steps; then non-finite states, a hard landing and a flip end the run.
+
+pub mod euler;
+mod mixer;
+mod params;
+mod plant;
+
+pub use mixer::{Mixer, REACTION_SIGN, rotor_positions_body};
+pub use params::{DragParams, RapierQuadParams, WindParams};
+pub use plant::RapierQuadrotor;
