@@ -23,6 +23,7 @@
 
 pub mod analytical;
 pub mod failure;
+pub mod fluid_tanks;
 pub mod faults;
 pub mod invalid_param;
 pub mod io_chain;
@@ -31,6 +32,7 @@ pub mod rapier_quad;
 
 pub use analytical::AnalyticalPlant;
 pub use failure::PlantFailure;
+pub use fluid_tanks::{FluidColumnTanks, FluidTanksParams};
 pub use faults::{FaultKind, FaultProfile};
 pub use io_chain::{ActuatorChain, SensorChain, WhiteNoise};
 pub use invalid_param::InvalidParam;

@@ -1,0 +1,119 @@
+//! Parameters of the fluid-column three-tank plant.
+
+use flatbed_ftc::models::three_tank::ThreeTankParams;
+use serde::{Deserialize, Serialize};
+
+/// The shape of each tank vessel (all three tanks alike), standing on its base at level 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum VesselShape {
+    /// A vertical cylinder of the given inner radius, m.
+    Cylinder {
+        /// Inner radius, m.
+        radius_m: f64,
+    },
+    /// A vertical box of the given inner length and width, m.
+    Cuboid {
+        /// Inner length (x), m.
+        length_m: f64,
+        /// Inner width (y), m.
+        width_m: f64,
+    },
+}
+
+impl VesselShape {
+    /// The cylinder whose cross-section is `s_m2`.
+    pub fn cylinder_of_section(s_m2: f64) -> Self {
+        Self::Cylinder {
+            radius_m: (s_m2 / std::f64::consts::PI).sqrt(),
+        }
+    }
+}
+
+impl Default for VesselShape {
+    /// A cylinder of cross-section 0.0154 m² (thesis; DTS200 tanks are Plexiglas cylinders),
+    /// radius ≈ 0.0700 m.
+    fn default() -> Self {
+        Self::cylinder_of_section(ThreeTankParams::default().s_m2)
+    }
+}
+
+/// A connecting pipe's water column.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PipeParams {
+    /// Length L of the water column, m; 0 makes this pipe's flow algebraic. Default 0.3 (an
+    /// assumption of this crate: the thesis gives no pipe lengths).
+    pub length_m: f64,
+    /// Cross-section A of the water column, m². Default 5e-5 (the thesis' Sn).
+    pub area_m2: f64,
+}
+
+impl Default for PipeParams {
+    fn default() -> Self {
+        Self {
+            length_m: 0.3,
+            area_m2: 5e-5,
+        }
+    }
+}
+
+/// Parameters of [`FluidColumnTanks`](super::FluidColumnTanks).
+///
+/// The orifice coefficients, Sn, g and the pump limit come from the analytical model's
+/// [`ThreeTankParams`]; its S is **not** used: the cross-section comes from the vessel shape
+/// (whose default reproduces S = 0.0154 m²).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FluidTanksParams {
+    /// Orifice coefficients, Sn, g, pump limit (the analytical model's parameters).
+    pub tank: ThreeTankParams,
+    /// Height of each tank, m; water above it overflows. Default 0.62 (DTS200).
+    pub tank_height_m: f64,
+    /// The vessel shape. Default: the cylinder of cross-section 0.0154 m².
+    pub vessel: VesselShape,
+    /// Whether the pipes' water columns have inertia (unsteady Bernoulli); false gives the
+    /// algebraic Torricelli flows. Default true.
+    pub pipe_inertia: bool,
+    /// The water columns of pipe 1→3, pipe 3→2 and tank 2's outlet, in this order.
+    pub pipes: [PipeParams; 3],
+    /// Whether the pumps follow their command with a first-order lag. Default true.
+    pub pump_lag: bool,
+    /// Pump time constant, s. Default 1.
+    pub pump_time_constant_s: f64,
+    /// Longest internal RK4 step, s (shortened further when the water columns are stiff).
+    /// Default 0.005.
+    pub max_step_s: f64,
+    /// Number of intervals of the level ↔ volume table built from the vessel shape. Default 1000.
+    pub volume_table_intervals: usize,
+}
+
+impl Default for FluidTanksParams {
+    fn default() -> Self {
+        Self {
+            tank: ThreeTankParams::default(),
+            tank_height_m: 0.62,
+            vessel: VesselShape::default(),
+            pipe_inertia: true,
+            pipes: [PipeParams::default(); 3],
+            pump_lag: true,
+            pump_time_constant_s: 1.0,
+            max_step_s: 0.005,
+            volume_table_intervals: 1000,
+        }
+    }
+}
+
+impl FluidTanksParams {
+    /// Every extra effect off (no pipe inertia, no pump lag), the vessel a cylinder of the
+    /// analytical S: the plant then reproduces the analytical model.
+    pub fn ideal(tank: ThreeTankParams) -> Self {
+        Self {
+            tank,
+            vessel: VesselShape::cylinder_of_section(tank.s_m2),
+            pipe_inertia: false,
+            pump_lag: false,
+            ..Self::default()
+        }
+    }
+}
