@@ -44,11 +44,13 @@ pub struct FluidColumnTanks {
     overflow_m3: f64,
     dry_deficit_m3: f64,
     dry_time_s: f64,
+    dry_time_tank_s: [f64; 3],
 }
 
 impl FluidColumnTanks {
-    /// The plant at levels `x0` (m) with the pumps already delivering `u0` (m³/s) and each pipe
-    /// carrying the steady (Torricelli) flow of its head, at t = 0.
+    /// The plant at levels `x0` (m, finite, ≥ 0; above the rim is clipped) with the pumps already
+    /// delivering `u0` (m³/s, saturated) and each pipe carrying the steady (Torricelli) flow of
+    /// its head, at t = 0.
     pub fn new(
         params: FluidTanksParams,
         x0: &Vector3<f64>,
@@ -74,6 +76,18 @@ impl FluidColumnTanks {
         if params.pump_lag {
             positive("pump_time_constant_s", params.pump_time_constant_s)?;
         }
+        for &level in x0.iter() {
+            non_negative("x0 (initial level)", level)?;
+        }
+        for &q in u0.iter() {
+            if !q.is_finite() {
+                return Err(InvalidParam {
+                    name: "u0 (initial pump flow)",
+                    value: q,
+                    requirement: "finite",
+                });
+            }
+        }
         let orifice_m2 = [p.az1 * p.sn_m2, p.az3 * p.sn_m2, p.az2 * p.sn_m2];
         let inertial = params
             .pipes
@@ -89,6 +103,7 @@ impl FluidColumnTanks {
             overflow_m3: 0.0,
             dry_deficit_m3: 0.0,
             dry_time_s: 0.0,
+            dry_time_tank_s: [0.0; 3],
             params,
         };
         for i in 0..3 {
@@ -156,6 +171,16 @@ impl FluidColumnTanks {
         } else {
             1.0
         };
+    }
+
+    /// Sets the flows of the water columns (m³/s, order Q13, Q32, Q20), e.g. 0 for columns at
+    /// rest when the valves open; pipes without inertia ignore it.
+    pub fn set_column_flows_m3_s(&mut self, q: [f64; 3]) {
+        for j in 0..3 {
+            if self.inertial[j] && q[j].is_finite() {
+                self.x[3 + j] = q[j];
+            }
+        }
     }
 
     /// The current leak areas (m²) and clog factors.
@@ -271,6 +296,7 @@ impl FluidColumnTanks {
             } else if self.x[i] <= 0.0 {
                 self.dry_deficit_m3 -= self.x[i];
                 self.x[i] = 0.0;
+                self.dry_time_tank_s[i] += h;
                 dry = true;
             }
         }
@@ -324,13 +350,16 @@ impl Plant<3, 2> for FluidColumnTanks {
     }
 
     /// `overflow_volume_m3` (spilled over the rims), `dry_time_s` (time with at least one tank
-    /// empty), `dry_deficit_volume_m3` (outflow an empty tank could not deliver) and
-    /// `leaked_volume_m3`.
+    /// empty), `dry_time_tank{1,2,3}_s`, `dry_deficit_volume_m3` (outflow an empty tank could not
+    /// deliver) and `leaked_volume_m3`.
     fn report(&self) -> PlantReport {
         PlantReport {
             quantities: vec![
                 ("overflow_volume_m3".to_string(), self.overflow_m3),
                 ("dry_time_s".to_string(), self.dry_time_s),
+                ("dry_time_tank1_s".to_string(), self.dry_time_tank_s[0]),
+                ("dry_time_tank2_s".to_string(), self.dry_time_tank_s[1]),
+                ("dry_time_tank3_s".to_string(), self.dry_time_tank_s[2]),
                 ("dry_deficit_volume_m3".to_string(), self.dry_deficit_m3),
                 ("leaked_volume_m3".to_string(), self.x[8]),
             ],
