@@ -271,3 +271,18 @@ fn same_inputs_give_bit_identical_levels() {
         }
     }
 }
+
+#[test]
+fn params_load_from_json_with_defaults_and_reject_unknown_fields() {
+    let p: FluidTanksParams = serde_json::from_str(
+        r#"{"tank_height_m": 0.7, "vessel": {"cuboid": {"length_m": 0.1, "width_m": 0.15}}}"#,
+    )
+    .expect("valid json");
+    assert_eq!(p.tank_height_m, 0.7);
+    assert_eq!(p.pipes, FluidTanksParams::default().pipes);
+    assert!(serde_json::from_str::<FluidTanksParams>(r#"{"tank_heigth_m": 0.7}"#).is_err());
+    let q: flatbed_physics::RapierQuadParams =
+        serde_json::from_str(r#"{"mass_kg": 0.6, "drag": {"enabled": true}}"#).expect("valid json");
+    assert!(q.drag.enabled && q.mass_kg == 0.6 && q.arm_length_m == 0.205);
+    assert!(serde_json::from_str::<flatbed_physics::RapierQuadParams>(r#"{"mass": 0.6}"#).is_err());
+}

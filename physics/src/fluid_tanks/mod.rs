@@ -18,6 +18,19 @@
 //! Each internal RK4 step ends by clipping: a volume above the vessel's capacity spills
 //! (counted as overflow), a negative volume is set to 0 (the missing volume is counted, and the
 //! time with an empty tank). Non-finite values end the run with `PlantFailure::Diverged`.
+//!
+//! ```
+//! use flatbed_physics::fluid_tanks::Pipe;
+//! use flatbed_physics::{FluidColumnTanks, FluidTanksParams, Plant};
+//!
+//! let p = FluidTanksParams::default();
+//! let ss = p.tank.steady_state_alpha(0.5, 0.4).unwrap();
+//! let mut tanks = FluidColumnTanks::new(p, &ss.x, &ss.u).unwrap();
+//! tanks.step(&ss.u, 10.0).unwrap();
+//! assert!((tanks.state() - ss.x).amax() < 1e-9);
+//! tanks.set_clog_factor(Pipe::P13, 0.5); // the pipe 1 → 3 half blocked
+//! tanks.set_leak_area_m2(2, 1e-6); // a small hole in tank 3
+//! ```
 
 mod params;
 mod plant;

@@ -110,8 +110,8 @@ impl FluidColumnTanks {
             plant.x[i] = plant.vessel.volume_m3(x0[i]);
         }
         let q = plant.algebraic_flows(&plant.levels(&plant.x));
-        for j in 0..3 {
-            plant.x[3 + j] = q[j];
+        for (j, qj) in q.into_iter().enumerate() {
+            plant.x[3 + j] = qj;
         }
         let u = plant.saturate(u0);
         plant.x[6] = u[0];
@@ -176,9 +176,9 @@ impl FluidColumnTanks {
     /// Sets the flows of the water columns (m³/s, order Q13, Q32, Q20), e.g. 0 for columns at
     /// rest when the valves open; pipes without inertia ignore it.
     pub fn set_column_flows_m3_s(&mut self, q: [f64; 3]) {
-        for j in 0..3 {
-            if self.inertial[j] && q[j].is_finite() {
-                self.x[3 + j] = q[j];
+        for (j, qj) in q.into_iter().enumerate() {
+            if self.inertial[j] && qj.is_finite() {
+                self.x[3 + j] = qj;
             }
         }
     }

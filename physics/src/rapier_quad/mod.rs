@@ -21,6 +21,19 @@
 //!    rotor's world position, the reaction torques ±e_i·d·ω_i² about body z and the drag force
 //!    at the centre of mass (e_i: rotor effectiveness).
 //! 5. Rapier steps; then non-finite states, a hard landing and a flip end the run.
+//!
+//! ```
+//! use flatbed_physics::{Plant, RapierQuadParams, RapierQuadrotor};
+//! use nalgebra::SVector;
+//!
+//! let p = RapierQuadParams::default();
+//! let hover = SVector::<f64, 4>::new(p.hover_thrust_n(), 0.0, 0.0, 0.0);
+//! let mut quad = RapierQuadrotor::hovering(p, 1.0).unwrap();
+//! quad.step(&hover, 0.01).unwrap(); // 10 Rapier steps of 1 ms
+//! assert!((quad.state()[2] - 1.0).abs() < 1e-4);
+//! assert!((quad.range_to_ground_m().unwrap() - 1.0).abs() < 1e-3);
+//! quad.set_rotor_effectiveness(0, 0.7); // rotor 1 loses 30 % of its thrust
+//! ```
 
 pub mod euler;
 mod mixer;

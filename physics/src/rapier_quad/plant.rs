@@ -56,6 +56,8 @@ pub struct RapierQuadrotor {
     gust_m_s: [f64; 3],
     gust_noise: WhiteNoise,
     t_s: f64,
+    /// Vertical velocity before the last physics step (the impact speed if it made contact), m/s.
+    vz_before: f64,
     failure: Option<PlantFailure>,
 }
 
@@ -151,6 +153,7 @@ impl RapierQuadrotor {
             gust_m_s,
             gust_noise,
             t_s: 0.0,
+            vz_before: 0.0,
             failure: None,
         })
     }
@@ -275,7 +278,7 @@ impl RapierQuadrotor {
     }
 
     /// One Rapier step of `h` seconds with the inputs `u` held.
-    fn physics_step(&mut self, u: &Vector4<f64>, h: f64) -> Result<(), PlantFailure> {
+    fn physics_step(&mut self, u: &Vector4<f64>, h: f64) {
         let x = self.state();
         let eta_dot = Vector3::new(x[9], x[10], x[11]);
         let cmd = self.mixer.rotor_speed_commands(u, x[7], x[8], &eta_dot);
@@ -312,7 +315,7 @@ impl RapierQuadrotor {
         let vz_before = v[2];
         let rotor_points: [Vector3<f64>; 4] = self.rotor_positions.map(|r| pos + q * r);
         let Some(body) = self.bodies.get_mut(self.body) else {
-            return Ok(());
+            return;
         };
         body.reset_forces(false);
         body.reset_torques(false);
@@ -345,8 +348,7 @@ impl RapierQuadrotor {
             &(),
             &(),
         );
-        self.t_s += h;
-        self.check(vz_before)
+        self.vz_before = vz_before;
     }
 
     /// Ends the run on non-finite states, a hard ground contact or a flip.
@@ -411,8 +413,12 @@ impl Plant<12, 4> for RapierQuadrotor {
         }
         let n = (dt_s / self.params.physics_dt_s).round().max(1.0) as usize;
         let h = dt_s / n as f64;
-        for _ in 0..n {
-            if let Err(f) = self.physics_step(u, h) {
+        let t0 = self.t_s;
+        for k in 1..=n {
+            self.physics_step(u, h);
+            // Time from the step count, so that it does not drift by round-off.
+            self.t_s = t0 + dt_s * k as f64 / n as f64;
+            if let Err(f) = self.check(self.vz_before) {
                 self.failure = Some(f.clone());
                 return Err(f);
             }
