@@ -138,7 +138,8 @@ impl Default for DragParams {
 }
 
 /// Wind: a constant part plus gusts, each world axis an independent first-order Gauss–Markov
-/// process g˙ = −g/T + σ·√(2/T)·w (stationary standard deviation σ), seeded (ChaCha8).
+/// process ġ = −g/T + σ·√(2/T)·w (stationary standard deviation σ, started from a draw of
+/// that distribution), seeded (ChaCha8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WindParams {
