@@ -23,8 +23,8 @@
 
 pub mod analytical;
 pub mod failure;
-pub mod fluid_tanks;
 pub mod faults;
+pub mod fluid_tanks;
 pub mod invalid_param;
 pub mod io_chain;
 pub mod plant;
@@ -32,9 +32,9 @@ pub mod rapier_quad;
 
 pub use analytical::AnalyticalPlant;
 pub use failure::PlantFailure;
-pub use fluid_tanks::{FluidColumnTanks, FluidTanksParams};
 pub use faults::{FaultKind, FaultProfile};
-pub use io_chain::{ActuatorChain, SensorChain, WhiteNoise};
+pub use fluid_tanks::{FluidColumnTanks, FluidTanksParams};
 pub use invalid_param::InvalidParam;
+pub use io_chain::{ActuatorChain, SensorChain, WhiteNoise};
 pub use plant::{Plant, PlantReport};
 pub use rapier_quad::{RapierQuadParams, RapierQuadrotor};
