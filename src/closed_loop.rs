@@ -9,9 +9,10 @@
 //! 6. actuators saturate u_k and apply actuator faults; the plant advances by dt;
 //! 7. one record per tick goes to the time series; the plant's validity is checked.
 
-use crate::scenario::Fidelity;
+use crate::scenario::{FaultSection, Fidelity, PlantKind};
+use flatbed_ftc::FaultSite;
 use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
-use flatbed_physics::{ActuatorChain, Plant, PlantFailure, SensorChain};
+use flatbed_physics::{ActuatorChain, FaultProfile, Plant, PlantFailure, PlantReport, SensorChain};
 use nalgebra::SVector;
 use serde::Serialize;
 
@@ -140,6 +141,34 @@ pub struct LoopOutcome<const NX: usize, const NU: usize, const K: usize, const N
     pub t_end_s: f64,
     /// Fidelity the run used.
     pub fidelity: Fidelity,
+    /// What the plant reports about itself at the end (e.g. overflowed volume).
+    pub plant_report: PlantReport,
+}
+
+/// Puts a scenario's faults into the sensor and actuator chains.
+pub fn inject_faults<const NX: usize, const NU: usize>(
+    faults: &[FaultSection],
+    plant: PlantKind,
+    sensors: &mut SensorChain<NX>,
+    actuators: &mut ActuatorChain<NU>,
+) -> anyhow::Result<()> {
+    for (i, f) in faults.iter().enumerate() {
+        let prof = FaultProfile {
+            kind: f.kind,
+            amplitude: f.amplitude,
+            onset_s: f.onset_s,
+            ramp_s: f.ramp_s,
+        };
+        match f.target.site(plant) {
+            Some(FaultSite::Sensor(k)) if k < NX => sensors.faults[k] = Some(prof),
+            Some(FaultSite::Actuator(l)) if l < NU => actuators.faults[l] = Some(prof),
+            _ => anyhow::bail!(
+                "faults[{i}].target {:?} is not a signal of plant {plant:?}",
+                f.target
+            ),
+        }
+    }
+    Ok(())
 }
 
 /// Runs the closed loop. `names` gives the state and input names used as column names.
@@ -196,6 +225,7 @@ pub fn run<const NX: usize, const NU: usize, const K: usize, const N: usize, con
                 fired_before_onset: 0,
                 t_end_s: 0.0,
                 fidelity: p.fidelity,
+                plant_report: p.plant.report(),
             };
         }
     };
@@ -291,5 +321,6 @@ pub fn run<const NX: usize, const NU: usize, const K: usize, const N: usize, con
         fired_before_onset: fired_before,
         t_end_s: t,
         fidelity: p.fidelity,
+        plant_report: p.plant.report(),
     }
 }

@@ -15,6 +15,7 @@
 pub mod closed_loop;
 pub mod mcap_log;
 pub mod output;
+pub mod quadrotor;
 pub mod reproduce;
 pub mod runner;
 pub mod scenario;

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use flatbed::output::write_atomic;
-use flatbed::scenario::{Scenario, THREE_TANK_TOML};
+use flatbed::scenario::{Fidelity, QUADROTOR_TOML, Scenario, THREE_TANK_TOML};
 use flatbed::{reproduce, runner};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -21,7 +21,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Runs one scenario (default: the built-in three-tank scenario) and writes its outputs.
+    /// Runs one scenario (default: the built-in quadrotor scenario) and writes its outputs.
     Run {
         /// Scenario file (TOML). Without it, the built-in default scenario runs.
         scenario: Option<PathBuf>,
@@ -47,6 +47,11 @@ enum Command {
         /// Print exactly one JSON object on stdout instead of tables.
         #[arg(long)]
         json: bool,
+        /// Plant fidelity of the experiments (thresholds are calibrated on the analytical model).
+        /// Default: analytical; with `all`, rapier applies to the quadrotor and fluid-column to
+        /// the tanks.
+        #[arg(long, value_enum, default_value_t = FidelityArg::Analytical)]
+        fidelity: FidelityArg,
     },
 }
 
@@ -54,12 +59,26 @@ enum Command {
 enum System {
     /// The three-tank process (thesis 3.3).
     ThreeTank,
+    /// The quadrotor UAV (thesis 3.2).
+    Quadrotor,
+    /// Both.
+    All,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FidelityArg {
+    /// The analytical models.
+    Analytical,
+    /// The Rapier rigid-body quadrotor (quadrotor only).
+    Rapier,
+    /// The fluid-column three-tank (three-tank only).
+    FluidColumn,
 }
 
 fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     match path {
         Some(p) => Scenario::load(p),
-        None => Scenario::from_toml(THREE_TANK_TOML, "built-in assets/scenarios/three-tank.toml"),
+        None => Scenario::from_toml(QUADROTOR_TOML, "built-in assets/scenarios/quadrotor.toml"),
     }
 }
 
@@ -126,9 +145,49 @@ fn main() -> ExitCode {
             println!("saved {}", path.display());
             Ok(true)
         })(),
-        Command::Reproduce { system, json } => (|| {
+        Command::Reproduce {
+            system,
+            json,
+            fidelity,
+        } => (|| {
+            let tanks = || {
+                Scenario::from_toml(THREE_TANK_TOML, "built-in assets/scenarios/three-tank.toml")
+            };
+            let quad =
+                || Scenario::from_toml(QUADROTOR_TOML, "built-in assets/scenarios/quadrotor.toml");
+            let (f_tank, f_quad) = match fidelity {
+                FidelityArg::Analytical => (Fidelity::Analytical, Fidelity::Analytical),
+                FidelityArg::Rapier => (Fidelity::Analytical, Fidelity::Rapier),
+                FidelityArg::FluidColumn => (Fidelity::FluidColumn, Fidelity::Analytical),
+            };
+            let check = |ok: bool, what: &str| {
+                if ok {
+                    Ok(())
+                } else {
+                    Err(anyhow::anyhow!(
+                        "--fidelity {what} does not apply to this system"
+                    ))
+                }
+            };
             let rep = match system {
-                System::ThreeTank => reproduce::three_tank(&load_scenario(None)?)?,
+                System::ThreeTank => {
+                    check(!matches!(fidelity, FidelityArg::Rapier), "rapier")?;
+                    reproduce::three_tank(&tanks()?, f_tank)?
+                }
+                System::Quadrotor => {
+                    check(
+                        !matches!(fidelity, FidelityArg::FluidColumn),
+                        "fluid-column",
+                    )?;
+                    reproduce::quadrotor(&quad()?, f_quad)?
+                }
+                System::All => {
+                    let (ft, fq) = match fidelity {
+                        FidelityArg::Analytical => (Fidelity::Analytical, Fidelity::Analytical),
+                        _ => (Fidelity::FluidColumn, Fidelity::Rapier),
+                    };
+                    reproduce::three_tank(&tanks()?, ft)?.join(reproduce::quadrotor(&quad()?, fq)?)
+                }
             };
             if json {
                 println!("{}", serde_json::to_string(&rep)?);

@@ -2,10 +2,10 @@
 //! and the reconfiguration results.
 
 use crate::closed_loop::ExitStatus;
-use crate::scenario::{FaultSection, FaultTarget, FlatCase, Scenario};
-use crate::three_tank;
+use crate::scenario::{FaultSection, FaultTarget, Fidelity, FlatCase, Scenario};
+use crate::{quadrotor, three_tank};
 use anyhow::Result;
-use flatbed_ftc::{ReconfigMethod, SignatureTable};
+use flatbed_ftc::{ReconfigMethod, SignatureTable, Strategy};
 use flatbed_physics::FaultKind;
 use serde::Serialize;
 use std::fmt::Write;
@@ -54,6 +54,12 @@ pub struct ReconfigResult {
     pub method: String,
     /// Time of the switch, s.
     pub switch_t_s: Option<f64>,
+    /// The other reconfiguration method (quadrotor: both are run), if any.
+    pub other_method: Option<String>,
+    /// Its error, in `unit` (null when its run did not complete).
+    pub other_error: Option<f64>,
+    /// How the other method's run ended.
+    pub other_exit: Option<String>,
 }
 
 /// The whole reproduction.
@@ -65,6 +71,40 @@ pub struct Reproduction {
     pub reconfiguration: Vec<ReconfigResult>,
     /// Thresholds per case, with their calibration runs.
     pub thresholds: Vec<(String, flatbed_ftc::ThresholdSet)>,
+    /// Quadrotor strategy choices from the estimated fault amplitude (empty for the tanks).
+    pub strategy: Vec<StrategyResult>,
+    /// Plant fidelity of the experiments.
+    pub fidelity: String,
+}
+
+/// The name of a fidelity as written in files.
+pub fn fidelity_name(f: Fidelity) -> &'static str {
+    match f {
+        Fidelity::Analytical => "analytical",
+        Fidelity::Rapier => "rapier",
+        Fidelity::FluidColumn => "fluid-column",
+    }
+}
+
+/// One strategy decision of the quadrotor (thesis Table 3.2 with the amplitude estimated).
+#[derive(Debug, Clone, Serialize)]
+pub struct StrategyResult {
+    /// Fault label (`"Fx5"`: θ sensor, `"Fx6"`: φ sensor).
+    pub fault: String,
+    /// Injected amplitude, degrees.
+    pub amplitude_deg: f64,
+    /// Estimated amplitude at the isolation decision, degrees (null if not isolated).
+    pub estimated_deg: Option<f64>,
+    /// Estimated − injected, degrees.
+    pub estimate_error_deg: Option<f64>,
+    /// Strategy chosen from the estimate (`passive`, `reconfigure`, `restructure`, or `none`).
+    pub strategy: String,
+    /// Strategy the injected amplitude's band calls for.
+    pub expected: String,
+    /// RMS of the true position error after the onset, m.
+    pub position_rms_m: f64,
+    /// How the run ended.
+    pub exit: String,
 }
 
 const FAULTS: [FaultTarget; 5] = [
@@ -100,7 +140,9 @@ fn kind_name(k: FaultKind) -> &'static str {
 }
 
 /// Runs the three-tank reproduction from a base scenario (the built-in one by default).
-pub fn three_tank(base: &Scenario) -> Result<Reproduction> {
+/// Thresholds are calibrated on the analytical model (thesis protocol); the experiments run on
+/// `fidelity`.
+pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
     let onset = 250.0;
     let mut experiments = Vec::new();
     let mut reconfiguration = Vec::new();
@@ -113,7 +155,9 @@ pub fn three_tank(base: &Scenario) -> Result<Reproduction> {
         } else {
             "case-b"
         };
+        sc.fidelity = Fidelity::Analytical;
         let th = three_tank::calibrate(&sc, 2)?;
+        sc.fidelity = fidelity;
         let table = three_tank::structural_table(&sc, case)?;
         for kind in [FaultKind::Additive, FaultKind::Multiplicative] {
             let mut exp = Experiment {
@@ -135,7 +179,7 @@ pub fn three_tank(base: &Scenario) -> Result<Reproduction> {
                             .collect()
                     })
                     .collect(),
-                fidelity: format!("{:?}", sc.fidelity).to_lowercase(),
+                fidelity: fidelity_name(fidelity).to_string(),
             };
             for target in FAULTS {
                 let mut s = sc.clone();
@@ -200,6 +244,9 @@ pub fn three_tank(base: &Scenario) -> Result<Reproduction> {
                 metric: "final |true level - reference| of the faulty sensor's tank".into(),
                 method: format!("{:?}", base.ftc.reconfiguration),
                 switch_t_s: switch,
+                other_method: None,
+                other_error: None,
+                other_exit: None,
             });
         }
         thresholds.push((case_name.to_string(), th));
@@ -208,6 +255,8 @@ pub fn three_tank(base: &Scenario) -> Result<Reproduction> {
         experiments,
         reconfiguration,
         thresholds,
+        strategy: Vec::new(),
+        fidelity: fidelity_name(fidelity).to_string(),
     })
 }
 
@@ -260,10 +309,207 @@ impl Reproduction {
         for r in &self.reconfiguration {
             let _ = writeln!(
                 s,
-                "  {:<40} without {:.4} {}  with {:.4} {}",
-                r.id, r.error_without, r.unit, r.error_with, r.unit
+                "  {:<32} without {:.4} {}  with {:.4} {} ({})",
+                r.id, r.error_without, r.unit, r.error_with, r.unit, r.method
             );
+            if let (Some(m), Some(x)) = (&r.other_method, &r.other_exit) {
+                let other = r
+                    .other_error
+                    .map_or("—".to_string(), |e| format!("{e:.4} {}", r.unit));
+                let _ = writeln!(s, "  {:<32} other method {m}: {other} ({x})", "");
+            }
+        }
+        if !self.strategy.is_empty() {
+            let _ = writeln!(s, "\nStrategy from the estimated amplitude:");
+            for r in &self.strategy {
+                let est = r
+                    .estimated_deg
+                    .map_or("—".to_string(), |e| format!("{e:.2}°"));
+                let _ = writeln!(
+                    s,
+                    "  {} {:.1}°: estimated {est}, chose {}, band says {}, position RMS {:.3} m ({})",
+                    r.fault, r.amplitude_deg, r.strategy, r.expected, r.position_rms_m, r.exit
+                );
+            }
         }
         s
+    }
+}
+
+fn exit_name(e: &ExitStatus) -> String {
+    match e {
+        ExitStatus::Completed => "completed".into(),
+        ExitStatus::PlantFailed { failure } => failure.to_string(),
+        ExitStatus::ReferenceFailed { reason, .. } => format!("reference failed: {reason}"),
+    }
+}
+
+fn method_name(m: ReconfigMethod) -> &'static str {
+    match m {
+        ReconfigMethod::Off => "off",
+        ReconfigMethod::FlatEstimate => "flat-estimate",
+        ReconfigMethod::MeasurementMinusFault => "measurement-minus-fault",
+    }
+}
+
+/// Runs the quadrotor reproduction (thesis 3.2.3) from a base scenario: thresholds with the
+/// mass ±10 % on the analytical model, the empirical signature table from training seeds, then
+/// every thesis fault on `fidelity`; reconfiguration after θ and φ faults with both methods; the
+/// strategy chosen from the estimated amplitude at 1°, 3° and 6°.
+pub fn quadrotor(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
+    let onset = 50.0;
+    let mut design = base.clone();
+    design.fidelity = Fidelity::Analytical;
+    design.faults.clear();
+    let th = quadrotor::calibrate(&design, 2)?;
+    let table = quadrotor::empirical_table(&design, &th, 2)?;
+    let mut sc = base.clone();
+    sc.fidelity = fidelity;
+    let mut exp = Experiment {
+        id: "quadrotor/additive".into(),
+        residuals: th.residuals.clone(),
+        faults: quadrotor::fault_hypotheses()
+            .into_iter()
+            .map(|f| f.label)
+            .collect(),
+        signatures: Vec::new(),
+        peak_normalized: Vec::new(),
+        false_alarm_before_onset: false,
+        isolated: Vec::new(),
+        detection_delay_s: Vec::new(),
+        estimated_size: Vec::new(),
+        structural: table
+            .cells
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|e| SignatureTable::symbol(*e).to_string())
+                    .collect()
+            })
+            .collect(),
+        fidelity: fidelity_name(fidelity).to_string(),
+    };
+    for target in quadrotor::FAULT_TARGETS {
+        let mut s = sc.clone();
+        s.ftc.reconfiguration = ReconfigMethod::Off;
+        s.faults = vec![quadrotor::thesis_fault(&sc, target, 3.0, onset)?];
+        let out = quadrotor::simulate(&s, Some(&th.values), &table, false)?;
+        exp.signatures.push(
+            (0..th.values.len())
+                .map(|i| u8::from(out.fired_after_onset & (1 << i) != 0))
+                .collect(),
+        );
+        exp.peak_normalized.push(out.peak_after_onset.clone());
+        exp.false_alarm_before_onset |= out.fired_before_onset != 0;
+        exp.isolated.push(out.ftc.table().label(out.ftc.isolated()));
+        exp.detection_delay_s
+            .push(out.ftc.detection_t_s().map(|t| t - onset));
+        exp.estimated_size
+            .push(out.ftc.fault_estimate().map(|e| e.additive));
+    }
+    let mut reconfiguration = Vec::new();
+    for target in [FaultTarget::Theta, FaultTarget::Phi] {
+        let mut errors = Vec::new();
+        for method in [
+            ReconfigMethod::Off,
+            ReconfigMethod::MeasurementMinusFault,
+            ReconfigMethod::FlatEstimate,
+        ] {
+            let mut s = sc.clone();
+            s.ftc.reconfiguration = method;
+            s.faults = vec![quadrotor::thesis_fault(&sc, target, 3.0, onset)?];
+            let out = quadrotor::simulate(&s, Some(&th.values), &table, true)?;
+            let completed = out.exit == ExitStatus::Completed;
+            let err = quadrotor::position_rms_after(&out, onset);
+            errors.push((
+                method,
+                if completed { Some(err) } else { None },
+                exit_name(&out.exit),
+                out.ftc.reconfiguration().map(|r| r.t_s),
+            ));
+        }
+        // Use the base scenario's method when it kept the loop stable, else the other one.
+        let preferred = if base.ftc.reconfiguration == ReconfigMethod::FlatEstimate {
+            2
+        } else {
+            1
+        };
+        let chosen = if errors[preferred].1.is_some() {
+            preferred
+        } else {
+            3 - preferred
+        };
+        let other = 3 - chosen;
+        reconfiguration.push(ReconfigResult {
+            id: format!("quadrotor/additive/{}", target.label()),
+            error_without: errors[0].1.unwrap_or(f64::INFINITY),
+            error_with: errors[chosen].1.unwrap_or(f64::INFINITY),
+            unit: "m".into(),
+            metric: "RMS of the true position error after onset".into(),
+            method: method_name(errors[chosen].0).into(),
+            switch_t_s: errors[chosen].3,
+            other_method: Some(method_name(errors[other].0).into()),
+            other_error: errors[other].1,
+            other_exit: Some(errors[other].2.clone()),
+        });
+    }
+    let mut strategy = Vec::new();
+    for target in [FaultTarget::Theta, FaultTarget::Phi] {
+        let q = sc
+            .quadrotor
+            .as_ref()
+            .ok_or_else(|| anyhow::anyhow!("no [quadrotor] section"))?;
+        let band = if target == FaultTarget::Theta {
+            q.strategy.theta_band_deg
+        } else {
+            q.strategy.phi_band_deg
+        };
+        for deg in [1.0, 3.0, 6.0] {
+            let mut s = sc.clone();
+            s.faults = vec![quadrotor::thesis_fault(&sc, target, deg, onset)?];
+            let out = quadrotor::simulate(&s, Some(&th.values), &table, true)?;
+            let est = out.ftc.fault_estimate().map(|e| e.additive.to_degrees());
+            let expected = if deg < band[0] {
+                "passive"
+            } else if deg > band[1] {
+                "restructure"
+            } else {
+                "reconfigure"
+            };
+            strategy.push(StrategyResult {
+                fault: target.label().into(),
+                amplitude_deg: deg,
+                estimated_deg: est,
+                estimate_error_deg: est.map(|e| e - deg),
+                strategy: match out.ftc.strategy() {
+                    Some(Strategy::Passive) => "passive",
+                    Some(Strategy::Reconfigure) => "reconfigure",
+                    Some(Strategy::Restructure) => "restructure",
+                    None => "none",
+                }
+                .into(),
+                expected: expected.into(),
+                position_rms_m: quadrotor::position_rms_after(&out, onset),
+                exit: exit_name(&out.exit),
+            });
+        }
+    }
+    Ok(Reproduction {
+        experiments: vec![exp],
+        reconfiguration,
+        thresholds: vec![("quadrotor".into(), th)],
+        strategy,
+        fidelity: fidelity_name(fidelity).to_string(),
+    })
+}
+
+impl Reproduction {
+    /// Joins two reproductions (for `reproduce all`).
+    pub fn join(mut self, other: Reproduction) -> Self {
+        self.experiments.extend(other.experiments);
+        self.reconfiguration.extend(other.reconfiguration);
+        self.thresholds.extend(other.thresholds);
+        self.strategy.extend(other.strategy);
+        self
     }
 }

@@ -4,7 +4,7 @@
 use crate::closed_loop::TimeSeries;
 use crate::scenario::{PlantKind, Scenario};
 use crate::summary::RunSummary;
-use crate::three_tank;
+use crate::{quadrotor, three_tank};
 use anyhow::{Context, Result, bail};
 use flatbed_ftc::ThresholdSet;
 use std::path::Path;
@@ -40,6 +40,7 @@ pub fn thresholds_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<Thr
 pub fn calibrate(sc: &Scenario, seeds: u64) -> Result<ThresholdSet> {
     match sc.plant {
         PlantKind::ThreeTank => three_tank::calibrate(sc, seeds),
+        PlantKind::Quadrotor => quadrotor::calibrate(sc, seeds),
     }
 }
 
@@ -58,6 +59,19 @@ pub fn run_with(sc: &Scenario, thresholds: ThresholdSet, record: bool) -> Result
             }
             let out = three_tank::simulate(sc, Some(&thresholds.values), &table, record)?;
             let summary = RunSummary::new(&sc.name, sc.seed, &out, onset, &["x1", "x2", "x3"]);
+            Ok(RunArtifacts {
+                summary,
+                series: out.series,
+                thresholds,
+            })
+        }
+        PlantKind::Quadrotor => {
+            // The empirical signature table is learned on the analytical model, like the thresholds.
+            let mut design = sc.clone();
+            design.fidelity = crate::scenario::Fidelity::Analytical;
+            let table = quadrotor::empirical_table(&design, &thresholds, 1)?;
+            let out = quadrotor::simulate(sc, Some(&thresholds.values), &table, record)?;
+            let summary = RunSummary::new(&sc.name, sc.seed, &out, onset, &quadrotor::STATES);
             Ok(RunArtifacts {
                 summary,
                 series: out.series,

@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 pub enum PlantKind {
     /// The three-tank process (thesis section 3.3).
     ThreeTank,
+    /// The quadrotor UAV (thesis section 3.2).
+    Quadrotor,
 }
 
 /// How closely the simulated plant follows reality.
@@ -24,6 +26,10 @@ pub enum Fidelity {
     /// The analytical model the FTC layer is designed on.
     #[default]
     Analytical,
+    /// The quadrotor as a Rapier rigid body driven by four rotor forces.
+    Rapier,
+    /// The three-tank with water columns in the pipes, overflow and running dry.
+    FluidColumn,
 }
 
 /// One scenario file.
@@ -45,6 +51,8 @@ pub struct Scenario {
     pub dt_s: f64,
     /// Three-tank settings (for `plant = "three-tank"`).
     pub three_tank: Option<ThreeTankSection>,
+    /// Quadrotor settings (for `plant = "quadrotor"`).
+    pub quadrotor: Option<QuadrotorSection>,
     /// FTC layer settings.
     pub ftc: FtcSection,
     /// Injected faults (one at a time in the thesis' experiments; several are allowed).
@@ -72,6 +80,97 @@ pub struct ThreeTankSection {
     /// Maximum internal RK4 step of the analytical plant, s. Default 0.05.
     #[serde(default = "default_tank_step")]
     pub plant_step_s: f64,
+    /// The fluid-column plant's own parameters (for `fidelity = "fluid-column"`); its flow
+    /// coefficients are the model's with `plant_mismatch` applied.
+    #[serde(default)]
+    pub fluid_column: flatbed_physics::FluidTanksParams,
+}
+
+/// The quadrotor part of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadrotorSection {
+    /// Model parameters the FTC layer and controller are designed with.
+    #[serde(default)]
+    pub model: flatbed_ftc::models::quadrotor::QuadrotorParams,
+    /// Relative deviation of the simulated vehicle's mass from the model's (0.1 = +10 %).
+    #[serde(default)]
+    pub mass_mismatch: f64,
+    /// Reference manoeuvre of the flat outputs (x, y, z, ψ).
+    pub trajectory: QuadTrajectory,
+    /// LQR weights (12 states; integrators on x, y, z; inputs u1..u4).
+    pub controller: LqrWeights,
+    /// Actuator limits.
+    pub limits: QuadLimits,
+    /// Sensor noise.
+    pub noise: QuadNoise,
+    /// Strategy bands for θ and φ sensor faults (thesis Table 3.2), degrees.
+    pub strategy: QuadStrategy,
+    /// Maximum internal RK4 step of the analytical plant, s. Default 0.001.
+    #[serde(default = "default_quad_step")]
+    pub plant_step_s: f64,
+    /// The Rapier plant's parameters (for `fidelity = "rapier"`); its mass is the model's with
+    /// `mass_mismatch` applied.
+    #[serde(default)]
+    pub rapier: flatbed_physics::RapierQuadParams,
+}
+
+fn default_quad_step() -> f64 {
+    0.001
+}
+
+/// Rest-to-rest polynomial manoeuvre of x, y, z, ψ.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadTrajectory {
+    /// Start of the manoeuvre, s.
+    pub start_s: f64,
+    /// Its duration, s.
+    pub duration_s: f64,
+    /// Polynomial order: 5 (thesis), 7 (default) or 9.
+    pub order: usize,
+    /// Initial and final x, m.
+    pub x_m: [f64; 2],
+    /// Initial and final y, m.
+    pub y_m: [f64; 2],
+    /// Initial and final z (up), m.
+    pub z_m: [f64; 2],
+    /// Initial and final yaw ψ, rad.
+    pub psi_rad: [f64; 2],
+}
+
+/// Actuator limits of the quadrotor's virtual inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadLimits {
+    /// Maximum total thrust, N (minimum 0).
+    pub thrust_max_n: f64,
+    /// Maximum |ψ̈|, |θ̈|, |φ̈|, rad/s².
+    pub angular_accel_max_rad_s2: f64,
+}
+
+/// White noise on the quadrotor's measurements.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadNoise {
+    /// Position sensors, m.
+    pub position_sigma_m: f64,
+    /// Velocity sensors, m/s.
+    pub velocity_sigma_m_s: f64,
+    /// Attitude sensors (ψ, θ, φ), rad.
+    pub angle_sigma_rad: f64,
+    /// Angular rate sensors, rad/s.
+    pub rate_sigma_rad_s: f64,
+}
+
+/// Amplitude bands (deg) of θ and φ sensor faults: [passive below, restructure above].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadStrategy {
+    /// θ band, degrees (thesis: 1.8, 4.6).
+    pub theta_band_deg: [f64; 2],
+    /// φ band, degrees (thesis: 1.8, 3.9).
+    pub phi_band_deg: [f64; 2],
 }
 
 fn default_tank_step() -> f64 {
@@ -177,19 +276,36 @@ pub struct FaultSection {
     pub ramp_s: f64,
 }
 
-/// The named signal a fault acts on.
+/// The named signal a fault acts on: a state's sensor or an input's actuator of the scenario's
+/// plant (three-tank: x1, x2, x3, u1, u2; quadrotor: x, y, z, psi, theta, phi, u1..u4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FaultTarget {
+    /// Quadrotor x position sensor.
+    X,
+    /// Quadrotor y position sensor.
+    Y,
+    /// Quadrotor z (height) sensor.
+    Z,
+    /// Quadrotor yaw sensor.
+    Psi,
+    /// Quadrotor pitch sensor.
+    Theta,
+    /// Quadrotor roll sensor.
+    Phi,
+    /// Quadrotor input u3 (θ̈).
+    U3,
+    /// Quadrotor input u4 (φ̈).
+    U4,
     /// Level sensor of tank 1.
     X1,
     /// Level sensor of tank 2.
     X2,
     /// Level sensor of tank 3.
     X3,
-    /// Pump 1.
+    /// Pump 1 (three-tank) or total thrust (quadrotor).
     U1,
-    /// Pump 2.
+    /// Pump 2 (three-tank) or ψ̈ (quadrotor).
     U2,
 }
 
@@ -197,11 +313,40 @@ impl FaultTarget {
     /// The thesis' label of a fault on this target (`"Fx2"`).
     pub fn label(self) -> &'static str {
         match self {
-            Self::X1 => "Fx1",
-            Self::X2 => "Fx2",
-            Self::X3 => "Fx3",
+            Self::X1 | Self::X => "Fx1",
+            Self::X2 | Self::Y => "Fx2",
+            Self::X3 | Self::Z => "Fx3",
+            Self::Psi => "Fx4",
+            Self::Theta => "Fx5",
+            Self::Phi => "Fx6",
             Self::U1 => "Fu1",
             Self::U2 => "Fu2",
+            Self::U3 => "Fu3",
+            Self::U4 => "Fu4",
+        }
+    }
+
+    /// The state or input this target names on `plant`, or `None` if it has no such signal.
+    pub fn site(self, plant: PlantKind) -> Option<flatbed_ftc::FaultSite> {
+        use flatbed_ftc::FaultSite::{Actuator, Sensor};
+        use flatbed_ftc::models::quadrotor::idx;
+        match (plant, self) {
+            (PlantKind::ThreeTank, Self::X1) => Some(Sensor(0)),
+            (PlantKind::ThreeTank, Self::X2) => Some(Sensor(1)),
+            (PlantKind::ThreeTank, Self::X3) => Some(Sensor(2)),
+            (PlantKind::ThreeTank, Self::U1) => Some(Actuator(0)),
+            (PlantKind::ThreeTank, Self::U2) => Some(Actuator(1)),
+            (PlantKind::Quadrotor, Self::X) => Some(Sensor(idx::X)),
+            (PlantKind::Quadrotor, Self::Y) => Some(Sensor(idx::Y)),
+            (PlantKind::Quadrotor, Self::Z) => Some(Sensor(idx::Z)),
+            (PlantKind::Quadrotor, Self::Psi) => Some(Sensor(idx::PSI)),
+            (PlantKind::Quadrotor, Self::Theta) => Some(Sensor(idx::THETA)),
+            (PlantKind::Quadrotor, Self::Phi) => Some(Sensor(idx::PHI)),
+            (PlantKind::Quadrotor, Self::U1) => Some(Actuator(0)),
+            (PlantKind::Quadrotor, Self::U2) => Some(Actuator(1)),
+            (PlantKind::Quadrotor, Self::U3) => Some(Actuator(2)),
+            (PlantKind::Quadrotor, Self::U4) => Some(Actuator(3)),
+            _ => None,
         }
     }
 }
@@ -242,7 +387,39 @@ impl Scenario {
                 self.ftc.margin
             );
         }
+        for (i, f) in self.faults.iter().enumerate() {
+            if f.target.site(self.plant).is_none() {
+                bail!(
+                    "key `faults[{i}].target`: {:?} is not a signal of plant {:?}",
+                    f.target,
+                    self.plant
+                );
+            }
+        }
+        match (self.plant, self.fidelity) {
+            (PlantKind::ThreeTank, Fidelity::Rapier) => {
+                bail!("key `fidelity`: \"rapier\" is a quadrotor plant")
+            }
+            (PlantKind::Quadrotor, Fidelity::FluidColumn) => {
+                bail!("key `fidelity`: \"fluid-column\" is a three-tank plant")
+            }
+            _ => {}
+        }
         match self.plant {
+            PlantKind::Quadrotor => {
+                let Some(q) = &self.quadrotor else {
+                    bail!("plant = \"quadrotor\" needs a [quadrotor] section")
+                };
+                if ![5, 7, 9].contains(&q.trajectory.order) {
+                    bail!(
+                        "key `quadrotor.trajectory.order` must be 5, 7 or 9, got {}",
+                        q.trajectory.order
+                    );
+                }
+                if !(q.limits.thrust_max_n > q.model.mass_kg * q.model.g_m_s2) {
+                    bail!("key `quadrotor.limits.thrust_max_n` must exceed the weight m·g");
+                }
+            }
             PlantKind::ThreeTank => {
                 let Some(tt) = &self.three_tank else {
                     bail!("plant = \"three-tank\" needs a [three_tank] section")
@@ -262,5 +439,8 @@ impl Scenario {
     }
 }
 
-/// The built-in default three-tank scenario, also shipped as `assets/scenarios/three-tank.toml`.
+/// The built-in three-tank scenario, also shipped as `assets/scenarios/three-tank.toml`.
 pub const THREE_TANK_TOML: &str = include_str!("../assets/scenarios/three-tank.toml");
+/// The built-in default scenario (quadrotor, θ sensor fault in the reconfiguration band),
+/// also shipped as `assets/scenarios/quadrotor.toml`.
+pub const QUADROTOR_TOML: &str = include_str!("../assets/scenarios/quadrotor.toml");

@@ -62,6 +62,10 @@ pub struct RunSummary {
     pub tracking: Vec<Tracking>,
     /// Number of ticks where a flat map could not be evaluated.
     pub flat_map_failures: u64,
+    /// Strategy chosen for an isolated sensor fault (passive, reconfigure, restructure).
+    pub strategy: Option<flatbed_ftc::Strategy>,
+    /// Fidelity-specific facts reported by the plant (name with unit, value).
+    pub plant_report: Vec<(String, f64)>,
 }
 
 fn mask_names(mask: u64, names: &[String]) -> Vec<String> {
@@ -139,6 +143,8 @@ impl RunSummary {
             fault_estimate: out.ftc.fault_estimate(),
             tracking: tracking(&out.series, states, fault_onset_s),
             flat_map_failures: out.ftc.map_failures(),
+            strategy: out.ftc.strategy(),
+            plant_report: out.plant_report.quantities.clone(),
             residuals: names,
         }
     }

@@ -2,14 +2,17 @@
 //! and runs them through the closed loop.
 
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference};
-use crate::scenario::{FaultTarget, FlatCase, Scenario, ThreeTankSection};
+use crate::scenario::{Fidelity, FlatCase, Scenario, ThreeTankSection};
 use anyhow::{Context, Result, anyhow};
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTank, ThreeTankParams};
 use flatbed_ftc::{
     FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings, Jet, LqrController, Measured,
     Polynomial, ResidualSpec, SignatureTable,
 };
-use flatbed_physics::{ActuatorChain, AnalyticalPlant, FaultProfile, PlantFailure, SensorChain};
+use flatbed_physics::{
+    ActuatorChain, AnalyticalPlant, FluidColumnTanks, FluidTanksParams, Plant, PlantFailure,
+    SensorChain,
+};
 use nalgebra::SVector;
 
 /// The FTC layer of the three-tank: 3 states, 2 inputs, jets up to the 2nd derivative, estimators
@@ -220,25 +223,28 @@ pub fn simulate(
         az3: model.az3 * (1.0 + mm.az3),
         ..model
     };
-    let plant = AnalyticalPlant::new(ThreeTank(plant_params), start.x, tt.plant_step_s);
+    let plant: Box<dyn Plant<3, 2>> = match sc.fidelity {
+        Fidelity::Analytical => Box::new(AnalyticalPlant::new(
+            ThreeTank(plant_params),
+            start.x,
+            tt.plant_step_s,
+        )),
+        Fidelity::FluidColumn => {
+            let params = FluidTanksParams {
+                tank: plant_params,
+                ..tt.fluid_column.clone()
+            };
+            Box::new(
+                FluidColumnTanks::new(params, &start.x, &start.u)
+                    .context("building the fluid-column plant")?,
+            )
+        }
+        Fidelity::Rapier => return Err(anyhow!("fidelity \"rapier\" is a quadrotor plant")),
+    };
     let mut sensors = SensorChain::<3>::new([tt.noise.level_sigma_m; 3], sc.seed, 0);
     let input_meter = SensorChain::<2>::new([tt.noise.flow_sigma_m3_s; 2], sc.seed, 1);
     let mut actuators = ActuatorChain::<2>::new([0.0; 2], [model.pump_max_m3_s; 2]);
-    for f in &sc.faults {
-        let prof = FaultProfile {
-            kind: f.kind,
-            amplitude: f.amplitude,
-            onset_s: f.onset_s,
-            ramp_s: f.ramp_s,
-        };
-        match f.target {
-            FaultTarget::X1 => sensors.faults[0] = Some(prof),
-            FaultTarget::X2 => sensors.faults[1] = Some(prof),
-            FaultTarget::X3 => sensors.faults[2] = Some(prof),
-            FaultTarget::U1 => actuators.faults[0] = Some(prof),
-            FaultTarget::U2 => actuators.faults[1] = Some(prof),
-        }
-    }
+    closed_loop::inject_faults(&sc.faults, sc.plant, &mut sensors, &mut actuators)?;
     let check = Box::new(|x: &SVector<f64, 3>, t_s: f64| {
         for (i, &l) in x.iter().enumerate() {
             if !(0.0..=TANK_HEIGHT_M).contains(&l) {
@@ -252,7 +258,7 @@ pub fn simulate(
         Ok(())
     });
     let parts = LoopParts {
-        plant: Box::new(plant),
+        plant,
         sensors,
         input_meter,
         actuators,

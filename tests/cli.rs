@@ -17,22 +17,43 @@ fn temp_dir(name: &str) -> PathBuf {
 
 #[test]
 fn reproduce_json_is_one_object_with_the_documented_shape() {
-    let out = flatbed().args(["reproduce", "three-tank", "--json"]).output().expect("runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is exactly one JSON value");
+    let out = flatbed()
+        .args(["reproduce", "three-tank", "--json"])
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("stdout is exactly one JSON value");
     let exps = v["experiments"].as_array().expect("experiments array");
     let ids: Vec<&str> = exps.iter().map(|e| e["id"].as_str().expect("id")).collect();
-    for id in ["three-tank/case-a/additive", "three-tank/case-a/multiplicative", "three-tank/case-b/additive", "three-tank/case-b/multiplicative"] {
+    for id in [
+        "three-tank/case-a/additive",
+        "three-tank/case-a/multiplicative",
+        "three-tank/case-b/additive",
+        "three-tank/case-b/multiplicative",
+    ] {
         assert!(ids.contains(&id), "missing {id}");
     }
     let a = &exps[0];
-    assert_eq!(a["residuals"], serde_json::json!(["r1x_alpha", "r1u_alpha", "r2u_alpha"]));
-    assert_eq!(a["faults"], serde_json::json!(["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"]));
+    assert_eq!(
+        a["residuals"],
+        serde_json::json!(["r1x_alpha", "r1u_alpha", "r2u_alpha"])
+    );
+    assert_eq!(
+        a["faults"],
+        serde_json::json!(["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"])
+    );
     assert_eq!(a["signatures"].as_array().expect("rows").len(), 5);
     assert!(a["peak_normalized"][0][0].is_f64());
     assert!(a["false_alarm_before_onset"].is_boolean());
     assert_eq!(a["isolated"].as_array().expect("labels").len(), 5);
-    let rc = v["reconfiguration"].as_array().expect("reconfiguration array");
+    let rc = v["reconfiguration"]
+        .as_array()
+        .expect("reconfiguration array");
     assert_eq!(rc.len(), 4);
     for r in rc {
         assert!(r["error_without"].is_f64() && r["error_with"].is_f64());
@@ -44,9 +65,19 @@ fn reproduce_json_is_one_object_with_the_documented_shape() {
 #[test]
 fn run_writes_summary_and_timeseries() {
     let dir = temp_dir("run");
-    let out = flatbed().args(["run", "--out"]).arg(&dir).output().expect("runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary")).expect("json");
+    let out = flatbed()
+        .args(["run", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary"))
+            .expect("json");
     assert_eq!(summary["exit"]["status"], "completed");
     assert_eq!(summary["isolated"], "Fx1");
     let csv = std::fs::read_to_string(dir.join("timeseries.csv")).expect("csv");
@@ -62,33 +93,51 @@ fn unknown_keys_and_bad_values_name_the_file_key_and_line() {
     let bad_key = good.replacen("dt_s = 0.1", "dt_s = 0.1\nspeed_of_light = 3e8", 1);
     let p = dir.join("bad-key.toml");
     std::fs::write(&p, bad_key).expect("write");
-    let out = flatbed().arg("run").arg(&p).arg("--out").arg(dir.join("o")).output().expect("runs");
+    let out = flatbed()
+        .arg("run")
+        .arg(&p)
+        .arg("--out")
+        .arg(dir.join("o"))
+        .output()
+        .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(err.contains("bad-key.toml") && err.contains("speed_of_light") && err.contains("line 10"), "{err}");
+    assert!(
+        err.contains("bad-key.toml") && err.contains("speed_of_light") && err.contains("line 10"),
+        "{err}"
+    );
 
     let bad_value = good.replacen("order = 5", "order = \"five\"", 1);
     let p = dir.join("bad-value.toml");
     std::fs::write(&p, bad_value).expect("write");
     let out = flatbed().arg("run").arg(&p).output().expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("bad-value.toml") && err.contains("order"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("bad-value.toml") && err.contains("order"),
+        "{err}"
+    );
 
     let bad_range = good.replacen("order = 5", "order = 6", 1);
     let p = dir.join("bad-range.toml");
     std::fs::write(&p, bad_range).expect("write");
     let out = flatbed().arg("run").arg(&p).output().expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("three_tank.trajectory.order"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("three_tank.trajectory.order"),
+        "{err}"
+    );
 }
 
 #[test]
 fn same_seed_same_bits_and_another_seed_differs() {
-    let sc = flatbed::scenario::Scenario::from_toml(flatbed::scenario::THREE_TANK_TOML, "built-in").expect("parses");
+    let sc = flatbed::scenario::Scenario::from_toml(flatbed::scenario::THREE_TANK_TOML, "built-in")
+        .expect("parses");
     let th = flatbed::runner::calibrate(&sc, 1).expect("calibrates");
     let a = flatbed::runner::run_with(&sc, th.clone(), true).expect("run a");
     let b = flatbed::runner::run_with(&sc, th.clone(), true).expect("run b");
-    let bits = |s: &flatbed::closed_loop::TimeSeries| s.data.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    let bits = |s: &flatbed::closed_loop::TimeSeries| {
+        s.data.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
+    };
     assert_eq!(bits(&a.series), bits(&b.series));
     let mut other = sc.clone();
     other.seed += 1;

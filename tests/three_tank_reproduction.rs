@@ -9,8 +9,10 @@ use std::sync::OnceLock;
 fn reproduction() -> &'static Reproduction {
     static REP: OnceLock<Reproduction> = OnceLock::new();
     REP.get_or_init(|| {
-        let sc = Scenario::from_toml(THREE_TANK_TOML, "built-in").expect("built-in scenario parses");
-        reproduce::three_tank(&sc).expect("reproduction runs")
+        let sc =
+            Scenario::from_toml(THREE_TANK_TOML, "built-in").expect("built-in scenario parses");
+        reproduce::three_tank(&sc, flatbed::scenario::Fidelity::Analytical)
+            .expect("reproduction runs")
     })
 }
 
@@ -21,9 +23,16 @@ const CASE_B: [&str; 5] = ["1111..", "1..111", "111111", "010010", "00.001"];
 
 fn check(id: &str, expected: &[&str; 5]) {
     let rep = reproduction();
-    let e = rep.experiments.iter().find(|e| e.id == id).unwrap_or_else(|| panic!("experiment {id} missing"));
+    let e = rep
+        .experiments
+        .iter()
+        .find(|e| e.id == id)
+        .unwrap_or_else(|| panic!("experiment {id} missing"));
     assert_eq!(e.faults, ["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"]);
-    assert!(!e.false_alarm_before_onset, "{id}: a residual fired before the onset");
+    assert!(
+        !e.false_alarm_before_onset,
+        "{id}: a residual fired before the onset"
+    );
     for (f, row) in expected.iter().enumerate() {
         for (r, want) in row.chars().enumerate() {
             let got = e.signatures[f][r];
@@ -32,7 +41,11 @@ fn check(id: &str, expected: &[&str; 5]) {
                 '0' => got == 0,
                 _ => true,
             };
-            assert!(ok, "{id}: {} × {} fired = {got}, thesis {want} (peak {:.2})", e.faults[f], e.residuals[r], e.peak_normalized[f][r]);
+            assert!(
+                ok,
+                "{id}: {} × {} fired = {got}, thesis {want} (peak {:.2})",
+                e.faults[f], e.residuals[r], e.peak_normalized[f][r]
+            );
         }
     }
 }
@@ -52,7 +65,8 @@ fn case_b_signatures_match_table_3_5() {
 #[test]
 fn isolation_names_the_faults_the_thesis_isolates() {
     for e in &reproduction().experiments {
-        let iso = |f: &str| e.isolated[e.faults.iter().position(|x| x == f).expect("fault row")].as_str();
+        let iso =
+            |f: &str| e.isolated[e.faults.iter().position(|x| x == f).expect("fault row")].as_str();
         if e.id.contains("case-b") {
             for f in ["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"] {
                 assert_eq!(iso(f), f, "{}: {f} isolated as {}", e.id, iso(f));
@@ -81,9 +95,20 @@ fn reconfiguration_brings_the_tank_back_to_its_reference() {
     );
     for r in &rep.reconfiguration {
         // Without: off by about the fault size; with: within a few millimetres.
-        assert!(r.error_without > 0.05, "{}: without {:.4} m", r.id, r.error_without);
+        assert!(
+            r.error_without > 0.05,
+            "{}: without {:.4} m",
+            r.id,
+            r.error_without
+        );
         assert!(r.error_with < 0.01, "{}: with {:.4} m", r.id, r.error_with);
-        assert!(r.error_with <= r.error_without / 5.0, "{}: {:.4} vs {:.4}", r.id, r.error_with, r.error_without);
+        assert!(
+            r.error_with <= r.error_without / 5.0,
+            "{}: {:.4} vs {:.4}",
+            r.id,
+            r.error_with,
+            r.error_without
+        );
     }
 }
 
@@ -92,15 +117,35 @@ fn isolated_fault_sizes_are_estimated() {
     // Case B: each sensor with a fault-free flat estimate (x1 from z_β, x2 from z_α) and each
     // pump. x3 is a flat output of both sets: no fault-free estimate exists (thesis 3.3.3.2).
     let rep = reproduction();
-    for (id, sensor, pump) in [("three-tank/case-b/additive", 0.08, 0.8e-5), ("three-tank/case-b/multiplicative", -0.2, -0.2)] {
-        let e = rep.experiments.iter().find(|e| e.id == id).expect("experiment");
+    for (id, sensor, pump) in [
+        ("three-tank/case-b/additive", 0.08, 0.8e-5),
+        ("three-tank/case-b/multiplicative", -0.2, -0.2),
+    ] {
+        let e = rep
+            .experiments
+            .iter()
+            .find(|e| e.id == id)
+            .expect("experiment");
         let size = |f: usize| e.estimated_size[f].unwrap_or(f64::NAN);
         for f in [0, 1] {
-            assert!((size(f) - sensor).abs() < 0.1 * sensor.abs(), "{id} {}: estimated {:.4}", e.faults[f], size(f));
+            assert!(
+                (size(f) - sensor).abs() < 0.1 * sensor.abs(),
+                "{id} {}: estimated {:.4}",
+                e.faults[f],
+                size(f)
+            );
         }
-        assert!(e.estimated_size[2].is_none(), "{id}: x3 has no fault-free estimate");
+        assert!(
+            e.estimated_size[2].is_none(),
+            "{id}: x3 has no fault-free estimate"
+        );
         for f in [3, 4] {
-            assert!((size(f) - pump).abs() < 0.1 * pump.abs(), "{id} {}: estimated {:.3e}", e.faults[f], size(f));
+            assert!(
+                (size(f) - pump).abs() < 0.1 * pump.abs(),
+                "{id} {}: estimated {:.3e}",
+                e.faults[f],
+                size(f)
+            );
         }
     }
 }

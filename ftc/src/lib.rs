@@ -36,7 +36,8 @@ pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, Model, Scalar};
 pub use jet::Jet;
 pub use monitor::{
-    FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration,
+    FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration, Strategy,
+    StrategyBand,
 };
 pub use residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
 pub use signature::{Expect, SignatureTable};

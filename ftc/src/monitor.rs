@@ -96,6 +96,9 @@ pub struct StrategyBand {
     pub restructure_above: f64,
 }
 
+/// How long after the isolation the strategy may still be revised, in estimator delays.
+const STRATEGY_SETTLING_DELAYS: f64 = 3.0;
+
 /// A reconfiguration in force.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Reconfiguration {
@@ -316,12 +319,22 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                     IsolationRule::Binary => self.table.isolate(self.fired_latched),
                     IsolationRule::Graded => self.table.isolate_graded(&self.peaks_since_detection),
                 };
-                self.update_fault_estimate();
-                self.update_fault_estimate();
-                self.reconfig = self.plan_reconfiguration(t_s);
             }
         }
         self.update_fault_estimate();
+        // The strategy follows the amplitude estimate while it settles (it rises through the
+        // filters' delay after the onset): passive → reconfigure → restructure, never back.
+        if let Some(ti) = self.isolation_t_s {
+            if t_s
+                <= ti
+                    + STRATEGY_SETTLING_DELAYS
+                        * self
+                            .estimator_delay_s()
+                            .max(self.settings.estimator.epsilon_s)
+            {
+                self.revise_strategy(t_s);
+            }
+        }
         // 6. Reconfiguration.
         self.x_used = *y;
         if let Some(rc) = self.reconfig {
@@ -343,15 +356,17 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         self.x_used
     }
 
-    /// The single sensor fault isolated, if any, its strategy from the estimated amplitude, and a
-    /// set that does not read that sensor.
-    fn plan_reconfiguration(&mut self, t_s: f64) -> Option<Reconfiguration> {
+    /// For a single isolated sensor fault: the strategy from the estimated amplitude (only ever
+    /// raised), and the switch to a fault-free signal from a set that does not read that sensor
+    /// once the strategy is to reconfigure. A fault that needs restructuring (out of scope) keeps
+    /// a reconfiguration already in force as the best available fallback.
+    fn revise_strategy(&mut self, t_s: f64) {
         if self.isolated.count_ones() != 1 {
-            return None;
+            return;
         }
         let f = self.isolated.trailing_zeros() as usize;
         let FaultSite::Sensor(k) = self.table.faults[f].site else {
-            return None;
+            return;
         };
         let amplitude = self.fault_estimate.map_or(0.0, |e| e.additive.abs());
         let strategy = match self.bands.iter().find(|b| b.state == k) {
@@ -359,17 +374,25 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             Some(b) if amplitude > b.restructure_above => Strategy::Restructure,
             _ => Strategy::Reconfigure,
         };
-        self.strategy = Some(strategy);
-        if self.settings.reconfiguration == ReconfigMethod::Off || strategy != Strategy::Reconfigure {
-            return None;
+        let rank = |s: Strategy| s as u8;
+        if self.strategy.is_some_and(|old| rank(old) >= rank(strategy)) {
+            return;
         }
-        let set = self.sets.iter().position(|s| !s.outputs().contains(&k))?;
-        Some(Reconfiguration {
-            state: k,
-            set,
-            t_s,
-            method: self.settings.reconfiguration,
-        })
+        self.strategy = Some(strategy);
+        if strategy != Strategy::Reconfigure
+            || self.reconfig.is_some()
+            || self.settings.reconfiguration == ReconfigMethod::Off
+        {
+            return;
+        }
+        if let Some(set) = self.sets.iter().position(|s| !s.outputs().contains(&k)) {
+            self.reconfig = Some(Reconfiguration {
+                state: k,
+                set,
+                t_s,
+                method: self.settings.reconfiguration,
+            });
+        }
     }
 
     fn update_fault_estimate(&mut self) {

@@ -3,8 +3,8 @@
 
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTankParams};
 use flatbed_ftc::{
-    EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings, IsolationRule, Measured, ReconfigMethod,
-    ResidualSpec, SignatureTable,
+    EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings,
+    IsolationRule, Measured, ReconfigMethod, ResidualSpec, SignatureTable,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -39,27 +39,50 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn a_tick_does_not_allocate() {
     let p = ThreeTankParams::default();
-    let sets: Vec<Box<dyn FlatOutputSet<3, 2, 3>>> = vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
-    let spec = |n: &str, set, m| ResidualSpec { name: n.into(), set, measured: m };
-    let specs = vec![spec("r1x_alpha", 0, Measured::State(1)), spec("r1u_alpha", 0, Measured::Input(0)), spec("r1x_beta", 1, Measured::State(0))];
+    let sets: Vec<Box<dyn FlatOutputSet<3, 2, 3>>> =
+        vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
+    let spec = |n: &str, set, m| ResidualSpec {
+        name: n.into(),
+        set,
+        measured: m,
+    };
+    let specs = vec![
+        spec("r1x_alpha", 0, Measured::State(1)),
+        spec("r1u_alpha", 0, Measured::Input(0)),
+        spec("r1x_beta", 1, Measured::State(0)),
+    ];
     let faults = vec![
-        FaultHypothesis { label: "Fx1".into(), site: FaultSite::Sensor(0) },
-        FaultHypothesis { label: "Fx2".into(), site: FaultSite::Sensor(1) },
+        FaultHypothesis {
+            label: "Fx1".into(),
+            site: FaultSite::Sensor(0),
+        },
+        FaultHypothesis {
+            label: "Fx2".into(),
+            site: FaultSite::Sensor(1),
+        },
     ];
     let table = SignatureTable {
         faults,
         residuals: specs.iter().map(|s| s.name.clone()).collect(),
-        cells: vec![vec![Expect::Fires, Expect::Fires, Expect::Fires], vec![Expect::Fires, Expect::Quiet, Expect::Fires]],
+        cells: vec![
+            vec![Expect::Fires, Expect::Fires, Expect::Fires],
+            vec![Expect::Fires, Expect::Quiet, Expect::Fires],
+        ],
     };
     let settings = FtcSettings {
-        estimator: EstimatorTuning { cutoff_rad_s: 0.1, epsilon_s: 2.0 },
+        estimator: EstimatorTuning {
+            cutoff_rad_s: 0.1,
+            epsilon_s: 2.0,
+        },
         decision_start_s: 1.0,
         isolation_window_s: 1.0,
         reconfiguration: ReconfigMethod::FlatEstimate,
         blend_s: 1.0,
         isolation_rule: IsolationRule::Graded,
     };
-    let mut ftc = FtcLayer::<3, 2, 3, 5>::new(sets, specs, table, vec![1e-3, 1e-6, 1e-3], settings, 0.1).expect("layer");
+    let mut ftc =
+        FtcLayer::<3, 2, 3, 5>::new(sets, specs, table, vec![1e-3, 1e-6, 1e-3], settings, 0.1)
+            .expect("layer");
     let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");
     ftc.reset(&ss.x, &ss.u);
     // Warm up, then inject a sensor fault so that detection, isolation and reconfiguration all
@@ -79,6 +102,9 @@ fn a_tick_does_not_allocate() {
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
     COUNTING.with(|c| c.set(false));
-    assert!(ftc.detection_t_s().is_some() && ftc.reconfiguration().is_some(), "the window must exercise every stage");
+    assert!(
+        ftc.detection_t_s().is_some() && ftc.reconfiguration().is_some(),
+        "the window must exercise every stage"
+    );
     assert_eq!(after - before, 0, "heap allocations during 2000 ticks");
 }

@@ -56,11 +56,31 @@ fn beta_maps_agree_with_alpha_along_the_trajectory() {
         let x2 = |s: f64| alpha.reverse(&jet(&polys, s)).expect("α").x[1];
         let (xp, xm) = (x2(t + h), x2(t - h));
         let j3 = jet(&polys, t);
-        let jb = Jet::<2, 3>::from_row_slice(&[pa.x[1], (xp - xm) / (2.0 * h), (xp - 2.0 * pa.x[1] + xm) / (h * h), j3[(1, 0)], j3[(1, 1)], j3[(1, 2)]]);
+        let jb = Jet::<2, 3>::from_row_slice(&[
+            pa.x[1],
+            (xp - xm) / (2.0 * h),
+            (xp - 2.0 * pa.x[1] + xm) / (h * h),
+            j3[(1, 0)],
+            j3[(1, 1)],
+            j3[(1, 2)],
+        ]);
         let pb = beta.reverse(&jb).expect("β");
-        assert!((pb.x[0] - pa.x[0]).abs() < 1e-9, "x1 at {t}: {} vs {}", pb.x[0], pa.x[0]);
+        assert!(
+            (pb.x[0] - pa.x[0]).abs() < 1e-9,
+            "x1 at {t}: {} vs {}",
+            pb.x[0],
+            pa.x[0]
+        );
         // ẋ2 and ẍ2 come from central differences (h = 10 ms): inputs agree to their accuracy.
-        assert!((pb.u[0] - pa.u[0]).abs() < 1e-6 * pa.u[0].abs(), "u1 at {t}");
-        assert!((pb.u[1] - pa.u[1]).abs() < 1e-6 * pa.u[1].abs(), "u2 at {t}: {} vs {}", pb.u[1], pa.u[1]);
+        assert!(
+            (pb.u[0] - pa.u[0]).abs() < 1e-6 * pa.u[0].abs(),
+            "u1 at {t}"
+        );
+        assert!(
+            (pb.u[1] - pa.u[1]).abs() < 1e-6 * pa.u[1].abs(),
+            "u2 at {t}: {} vs {}",
+            pb.u[1],
+            pa.u[1]
+        );
     }
 }
