@@ -36,11 +36,15 @@ pub fn thresholds_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<Thr
     calibrate(sc, 2)
 }
 
-/// Calibrates the thresholds of a scenario's plant and case (thesis 2.5.4).
+/// Calibrates the thresholds of a scenario's plant and case (thesis 2.5.4) on the analytical
+/// model, whatever the scenario's fidelity: the FTC layer is designed on that model, and the
+/// higher-fidelity plants are where the thresholds are validated.
 pub fn calibrate(sc: &Scenario, seeds: u64) -> Result<ThresholdSet> {
+    let mut design = sc.clone();
+    design.fidelity = crate::scenario::Fidelity::Analytical;
     match sc.plant {
-        PlantKind::ThreeTank => three_tank::calibrate(sc, seeds),
-        PlantKind::Quadrotor => quadrotor::calibrate(sc, seeds),
+        PlantKind::ThreeTank => three_tank::calibrate(&design, seeds),
+        PlantKind::Quadrotor => quadrotor::calibrate(&design, seeds),
     }
 }
 

@@ -65,8 +65,12 @@ fn reproduce_json_is_one_object_with_the_documented_shape() {
 #[test]
 fn run_writes_summary_and_timeseries() {
     let dir = temp_dir("run");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenarios/three-tank.toml"
+    );
     let out = flatbed()
-        .args(["run", "--out"])
+        .args(["run", scenario, "--out"])
         .arg(&dir)
         .output()
         .expect("runs");
@@ -84,6 +88,27 @@ fn run_writes_summary_and_timeseries() {
     assert!(csv.starts_with("t_s,true_x1"));
     assert_eq!(csv.lines().count(), 1 + 5001, "header + one row per tick");
     assert!(!dir.join("summary.json.tmp").exists());
+}
+
+#[test]
+fn run_without_a_scenario_runs_the_default_quadrotor_scenario() {
+    let dir = temp_dir("default");
+    let out = flatbed()
+        .args(["run", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(summary["scenario"], "quadrotor");
+    assert_eq!(summary["isolated"], "Fx5");
+    assert_eq!(summary["strategy"], "reconfigure");
 }
 
 #[test]

@@ -1,0 +1,124 @@
+//! The thesis' quadrotor results (section 3.2.3, Tables 3.2–3.3, Figs. 3.10–3.13) on the
+//! analytical model, and the same FTC layer on the Rapier rigid-body plant.
+
+use flatbed::reproduce::{self, Reproduction};
+use flatbed::scenario::{Fidelity, QUADROTOR_TOML, Scenario};
+use std::sync::OnceLock;
+
+fn reproduction() -> &'static Reproduction {
+    static REP: OnceLock<Reproduction> = OnceLock::new();
+    REP.get_or_init(|| {
+        let sc = Scenario::from_toml(QUADROTOR_TOML, "built-in").expect("built-in scenario parses");
+        reproduce::quadrotor(&sc, Fidelity::Analytical).expect("reproduction runs")
+    })
+}
+
+/// Table 3.3; '.' marks the footnoted cells (F_x5·r1u, F_x6·r1u) and the cells only a
+/// closed-loop transient can produce (F_x5·r3u, F_x6·r4u).
+const TABLE_3_3: [&str; 7] = [
+    "101010", "011001", "111011", "000100", "10.0.0", "01.00.", "001000",
+];
+
+#[test]
+fn signatures_match_table_3_3_and_nothing_fires_before_onset() {
+    let e = &reproduction().experiments[0];
+    assert_eq!(e.id, "quadrotor/additive");
+    assert_eq!(e.residuals, ["r1x", "r2x", "r1u", "r2u", "r3u", "r4u"]);
+    assert_eq!(e.faults, ["Fx1", "Fx2", "Fx3", "Fx4", "Fx5", "Fx6", "Fu1"]);
+    assert!(!e.false_alarm_before_onset);
+    for (f, row) in TABLE_3_3.iter().enumerate() {
+        for (r, want) in row.chars().enumerate() {
+            let got = e.signatures[f][r];
+            let ok = match want {
+                '1' => got == 1,
+                '0' => got == 0,
+                _ => true,
+            };
+            assert!(
+                ok,
+                "{} × {}: fired {got}, thesis {want} (peak {:.2})",
+                e.faults[f], e.residuals[r], e.peak_normalized[f][r]
+            );
+        }
+    }
+}
+
+#[test]
+fn every_fault_is_isolated_as_itself() {
+    let e = &reproduction().experiments[0];
+    for (f, label) in e.faults.iter().enumerate() {
+        assert_eq!(&e.isolated[f], label);
+    }
+}
+
+#[test]
+fn reconfiguration_halves_the_position_error_with_a_stable_method() {
+    let rep = reproduction();
+    let ids: Vec<&str> = rep.reconfiguration.iter().map(|r| r.id.as_str()).collect();
+    assert_eq!(ids, ["quadrotor/additive/Fx5", "quadrotor/additive/Fx6"]);
+    for r in &rep.reconfiguration {
+        assert!(
+            r.error_with.is_finite() && r.error_with <= 0.5 * r.error_without,
+            "{}: {:.4} vs {:.4}",
+            r.id,
+            r.error_with,
+            r.error_without
+        );
+        assert!(
+            r.other_method.is_some() && r.other_exit.is_some(),
+            "{}: both methods reported",
+            r.id
+        );
+    }
+}
+
+#[test]
+fn strategy_from_the_estimated_amplitude_matches_the_band() {
+    let rep = reproduction();
+    assert_eq!(rep.strategy.len(), 6);
+    for s in &rep.strategy {
+        assert_eq!(
+            s.strategy, s.expected,
+            "{} at {}°: estimated {:?}",
+            s.fault, s.amplitude_deg, s.estimated_deg
+        );
+        let err = s.estimate_error_deg.expect("isolated, so estimated");
+        assert!(
+            err.abs() < 0.3,
+            "{} at {}°: estimate off by {err:.2}°",
+            s.fault,
+            s.amplitude_deg
+        );
+        assert_eq!(s.exit, "completed");
+    }
+    // Passive handling of a sub-1.8° fault keeps the error small.
+    for s in rep.strategy.iter().filter(|s| s.amplitude_deg < 1.8) {
+        assert!(
+            s.position_rms_m < 0.03,
+            "{}: {:.3} m",
+            s.fault,
+            s.position_rms_m
+        );
+    }
+}
+
+#[test]
+fn analytical_thresholds_hold_on_the_rapier_plant() {
+    // Thresholds and signatures fitted on the analytical model; the θ fault run on the rigid body.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenarios/quadrotor-rapier.toml"
+    );
+    let sc = Scenario::load(std::path::Path::new(path)).expect("scenario");
+    let th = flatbed::runner::calibrate(&sc, 1).expect("calibration");
+    let art = flatbed::runner::run_with(&sc, th, false).expect("run");
+    let s = &art.summary;
+    assert_eq!(s.exit, flatbed::closed_loop::ExitStatus::Completed);
+    assert!(
+        !s.false_alarm_before_onset,
+        "peaks before onset {:?}",
+        s.peak_normalized_before_onset
+    );
+    assert_eq!(s.isolated, "Fx5");
+    assert!(s.reconfiguration.is_some());
+}
