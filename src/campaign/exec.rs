@@ -1,0 +1,568 @@
+//! Executing a campaign: thresholds, parallel runs (rayon), the journal (resume), shards.
+
+use super::expand::{Campaign, FaultTruth, RunSpec, splitmix64};
+use super::journal::{self, Manifest, RunRow};
+use super::spec::Calibration;
+use crate::closed_loop::ExitStatus;
+use crate::output::write_atomic;
+use crate::runner;
+use crate::scenario::{Fidelity, Scenario};
+use crate::summary::RunSummary;
+use anyhow::{Context, Result, anyhow, bail};
+use flatbed_ftc::{ReconfigMethod, ThresholdSet};
+use flatbed_physics::FaultKind;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// `--shard I/N`: this process runs the indices ≡ I (mod N).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// I, in 0..N.
+    pub index: usize,
+    /// N ≥ 1.
+    pub count: usize,
+}
+
+impl Default for Shard {
+    fn default() -> Self {
+        Self { index: 0, count: 1 }
+    }
+}
+
+impl Shard {
+    /// Whether run `i` belongs to this shard.
+    pub fn contains(self, i: usize) -> bool {
+        i % self.count == self.index
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("`{s}`: expected I/N, e.g. 0/4"))?;
+        let index: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{i}` is not a number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{n}` is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(format!("shard {index}/{count}: need 0 ≤ I < N"));
+        }
+        Ok(Self { index, count })
+    }
+}
+
+/// Thresholds used for one plant block and fidelity.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThresholdEntry {
+    /// Plant block index.
+    pub block: usize,
+    /// Base scenario name.
+    pub plant: String,
+    /// Fidelity of the runs that use these thresholds.
+    pub fidelity: Fidelity,
+    /// How they were obtained (`base`, `training`, `file`).
+    pub calibration: Calibration,
+    /// The thresholds.
+    pub set: ThresholdSet,
+}
+
+/// Seed of the `k`-th training run: a stream apart from the validation runs' seeds.
+fn training_seed(campaign_seed: u64, k: u64) -> u64 {
+    splitmix64(campaign_seed ^ 0x5452_4149_4e49_4e47 ^ splitmix64(k ^ 0xa5a5_a5a5))
+}
+
+/// The thresholds of every (plant block, fidelity) of a campaign, by its `[thresholds]` policy.
+/// Deterministic: every shard computes the same sets.
+pub fn thresholds(c: &Campaign) -> Result<Vec<ThresholdEntry>> {
+    let pol = &c.file.thresholds;
+    let mut out = Vec::new();
+    for (b, base) in c.bases.iter().enumerate() {
+        let set = match pol.calibrate {
+            Calibration::File => {
+                let rel = pol
+                    .file
+                    .as_ref()
+                    .ok_or_else(|| anyhow!("key `thresholds.file` missing"))?;
+                let p = c.dir().join(rel);
+                let text = std::fs::read_to_string(&p)
+                    .with_context(|| format!("key `thresholds.file`: reading {}", p.display()))?;
+                serde_json::from_str::<ThresholdSet>(&text)
+                    .with_context(|| format!("parsing thresholds {}", p.display()))?
+            }
+            // The thesis protocol on the design model: analytical fidelity, no faults.
+            Calibration::Base | Calibration::Training => {
+                let mut sc = base.clone();
+                sc.fidelity = Fidelity::Analytical;
+                sc.faults.clear();
+                runner::calibrate(&sc, pol.seeds.max(1))
+                    .with_context(|| format!("calibrating thresholds of `{}`", base.name))?
+            }
+        };
+        for fidelity in c.fidelities(b) {
+            let (set, calibration) = match pol.calibrate {
+                Calibration::Training => (train(c, b, fidelity, &set)?, Calibration::Training),
+                other => (set.clone(), other),
+            };
+            out.push(ThresholdEntry {
+                block: b,
+                plant: base.name.clone(),
+                fidelity,
+                calibration,
+                set,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Thresholds from fault-free training runs at every mismatch point of block `b`: margin ×
+/// worst raw peak after the start-up transient. The runs use thresholds far above anything the
+/// residuals reach (10⁶ × `scale`), so nothing fires and the loop is the fault-free one.
+fn train(c: &Campaign, b: usize, fidelity: Fidelity, scale: &ThresholdSet) -> Result<ThresholdSet> {
+    const FAR: f64 = 1e6;
+    let base = &c.bases[b];
+    let mut big = scale.clone();
+    big.values.iter_mut().for_each(|v| *v *= FAR);
+    let mut names = Vec::new();
+    let mut peaks = Vec::new();
+    let mut k = 0u64;
+    for point in c.mismatch_points(b) {
+        for _ in 0..c.file.thresholds.training_seeds {
+            let mut sc = base.clone();
+            sc.fidelity = fidelity;
+            sc.faults.clear();
+            sc.seed = training_seed(c.file.seed, k + 1_000_000 * b as u64);
+            k += 1;
+            for (key, v) in &point {
+                super::expand::apply_mismatch(&mut sc, key, *v)?;
+            }
+            let label = format!("{} {:?} seed {}", fmt_point(&point), fidelity, sc.seed);
+            let art = runner::run_with(&sc, big.clone(), false)
+                .with_context(|| format!("training run {label}"))?;
+            if art.summary.exit != ExitStatus::Completed {
+                bail!(
+                    "training run {label} did not complete: {:?}",
+                    art.summary.exit
+                );
+            }
+            peaks.push(
+                art.summary
+                    .peak_normalized_before_onset
+                    .iter()
+                    .zip(&big.values)
+                    .map(|(p, t)| p * t)
+                    .collect(),
+            );
+            names.push(label);
+        }
+    }
+    Ok(ThresholdSet::from_peaks(
+        scale.residuals.clone(),
+        names,
+        &peaks,
+        base.ftc.margin,
+    ))
+}
+
+/// `az1=+0.10 az3=-0.10` (`nominal` for no mismatch).
+pub fn fmt_point(point: &[(String, f64)]) -> String {
+    if point.is_empty() {
+        return "nominal".into();
+    }
+    point
+        .iter()
+        .map(|(k, v)| format!("{k}={v:+.3}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn exit_name(e: &ExitStatus) -> (String, String) {
+    match e {
+        ExitStatus::Completed => ("completed".into(), String::new()),
+        ExitStatus::PlantFailed { failure } => {
+            let kind = serde_json::to_value(failure)
+                .ok()
+                .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string))
+                .unwrap_or_else(|| "unknown".into());
+            (format!("plant_failed:{kind}"), failure.to_string())
+        }
+        ExitStatus::ReferenceFailed { t_s, reason } => (
+            "reference_failed".into(),
+            format!("at t = {t_s:.3} s: {reason}"),
+        ),
+    }
+}
+
+/// RMS over states of the per-state RMS tracking error after the onset.
+fn tracking_rms(s: &RunSummary) -> Option<f64> {
+    if s.tracking.is_empty() {
+        return None;
+    }
+    let m = s
+        .tracking
+        .iter()
+        .map(|t| t.rms_after_onset * t.rms_after_onset)
+        .sum::<f64>()
+        / s.tracking.len() as f64;
+    Some(m.sqrt())
+}
+
+/// Runs one scenario, turning errors and panics into an exit status.
+fn guarded(sc: &Scenario, th: &ThresholdSet) -> Result<RunSummary, (String, String)> {
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        runner::run_with(sc, th.clone(), true)
+    }));
+    match r {
+        Ok(Ok(art)) => Ok(art.summary),
+        Ok(Err(e)) => Err(("error".into(), format!("{e:#}"))),
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| (*s).to_string()))
+                .unwrap_or_else(|| "panic".into());
+            Err(("panic".into(), msg))
+        }
+    }
+}
+
+/// Executes one run of the grid (twice for a faulty case when comparing with reconfiguration
+/// off) and makes its row. Never fails: a failed run is a row with its exit status.
+pub fn execute_one(c: &Campaign, th: &ThresholdSet, run: &RunSpec) -> RunRow {
+    let truth = run.fault.as_ref().map(FaultTruth::of);
+    let mut row = RunRow {
+        campaign: c.hash.clone(),
+        index: run.index,
+        seed: run.seed,
+        plant: c.bases[run.block].name.clone(),
+        fidelity: serde_json::to_value(run.fidelity)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default(),
+        mismatch: run.mismatch.iter().cloned().collect(),
+        fault: truth.clone(),
+        exit: String::new(),
+        exit_detail: String::new(),
+        detected: false,
+        detection_t_s: None,
+        detection_delay_s: None,
+        isolated: "none".into(),
+        correct: false,
+        false_alarm: false,
+        reconfiguration_t_s: None,
+        estimated_size: None,
+        executions: String::new(),
+        rms_with: None,
+        rms_without: None,
+        exit_without: None,
+    };
+    let sc = match c.scenario(run) {
+        Ok(sc) => sc,
+        Err(e) => {
+            row.exit = "error".into();
+            row.exit_detail = format!("{e:#}");
+            return row;
+        }
+    };
+    let method = sc.ftc.reconfiguration;
+    let with_off = method != ReconfigMethod::Off
+        && truth.is_some()
+        && c.file.runs.compare_without_reconfiguration;
+    row.executions = match (method, with_off) {
+        (ReconfigMethod::Off, _) => "off".into(),
+        (_, true) => "with+off".into(),
+        (_, false) => "with".into(),
+    };
+    match guarded(&sc, th) {
+        Ok(s) => {
+            (row.exit, row.exit_detail) = exit_name(&s.exit);
+            row.detection_t_s = s.detection_t_s;
+            row.isolated = s.isolated.clone();
+            row.false_alarm = s.false_alarm_before_onset;
+            row.reconfiguration_t_s = s.reconfiguration.map(|r| r.t_s);
+            match &truth {
+                Some(f) => {
+                    row.detected = !s.fired_after_onset.is_empty();
+                    row.detection_delay_s = s.detection_delay_s.filter(|d| *d >= 0.0);
+                    row.correct = s.isolated == f.label;
+                    row.estimated_size = s.fault_estimate.map(|e| match f.kind {
+                        FaultKind::Additive => e.additive,
+                        FaultKind::Multiplicative => e.relative,
+                    });
+                }
+                None => {
+                    row.detected = s.detection_t_s.is_some();
+                    row.correct = s.isolated == "none";
+                }
+            }
+            let rms = tracking_rms(&s);
+            if method == ReconfigMethod::Off {
+                row.rms_without = rms;
+            } else {
+                row.rms_with = rms;
+            }
+        }
+        Err((exit, detail)) => {
+            row.exit = exit;
+            row.exit_detail = detail;
+        }
+    }
+    if with_off {
+        let mut off = sc.clone();
+        off.ftc.reconfiguration = ReconfigMethod::Off;
+        match guarded(&off, th) {
+            Ok(s) => {
+                row.rms_without = tracking_rms(&s);
+                row.exit_without = Some(exit_name(&s.exit).0);
+            }
+            Err((exit, _)) => row.exit_without = Some(exit),
+        }
+    }
+    row
+}
+
+/// The thresholds entry of a run.
+fn entry_for<'a>(ths: &'a [ThresholdEntry], run: &RunSpec) -> Result<&'a ThresholdEntry> {
+    ths.iter()
+        .find(|t| t.block == run.block && t.fidelity == run.fidelity)
+        .ok_or_else(|| anyhow!("no thresholds for run {}", run.index))
+}
+
+/// Runs `runs` on a pool of `jobs` threads (`None`: one per core), calling `on_row` as each
+/// finishes (from worker threads, in completion order).
+pub fn execute(
+    c: &Campaign,
+    ths: &[ThresholdEntry],
+    runs: &[RunSpec],
+    jobs: Option<usize>,
+    on_row: &(dyn Fn(RunRow) + Sync),
+) -> Result<()> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .context("building the thread pool")?;
+    let with_th: Vec<(&RunSpec, &ThresholdEntry)> = runs
+        .iter()
+        .map(|r| entry_for(ths, r).map(|t| (r, t)))
+        .collect::<Result<_>>()?;
+    pool.install(|| {
+        with_th
+            .par_iter()
+            .for_each(|(r, t)| on_row(execute_one(c, &t.set, r)));
+    });
+    Ok(())
+}
+
+/// Options of `flatbed campaign`.
+#[derive(Debug, Clone)]
+pub struct ExecOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Worker threads (`None`: one per core).
+    pub jobs: Option<usize>,
+    /// Which shard to run.
+    pub shard: Shard,
+    /// Draw a progress bar on stderr (only when stderr is a terminal).
+    pub progress: bool,
+    /// The campaign file as given (recorded in the manifest).
+    pub source: String,
+}
+
+/// What a `flatbed campaign` invocation did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ExecReport {
+    /// Runs in the whole campaign.
+    pub total: usize,
+    /// Runs in this shard.
+    pub in_shard: usize,
+    /// Runs of this shard already in the journal (skipped).
+    pub skipped: usize,
+    /// Runs executed now.
+    pub executed: usize,
+    /// Rows (of the journal, after this invocation) whose exit is not `completed`.
+    pub failed: usize,
+    /// Rows in the journal after this invocation.
+    pub rows: usize,
+}
+
+/// `flatbed campaign`: runs this shard's runs that are not yet in `DIR/runs.jsonl`, appending
+/// each finished row, then writes the reports of all rows in the journal.
+pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
+    let dir = &opts.out;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let manifest = Manifest {
+        name: c.name.clone(),
+        hash: c.hash.clone(),
+        source: opts.source.clone(),
+        total_runs: c.runs.len(),
+    };
+    if dir.join(journal::MANIFEST).exists() {
+        let old = Manifest::read(dir)?;
+        if old.hash != c.hash {
+            bail!(
+                "{} holds campaign `{}` (hash {}), not this one (hash {}); use another --out",
+                dir.display(),
+                old.name,
+                old.hash,
+                c.hash
+            );
+        }
+    }
+    manifest.write(dir)?;
+    let jpath = journal::path(dir);
+    journal::repair(&jpath)?;
+    let done: BTreeSet<usize> = journal::dedup(journal::read(&jpath)?, &c.hash, &jpath)?
+        .iter()
+        .map(|r| r.index)
+        .collect();
+    let mine: Vec<RunSpec> = c
+        .runs
+        .iter()
+        .filter(|r| opts.shard.contains(r.index))
+        .cloned()
+        .collect();
+    let todo: Vec<RunSpec> = mine
+        .iter()
+        .filter(|r| !done.contains(&r.index))
+        .cloned()
+        .collect();
+    let ths = thresholds(c)?;
+    write_atomic(
+        &dir.join(journal::THRESHOLDS),
+        serde_json::to_string_pretty(&ths)?.as_bytes(),
+    )?;
+
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&jpath)
+        .with_context(|| format!("opening {}", jpath.display()))?;
+    let writer = Mutex::new(file);
+    let write_error: Mutex<Option<String>> = Mutex::new(None);
+    let executed = AtomicUsize::new(0);
+    let bar = if opts.progress {
+        ProgressBar::with_draw_target(Some(todo.len() as u64), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}",
+        )
+        .map_err(|e| anyhow!("progress bar template: {e}"))?
+        .progress_chars("=> "),
+    );
+    let on_row = |row: RunRow| {
+        let line = match serde_json::to_string(&row) {
+            Ok(l) => l + "\n",
+            Err(e) => {
+                record_error(&write_error, format!("serialising run {}: {e}", row.index));
+                return;
+            }
+        };
+        // One write per row on an append-only file: a finished run is on disk at once.
+        if let Ok(mut f) = writer.lock() {
+            if let Err(e) = f.write_all(line.as_bytes()) {
+                record_error(&write_error, format!("writing {}: {e}", jpath.display()));
+            }
+        }
+        executed.fetch_add(1, Ordering::Relaxed);
+        bar.inc(1);
+    };
+    execute(c, &ths, &todo, opts.jobs, &on_row)?;
+    bar.finish_and_clear();
+    if let Some(e) = write_error.lock().ok().and_then(|mut g| g.take()) {
+        bail!("{e}");
+    }
+    let rows = journal::dedup(journal::read(&jpath)?, &c.hash, &jpath)?;
+    super::report::write(dir, &manifest, &ths, &rows)?;
+    Ok(ExecReport {
+        total: c.runs.len(),
+        in_shard: mine.len(),
+        skipped: mine.len() - todo.len(),
+        executed: executed.load(Ordering::Relaxed),
+        failed: rows.iter().filter(|r| r.exit != "completed").count(),
+        rows: rows.len(),
+    })
+}
+
+fn record_error(slot: &Mutex<Option<String>>, msg: String) {
+    if let Ok(mut g) = slot.lock() {
+        g.get_or_insert(msg);
+    }
+}
+
+/// What `flatbed merge` did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MergeReport {
+    /// Runs in the campaign.
+    pub total: usize,
+    /// Distinct runs found across the directories.
+    pub rows: usize,
+    /// Rows seen more than once (deduplicated).
+    pub duplicates: usize,
+}
+
+/// `flatbed merge`: joins the journals of shard directories of one campaign (same hash) into
+/// `out` (journal, manifest, thresholds, reports).
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
+    let Some(first) = dirs.first() else {
+        bail!("merge needs at least one campaign directory");
+    };
+    let manifest = Manifest::read(first)?;
+    let mut all = Vec::new();
+    for d in dirs {
+        let m = Manifest::read(d)?;
+        if m.hash != manifest.hash {
+            bail!(
+                "{} is campaign `{}` (hash {}), {} is `{}` (hash {}): not shards of one campaign",
+                d.display(),
+                m.name,
+                m.hash,
+                first.display(),
+                manifest.name,
+                manifest.hash
+            );
+        }
+        all.extend(journal::read(&journal::path(d))?);
+    }
+    let seen = all.len();
+    let rows = journal::dedup(all, &manifest.hash, out)?;
+    let ths: Vec<ThresholdEntry> = match std::fs::read_to_string(first.join(journal::THRESHOLDS)) {
+        Ok(t) => serde_json::from_str(&t)
+            .with_context(|| format!("parsing {}", first.join(journal::THRESHOLDS).display()))?,
+        Err(_) => Vec::new(),
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut text = String::new();
+    for r in &rows {
+        text.push_str(&serde_json::to_string(r)?);
+        text.push('\n');
+    }
+    write_atomic(&journal::path(out), text.as_bytes())?;
+    manifest.write(out)?;
+    write_atomic(
+        &out.join(journal::THRESHOLDS),
+        serde_json::to_string_pretty(&ths)?.as_bytes(),
+    )?;
+    super::report::write(out, &manifest, &ths, &rows)?;
+    Ok(MergeReport {
+        total: manifest.total_runs,
+        rows: rows.len(),
+        duplicates: seen - rows.len(),
+    })
+}

@@ -1,0 +1,166 @@
+//! The run journal (`DIR/runs.jsonl`, one JSON row per finished run, appended as runs finish)
+//! and the campaign manifest (`DIR/campaign.json`) that ties a directory to one campaign.
+
+use super::expand::FaultTruth;
+use crate::output::write_atomic;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// File name of the journal in a campaign directory.
+pub const JOURNAL: &str = "runs.jsonl";
+/// File name of the manifest in a campaign directory.
+pub const MANIFEST: &str = "campaign.json";
+/// File name of the thresholds used, in a campaign directory.
+pub const THRESHOLDS: &str = "thresholds.json";
+
+/// What a campaign directory holds.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Campaign name.
+    pub name: String,
+    /// Campaign hash (see [`super::Campaign::hash`]).
+    pub hash: String,
+    /// The campaign file, as given on the command line.
+    pub source: String,
+    /// Runs in the whole campaign (all shards).
+    pub total_runs: usize,
+}
+
+impl Manifest {
+    /// Reads `DIR/campaign.json`.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let p = dir.join(MANIFEST);
+        let text =
+            std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))
+    }
+
+    /// Writes `DIR/campaign.json` (temporary name + rename).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_atomic(
+            &dir.join(MANIFEST),
+            serde_json::to_string_pretty(self)?.as_bytes(),
+        )
+    }
+}
+
+/// One finished run: a row of `summary.csv`. A run that failed is a row too (see `exit`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunRow {
+    /// Campaign hash the row belongs to.
+    pub campaign: String,
+    /// Run index in the campaign.
+    pub index: usize,
+    /// Noise seed.
+    pub seed: u64,
+    /// Base scenario name (the plant block).
+    pub plant: String,
+    /// Plant fidelity (`analytical`, …).
+    pub fidelity: String,
+    /// Mismatch values: parameter → relative deviation of the plant from the model.
+    pub mismatch: BTreeMap<String, f64>,
+    /// Injected fault (none: a fault-free run).
+    pub fault: Option<FaultTruth>,
+    /// How the run ended: `completed`, `plant_failed:<kind>`, `reference_failed`, `error`,
+    /// `panic`.
+    pub exit: String,
+    /// Details of a non-completed exit (empty otherwise).
+    pub exit_detail: String,
+    /// Faulty runs: a residual fired after the onset. Fault-free runs: anything fired.
+    pub detected: bool,
+    /// First firing, s.
+    pub detection_t_s: Option<f64>,
+    /// Detection delay after the onset, s (none when undetected or first fired before onset).
+    pub detection_delay_s: Option<f64>,
+    /// Isolated label (`"Fx1"`, `"Fx1|Fx3"`, `"none"`).
+    pub isolated: String,
+    /// Whether the isolation names the true fault (`"none"` for fault-free runs).
+    pub correct: bool,
+    /// A residual fired before the onset (fault-free runs: at any time), after the start-up
+    /// transient.
+    pub false_alarm: bool,
+    /// Reconfiguration switch time, s.
+    pub reconfiguration_t_s: Option<f64>,
+    /// Estimated fault size (additive units, or fraction for multiplicative faults).
+    pub estimated_size: Option<f64>,
+    /// Which executions the row combines: `with` (the scenario's reconfiguration method),
+    /// `with+off` (also one with reconfiguration off, same seed), or `off`.
+    pub executions: String,
+    /// Tracking error of the run with reconfiguration: RMS over time after the onset (whole run
+    /// when fault-free) of the state error vector's RMS over states, in the states' units.
+    pub rms_with: Option<f64>,
+    /// The same for the run with reconfiguration off.
+    pub rms_without: Option<f64>,
+    /// Exit of the run without reconfiguration.
+    pub exit_without: Option<String>,
+}
+
+/// Reads a journal: rows in file order. A last line without its newline (a run interrupted
+/// while writing) is dropped; any other bad line is an error naming the line.
+pub fn read(path: &Path) -> Result<Vec<RunRow>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+    };
+    let complete = text.rfind('\n').map_or("", |p| &text[..=p]);
+    let mut rows = Vec::new();
+    for (i, line) in complete.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let row: RunRow = serde_json::from_str(line)
+            .with_context(|| format!("{}: line {}: bad journal row", path.display(), i + 1))?;
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// Drops a trailing partial line, so appends start on a fresh line.
+pub fn repair(path: &Path) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    if !text.is_empty() && !text.ends_with('\n') {
+        let keep = text.rfind('\n').map_or("", |p| &text[..=p]);
+        write_atomic(path, keep.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Checks rows belong to `hash` and returns them sorted by index, one per index (the first
+/// seen); two different rows for one index are an error.
+pub fn dedup(rows: Vec<RunRow>, hash: &str, origin: &Path) -> Result<Vec<RunRow>> {
+    let mut by_index: BTreeMap<usize, RunRow> = BTreeMap::new();
+    for r in rows {
+        if r.campaign != hash {
+            bail!(
+                "{}: run {} belongs to campaign {}, not {hash}",
+                origin.display(),
+                r.index,
+                r.campaign
+            );
+        }
+        if let Some(prev) = by_index.get(&r.index) {
+            if *prev != r {
+                bail!(
+                    "{}: two different results for run {} (non-deterministic run?)",
+                    origin.display(),
+                    r.index
+                );
+            }
+            continue;
+        }
+        by_index.insert(r.index, r);
+    }
+    Ok(by_index.into_values().collect())
+}
+
+/// The journal path of a campaign directory.
+pub fn path(dir: &Path) -> PathBuf {
+    dir.join(JOURNAL)
+}

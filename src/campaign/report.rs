@@ -1,0 +1,609 @@
+//! Campaign reports: `summary.csv` (one row per run), `report.md` (the tables) and
+//! `charts/*.png` (false-alarm rate, detection rate and delay against mismatch). Every file is
+//! written under a temporary name and renamed.
+
+use super::exec::ThresholdEntry;
+use super::journal::{Manifest, RunRow};
+use crate::output::write_atomic;
+use anyhow::Result;
+use flatbed_render::{Panel, Series, StateChart, palette, state_chart};
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write;
+use std::path::Path;
+
+/// Writes `summary.csv`, `report.md` and `charts/*.png` of `rows` into `dir`. Chart failures
+/// (e.g. no fonts) are reported on stderr and do not fail the campaign.
+pub fn write(dir: &Path, m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Result<()> {
+    write_atomic(&dir.join("summary.csv"), summary_csv(rows).as_bytes())?;
+    write_atomic(&dir.join("report.md"), report_md(m, ths, rows).as_bytes())?;
+    if let Err(e) = charts(dir, rows) {
+        eprintln!("warning: campaign charts not written: {e:#}");
+    }
+    Ok(())
+}
+
+/// Every mismatch key in the rows, sorted.
+fn mismatch_keys(rows: &[RunRow]) -> Vec<String> {
+    let keys: BTreeSet<&String> = rows.iter().flat_map(|r| r.mismatch.keys()).collect();
+    keys.into_iter().cloned().collect()
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(String::new, |x| x.to_string())
+}
+
+/// The `summary.csv` text: a header and one row per run, by index.
+pub fn summary_csv(rows: &[RunRow]) -> String {
+    let keys = mismatch_keys(rows);
+    let mut head: Vec<String> = ["index", "seed", "plant", "fidelity"]
+        .map(String::from)
+        .to_vec();
+    head.extend(keys.iter().map(|k| format!("mismatch_{k}")));
+    head.extend(
+        [
+            "fault_target",
+            "fault_label",
+            "fault_kind",
+            "fault_amplitude",
+            "fault_onset_s",
+            "detected",
+            "detection_t_s",
+            "detection_delay_s",
+            "isolated",
+            "correct",
+            "false_alarm",
+            "reconfiguration_t_s",
+            "estimated_size",
+            "executions",
+            "rms_with",
+            "rms_without",
+            "exit",
+            "exit_without",
+            "exit_detail",
+        ]
+        .map(String::from),
+    );
+    let mut s = head.join(",");
+    s.push('\n');
+    for r in rows {
+        let mut f: Vec<String> = vec![
+            r.index.to_string(),
+            r.seed.to_string(),
+            csv_field(&r.plant),
+            csv_field(&r.fidelity),
+        ];
+        f.extend(keys.iter().map(|k| opt(r.mismatch.get(k).copied())));
+        match &r.fault {
+            Some(ft) => f.extend([
+                ft.target.clone(),
+                ft.label.clone(),
+                kind_name(ft.kind).to_string(),
+                ft.amplitude.to_string(),
+                ft.onset_s.to_string(),
+            ]),
+            None => f.extend(["none", "none", "", "", ""].map(String::from)),
+        }
+        f.extend([
+            r.detected.to_string(),
+            opt(r.detection_t_s),
+            opt(r.detection_delay_s),
+            csv_field(&r.isolated),
+            r.correct.to_string(),
+            r.false_alarm.to_string(),
+            opt(r.reconfiguration_t_s),
+            opt(r.estimated_size),
+            r.executions.clone(),
+            opt(r.rms_with),
+            opt(r.rms_without),
+            csv_field(&r.exit),
+            csv_field(r.exit_without.as_deref().unwrap_or("")),
+            csv_field(&r.exit_detail),
+        ]);
+        s.push_str(&f.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+fn kind_name(k: flatbed_physics::FaultKind) -> &'static str {
+    match k {
+        flatbed_physics::FaultKind::Additive => "additive",
+        flatbed_physics::FaultKind::Multiplicative => "multiplicative",
+    }
+}
+
+/// The amount of mismatch of a run: the largest |relative deviation| over its parameters.
+pub fn amount(r: &RunRow) -> f64 {
+    r.mismatch.values().fold(0.0, |a, v| a.max(v.abs()))
+}
+
+/// A float that orders and groups (mismatch values are few, exact grid values).
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
+struct Key(f64);
+impl Eq for Key {}
+impl Ord for Key {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&o.0)
+    }
+}
+
+/// Percentile by the nearest-rank method of sorted values (p in 0..=100).
+pub fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
+    Some(sorted[rank.clamp(1, sorted.len()) - 1])
+}
+
+fn fault_group(r: &RunRow) -> String {
+    r.fault.as_ref().map_or_else(
+        || "none".to_string(),
+        |f| {
+            format!(
+                "{} {} {} @ {} s",
+                f.label,
+                kind_name(f.kind),
+                f.amplitude,
+                f.onset_s
+            )
+        },
+    )
+}
+
+fn rate(k: usize, n: usize) -> String {
+    if n == 0 {
+        "–".into()
+    } else {
+        format!("{:.1} %", 100.0 * k as f64 / n as f64)
+    }
+}
+
+fn secs(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".into(), |x| format!("{x:.1}"))
+}
+
+fn sci(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".into(), |x| format!("{x:.3e}"))
+}
+
+fn mean(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+fn point_name(r: &RunRow) -> String {
+    if r.mismatch.is_empty() {
+        return "nominal".into();
+    }
+    r.mismatch
+        .iter()
+        .map(|(k, v)| format!("{k} {v:+}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The `report.md` text.
+pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> String {
+    let mut s = String::new();
+    let failed: Vec<&RunRow> = rows.iter().filter(|r| r.exit != "completed").collect();
+    let _ = writeln!(s, "# Campaign `{}`\n", m.name);
+    let _ = writeln!(
+        s,
+        "Campaign file `{}`, hash `{}`. Runs in this report: {} of {}{}; {} did not complete.\n",
+        m.source,
+        m.hash,
+        rows.len(),
+        m.total_runs,
+        if rows.len() < m.total_runs {
+            " (partial: a shard or an unfinished campaign)"
+        } else {
+            ""
+        },
+        failed.len()
+    );
+    let _ = writeln!(
+        s,
+        "Amount of mismatch ‖δ‖∞ = the largest |relative deviation| of the plant's parameters \
+         from the model's in a run. Delays in seconds after the fault onset; percentiles by \
+         nearest rank. Tracking error: RMS after the onset of the state error (RMS over \
+         states), in the states' units.\n"
+    );
+
+    // Thresholds.
+    let _ = writeln!(s, "## Thresholds\n");
+    for t in ths {
+        let _ = writeln!(
+            s,
+            "- block {} `{}` / {:?} ({:?}, margin {} × worst of {} fault-free runs): {}",
+            t.block,
+            t.plant,
+            t.fidelity,
+            t.calibration,
+            t.set.margin,
+            t.set.runs.len(),
+            t.set
+                .residuals
+                .iter()
+                .zip(&t.set.values)
+                .map(|(n, v)| format!("{n} {v:.3e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let groups: BTreeSet<(String, String)> = rows
+        .iter()
+        .map(|r| (r.plant.clone(), r.fidelity.clone()))
+        .collect();
+
+    // False alarms.
+    let _ = writeln!(s, "\n## False alarms on fault-free runs\n");
+    let _ = writeln!(s, "### Against the amount of mismatch\n");
+    let _ = writeln!(
+        s,
+        "| plant | fidelity | ‖δ‖∞ | runs | false alarms | rate | isolated something |"
+    );
+    let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|");
+    for (p, f) in &groups {
+        let mut by: BTreeMap<Key, (usize, usize, usize)> = BTreeMap::new();
+        for r in rows
+            .iter()
+            .filter(|r| &r.plant == p && &r.fidelity == f && r.fault.is_none())
+        {
+            let e = by.entry(Key(amount(r))).or_default();
+            e.0 += 1;
+            e.1 += usize::from(r.false_alarm);
+            e.2 += usize::from(r.isolated != "none");
+        }
+        for (a, (n, fa, iso)) in by {
+            let _ = writeln!(
+                s,
+                "| {p} | {f} | {} | {n} | {fa} | {} | {iso} |",
+                a.0,
+                rate(fa, n)
+            );
+        }
+    }
+    let _ = writeln!(s, "\n### Per mismatch point\n");
+    let _ = writeln!(
+        s,
+        "| plant | fidelity | mismatch | runs | false alarms | rate |"
+    );
+    let _ = writeln!(s, "|---|---|---|---:|---:|---:|");
+    for (p, f) in &groups {
+        let mut by: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+        let mut order: Vec<String> = Vec::new();
+        for r in rows
+            .iter()
+            .filter(|r| &r.plant == p && &r.fidelity == f && r.fault.is_none())
+        {
+            let k = point_name(r);
+            if !by.contains_key(&k) {
+                order.push(k.clone());
+            }
+            let e = by.entry(k).or_default();
+            e.0 += 1;
+            e.1 += usize::from(r.false_alarm);
+        }
+        for k in order {
+            let (n, fa) = by[&k];
+            let _ = writeln!(s, "| {p} | {f} | {k} | {n} | {fa} | {} |", rate(fa, n));
+        }
+    }
+
+    // Detection.
+    let _ = writeln!(s, "\n## Detection and isolation per fault\n");
+    let _ = writeln!(
+        s,
+        "| plant | fidelity | fault | ‖δ‖∞ | runs | detected | rate | median delay | p95 delay \
+         | correctly isolated | false alarm before onset |"
+    );
+    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let faulty: Vec<&RunRow> = rows.iter().filter(|r| r.fault.is_some()).collect();
+    let mut fault_groups: Vec<String> = Vec::new();
+    for r in &faulty {
+        let g = fault_group(r);
+        if !fault_groups.contains(&g) {
+            fault_groups.push(g);
+        }
+    }
+    for (p, f) in &groups {
+        for g in &fault_groups {
+            let mut by: BTreeMap<Key, Vec<&RunRow>> = BTreeMap::new();
+            for r in faulty
+                .iter()
+                .filter(|r| &r.plant == p && &r.fidelity == f && &fault_group(r) == g)
+            {
+                by.entry(Key(amount(r))).or_default().push(r);
+            }
+            for (a, rs) in by {
+                let n = rs.len();
+                let det = rs.iter().filter(|r| r.detected).count();
+                let mut d: Vec<f64> = rs.iter().filter_map(|r| r.detection_delay_s).collect();
+                d.sort_by(f64::total_cmp);
+                let ok = rs.iter().filter(|r| r.correct).count();
+                let fa = rs.iter().filter(|r| r.false_alarm).count();
+                let _ = writeln!(
+                    s,
+                    "| {p} | {f} | {g} | {} | {n} | {det} | {} | {} | {} | {} | {} |",
+                    a.0,
+                    rate(det, n),
+                    secs(percentile(&d, 50.0)),
+                    secs(percentile(&d, 95.0)),
+                    rate(ok, n),
+                    rate(fa, n),
+                );
+            }
+        }
+    }
+
+    // Confusion matrices.
+    let _ = writeln!(
+        s,
+        "\n## Isolation confusion matrix (true fault × isolated label)\n"
+    );
+    for (p, f) in &groups {
+        let sel: Vec<&RunRow> = rows
+            .iter()
+            .filter(|r| &r.plant == p && &r.fidelity == f)
+            .collect();
+        let amounts: BTreeSet<Key> = sel.iter().map(|r| Key(amount(r))).collect();
+        let mut levels: Vec<Option<Key>> = vec![None];
+        if amounts.len() > 1 {
+            levels.extend(amounts.iter().copied().map(Some));
+        }
+        for lvl in levels {
+            let sub: Vec<&&RunRow> = sel
+                .iter()
+                .filter(|r| lvl.is_none_or(|k| Key(amount(r)) == k))
+                .collect();
+            let truth: BTreeSet<String> = sub
+                .iter()
+                .map(|r| r.fault.as_ref().map_or("none".into(), |f| f.label.clone()))
+                .collect();
+            let iso: BTreeSet<String> = sub.iter().map(|r| r.isolated.clone()).collect();
+            let _ = writeln!(
+                s,
+                "**{p} / {f}, {}** (runs: {})\n",
+                lvl.map_or("all mismatch".to_string(), |k| format!("‖δ‖∞ = {}", k.0)),
+                sub.len()
+            );
+            let _ = writeln!(
+                s,
+                "| true \\ isolated | {} |",
+                iso.iter().cloned().collect::<Vec<_>>().join(" | ")
+            );
+            let _ = writeln!(s, "|---|{}", "---:|".repeat(iso.len()));
+            for t in &truth {
+                let cells: Vec<String> = iso
+                    .iter()
+                    .map(|i| {
+                        sub.iter()
+                            .filter(|r| {
+                                &r.isolated == i
+                                    && r.fault.as_ref().map_or("none", |f| f.label.as_str()) == t
+                            })
+                            .count()
+                            .to_string()
+                    })
+                    .collect();
+                let _ = writeln!(s, "| {t} | {} |", cells.join(" | "));
+            }
+            let _ = writeln!(s);
+        }
+    }
+
+    // Tracking.
+    let _ = writeln!(s, "## Tracking error with and without reconfiguration\n");
+    let _ = writeln!(
+        s,
+        "| plant | fidelity | fault | ‖δ‖∞ | runs | mean RMS with | mean RMS without | with / \
+         without | reconfigured |"
+    );
+    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|");
+    for (p, f) in &groups {
+        for g in &fault_groups {
+            let mut by: BTreeMap<Key, Vec<&RunRow>> = BTreeMap::new();
+            for r in faulty
+                .iter()
+                .filter(|r| &r.plant == p && &r.fidelity == f && &fault_group(r) == g)
+            {
+                by.entry(Key(amount(r))).or_default().push(r);
+            }
+            for (a, rs) in by {
+                let w: Vec<f64> = rs.iter().filter_map(|r| r.rms_with).collect();
+                let wo: Vec<f64> = rs.iter().filter_map(|r| r.rms_without).collect();
+                let (mw, mwo) = (mean(&w), mean(&wo));
+                let ratio = mw.zip(mwo).map(|(a, b)| a / b);
+                let rec = rs
+                    .iter()
+                    .filter(|r| r.reconfiguration_t_s.is_some())
+                    .count();
+                let _ = writeln!(
+                    s,
+                    "| {p} | {f} | {g} | {} | {} | {} | {} | {} | {} |",
+                    a.0,
+                    rs.len(),
+                    sci(mw),
+                    sci(mwo),
+                    ratio.map_or("–".into(), |x| format!("{x:.3}")),
+                    rate(rec, rs.len())
+                );
+            }
+        }
+    }
+
+    // Failures.
+    let _ = writeln!(s, "\n## Runs that did not complete\n");
+    if failed.is_empty() {
+        let _ = writeln!(s, "None.");
+    } else {
+        let _ = writeln!(s, "| index | fault | mismatch | exit | detail |");
+        let _ = writeln!(s, "|---:|---|---|---|---|");
+        for r in failed.iter().take(50) {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} |",
+                r.index,
+                fault_group(r),
+                point_name(r),
+                r.exit,
+                r.exit_detail.replace('|', "\\|")
+            );
+        }
+        if failed.len() > 50 {
+            let _ = writeln!(s, "\n… and {} more (see summary.csv).", failed.len() - 50);
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\nCharts: `charts/false_alarm_rate.png`, `charts/detection_rate.png`, \
+         `charts/detection_delay.png` (each against the signed mismatch of each parameter, \
+         marginal over the other parameters)."
+    );
+    s
+}
+
+/// One chart: a panel per (plant, fidelity) or per mismatch key, x = signed mismatch value.
+fn charts(dir: &Path, rows: &[RunRow]) -> Result<()> {
+    let keys = mismatch_keys(rows);
+    if keys.is_empty() {
+        return Ok(());
+    }
+    let xs: BTreeSet<Key> = rows
+        .iter()
+        .flat_map(|r| r.mismatch.values().map(|v| Key(*v)))
+        .collect();
+    let xs: Vec<f64> = xs.into_iter().map(|k| k.0).collect();
+    let cdir = dir.join("charts");
+    std::fs::create_dir_all(&cdir)?;
+    // A series: statistic over the rows selected, marginal per key value.
+    let series_of = |sel: &dyn Fn(&RunRow) -> bool,
+                     key: &str,
+                     stat: &dyn Fn(&[&RunRow]) -> Option<f64>|
+     -> Vec<f64> {
+        xs.iter()
+            .map(|x| {
+                let rs: Vec<&RunRow> = rows
+                    .iter()
+                    .filter(|r| sel(r) && r.mismatch.get(key) == Some(x))
+                    .collect();
+                if rs.is_empty() {
+                    f64::NAN
+                } else {
+                    stat(&rs).unwrap_or(f64::NAN)
+                }
+            })
+            .collect()
+    };
+    let fa_rate = |rs: &[&RunRow]| {
+        Some(100.0 * rs.iter().filter(|r| r.false_alarm).count() as f64 / rs.len() as f64)
+    };
+    let det_rate = |rs: &[&RunRow]| {
+        Some(100.0 * rs.iter().filter(|r| r.detected).count() as f64 / rs.len() as f64)
+    };
+    let median_delay = |rs: &[&RunRow]| {
+        let mut d: Vec<f64> = rs.iter().filter_map(|r| r.detection_delay_s).collect();
+        d.sort_by(f64::total_cmp);
+        percentile(&d, 50.0)
+    };
+    let mut labels: Vec<String> = Vec::new();
+    for r in rows.iter().filter(|r| r.fault.is_some()) {
+        let l = r.fault.as_ref().map_or(String::new(), |f| f.label.clone());
+        if !labels.contains(&l) {
+            labels.push(l);
+        }
+    }
+    let size = (1000, 300 * keys.len() as u32 + 80);
+    // False-alarm rate: one panel per key, a series per (plant, fidelity).
+    let groups: BTreeSet<(String, String)> = rows
+        .iter()
+        .map(|r| (r.plant.clone(), r.fidelity.clone()))
+        .collect();
+    let panels: Vec<Panel> = keys
+        .iter()
+        .map(|k| Panel {
+            title: format!("fault-free runs, by {k} (marginal)"),
+            y_label: "false alarms [%]".into(),
+            series: groups
+                .iter()
+                .enumerate()
+                .map(|(i, (p, f))| {
+                    let sel = |r: &RunRow| r.fault.is_none() && &r.plant == p && &r.fidelity == f;
+                    Series::new(
+                        format!("{p} / {f}"),
+                        series_of(&sel, k, &fa_rate),
+                        palette(i),
+                    )
+                })
+                .collect(),
+        })
+        .collect();
+    draw(
+        &cdir,
+        "false_alarm_rate.png",
+        "False-alarm rate against plant–model mismatch",
+        &xs,
+        panels,
+        size,
+    )?;
+    if labels.is_empty() {
+        return Ok(());
+    }
+    for (file, title, y, stat) in [
+        (
+            "detection_rate.png",
+            "Detection rate against plant–model mismatch",
+            "detected [%]",
+            &det_rate as &dyn Fn(&[&RunRow]) -> Option<f64>,
+        ),
+        (
+            "detection_delay.png",
+            "Median detection delay against plant–model mismatch",
+            "delay [s]",
+            &median_delay,
+        ),
+    ] {
+        let panels: Vec<Panel> = keys
+            .iter()
+            .map(|k| Panel {
+                title: format!("faulty runs, by {k} (marginal)"),
+                y_label: y.into(),
+                series: labels
+                    .iter()
+                    .enumerate()
+                    .map(|(i, l)| {
+                        let sel = |r: &RunRow| r.fault.as_ref().is_some_and(|f| &f.label == l);
+                        Series::new(l.clone(), series_of(&sel, k, stat), palette(i))
+                    })
+                    .collect(),
+            })
+            .collect();
+        draw(&cdir, file, title, &xs, panels, size)?;
+    }
+    Ok(())
+}
+
+fn draw(
+    cdir: &Path,
+    file: &str,
+    title: &str,
+    xs: &[f64],
+    panels: Vec<Panel>,
+    size: (u32, u32),
+) -> Result<()> {
+    let mut c = StateChart::new(title, xs, panels);
+    c.time_label = "relative mismatch δ [-]".into();
+    let img = state_chart(&c, size).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let png = img
+        .encode_png()
+        .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    write_atomic(&cdir.join(file), &png)
+}

@@ -1,0 +1,343 @@
+//! The campaign file format (`assets/campaigns/*.toml`): one serde struct per section, strict
+//! parsing (unknown keys are errors), defaults from `Default`, errors naming file, key and line.
+//!
+//! ```toml
+//! name = "thresholds-under-mismatch"   # default: the file stem
+//! seed = 2024                           # campaign seed; run seeds derive from it
+//!
+//! [thresholds]
+//! calibrate = "base"                    # "base" (default), "training" or "file"
+//! seeds = 2
+//!
+//! [runs]
+//! compare_without_reconfiguration = true
+//!
+//! [[plant]]                             # one grid per base scenario (plant)
+//! builtin = "three-tank"                # or: scenario = "../scenarios/three-tank.toml"
+//! fidelity = ["analytical"]
+//! mismatch = { az1 = [-0.1, 0.0, 0.1], az3 = [-0.1, 0.0, 0.1] }
+//! noise_seeds = 3                       # or an explicit list: [1, 2, 3]
+//! fault_free = true
+//!
+//! [[plant.faults]]
+//! target = "x1"
+//! kind = "additive"
+//! amplitude = [0.04, 0.08]              # a number or a list (an axis)
+//! onset_s = 250.0                       # a number or a list (an axis)
+//! ```
+
+use crate::scenario::{FaultTarget, Fidelity};
+use anyhow::{Result, anyhow, bail};
+use flatbed_physics::FaultKind;
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::PathBuf;
+
+/// One campaign file.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct CampaignFile {
+    /// Campaign name, used in reports. Default: the file's stem.
+    pub name: Option<String>,
+    /// Campaign seed: each run's noise seed is `splitmix64(seed, run index)` unless a plant
+    /// block lists its seeds explicitly. Default 0.
+    pub seed: u64,
+    /// How the detection thresholds are obtained. Default: calibrated once per plant on the
+    /// base scenario with the analytical model (thesis 2.5.4).
+    pub thresholds: ThresholdPolicy,
+    /// What is run per grid point.
+    pub runs: RunOptions,
+    /// The grids, one per base scenario (`[[plant]]`). At least one.
+    pub plant: Vec<PlantGrid>,
+}
+
+/// Where thresholds come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Calibration {
+    /// Once per plant block, with `runner::calibrate` (the thesis protocol: az1, az3 ±10 %,
+    /// fault-free) on the base scenario at analytical fidelity; validated on every run.
+    #[default]
+    Base,
+    /// Per plant block and fidelity, from fault-free training runs at every mismatch point of
+    /// the grid, on noise seeds apart from the validation runs' seeds.
+    Training,
+    /// From a thresholds JSON file (written by `flatbed thresholds`).
+    File,
+}
+
+/// The `[thresholds]` section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ThresholdPolicy {
+    /// `base`, `training` or `file`. Default `base`.
+    pub calibrate: Calibration,
+    /// `base`: noise realisations per calibration variation. Default 2.
+    pub seeds: u64,
+    /// `training`: fault-free training runs per (fidelity, mismatch) point. Default 2.
+    pub training_seeds: u64,
+    /// `file`: the thresholds JSON, relative to the campaign file. Applies to every plant block.
+    pub file: Option<PathBuf>,
+}
+
+impl Default for ThresholdPolicy {
+    fn default() -> Self {
+        Self {
+            calibrate: Calibration::Base,
+            seeds: 2,
+            training_seeds: 2,
+            file: None,
+        }
+    }
+}
+
+/// The `[runs]` section.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunOptions {
+    /// Run every faulty case a second time with reconfiguration `off` (same seed) to compare
+    /// tracking errors. Default true.
+    pub compare_without_reconfiguration: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self {
+            compare_without_reconfiguration: true,
+        }
+    }
+}
+
+/// A built-in base scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Builtin {
+    /// `assets/scenarios/three-tank.toml`, compiled in.
+    ThreeTank,
+}
+
+/// One `[[plant]]` block: a base scenario and the axes varied around it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantGrid {
+    /// A built-in base scenario (exclusive with `scenario`).
+    pub builtin: Option<Builtin>,
+    /// Base scenario file, relative to the campaign file (exclusive with `builtin`).
+    pub scenario: Option<PathBuf>,
+    /// Fidelity axis. Default: the base scenario's fidelity.
+    pub fidelity: Vec<Fidelity>,
+    /// Mismatch axes: plant parameter → relative deviations of the plant from the model
+    /// (0.1 = +10 %). Keys must be parameters the plant supports (three-tank: az1, az2, az3).
+    /// Default: none (the base scenario's mismatch).
+    pub mismatch: BTreeMap<toml::Spanned<String>, Vec<f64>>,
+    /// Noise seeds: a count of replicates (seeds derived from the campaign seed and the run
+    /// index) or an explicit list of seeds. Default 1.
+    pub noise_seeds: NoiseSeeds,
+    /// Include fault-free runs (false-alarm statistics). Default true.
+    pub fault_free: bool,
+    /// Fault axes; each expands over its amplitudes and onsets.
+    pub faults: Vec<FaultAxis>,
+}
+
+impl Default for PlantGrid {
+    fn default() -> Self {
+        Self {
+            builtin: None,
+            scenario: None,
+            fidelity: Vec::new(),
+            mismatch: BTreeMap::new(),
+            noise_seeds: NoiseSeeds::Count(1),
+            fault_free: true,
+            faults: Vec::new(),
+        }
+    }
+}
+
+/// One `[[plant.faults]]` entry.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultAxis {
+    /// Faulty signal: a state (sensor, `"x2"`) or an input (actuator, `"u1"`).
+    pub target: FaultTarget,
+    /// `additive` or `multiplicative`.
+    pub kind: FaultKind,
+    /// Size(s): signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss).
+    pub amplitude: OneOrMany,
+    /// Onset time(s), s.
+    pub onset_s: OneOrMany,
+    /// Ramp duration, s. Default 0 (a step).
+    #[serde(default)]
+    pub ramp_s: f64,
+}
+
+/// Noise seeds of a plant block.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum NoiseSeeds {
+    /// This many replicates, seeds derived from the campaign seed and the run index.
+    Count(u64),
+    /// These seeds, used as the scenarios' seeds as they are.
+    List(Vec<u64>),
+}
+
+impl NoiseSeeds {
+    /// Number of replicates.
+    pub fn len(&self) -> usize {
+        match self {
+            Self::Count(n) => *n as usize,
+            Self::List(v) => v.len(),
+        }
+    }
+
+    /// Whether there are no replicates.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl<'de> Deserialize<'de> for NoiseSeeds {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = NoiseSeeds;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a count of seeds or an array of seeds (non-negative integers)")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<NoiseSeeds, E> {
+                u64::try_from(v)
+                    .map(NoiseSeeds::Count)
+                    .map_err(|_| E::custom(format!("a seed count must not be negative, got {v}")))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<NoiseSeeds, E> {
+                Ok(NoiseSeeds::Count(v))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<NoiseSeeds, A::Error> {
+                let mut v = Vec::new();
+                while let Some(s) = a.next_element::<u64>()? {
+                    v.push(s);
+                }
+                Ok(NoiseSeeds::List(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A number or an array of numbers (one axis).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OneOrMany(pub Vec<f64>);
+
+impl<'de> Deserialize<'de> for OneOrMany {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = OneOrMany;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number or an array of numbers")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<OneOrMany, E> {
+                Ok(OneOrMany(vec![v]))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<OneOrMany, E> {
+                Ok(OneOrMany(vec![v as f64]))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<OneOrMany, E> {
+                Ok(OneOrMany(vec![v as f64]))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<OneOrMany, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = a.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(OneOrMany(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// 1-based line and column of a byte offset in `text`.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |p| before.len() - p - 1)
+        + 1;
+    (line, col)
+}
+
+impl CampaignFile {
+    /// Parses campaign TOML; `origin` names the file in errors (toml's messages carry the key,
+    /// the line and the column).
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        let c: CampaignFile = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+        c.validate(text)
+            .map_err(|e| anyhow!("{origin}: invalid campaign: {e:#}"))?;
+        Ok(c)
+    }
+
+    /// Checks what the types cannot: at least one plant block, one base per block, finite
+    /// values, non-empty axes.
+    fn validate(&self, text: &str) -> Result<()> {
+        if self.plant.is_empty() {
+            bail!("no `[[plant]]` block: a campaign needs at least one base scenario");
+        }
+        if self.thresholds.calibrate == Calibration::File && self.thresholds.file.is_none() {
+            bail!("key `thresholds.file` is required with `thresholds.calibrate = \"file\"`");
+        }
+        if self.thresholds.calibrate == Calibration::Base && self.thresholds.seeds == 0 {
+            bail!("key `thresholds.seeds` must be at least 1");
+        }
+        if self.thresholds.calibrate == Calibration::Training && self.thresholds.training_seeds == 0
+        {
+            bail!("key `thresholds.training_seeds` must be at least 1");
+        }
+        for (i, p) in self.plant.iter().enumerate() {
+            let at = format!("plant[{i}]");
+            match (&p.builtin, &p.scenario) {
+                (None, None) => {
+                    bail!("`{at}` needs `builtin = \"three-tank\"` or `scenario = \"FILE\"`")
+                }
+                (Some(_), Some(_)) => bail!("`{at}` has both `builtin` and `scenario`; give one"),
+                _ => {}
+            }
+            if p.noise_seeds.is_empty() {
+                bail!("key `{at}.noise_seeds` must give at least one seed");
+            }
+            if !p.fault_free && p.faults.is_empty() {
+                bail!("`{at}` has no runs: `fault_free = false` and no `faults`");
+            }
+            for (k, vals) in &p.mismatch {
+                let (line, _) = line_col(text, k.span().start);
+                if vals.is_empty() {
+                    bail!(
+                        "key `{at}.mismatch.{}` (line {line}) has no values",
+                        k.get_ref()
+                    );
+                }
+                if let Some(v) = vals.iter().find(|v| !v.is_finite() || **v <= -1.0) {
+                    bail!(
+                        "key `{at}.mismatch.{}` (line {line}): {v} is not a relative deviation \
+                         greater than −1",
+                        k.get_ref()
+                    );
+                }
+            }
+            for (j, f) in p.faults.iter().enumerate() {
+                let fk = format!("{at}.faults[{j}]");
+                if f.amplitude.0.is_empty() || f.amplitude.0.iter().any(|a| !a.is_finite()) {
+                    bail!("key `{fk}.amplitude` needs finite values");
+                }
+                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| !(*o >= 0.0)) {
+                    bail!("key `{fk}.onset_s` needs non-negative times in seconds");
+                }
+                if !(f.ramp_s >= 0.0) {
+                    bail!("key `{fk}.ramp_s` must not be negative");
+                }
+            }
+        }
+        Ok(())
+    }
+}
