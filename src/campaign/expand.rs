@@ -159,9 +159,12 @@ impl Campaign {
                     let (line, col) = super::spec::line_col(text, k.span().start);
                     bail!(
                         "{origin}: line {line}, column {col}: key `plant[{i}].mismatch.{}`: \
-                         `{:?}` has no mismatch parameter `{}` (supported: {})",
+                         plant `{}` has no mismatch parameter `{}` (supported: {})",
                         k.get_ref(),
-                        sc.plant,
+                        serde_json::to_value(sc.plant)
+                            .ok()
+                            .and_then(|v| v.as_str().map(str::to_string))
+                            .unwrap_or_default(),
                         k.get_ref(),
                         supported.join(", ")
                     );

@@ -1,0 +1,313 @@
+//! Campaigns end to end: a grid runs to one row per run; a resumed or sharded campaign gives the
+//! same rows as an uninterrupted one, row for row; the same campaign gives the same bits; a bad
+//! campaign file is an error naming its key and line.
+
+use flatbed::campaign::{self, Campaign, ExecOptions, Shard};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_flatbed");
+
+/// 2 mismatch values × (fault-free + one fault) × 2 seeds = 8 runs.
+const TINY: &str = r#"
+name = "tiny"
+seed = 7
+
+[[plant]]
+builtin = "three-tank"
+mismatch = { az1 = [0.0, 0.1] }
+noise_seeds = 2
+faults = [{ target = "x1", kind = "additive", amplitude = 0.08, onset_s = 250.0 }]
+"#;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flatbed-campaign-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+fn write_campaign(dir: &Path, text: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("campaign dir");
+    let p = dir.join("campaign.toml");
+    std::fs::write(&p, text).expect("write campaign");
+    p
+}
+
+fn flatbed(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(BIN).args(args).output().expect("run flatbed");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn run_cli(file: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "campaign",
+        file.to_str().expect("utf-8 path"),
+        "--out",
+        out.to_str().expect("utf-8 path"),
+    ];
+    args.extend_from_slice(extra);
+    let (ok, stdout, stderr) = flatbed(&args);
+    assert!(ok, "flatbed campaign failed: {stderr}");
+    stdout
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("reading {}: {e}", p.display()))
+}
+
+#[test]
+fn tiny_campaign_writes_one_row_per_run() {
+    let d = scratch("tiny");
+    let f = write_campaign(&d, TINY);
+    let out = d.join("out");
+    let stdout = run_cli(&f, &out, &["--jobs", "2"]);
+    assert!(stdout.contains("8 runs"), "{stdout}");
+    let csv = read(&out.join("summary.csv"));
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 8, "{csv}");
+    assert!(lines[0].starts_with("index,seed,plant,fidelity,mismatch_az1,fault_target"));
+    for (i, l) in lines[1..].iter().enumerate() {
+        assert!(l.starts_with(&format!("{i},")), "row {i} out of order: {l}");
+    }
+    // Faulty rows ran with and without reconfiguration; fault-free rows once.
+    assert_eq!(csv.matches(",with+off,").count(), 4, "{csv}");
+    assert_eq!(read(&out.join("runs.jsonl")).lines().count(), 8);
+    let md = read(&out.join("report.md"));
+    for heading in [
+        "## False alarms on fault-free runs",
+        "## Detection and isolation per fault",
+        "## Isolation confusion matrix",
+        "## Tracking error with and without reconfiguration",
+    ] {
+        assert!(md.contains(heading), "report.md lacks {heading}");
+    }
+    assert!(md.contains("Runs in this report: 8 of 8"), "{md}");
+    assert!(out.join("charts/false_alarm_rate.png").exists());
+    assert!(out.join("charts/detection_delay.png").exists());
+}
+
+#[test]
+fn resumed_campaign_skips_finished_runs_and_matches_an_uninterrupted_one() {
+    let d = scratch("resume");
+    let f = write_campaign(&d, TINY);
+    let full = d.join("full");
+    run_cli(&f, &full, &[]);
+
+    // An interrupted campaign: 5 rows finished, a 6th half written.
+    let part = d.join("part");
+    std::fs::create_dir_all(&part).expect("dir");
+    std::fs::copy(full.join("campaign.json"), part.join("campaign.json")).expect("copy");
+    let journal = read(&full.join("runs.jsonl"));
+    let lines: Vec<&str> = journal.lines().collect();
+    let mut kept = lines[..5].join("\n");
+    kept.push('\n');
+    kept.extend(lines[5].chars().take(40));
+    std::fs::write(part.join("runs.jsonl"), kept).expect("write");
+
+    let c = Campaign::load(&f).expect("campaign");
+    let opts = ExecOptions {
+        out: part.clone(),
+        jobs: Some(2),
+        shard: Shard::default(),
+        progress: false,
+        source: f.display().to_string(),
+    };
+    let rep = campaign::run(&c, &opts).expect("resume");
+    assert_eq!((rep.skipped, rep.executed, rep.rows), (5, 3, 8));
+    assert_eq!(
+        read(&part.join("summary.csv")),
+        read(&full.join("summary.csv"))
+    );
+    // Once complete, a rerun executes nothing.
+    let again = campaign::run(&c, &opts).expect("rerun");
+    assert_eq!((again.skipped, again.executed), (8, 0));
+    assert_eq!(read(&part.join("runs.jsonl")).lines().count(), 8);
+}
+
+#[test]
+fn two_shards_merged_equal_the_unsharded_campaign() {
+    let d = scratch("shards");
+    let f = write_campaign(&d, TINY);
+    let full = d.join("full");
+    run_cli(&f, &full, &["--jobs", "1"]);
+    let (s0, s1, merged) = (d.join("s0"), d.join("s1"), d.join("merged"));
+    let o0 = run_cli(&f, &s0, &["--shard", "0/2"]);
+    run_cli(&f, &s1, &["--shard", "1/2"]);
+    assert!(o0.contains("has 4"), "{o0}");
+    assert_eq!(read(&s0.join("runs.jsonl")).lines().count(), 4);
+    let (ok, stdout, stderr) = flatbed(&[
+        "merge",
+        s0.to_str().expect("utf-8"),
+        s1.to_str().expect("utf-8"),
+        s0.to_str().expect("utf-8"), // a directory twice: duplicates are dropped
+        "--out",
+        merged.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "merge failed: {stderr}");
+    assert!(
+        stdout.contains("8 of 8 runs (4 duplicates dropped)"),
+        "{stdout}"
+    );
+    assert_eq!(
+        read(&merged.join("summary.csv")),
+        read(&full.join("summary.csv"))
+    );
+    assert_eq!(
+        read(&merged.join("report.md")),
+        read(&full.join("report.md"))
+    );
+
+    // Shards of another campaign do not merge.
+    let other = write_campaign(&d.join("other-dir"), &TINY.replace("seed = 7", "seed = 8"));
+    let od = d.join("other");
+    run_cli(&other, &od, &["--shard", "1/2"]);
+    let (ok, _, stderr) = flatbed(&[
+        "merge",
+        s0.to_str().expect("utf-8"),
+        od.to_str().expect("utf-8"),
+        "--out",
+        d.join("bad").to_str().expect("utf-8"),
+    ]);
+    assert!(!ok);
+    assert!(stderr.contains("not shards of one campaign"), "{stderr}");
+}
+
+#[test]
+fn same_campaign_gives_identical_summaries_whatever_the_thread_count() {
+    let d = scratch("determinism");
+    let f = write_campaign(&d, TINY);
+    let (a, b) = (d.join("a"), d.join("b"));
+    run_cli(&f, &a, &["--jobs", "1"]);
+    run_cli(&f, &b, &["--jobs", "2"]);
+    assert_eq!(read(&a.join("summary.csv")), read(&b.join("summary.csv")));
+    assert_eq!(read(&a.join("report.md")), read(&b.join("report.md")));
+}
+
+#[test]
+fn seeds_depend_only_on_campaign_seed_and_run_index() {
+    let c = Campaign::from_toml(TINY, "tiny", None).expect("campaign");
+    assert_eq!(c.runs.len(), 8);
+    for r in &c.runs {
+        assert_eq!(r.seed, campaign::run_seed(7, r.index as u64));
+    }
+    let explicit = TINY.replace("noise_seeds = 2", "noise_seeds = [11, 12]");
+    let c = Campaign::from_toml(&explicit, "tiny", None).expect("campaign");
+    let seeds: Vec<u64> = c.runs.iter().map(|r| r.seed).collect();
+    assert_eq!(seeds, [11, 12, 11, 12, 11, 12, 11, 12]);
+}
+
+#[test]
+fn a_journal_in_the_directory_from_another_campaign_is_refused() {
+    let d = scratch("foreign");
+    let f = write_campaign(&d, TINY);
+    let out = d.join("out");
+    run_cli(&f, &out, &["--shard", "0/4"]);
+    let g = write_campaign(
+        &d.join("g"),
+        &TINY.replace("az1 = [0.0, 0.1]", "az1 = [0.0]"),
+    );
+    let (ok, _, stderr) = flatbed(&[
+        "campaign",
+        g.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(!ok);
+    assert!(stderr.contains("use another --out"), "{stderr}");
+}
+
+#[test]
+fn bad_campaign_files_name_the_key_and_the_line() {
+    let d = scratch("bad");
+    let cases: [(&str, &[&str]); 4] = [
+        // A typo in a key: toml's error names it, with line and column.
+        (
+            "name = \"x\"\n[[plant]]\nbuiltin = \"three-tank\"\nnosie_seeds = 2\n",
+            &["nosie_seeds", "line 4"],
+        ),
+        // A mismatch parameter the plant does not have.
+        (
+            "[[plant]]\nbuiltin = \"three-tank\"\n\nmismatch = { az1 = [0.1], bz7 = [0.1] }\n",
+            &["plant[0].mismatch.bz7", "line 4", "az1, az2, az3"],
+        ),
+        // An unknown fidelity.
+        (
+            "[[plant]]\nbuiltin = \"three-tank\"\nfidelity = [\"analytical\", \"cfd\"]\n",
+            &["cfd", "line 3", "analytical"],
+        ),
+        // A fault on a signal that does not exist.
+        (
+            "[[plant]]\nbuiltin = \"three-tank\"\nfaults = [\n  { target = \"x9\", kind = \"additive\", amplitude = 0.1, onset_s = 1.0 },\n]\n",
+            &["x9", "line 4"],
+        ),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let f = write_campaign(&d.join(i.to_string()), text);
+        let (ok, _, stderr) = flatbed(&[
+            "campaign",
+            f.to_str().expect("utf-8"),
+            "--out",
+            d.join("out").to_str().expect("utf-8"),
+        ]);
+        assert!(!ok, "case {i} should fail");
+        assert!(
+            stderr.contains("campaign.toml"),
+            "case {i}: no file name in {stderr}"
+        );
+        for n in *needles {
+            assert!(stderr.contains(n), "case {i}: `{n}` missing from {stderr}");
+        }
+    }
+}
+
+#[test]
+fn every_shipped_campaign_loads() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/campaigns");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).expect("assets/campaigns") {
+        let p = e.expect("entry").path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let c = Campaign::load(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+            assert!(!c.runs.is_empty(), "{} has no runs", p.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 1);
+}
+
+#[test]
+fn a_base_scenario_file_and_training_thresholds_work() {
+    let d = scratch("training");
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/three-tank.toml");
+    let text = format!(
+        "[thresholds]\ncalibrate = \"training\"\ntraining_seeds = 1\n\n[[plant]]\nscenario = {:?}\nmismatch = {{ az3 = [-0.15, 0.15] }}\n",
+        base.display().to_string()
+    );
+    let f = write_campaign(&d, &text);
+    let c = Campaign::load(&f).expect("campaign");
+    let ths = campaign::thresholds(&c).expect("training");
+    assert_eq!(ths.len(), 1);
+    assert_eq!(
+        ths[0].set.runs.len(),
+        2,
+        "one training run per mismatch point"
+    );
+    // Trained on the grid's own mismatch, the fault-free validation runs raise no alarm.
+    let out = d.join("out");
+    run_cli(&f, &out, &[]);
+    let csv = read(&out.join("summary.csv"));
+    assert_eq!(csv.lines().count(), 3);
+    let head: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+    let fa = head
+        .iter()
+        .position(|h| *h == "false_alarm")
+        .expect("column");
+    for l in csv.lines().skip(1) {
+        assert_eq!(l.split(',').nth(fa), Some("false"), "{l}");
+    }
+}
