@@ -475,10 +475,10 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
             }
         };
         // One write per row on an append-only file: a finished run is on disk at once.
-        if let Ok(mut f) = writer.lock() {
-            if let Err(e) = f.write_all(line.as_bytes()) {
-                record_error(&write_error, format!("writing {}: {e}", jpath.display()));
-            }
+        if let Ok(mut f) = writer.lock()
+            && let Err(e) = f.write_all(line.as_bytes())
+        {
+            record_error(&write_error, format!("writing {}: {e}", jpath.display()));
         }
         executed.fetch_add(1, Ordering::Relaxed);
         bar.inc(1);

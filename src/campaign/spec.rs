@@ -330,10 +330,10 @@ impl CampaignFile {
                 if f.amplitude.0.is_empty() || f.amplitude.0.iter().any(|a| !a.is_finite()) {
                     bail!("key `{fk}.amplitude` needs finite values");
                 }
-                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| !(*o >= 0.0)) {
+                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| o.is_nan() || *o < 0.0) {
                     bail!("key `{fk}.onset_s` needs non-negative times in seconds");
                 }
-                if !(f.ramp_s >= 0.0) {
+                if f.ramp_s.is_nan() || f.ramp_s < 0.0 {
                     bail!("key `{fk}.ramp_s` must not be negative");
                 }
             }
