@@ -11,8 +11,16 @@ fn reproductions(c: &mut Criterion) {
     let quad = Scenario::from_toml(QUADROTOR_TOML, "built-in").expect("scenario");
     let mut g = c.benchmark_group("reproduce");
     g.sample_size(10);
-    g.bench_function("three_tank", |b| b.iter(|| black_box(flatbed::reproduce::three_tank(&tanks, Fidelity::Analytical).expect("runs"))));
-    g.bench_function("quadrotor", |b| b.iter(|| black_box(flatbed::reproduce::quadrotor(&quad, Fidelity::Analytical).expect("runs"))));
+    g.bench_function("three_tank", |b| {
+        b.iter(|| {
+            black_box(flatbed::reproduce::three_tank(&tanks, Fidelity::Analytical).expect("runs"))
+        })
+    });
+    g.bench_function("quadrotor", |b| {
+        b.iter(|| {
+            black_box(flatbed::reproduce::quadrotor(&quad, Fidelity::Analytical).expect("runs"))
+        })
+    });
     g.finish();
 }
 
@@ -25,9 +33,21 @@ fn rapier_second(c: &mut Criterion) {
     let table = flatbed::quadrotor::structural_table(&sc).expect("table");
     let mut g = c.benchmark_group("closed_loop_second");
     g.sample_size(20);
-    g.bench_function("rapier_quadrotor", |b| b.iter(|| black_box(flatbed::quadrotor::simulate(&sc, Some(&th.values), &table, false).expect("runs"))));
+    g.bench_function("rapier_quadrotor", |b| {
+        b.iter(|| {
+            black_box(
+                flatbed::quadrotor::simulate(&sc, Some(&th.values), &table, false).expect("runs"),
+            )
+        })
+    });
     sc.fidelity = Fidelity::Analytical;
-    g.bench_function("analytical_quadrotor", |b| b.iter(|| black_box(flatbed::quadrotor::simulate(&sc, Some(&th.values), &table, false).expect("runs"))));
+    g.bench_function("analytical_quadrotor", |b| {
+        b.iter(|| {
+            black_box(
+                flatbed::quadrotor::simulate(&sc, Some(&th.values), &table, false).expect("runs"),
+            )
+        })
+    });
     g.finish();
 }
 

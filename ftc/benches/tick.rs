@@ -6,15 +6,18 @@ use flatbed_ftc::models::quadrotor::{QuadrotorParams, idx};
 use flatbed_ftc::models::quadrotor_flat::QuadrotorFlatSet;
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTankParams};
 use flatbed_ftc::{
-    EstimatorTuning, FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings, IsolationRule, Measured, ReconfigMethod, ResidualSpec,
-    SignatureTable,
+    EstimatorTuning, FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings,
+    IsolationRule, Measured, ReconfigMethod, ResidualSpec, SignatureTable,
 };
 use nalgebra::SVector;
 use std::hint::black_box;
 
 fn settings(cutoff: f64, eps: f64) -> FtcSettings {
     FtcSettings {
-        estimator: EstimatorTuning { cutoff_rad_s: cutoff, epsilon_s: eps },
+        estimator: EstimatorTuning {
+            cutoff_rad_s: cutoff,
+            epsilon_s: eps,
+        },
         decision_start_s: 1.0,
         isolation_window_s: 1.0,
         reconfiguration: ReconfigMethod::FlatEstimate,
@@ -24,12 +27,17 @@ fn settings(cutoff: f64, eps: f64) -> FtcSettings {
 }
 
 fn spec(name: &str, set: usize, measured: Measured) -> ResidualSpec {
-    ResidualSpec { name: name.into(), set, measured }
+    ResidualSpec {
+        name: name.into(),
+        set,
+        measured,
+    }
 }
 
 fn three_tank(c: &mut Criterion) {
     let p = ThreeTankParams::default();
-    let sets: Vec<Box<dyn FlatOutputSet<3, 2, 3>>> = vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
+    let sets: Vec<Box<dyn FlatOutputSet<3, 2, 3>>> =
+        vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
     let specs = vec![
         spec("r1x_alpha", 0, Measured::State(1)),
         spec("r1u_alpha", 0, Measured::Input(0)),
@@ -39,13 +47,35 @@ fn three_tank(c: &mut Criterion) {
         spec("r2u_beta", 1, Measured::Input(1)),
     ];
     let faults: Vec<FaultHypothesis> = (0..3)
-        .map(|k| FaultHypothesis { label: format!("Fx{}", k + 1), site: FaultSite::Sensor(k) })
-        .chain((0..2).map(|l| FaultHypothesis { label: format!("Fu{}", l + 1), site: FaultSite::Actuator(l) }))
+        .map(|k| FaultHypothesis {
+            label: format!("Fx{}", k + 1),
+            site: FaultSite::Sensor(k),
+        })
+        .chain((0..2).map(|l| FaultHypothesis {
+            label: format!("Fu{}", l + 1),
+            site: FaultSite::Actuator(l),
+        }))
         .collect();
     let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");
-    let jets = [flatbed_ftc::Jet::<2, 3>::from_row_slice(&[0.45, 1e-4, 1e-7, 0.40, 1e-4, 1e-7])];
-    let table = SignatureTable::structural(&[&AlphaSet(p) as &dyn FlatOutputSet<3, 2, 3>, &BetaSet(p)], &specs, &faults, &jets).expect("table");
-    let mut ftc = FtcLayer::<3, 2, 3, 5>::new(sets, specs, table, vec![1e-2, 5e-6, 1e-5, 1e-2, 8e-6, 5e-6], settings(0.1, 2.0), 0.1).expect("layer");
+    let jets = [flatbed_ftc::Jet::<2, 3>::from_row_slice(&[
+        0.45, 1e-4, 1e-7, 0.40, 1e-4, 1e-7,
+    ])];
+    let table = SignatureTable::structural(
+        &[&AlphaSet(p) as &dyn FlatOutputSet<3, 2, 3>, &BetaSet(p)],
+        &specs,
+        &faults,
+        &jets,
+    )
+    .expect("table");
+    let mut ftc = FtcLayer::<3, 2, 3, 5>::new(
+        sets,
+        specs,
+        table,
+        vec![1e-2, 5e-6, 1e-5, 1e-2, 8e-6, 5e-6],
+        settings(0.1, 2.0),
+        0.1,
+    )
+    .expect("layer");
     ftc.reset(&ss.x, &ss.u);
     let mut t = 0.0;
     c.bench_function("ftc_tick_three_tank_case_b", |b| {
@@ -67,10 +97,28 @@ fn quadrotor(c: &mut Criterion) {
         spec("r3u", 0, Measured::Input(2)),
         spec("r4u", 0, Measured::Input(3)),
     ];
-    let faults: Vec<FaultHypothesis> =
-        [idx::X, idx::Y, idx::Z, idx::PSI, idx::THETA, idx::PHI].iter().enumerate().map(|(i, &k)| FaultHypothesis { label: format!("Fx{}", i + 1), site: FaultSite::Sensor(k) }).collect();
-    let table = SignatureTable { residuals: specs.iter().map(|s| s.name.clone()).collect(), cells: vec![vec![flatbed_ftc::Expect::Either; 6]; faults.len()], faults };
-    let mut ftc = FtcLayer::<12, 4, 5, 9>::new(sets, specs, table, vec![1e-2, 1e-2, 0.7, 0.07, 1.6, 1.4], settings(10.0, 0.02), 0.01).expect("layer");
+    let faults: Vec<FaultHypothesis> = [idx::X, idx::Y, idx::Z, idx::PSI, idx::THETA, idx::PHI]
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| FaultHypothesis {
+            label: format!("Fx{}", i + 1),
+            site: FaultSite::Sensor(k),
+        })
+        .collect();
+    let table = SignatureTable {
+        residuals: specs.iter().map(|s| s.name.clone()).collect(),
+        cells: vec![vec![flatbed_ftc::Expect::Either; 6]; faults.len()],
+        faults,
+    };
+    let mut ftc = FtcLayer::<12, 4, 5, 9>::new(
+        sets,
+        specs,
+        table,
+        vec![1e-2, 1e-2, 0.7, 0.07, 1.6, 1.4],
+        settings(10.0, 0.02),
+        0.01,
+    )
+    .expect("layer");
     let mut x = SVector::<f64, 12>::zeros();
     x[idx::Z] = 1.0;
     let u = SVector::<f64, 4>::new(p.mass_kg * p.g_m_s2, 0.0, 0.0, 0.0);

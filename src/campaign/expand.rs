@@ -6,7 +6,7 @@
 //! in file order × onset × amplitude) → noise replicate.
 
 use super::spec::{Builtin, CampaignFile, NoiseSeeds};
-use crate::scenario::{FaultSection, PlantKind, Scenario, THREE_TANK_TOML};
+use crate::scenario::{FaultSection, PlantKind, QUADROTOR_TOML, Scenario, THREE_TANK_TOML};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -95,6 +95,7 @@ pub fn fnv1a64<'a>(parts: impl IntoIterator<Item = &'a [u8]>) -> u64 {
 pub fn mismatch_keys(plant: PlantKind) -> &'static [&'static str] {
     match plant {
         PlantKind::ThreeTank => &["az1", "az2", "az3"],
+        PlantKind::Quadrotor => &["mass"],
     }
 }
 
@@ -112,6 +113,16 @@ pub fn apply_mismatch(sc: &mut Scenario, key: &str, value: f64) -> Result<()> {
                 "az2" => m.az2 = value,
                 "az3" => m.az3 = value,
                 _ => bail!("three-tank has no mismatch parameter `{key}`"),
+            }
+        }
+        PlantKind::Quadrotor => {
+            let q = sc
+                .quadrotor
+                .as_mut()
+                .ok_or_else(|| anyhow!("scenario `{}` has no [quadrotor] section", sc.name))?;
+            match key {
+                "mass" => q.mass_mismatch = value,
+                _ => bail!("quadrotor has no mismatch parameter `{key}`"),
             }
         }
     }
@@ -140,6 +151,10 @@ impl Campaign {
                 (Some(Builtin::ThreeTank), _) => (
                     Scenario::from_toml(THREE_TANK_TOML, "built-in three-tank scenario")?,
                     THREE_TANK_TOML.to_string(),
+                ),
+                (Some(Builtin::Quadrotor), _) => (
+                    Scenario::from_toml(QUADROTOR_TOML, "built-in quadrotor scenario")?,
+                    QUADROTOR_TOML.to_string(),
                 ),
                 (None, Some(rel)) => {
                     let sp = dir.join(rel);

@@ -116,6 +116,8 @@ impl Default for RunOptions {
 pub enum Builtin {
     /// `assets/scenarios/three-tank.toml`, compiled in.
     ThreeTank,
+    /// `assets/scenarios/quadrotor.toml`, compiled in.
+    Quadrotor,
 }
 
 /// One `[[plant]]` block: a base scenario and the axes varied around it.
