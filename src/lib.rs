@@ -12,6 +12,7 @@
 //! println!("isolated: {}", out.ftc.table().label(out.ftc.isolated()));
 //! ```
 
+pub mod artifacts;
 pub mod closed_loop;
 pub mod mcap_log;
 pub mod output;

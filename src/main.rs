@@ -4,7 +4,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use flatbed::output::write_atomic;
 use flatbed::scenario::{Scenario, THREE_TANK_TOML};
-use flatbed::{reproduce, runner};
+use flatbed::{artifacts, reproduce, runner};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -28,6 +28,21 @@ enum Command {
         /// Output directory. Default: out/<scenario name>.
         #[arg(long)]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        pictures: artifacts::PictureArgs,
+    },
+    /// Redraws trajectory.png and charts/*.png of a finished run (from timeseries.csv +
+    /// summary.json, or from run.mcap alone) without simulating again.
+    Render {
+        /// The run's output directory.
+        dir: PathBuf,
+        #[command(flatten)]
+        pictures: artifacts::PictureArgs,
+    },
+    /// Prints the topics, schemas, message counts, time range and metadata of an MCAP file.
+    Inspect {
+        /// The MCAP file (e.g. out/three-tank/run.mcap).
+        file: PathBuf,
     },
     /// Calibrates the detection thresholds of a scenario (thesis 2.5.4) and saves them as JSON.
     Thresholds {
@@ -63,7 +78,11 @@ fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     }
 }
 
-fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<bool> {
+fn run(
+    scenario: Option<&Path>,
+    out: Option<&Path>,
+    pictures: &artifacts::PictureArgs,
+) -> Result<bool> {
     let sc = load_scenario(scenario)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
     if sc.ftc.thresholds.is_none() {
@@ -71,7 +90,7 @@ fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<bool> {
     }
     let th = runner::thresholds_for(&sc, scenario)?;
     let art = runner::run_with(&sc, th, true)?;
-    let (summary, csv, th) = (art.summary, art.series.to_csv(), art.thresholds);
+    let (summary, csv, th) = (&art.summary, art.series.to_csv(), &art.thresholds);
     write_atomic(
         &out_dir.join("thresholds.json"),
         serde_json::to_string_pretty(&th)?.as_bytes(),
@@ -81,6 +100,7 @@ fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<bool> {
         &out_dir.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
+    artifacts::write_run_outputs(&out_dir, &sc, &art, pictures)?;
     println!(
         "{}: {} at t = {:.1} s; detected {}, isolated {}, reconfigured {}",
         sc.name,
@@ -110,7 +130,13 @@ fn run(scenario: Option<&Path>, out: Option<&Path>) -> Result<bool> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scenario, out } => run(scenario.as_deref(), out.as_deref()),
+        Command::Run {
+            scenario,
+            out,
+            pictures,
+        } => run(scenario.as_deref(), out.as_deref(), &pictures),
+        Command::Render { dir, pictures } => artifacts::render_dir(&dir, &pictures),
+        Command::Inspect { file } => artifacts::inspect_file(&file),
         Command::Thresholds {
             scenario,
             out,

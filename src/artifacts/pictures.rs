@@ -1,0 +1,574 @@
+//! Pictures of a recorded run: `trajectory.png` (wgpu), `charts/*.png` (plotters, CPU) and
+//! the frame sequence `frames/frame_NNNNNN.png`.
+
+use super::mcap_run::world_from_body;
+use super::{
+    ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, PlantView, RunData,
+    TRAJECTORY_FILE,
+};
+use anyhow::{Context, Result, bail};
+use flatbed_render::Polyline;
+use flatbed_render::glam::{Quat, Vec3};
+use flatbed_render::{
+    Bounds, Color, Image, Marker, Panel, PumpId, QuadScene, RenderError, RenderSize, Renderer,
+    ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart, TankComponent,
+    TankId, TankScene, Vehicle, palette, residual_chart, signature_table, state_chart,
+};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Instant;
+
+/// What [`write_pictures`] wrote.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PictureReport {
+    /// `trajectory.png`, unless there was no graphics adapter.
+    pub trajectory: Option<PathBuf>,
+    /// The charts written.
+    pub charts: Vec<PathBuf>,
+    /// Number of frames written (0 without `--frames`).
+    pub frames: usize,
+    /// Frames per second of wall time spent rendering them (0 without frames).
+    pub frames_per_s: f64,
+    /// Why the 3D pictures were skipped, if they were.
+    pub skipped_3d: Option<String>,
+}
+
+fn render_size(s: FrameSize) -> RenderSize {
+    RenderSize::new(s.width, s.height)
+}
+
+/// A renderer for `size` with `samples` MSAA samples, or the one-line reason there is none.
+pub fn trajectory_renderer(size: FrameSize, samples: u32) -> Result<Renderer, String> {
+    Renderer::with_samples(render_size(size), samples).map_err(|e| match e {
+        RenderError::NoAdapter { reason } => format!(
+            "no graphics adapter ({reason}); install {ADAPTER_HINT} (CPU rasteriser) \
+             or set WGPU_BACKEND=gl"
+        ),
+        other => other.to_string(),
+    })
+}
+
+/// Writes the charts, `trajectory.png` and (with `args.frames`) the frames into `dir`.
+///
+/// Without a graphics adapter the 3D pictures are skipped with one line on stderr; then,
+/// if `frames_required` and `args.frames`, an error is returned after the charts are
+/// written (`flatbed render --frames` has nothing else to do).
+pub fn write_pictures(
+    dir: &Path,
+    data: &RunData,
+    args: &PictureArgs,
+    frames_required: bool,
+) -> Result<PictureReport> {
+    let mut report = PictureReport {
+        charts: write_charts(dir, data)?,
+        ..Default::default()
+    };
+    if data.series.rows() == 0 {
+        eprintln!("note: the run recorded no ticks; skipping {TRAJECTORY_FILE} and frames");
+        return Ok(report);
+    }
+    match trajectory_renderer(args.size, 4) {
+        Ok(mut r) => {
+            let path = dir.join(TRAJECTORY_FILE);
+            let image = render_final(&mut r, data)?;
+            image.write_png(&path)?;
+            report.trajectory = Some(path);
+        }
+        Err(why) => {
+            eprintln!("note: skipping {TRAJECTORY_FILE}: {why}");
+            report.skipped_3d = Some(why);
+        }
+    }
+    if args.frames {
+        if let Some(why) = &report.skipped_3d {
+            if frames_required {
+                bail!("cannot write frames: {why}");
+            }
+            eprintln!("note: skipping frames too");
+        } else {
+            let mut r = trajectory_renderer(args.size, 1).map_err(anyhow::Error::msg)?;
+            let start = Instant::now();
+            report.frames = write_frames(dir, data, args, &mut r)?;
+            let secs = start.elapsed().as_secs_f64();
+            report.frames_per_s = report.frames as f64 / secs.max(1e-9);
+            let frames = dir.join(FRAMES_DIR);
+            eprintln!(
+                "{} frames in {} ({:.1} frames/s); video: ffmpeg -framerate {} -i {}/frame_%06d.png \
+                 -pix_fmt yuv420p run.mp4",
+                report.frames,
+                frames.display(),
+                report.frames_per_s,
+                args.fps,
+                frames.display()
+            );
+        }
+    }
+    Ok(report)
+}
+
+fn onset_detection(data: &RunData) -> (Option<f64>, Option<f64>) {
+    (data.summary.fault_onset_s, data.summary.detection_t_s)
+}
+
+/// Writes `charts/residuals.png`, `charts/states.png` and `charts/signature.png`.
+pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
+    let charts = dir.join(CHARTS_DIR);
+    if data.series.rows() < 2 {
+        eprintln!("note: fewer than two recorded ticks; skipping the charts");
+        return Ok(Vec::new());
+    }
+    let plant = data.plant()?;
+    let t = data.column("t_s")?;
+    let (onset, detection) = onset_detection(data);
+    let name = &data.summary.scenario;
+    let mut written = Vec::new();
+    std::fs::create_dir_all(&charts)
+        .with_context(|| format!("creating directory {}", charts.display()))?;
+    let mut save = |file: &str, image: Image| -> Result<()> {
+        let path = charts.join(file);
+        image.write_png(&path)?; // the error names the file
+        written.push(path);
+        Ok(())
+    };
+
+    let residuals = data.residuals();
+    if !residuals.is_empty() {
+        let series = residuals
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                Ok(Series::new(
+                    r,
+                    data.column(&format!("{r}_norm"))?,
+                    palette(i),
+                ))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut chart = ResidualChart::new(
+            format!("{name}: residuals / threshold (detection outside ±1)"),
+            &t,
+            series,
+        );
+        chart.fault_onset = onset;
+        chart.detection = detection;
+        let h = (90 + 150 * residuals.len() as u32).clamp(400, 2400);
+        save("residuals.png", residual_chart(&chart, (1280, h))?)?;
+    }
+
+    let panels = chart_states(plant, data)
+        .iter()
+        .map(|s| {
+            let unit = plant.state_unit(s);
+            let mut meas = Series::new("measured", data.column(&format!("meas_{s}"))?, {
+                Color::srgb(170, 170, 170)
+            });
+            meas.width = 1;
+            let used = Series::new("used by controller", data.column(&format!("used_{s}"))?, {
+                palette(1)
+            })
+            .with_style(SeriesStyle::Dotted);
+            Ok(Panel {
+                title: state_title(plant, s),
+                y_label: format!("{s} [{unit}]"),
+                series: vec![
+                    meas,
+                    used,
+                    Series::new("true", data.column(&format!("true_{s}"))?, palette(0)),
+                    Series::reference("reference", data.column(&format!("ref_{s}"))?),
+                ],
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if !panels.is_empty() {
+        let h = (90 + 220 * panels.len() as u32).clamp(400, 2400);
+        let mut chart = StateChart::new(format!("{name}: states and reference"), &t, panels);
+        chart.fault_onset = onset;
+        chart.detection = detection;
+        save("states.png", state_chart(&chart, (1280, h))?)?;
+    }
+
+    if !residuals.is_empty() {
+        save(
+            "signature.png",
+            signature_table(&run_signature(data, &residuals)?, (1280, 240))?,
+        )?;
+    }
+    Ok(written)
+}
+
+/// States drawn in `states.png`: all tank levels; the quadrotor's position and attitude.
+fn chart_states(plant: PlantView, data: &RunData) -> Vec<String> {
+    let all = data.states();
+    match plant {
+        PlantView::ThreeTank => all,
+        PlantView::Quadrotor => ["x", "y", "z", "psi", "theta", "phi"]
+            .iter()
+            .map(|s| s.to_string())
+            .filter(|s| all.contains(s))
+            .collect(),
+    }
+}
+
+fn state_title(plant: PlantView, s: &str) -> String {
+    match (plant, s) {
+        (PlantView::ThreeTank, "x1") => "x1: level of tank 1".into(),
+        (PlantView::ThreeTank, "x2") => "x2: level of tank 2".into(),
+        (PlantView::ThreeTank, "x3") => "x3: level of tank 3".into(),
+        (PlantView::Quadrotor, "psi") => "ψ (yaw)".into(),
+        (PlantView::Quadrotor, "theta") => "θ (pitch)".into(),
+        (PlantView::Quadrotor, "phi") => "φ (roll)".into(),
+        _ => s.to_string(),
+    }
+}
+
+/// The run's fired pattern after the onset (all ticks if no fault was injected) as a
+/// one-row signature matrix, with the peak normalised residuals beside it.
+fn run_signature(data: &RunData, residuals: &[String]) -> Result<SignatureTable> {
+    let s = &data.summary;
+    let (fired, peaks, when) = if s.fault_onset_s.is_some() {
+        let fired: Vec<bool> = residuals
+            .iter()
+            .map(|r| s.fired_after_onset.contains(r))
+            .collect();
+        (fired, &s.peak_normalized_after_onset, "after the onset")
+    } else {
+        let mask = data
+            .column("fired_mask")?
+            .iter()
+            .fold(0u64, |m, v| m | *v as u64);
+        let fired = (0..residuals.len()).map(|i| mask & (1 << i) != 0).collect();
+        (
+            fired,
+            &s.peak_normalized_before_onset,
+            "(no fault injected)",
+        )
+    };
+    let row_name = format!(
+        "this run → {}",
+        if s.isolated.is_empty() {
+            "?"
+        } else {
+            &s.isolated
+        }
+    );
+    Ok(SignatureTable {
+        title: format!("{}: residuals fired {when}", s.scenario),
+        faults: vec![row_name],
+        residuals: residuals.to_vec(),
+        cells: vec![
+            fired
+                .iter()
+                .map(|f| if *f { Signature::One } else { Signature::Zero })
+                .collect(),
+        ],
+        peaks: (peaks.len() == residuals.len()).then(|| vec![peaks.clone()]),
+    })
+}
+
+/// Recorded columns the 3D scenes need, as plain vectors.
+struct SceneData {
+    plant: PlantView,
+    t: Vec<f64>,
+    /// Tanks: true levels, reference levels. Quadrotor: true positions, reference positions.
+    truth: Vec<Vec<f64>>,
+    reference: Vec<Vec<f64>>,
+    /// Quadrotor attitude (ψ, θ, φ) per tick.
+    attitude: Vec<[f64; 3]>,
+    isolation_t: Option<f64>,
+    onset_t: Option<f64>,
+    highlight: Vec<TankComponent>,
+}
+
+impl SceneData {
+    fn new(data: &RunData) -> Result<Self> {
+        let plant = data.plant()?;
+        let names: &[&str] = match plant {
+            PlantView::ThreeTank => &["x1", "x2", "x3"],
+            PlantView::Quadrotor => &["x", "y", "z"],
+        };
+        let get = |p: &str| -> Result<Vec<Vec<f64>>> {
+            names
+                .iter()
+                .map(|s| data.column(&format!("{p}{s}")))
+                .collect()
+        };
+        let attitude = if plant == PlantView::Quadrotor {
+            let (a, b, c) = (
+                data.column("true_psi")?,
+                data.column("true_theta")?,
+                data.column("true_phi")?,
+            );
+            a.iter()
+                .zip(&b)
+                .zip(&c)
+                .map(|((a, b), c)| [*a, *b, *c])
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let highlight = data
+            .summary
+            .isolated
+            .split('|')
+            .filter_map(|l| match l.trim() {
+                "Fx1" => Some(TankComponent::LevelSensor(TankId::T1)),
+                "Fx2" => Some(TankComponent::LevelSensor(TankId::T2)),
+                "Fx3" => Some(TankComponent::LevelSensor(TankId::T3)),
+                "Fu1" => Some(TankComponent::Pump(PumpId::P1)),
+                "Fu2" => Some(TankComponent::Pump(PumpId::P2)),
+                _ => None,
+            })
+            .collect();
+        Ok(Self {
+            plant,
+            t: data.column("t_s")?,
+            truth: get("true_")?,
+            reference: get("ref_")?,
+            attitude,
+            isolation_t: data.summary.isolation_t_s,
+            onset_t: data.summary.fault_onset_s,
+            highlight,
+        })
+    }
+
+    fn rows(&self) -> usize {
+        self.t.len()
+    }
+
+    fn tank_scene(&self, k: usize) -> TankScene {
+        let isolated = self.isolation_t.is_some_and(|ti| self.t[k] >= ti);
+        TankScene {
+            levels: [self.truth[0][k], self.truth[1][k], self.truth[2][k]],
+            references: [0, 1, 2].map(|i| Some(self.reference[i][k]).filter(|v| v.is_finite())),
+            highlight: if isolated {
+                self.highlight.clone()
+            } else {
+                Vec::new()
+            },
+            ..Default::default()
+        }
+    }
+
+    fn points(cols: &[Vec<f64>]) -> Vec<Vec3> {
+        (0..cols[0].len())
+            .map(|k| Vec3::new(cols[0][k] as f32, cols[1][k] as f32, cols[2][k] as f32))
+            .collect()
+    }
+
+    /// First tick at or after `t`.
+    fn tick_at(&self, t: f64) -> Option<usize> {
+        self.t.iter().position(|tt| *tt >= t)
+    }
+}
+
+/// The quadrotor scene pieces that do not change between frames.
+struct QuadParts {
+    reference: Vec<Vec3>,
+    run: Vec<Vec3>,
+    arm_length: f32,
+    onset: Option<(usize, Vec3)>,
+    isolation: Option<(usize, Vec3)>,
+}
+
+impl QuadParts {
+    fn new(d: &SceneData) -> Self {
+        let reference = SceneData::points(&d.reference);
+        let run = SceneData::points(&d.truth);
+        let b = Bounds::from_points(reference.iter().chain(&run).copied())
+            .unwrap_or(Bounds::new(Vec3::splat(-1.0), Vec3::splat(1.0)));
+        let arm_length = ((b.max - b.min).length() / 40.0).max(0.2);
+        let at = |t: Option<f64>| {
+            let k = d.tick_at(t?)?;
+            Some((k, run[k]))
+        };
+        Self {
+            onset: at(d.onset_t),
+            isolation: at(d.isolation_t),
+            reference,
+            run,
+            arm_length,
+        }
+    }
+
+    fn scene(&self, d: &SceneData, k: usize) -> QuadScene<'_> {
+        let [psi, theta, phi] = d.attitude[k];
+        let q = world_from_body(psi, theta, phi);
+        let mut markers = Vec::new();
+        if let Some((ko, p)) = self.onset
+            && ko <= k
+        {
+            markers.push(Marker::fault_onset(p));
+        }
+        if let Some((ki, p)) = self.isolation
+            && ki <= k
+        {
+            markers.push(Marker::fault_isolated(p));
+        }
+        let mut vehicle = Vehicle::new(
+            self.run[k],
+            Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32),
+            palette(0),
+        );
+        vehicle.arm_length = self.arm_length;
+        QuadScene {
+            vehicles: vec![vehicle],
+            paths: vec![
+                Polyline::reference(&self.reference[..]),
+                Polyline::run(&self.run[..=k], 0),
+            ],
+            markers,
+            ..Default::default()
+        }
+    }
+}
+
+/// The final scene of the run.
+fn render_final(r: &mut Renderer, data: &RunData) -> Result<Image> {
+    let d = SceneData::new(data)?;
+    let last = d.rows() - 1;
+    Ok(match d.plant {
+        PlantView::ThreeTank => {
+            let mut s = d.tank_scene(last);
+            // The final picture shows the isolated component whenever there was a decision.
+            if d.isolation_t.is_some() {
+                s.highlight = d.highlight.clone();
+            }
+            r.render_tanks(&s)?
+        }
+        PlantView::Quadrotor => {
+            let parts = QuadParts::new(&d);
+            r.render_quad(&parts.scene(&d, last))?
+        }
+    })
+}
+
+/// Video times of the frames: t_j = j·speed/fps, j = 0, 1, … while t_j ≤ `t_end_s`.
+/// `speed` defaults to 1, or `t_end_s / 30` for runs longer than 30 s.
+pub fn frame_times(t_end_s: f64, fps: u32, speed: Option<f64>) -> Vec<f64> {
+    let speed = speed
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .unwrap_or(if t_end_s > 30.0 { t_end_s / 30.0 } else { 1.0 });
+    let step = speed / f64::from(fps.max(1));
+    let n = (t_end_s.max(0.0) / step + 1e-9).floor() as usize;
+    (0..=n).map(|j| j as f64 * step).collect()
+}
+
+fn remove_stale_frames(dir: &Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        let is_frame = name
+            .strip_prefix("frame_")
+            .and_then(|r| r.strip_suffix(".png"))
+            .is_some_and(|n| n.len() == 6 && n.bytes().all(|b| b.is_ascii_digit()));
+        if is_frame {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("removing old frame {}", e.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `dir/frames/frame_000001.png …` at `args.fps` with one reused renderer; a
+/// progress bar goes to stderr. Older `frame_NNNNNN.png` files there are removed first.
+/// PNG encoding runs on a second thread while the next frame renders.
+pub fn write_frames(
+    dir: &Path,
+    data: &RunData,
+    args: &PictureArgs,
+    renderer: &mut Renderer,
+) -> Result<usize> {
+    let d = SceneData::new(data)?;
+    if d.rows() == 0 {
+        return Ok(0);
+    }
+    let frames_dir = dir.join(FRAMES_DIR);
+    std::fs::create_dir_all(&frames_dir)
+        .with_context(|| format!("creating directory {}", frames_dir.display()))?;
+    remove_stale_frames(&frames_dir)?;
+    let t_end = d.t[d.rows() - 1];
+    let times = frame_times(t_end, args.fps, args.speed);
+    let bar = ProgressBar::new(times.len() as u64);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{prefix} [{bar:40.cyan/blue}] {pos}/{len} frames, {per_sec}, eta {eta}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix("rendering");
+
+    let quad = (d.plant == PlantView::Quadrotor).then(|| QuadParts::new(&d));
+    // A fixed camera and grid for the whole sequence: framed on the full run.
+    let (camera, grid_extent) = match &quad {
+        Some(q) => {
+            let full = q.scene(&d, d.rows() - 1);
+            (
+                Some(full.resolved_camera(renderer.size())),
+                Some(full.grid_extent()),
+            )
+        }
+        None => (None, None),
+    };
+
+    let (tx, rx) = mpsc::sync_channel::<(PathBuf, Image)>(2);
+    std::thread::scope(|scope| -> Result<usize> {
+        let writer = scope.spawn(move || -> Result<()> {
+            for (path, image) in rx {
+                image.write_png(&path)?;
+            }
+            Ok(())
+        });
+        let mut image = Image::default();
+        let mut k = 0usize;
+        let mut count = 0usize;
+        let result = (|| -> Result<()> {
+            for (j, &tf) in times.iter().enumerate() {
+                while k + 1 < d.rows() && d.t[k + 1] <= tf + 1e-9 {
+                    k += 1;
+                }
+                match &quad {
+                    Some(q) => {
+                        let mut s = q.scene(&d, k);
+                        s.camera = camera;
+                        s.grid.extent = grid_extent;
+                        renderer.render_quad_into(&s, &mut image)?;
+                    }
+                    None => renderer.render_tanks_into(&d.tank_scene(k), &mut image)?,
+                }
+                let path = frames_dir.join(format!("frame_{:06}.png", j + 1));
+                if tx.send((path, image.clone())).is_err() {
+                    break; // the writer failed; its error is reported below
+                }
+                count += 1;
+                bar.inc(1);
+            }
+            Ok(())
+        })();
+        drop(tx);
+        bar.finish_and_clear();
+        let written = writer
+            .join()
+            .map_err(|_| anyhow::anyhow!("the PNG writer thread panicked"))?;
+        result?;
+        written?;
+        Ok(count)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_cover_the_run_at_the_requested_rate() {
+        let t = frame_times(2.0, 30, None);
+        assert_eq!(t.len(), 61);
+        assert!((t[60] - 2.0).abs() < 1e-12);
+        // Long runs are squeezed into 30 s of video.
+        assert_eq!(frame_times(500.0, 30, None).len(), 901);
+        assert_eq!(frame_times(500.0, 2, Some(100.0)).len(), 11);
+    }
+}
