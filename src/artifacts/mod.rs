@@ -334,3 +334,154 @@ pub fn inspect_file(path: &Path) -> Result<bool> {
     print!("{report}");
     Ok(true)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::THREE_TANK_TOML;
+
+    /// A synthetic quadrotor run (the quadrotor system is not wired into the runner yet):
+    /// a climbing circle at 100 Hz, a fault at 2 s, isolated at 3 s.
+    fn quad_run() -> Result<RunData> {
+        let states = [
+            "x", "y", "z", "vx", "vy", "vz", "psi", "theta", "phi", "dpsi", "dtheta", "dphi",
+        ];
+        let mut columns = vec!["t_s".to_string()];
+        for p in ["true_", "meas_", "used_", "ref_"] {
+            columns.extend(states.iter().map(|s| format!("{p}{s}")));
+        }
+        for p in ["cmd_", "applied_", "ff_"] {
+            columns.extend((1..=4).map(|i| format!("{p}u{i}")));
+        }
+        for r in ["r1", "r2"] {
+            columns.extend([r.to_string(), format!("{r}_norm"), format!("{r}_threshold")]);
+        }
+        columns.extend(["fired_mask", "isolated_mask", "reconfigured"].map(String::from));
+        let mut data = Vec::new();
+        for k in 0..=500 {
+            let t = k as f64 * 0.01;
+            let w = 0.5 * t;
+            let x = [
+                3.0 * w.cos(),
+                3.0 * w.sin(),
+                1.0 + 0.2 * t,
+                -1.5 * w.sin(),
+                1.5 * w.cos(),
+                0.2,
+                w,
+                0.1,
+                -0.05,
+                0.5,
+                0.0,
+                0.0,
+            ];
+            data.push(t);
+            for _ in 0..4 {
+                data.extend(x);
+            }
+            data.extend([5.0; 12]);
+            let r = if t >= 2.0 { 2.0 } else { 0.1 };
+            data.extend([r * 0.3, r, 0.3, 0.01, 0.1, 0.1]);
+            let fired = if t >= 2.5 { 1.0 } else { 0.0 };
+            let iso = if t >= 3.0 { 8.0 } else { 0.0 };
+            data.extend([fired, iso, if t >= 3.0 { 1.0 } else { 0.0 }]);
+        }
+        let summary_json = serde_json::json!({
+            "scenario": "quad-test", "seed": 7, "exit": {"status": "completed"},
+            "t_end_s": 5.0, "residuals": ["r1", "r2"], "thresholds": [0.3, 0.1],
+            "fault_onset_s": 2.0, "detection_t_s": 2.5, "isolation_t_s": 3.0,
+            "isolated": "Fu1", "fired_after_onset": ["r1"],
+            "peak_normalized_after_onset": [2.0, 0.1],
+            "peak_normalized_before_onset": [0.1, 0.1],
+        });
+        Ok(RunData {
+            series: TimeSeries { columns, data },
+            summary: SummaryView::from_value(&summary_json)?,
+            summary_json,
+        })
+    }
+
+    fn scratch(name: &str) -> Result<std::path::PathBuf> {
+        let dir = std::env::temp_dir().join(format!("flatbed-art-{}-{name}", std::process::id()));
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir)?;
+        }
+        std::fs::create_dir_all(&dir)?;
+        Ok(dir)
+    }
+
+    #[test]
+    fn plants_are_told_apart_by_their_columns() -> Result<()> {
+        assert_eq!(quad_run()?.plant()?, PlantView::Quadrotor);
+        let tanks = TimeSeries {
+            columns: vec!["t_s".into(), "true_x1".into(), "true_x3".into()],
+            data: vec![],
+        };
+        assert_eq!(PlantView::detect(&tanks)?, PlantView::ThreeTank);
+        assert!(PlantView::detect(&TimeSeries::default()).is_err());
+        Ok(())
+    }
+
+    #[test]
+    fn sizes_parse_and_bad_ones_name_the_value() {
+        assert_eq!(
+            parse_size("640x360"),
+            Ok(FrameSize {
+                width: 640,
+                height: 360
+            })
+        );
+        assert!(parse_size("640").is_err_and(|e| e.contains("`640`")));
+        assert!(parse_size("0x360").is_err());
+    }
+
+    #[test]
+    fn a_quadrotor_run_round_trips_through_its_mcap_and_draws() -> Result<()> {
+        let dir = scratch("quad")?;
+        let run = quad_run()?;
+        let sc = Scenario::from_toml(THREE_TANK_TOML, "built-in")?;
+        let th = flatbed_ftc::ThresholdSet {
+            residuals: vec!["r1".into(), "r2".into()],
+            values: vec![0.3, 0.1],
+            peaks: vec![0.24, 0.08],
+            margin: 1.25,
+            runs: vec![],
+        };
+        let exit = crate::mcap_log::ExitStatus {
+            status: "completed".into(),
+            success: true,
+            t: 5.0,
+            detail: String::new(),
+        };
+        let path = write_run_mcap(&dir.join(MCAP_FILE), &run, &sc, &th, &exit)?;
+        let report = crate::mcap_log::inspect(&path)?;
+        let count = |t: &str| report.topic(t).map_or(0, |i| i.message_count);
+        assert_eq!(count("/state/true"), 501);
+        assert_eq!(count("/tf"), 501, "100 Hz ticks give one transform each");
+        assert_eq!(count("/scene"), 21, "4 Hz over 5 s, plus the last tick");
+
+        let back = RunData::from_mcap(&path)?;
+        assert_eq!(back.series.columns, run.series.columns);
+        for (a, b) in back.series.data.iter().zip(&run.series.data) {
+            assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{a} vs {b}");
+        }
+
+        let args = PictureArgs {
+            frames: true,
+            fps: 4,
+            size: FrameSize {
+                width: 320,
+                height: 180,
+            },
+            speed: None,
+        };
+        let pics = write_pictures(&dir, &back, &args, false)?;
+        assert_eq!(pics.charts.len(), 3);
+        if pics.skipped_3d.is_none() {
+            assert!(dir.join(TRAJECTORY_FILE).is_file());
+            assert_eq!(pics.frames, 21, "5 s at 4 frames/s, both ends");
+        }
+        std::fs::remove_dir_all(&dir)?;
+        Ok(())
+    }
+}
