@@ -367,3 +367,52 @@ fn bad_sizes_are_rejected_with_the_value() -> Result<()> {
     ensure!(String::from_utf8_lossy(&out.stderr).contains("1280by720"));
     Ok(())
 }
+
+#[test]
+fn a_failed_run_still_ends_its_mcap_with_the_exit_status() -> Result<()> {
+    // A −30 cm sensor fault without reconfiguration overfills tank 1 (level out of range).
+    let text = flatbed::scenario::THREE_TANK_TOML
+        .replace("amplitude = 0.08", "amplitude = -0.3")
+        .replace(
+            "reconfiguration = \"flat-estimate\"",
+            "reconfiguration = \"off\"",
+        )
+        .replace("duration_s = 500.0", "duration_s = 1500.0");
+    ensure!(text.contains("amplitude = -0.3") && text.contains("\"off\""));
+    let tmp = TestDir::new("failed")?;
+    let scenario = tmp.path().join("overfill.toml");
+    std::fs::write(&scenario, text)?;
+    let out_dir = tmp.path().join("out");
+    let out = flatbed(&[
+        "run",
+        scenario.to_str().context("temp dir")?,
+        "--out",
+        out_dir.to_str().context("temp dir")?,
+    ])?;
+    ensure!(
+        out.status.code() == Some(2),
+        "a failed run exits with 2, got {}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let msgs = messages(&out_dir.join("run.mcap"))?;
+    let (topic, _, data) = msgs.last().context("no messages")?;
+    ensure!(topic == "/exit_status", "last message is on {topic}");
+    let status: serde_json::Value = serde_json::from_slice(data)?;
+    ensure!(status["success"] == false);
+    ensure!(status["status"] == "level_out_of_range", "{status}");
+    let errors = msgs
+        .iter()
+        .filter(|(t, _, _)| t == "/log")
+        .filter_map(|(_, _, d)| serde_json::from_slice::<serde_json::Value>(d).ok())
+        .filter(|v| v["level"] == 4)
+        .count();
+    ensure!(errors == 1, "expected one ERROR log line, got {errors}");
+    for c in CHARTS {
+        ensure!(
+            out_dir.join("charts").join(c).is_file(),
+            "charts/{c} missing"
+        );
+    }
+    Ok(())
+}
