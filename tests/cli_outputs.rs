@@ -54,6 +54,13 @@ impl Drop for TestDir {
 }
 
 /// Runs the binary; lavapipe wants an XDG_RUNTIME_DIR, give it one if unset.
+
+/// The three-tank scenario (the default `flatbed run` is the quadrotor).
+const THREE_TANK: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/assets/scenarios/three-tank.toml"
+);
+
 fn flatbed(args: &[&str]) -> Result<Output> {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_flatbed"));
     cmd.args(args);
@@ -99,7 +106,12 @@ fn shared_run() -> Result<&'static (PathBuf, Output)> {
             std::env::temp_dir().join(format!("flatbed-cli-out-{}-shared", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let run = || -> Result<(PathBuf, Output)> {
-            let out = flatbed_ok(&["run", "--out", dir.to_str().context("non-UTF-8 temp dir")?])?;
+            let out = flatbed_ok(&[
+                "run",
+                THREE_TANK,
+                "--out",
+                dir.to_str().context("non-UTF-8 temp dir")?,
+            ])?;
             Ok((dir.clone(), out))
         };
         run().map_err(|e| format!("{e:#}"))
@@ -246,7 +258,12 @@ fn run_writes_every_output_and_the_mcap_has_one_message_per_tick() -> Result<()>
 fn the_same_seed_gives_the_same_mcap_payloads() -> Result<()> {
     let (dir, _) = shared_run()?;
     let other = TestDir::new("again")?;
-    flatbed_ok(&["run", "--out", other.path().to_str().context("temp dir")?])?;
+    flatbed_ok(&[
+        "run",
+        THREE_TANK,
+        "--out",
+        other.path().to_str().context("temp dir")?,
+    ])?;
     let a = messages(&dir.join("run.mcap"))?;
     let b = messages(&other.path().join("run.mcap"))?;
     ensure!(a.len() == b.len(), "{} vs {} messages", a.len(), b.len());
