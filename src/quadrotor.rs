@@ -7,8 +7,8 @@ use anyhow::{Context, Result, anyhow};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
 use flatbed_ftc::models::quadrotor_flat::{QuadrotorFlatSet, jet_from_polynomials};
 use flatbed_ftc::{
-    FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings, LqrController, Measured,
-    Polynomial, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
+    FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, LqrController, Measured, Polynomial,
+    ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
 };
 use flatbed_physics::{
     ActuatorChain, AnalyticalPlant, FaultKind, Plant, PlantFailure, RapierQuadParams,
@@ -272,14 +272,7 @@ pub fn simulate(
             specs.len()
         ));
     }
-    let settings = FtcSettings {
-        estimator: sc.ftc.estimator,
-        decision_start_s: sc.ftc.decision_start_s,
-        isolation_window_s: sc.ftc.isolation_window_s,
-        reconfiguration: sc.ftc.reconfiguration,
-        blend_s: sc.ftc.blend_s,
-        isolation_rule: sc.ftc.isolation_rule,
-    };
+    let settings = sc.ftc.settings();
     let sets: Vec<Box<dyn FlatOutputSet<12, 4, 5>>> = vec![Box::new(QuadrotorFlatSet(model))];
     let mut ftc = QuadFtc::new(sets, specs, table.clone(), thresholds, settings, sc.dt_s)
         .context("building the FTC layer")?;
@@ -365,7 +358,7 @@ pub fn simulate(
         check,
         dt_s: sc.dt_s,
         duration_s: sc.duration_s,
-        fault_onset_s: sc.faults.iter().map(|f| f.onset_s).reduce(f64::min),
+        fault_onset_s: sc.first_fault_onset_s(),
         fidelity: sc.fidelity,
     };
     Ok(closed_loop::run(parts, STATES, INPUTS, record))

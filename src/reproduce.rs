@@ -31,10 +31,76 @@ pub struct Experiment {
     pub detection_delay_s: Vec<Option<f64>>,
     /// Estimated fault size per row (additive units, or fraction for multiplicative faults).
     pub estimated_size: Vec<Option<f64>>,
-    /// The structural signature table used for isolation (0, 1, · per cell).
+    /// How each fault row's run ended (`completed`, or the plant failure).
+    pub exit: Vec<String>,
+    /// The signature table used for isolation (0, 1, · per cell): structural for the
+    /// three-tank, empirical (learned on training seeds) for the quadrotor.
     pub structural: Vec<Vec<String>>,
     /// Plant fidelity.
     pub fidelity: String,
+}
+
+impl Experiment {
+    /// An empty experiment with its rows (faults) and columns (residuals).
+    fn new(
+        id: String,
+        residuals: Vec<String>,
+        faults: Vec<String>,
+        table: &SignatureTable,
+        fidelity: Fidelity,
+    ) -> Self {
+        Self {
+            id,
+            residuals,
+            faults,
+            signatures: Vec::new(),
+            peak_normalized: Vec::new(),
+            false_alarm_before_onset: false,
+            isolated: Vec::new(),
+            detection_delay_s: Vec::new(),
+            estimated_size: Vec::new(),
+            exit: Vec::new(),
+            structural: table
+                .cells
+                .iter()
+                .map(|r| {
+                    r.iter()
+                        .map(|e| SignatureTable::symbol(*e).to_string())
+                        .collect()
+                })
+                .collect(),
+            fidelity: fidelity_name(fidelity).to_string(),
+        }
+    }
+
+    /// Adds the row of one faulty run; `multiplicative` reports the size estimate as a fraction.
+    fn push_run<const NX: usize, const NU: usize, const K: usize, const N: usize>(
+        &mut self,
+        out: &crate::closed_loop::LoopOutcome<NX, NU, K, N>,
+        onset_s: f64,
+        multiplicative: bool,
+    ) {
+        let n = self.residuals.len();
+        self.signatures.push(
+            (0..n)
+                .map(|i| u8::from(out.fired_after_onset & (1 << i) != 0))
+                .collect(),
+        );
+        self.peak_normalized.push(out.peak_after_onset.clone());
+        self.false_alarm_before_onset |= out.fired_before_onset != 0;
+        self.exit.push(exit_name(&out.exit));
+        self.isolated
+            .push(out.ftc.table().label(out.ftc.isolated()));
+        self.detection_delay_s
+            .push(out.ftc.detection_t_s().map(|t| t - onset_s));
+        self.estimated_size.push(out.ftc.fault_estimate().map(|e| {
+            if multiplicative {
+                e.relative
+            } else {
+                e.additive
+            }
+        }));
+    }
 }
 
 /// One reconfiguration comparison.
@@ -160,49 +226,19 @@ pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
         sc.fidelity = fidelity;
         let table = three_tank::structural_table(&sc, case)?;
         for kind in [FaultKind::Additive, FaultKind::Multiplicative] {
-            let mut exp = Experiment {
-                id: format!("three-tank/{case_name}/{}", kind_name(kind)),
-                residuals: th.residuals.clone(),
-                faults: FAULTS.iter().map(|f| f.label().to_string()).collect(),
-                signatures: Vec::new(),
-                peak_normalized: Vec::new(),
-                false_alarm_before_onset: false,
-                isolated: Vec::new(),
-                detection_delay_s: Vec::new(),
-                estimated_size: Vec::new(),
-                structural: table
-                    .cells
-                    .iter()
-                    .map(|r| {
-                        r.iter()
-                            .map(|e| SignatureTable::symbol(*e).to_string())
-                            .collect()
-                    })
-                    .collect(),
-                fidelity: fidelity_name(fidelity).to_string(),
-            };
+            let mut exp = Experiment::new(
+                format!("three-tank/{case_name}/{}", kind_name(kind)),
+                th.residuals.clone(),
+                FAULTS.iter().map(|f| f.label().to_string()).collect(),
+                &table,
+                fidelity,
+            );
             for target in FAULTS {
                 let mut s = sc.clone();
                 s.ftc.reconfiguration = ReconfigMethod::Off;
                 s.faults = vec![fault(target, kind, onset)];
                 let out = three_tank::simulate(&s, Some(&th.values), &table, false)?;
-                let n = th.values.len();
-                exp.signatures.push(
-                    (0..n)
-                        .map(|i| u8::from(out.fired_after_onset & (1 << i) != 0))
-                        .collect(),
-                );
-                exp.peak_normalized.push(out.peak_after_onset.clone());
-                exp.false_alarm_before_onset |=
-                    out.fired_before_onset != 0 || out.exit != ExitStatus::Completed;
-                exp.isolated.push(out.ftc.table().label(out.ftc.isolated()));
-                exp.detection_delay_s
-                    .push(out.ftc.detection_t_s().map(|t| t - onset));
-                exp.estimated_size
-                    .push(out.ftc.fault_estimate().map(|e| match kind {
-                        FaultKind::Additive => e.additive,
-                        FaultKind::Multiplicative => e.relative,
-                    }));
+                exp.push_run(&out, onset, kind == FaultKind::Multiplicative);
             }
             experiments.push(exp);
             // Reconfiguration: the sensor whose fault-free flat estimate exists in this case.
@@ -365,47 +401,22 @@ pub fn quadrotor(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
     let table = quadrotor::empirical_table(&design, &th, 2)?;
     let mut sc = base.clone();
     sc.fidelity = fidelity;
-    let mut exp = Experiment {
-        id: "quadrotor/additive".into(),
-        residuals: th.residuals.clone(),
-        faults: quadrotor::fault_hypotheses()
+    let mut exp = Experiment::new(
+        "quadrotor/additive".into(),
+        th.residuals.clone(),
+        quadrotor::fault_hypotheses()
             .into_iter()
             .map(|f| f.label)
             .collect(),
-        signatures: Vec::new(),
-        peak_normalized: Vec::new(),
-        false_alarm_before_onset: false,
-        isolated: Vec::new(),
-        detection_delay_s: Vec::new(),
-        estimated_size: Vec::new(),
-        structural: table
-            .cells
-            .iter()
-            .map(|r| {
-                r.iter()
-                    .map(|e| SignatureTable::symbol(*e).to_string())
-                    .collect()
-            })
-            .collect(),
-        fidelity: fidelity_name(fidelity).to_string(),
-    };
+        &table,
+        fidelity,
+    );
     for target in quadrotor::FAULT_TARGETS {
         let mut s = sc.clone();
         s.ftc.reconfiguration = ReconfigMethod::Off;
         s.faults = vec![quadrotor::thesis_fault(&sc, target, 3.0, onset)?];
         let out = quadrotor::simulate(&s, Some(&th.values), &table, false)?;
-        exp.signatures.push(
-            (0..th.values.len())
-                .map(|i| u8::from(out.fired_after_onset & (1 << i) != 0))
-                .collect(),
-        );
-        exp.peak_normalized.push(out.peak_after_onset.clone());
-        exp.false_alarm_before_onset |= out.fired_before_onset != 0;
-        exp.isolated.push(out.ftc.table().label(out.ftc.isolated()));
-        exp.detection_delay_s
-            .push(out.ftc.detection_t_s().map(|t| t - onset));
-        exp.estimated_size
-            .push(out.ftc.fault_estimate().map(|e| e.additive));
+        exp.push_run(&out, onset, false);
     }
     let mut reconfiguration = Vec::new();
     for target in [FaultTarget::Theta, FaultTarget::Phi] {

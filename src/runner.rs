@@ -50,7 +50,7 @@ pub fn calibrate(sc: &Scenario, seeds: u64) -> Result<ThresholdSet> {
 
 /// Runs a scenario with the given thresholds.
 pub fn run_with(sc: &Scenario, thresholds: ThresholdSet, record: bool) -> Result<RunArtifacts> {
-    let onset = sc.faults.iter().map(|f| f.onset_s).reduce(f64::min);
+    let onset = sc.first_fault_onset_s();
     match sc.plant {
         PlantKind::ThreeTank => {
             let table = three_tank::structural_table(sc, sc.ftc.case)?;

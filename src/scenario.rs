@@ -351,7 +351,26 @@ impl FaultTarget {
     }
 }
 
+impl FtcSection {
+    /// The FTC layer's settings.
+    pub fn settings(&self) -> flatbed_ftc::FtcSettings {
+        flatbed_ftc::FtcSettings {
+            estimator: self.estimator,
+            decision_start_s: self.decision_start_s,
+            isolation_window_s: self.isolation_window_s,
+            reconfiguration: self.reconfiguration,
+            blend_s: self.blend_s,
+            isolation_rule: self.isolation_rule,
+        }
+    }
+}
+
 impl Scenario {
+    /// The earliest fault onset, s, if any fault is injected.
+    pub fn first_fault_onset_s(&self) -> Option<f64> {
+        self.faults.iter().map(|f| f.onset_s).reduce(f64::min)
+    }
+
     /// Parses a scenario from TOML text; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
         let s: Scenario = toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;

@@ -6,8 +6,8 @@ use crate::scenario::{Fidelity, FlatCase, Scenario, ThreeTankSection};
 use anyhow::{Context, Result, anyhow};
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTank, ThreeTankParams};
 use flatbed_ftc::{
-    FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings, Jet, LqrController, Measured,
-    Polynomial, ResidualSpec, SignatureTable,
+    FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, Jet, LqrController, Measured, Polynomial,
+    ResidualSpec, SignatureTable,
 };
 use flatbed_physics::{
     ActuatorChain, AnalyticalPlant, FluidColumnTanks, FluidTanksParams, Plant, PlantFailure,
@@ -197,14 +197,7 @@ pub fn simulate(
             case
         ));
     }
-    let settings = FtcSettings {
-        estimator: sc.ftc.estimator,
-        decision_start_s: sc.ftc.decision_start_s,
-        isolation_window_s: sc.ftc.isolation_window_s,
-        reconfiguration: sc.ftc.reconfiguration,
-        blend_s: sc.ftc.blend_s,
-        isolation_rule: sc.ftc.isolation_rule,
-    };
+    let settings = sc.ftc.settings();
     let ftc = TankFtc::new(
         flat_sets(model, case),
         specs,
@@ -268,7 +261,7 @@ pub fn simulate(
         check,
         dt_s: sc.dt_s,
         duration_s: sc.duration_s,
-        fault_onset_s: sc.faults.iter().map(|f| f.onset_s).reduce(f64::min),
+        fault_onset_s: sc.first_fault_onset_s(),
         fidelity: sc.fidelity,
     };
     Ok(closed_loop::run(
