@@ -152,7 +152,11 @@ pub fn inject_faults<const NX: usize, const NU: usize>(
     sensors: &mut SensorChain<NX>,
     actuators: &mut ActuatorChain<NU>,
 ) -> anyhow::Result<()> {
-    for (i, f) in faults.iter().enumerate() {
+    for (i, f) in faults
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| f.target.rotor().is_none())
+    {
         let prof = FaultProfile {
             kind: f.kind,
             amplitude: f.amplitude,
@@ -229,14 +233,13 @@ pub fn run<const NX: usize, const NU: usize, const K: usize, const N: usize, con
             };
         }
     };
-    let x0 = p.plant.state();
-    let y0 = p.sensors.measure(&x0, 0.0);
+    let y0 = p.sensors.measure(&p.plant.sensed_state(), 0.0);
     p.ftc.reset(&y0, &u_cmd);
     let mut t = 0.0;
     for k in 0..=steps {
         t = k as f64 * p.dt_s;
         let x_true = p.plant.state();
-        let y = p.sensors.measure(&x_true, t);
+        let y = p.sensors.measure(&p.plant.sensed_state(), t);
         let u_m = p.input_meter.measure(&u_cmd, t);
         let x_used = p.ftc.tick(t, &y, &u_m);
         let reference = match (p.reference)(t) {

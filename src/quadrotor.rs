@@ -301,9 +301,14 @@ pub fn simulate(
                 mass_kg: plant_model.mass_kg,
                 ..q.rapier.clone()
             };
-            Box::new(
-                RapierQuadrotor::new(params, &start.x).context("building the Rapier quadrotor")?,
-            )
+            let inner =
+                RapierQuadrotor::new(params, &start.x).context("building the Rapier quadrotor")?;
+            let faults = sc
+                .faults
+                .iter()
+                .filter_map(|f| f.target.rotor().map(|i| (i, f.onset_s, 1.0 + f.amplitude)))
+                .collect();
+            Box::new(RotorFaults { inner, faults })
         }
         Fidelity::FluidColumn => {
             return Err(anyhow!("fidelity \"fluid-column\" is a three-tank plant"));
@@ -390,5 +395,36 @@ pub fn position_rms_after(out: &QuadOutcome, onset_s: f64) -> f64 {
         f64::NAN
     } else {
         (sum / n as f64).sqrt()
+    }
+}
+
+/// The Rapier quadrotor with loss-of-effectiveness faults of single rotors switched on at their
+/// onset: (rotor, onset s, remaining effectiveness).
+struct RotorFaults {
+    inner: RapierQuadrotor,
+    faults: Vec<(usize, f64, f64)>,
+}
+
+impl Plant<12, 4> for RotorFaults {
+    fn step(&mut self, u: &SVector<f64, 4>, dt_s: f64) -> Result<(), PlantFailure> {
+        let t = self.inner.time_s();
+        for &(rotor, onset_s, effectiveness) in &self.faults {
+            if t >= onset_s && self.inner.rotor_effectiveness()[rotor] != effectiveness {
+                self.inner.set_rotor_effectiveness(rotor, effectiveness);
+            }
+        }
+        self.inner.step(u, dt_s)
+    }
+    fn state(&self) -> SVector<f64, 12> {
+        self.inner.state()
+    }
+    fn sensed_state(&self) -> SVector<f64, 12> {
+        self.inner.sensed_state()
+    }
+    fn time_s(&self) -> f64 {
+        self.inner.time_s()
+    }
+    fn report(&self) -> flatbed_physics::PlantReport {
+        self.inner.report()
     }
 }

@@ -297,6 +297,14 @@ pub enum FaultTarget {
     U3,
     /// Quadrotor input u4 (φ̈).
     U4,
+    /// Rotor 1 of the Rapier quadrotor (multiplicative: loss of effectiveness of its thrust).
+    Rotor1,
+    /// Rotor 2 of the Rapier quadrotor.
+    Rotor2,
+    /// Rotor 3 of the Rapier quadrotor.
+    Rotor3,
+    /// Rotor 4 of the Rapier quadrotor.
+    Rotor4,
     /// Level sensor of tank 1.
     X1,
     /// Level sensor of tank 2.
@@ -323,10 +331,26 @@ impl FaultTarget {
             Self::U2 => "Fu2",
             Self::U3 => "Fu3",
             Self::U4 => "Fu4",
+            Self::Rotor1 => "Fr1",
+            Self::Rotor2 => "Fr2",
+            Self::Rotor3 => "Fr3",
+            Self::Rotor4 => "Fr4",
         }
     }
 
-    /// The state or input this target names on `plant`, or `None` if it has no such signal.
+    /// The rotor (0-based) a rotor-level fault acts on, if this is one.
+    pub fn rotor(self) -> Option<usize> {
+        match self {
+            Self::Rotor1 => Some(0),
+            Self::Rotor2 => Some(1),
+            Self::Rotor3 => Some(2),
+            Self::Rotor4 => Some(3),
+            _ => None,
+        }
+    }
+
+    /// The state or input this target names on `plant`, or `None` if it has no such signal
+    /// (rotor-level faults act inside the Rapier plant, not on a model signal).
     pub fn site(self, plant: PlantKind) -> Option<flatbed_ftc::FaultSite> {
         use flatbed_ftc::FaultSite::{Actuator, Sensor};
         use flatbed_ftc::models::quadrotor::idx;
@@ -407,6 +431,14 @@ impl Scenario {
             );
         }
         for (i, f) in self.faults.iter().enumerate() {
+            if f.target.rotor().is_some() {
+                if self.fidelity != Fidelity::Rapier || f.kind != FaultKind::Multiplicative {
+                    bail!(
+                        "key `faults[{i}]`: rotor faults are multiplicative and need fidelity = \"rapier\""
+                    );
+                }
+                continue;
+            }
             if f.target.site(self.plant).is_none() {
                 bail!(
                     "key `faults[{i}].target`: {:?} is not a signal of plant {:?}",

@@ -122,3 +122,52 @@ fn analytical_thresholds_hold_on_the_rapier_plant() {
     assert_eq!(s.isolated, "Fx5");
     assert!(s.reconfiguration.is_some());
 }
+
+fn rapier_scenario(edit: impl Fn(&mut Scenario)) -> flatbed::summary::RunSummary {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenarios/quadrotor-rapier.toml"
+    );
+    let mut sc = Scenario::load(std::path::Path::new(path)).expect("scenario");
+    edit(&mut sc);
+    sc.validate().expect("valid scenario");
+    let th = flatbed::runner::calibrate(&sc, 1).expect("calibration");
+    flatbed::runner::run_with(&sc, th, false)
+        .expect("run")
+        .summary
+}
+
+#[test]
+fn the_range_sensor_can_measure_the_height() {
+    let s = rapier_scenario(|sc| {
+        sc.quadrotor
+            .as_mut()
+            .expect("quadrotor")
+            .rapier
+            .height_from_range = true
+    });
+    assert_eq!(s.exit, flatbed::closed_loop::ExitStatus::Completed);
+    assert!(
+        !s.false_alarm_before_onset,
+        "peaks before onset {:?}",
+        s.peak_normalized_before_onset
+    );
+    assert_eq!(s.isolated, "Fx5");
+}
+
+#[test]
+fn a_rotor_losing_30_percent_is_detected_on_the_rigid_body() {
+    let s = rapier_scenario(|sc| {
+        sc.faults = vec![flatbed::scenario::FaultSection {
+            target: flatbed::scenario::FaultTarget::Rotor2,
+            kind: flatbed_physics::FaultKind::Multiplicative,
+            amplitude: -0.3,
+            onset_s: 50.0,
+            ramp_s: 0.0,
+        }];
+    });
+    assert_eq!(s.exit, flatbed::closed_loop::ExitStatus::Completed);
+    assert!(!s.false_alarm_before_onset);
+    let delay = s.detection_delay_s.expect("detected");
+    assert!((0.0..1.0).contains(&delay), "detection delay {delay} s");
+}

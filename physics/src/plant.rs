@@ -12,6 +12,12 @@ pub trait Plant<const NX: usize, const NU: usize>: Send {
     fn step(&mut self, u: &SVector<f64, NU>, dt_s: f64) -> Result<(), PlantFailure>;
     /// The true state, in the analytical model's coordinates and units.
     fn state(&self) -> SVector<f64, NX>;
+    /// What the vehicle's sensors see before noise and faults: the true state by default; a
+    /// plant with its own sensors (e.g. a range finder for the height) substitutes their
+    /// readings.
+    fn sensed_state(&self) -> SVector<f64, NX> {
+        self.state()
+    }
     /// Simulation time, s.
     fn time_s(&self) -> f64;
     /// Effects of this fidelity worth reporting in a run summary (e.g. overflowed volume).

@@ -50,6 +50,9 @@ pub struct RapierQuadParams {
     pub flip_tilt_deg: f64,
     /// Longest distance the downward range sensor sees, m. Default 40.
     pub range_max_m: f64,
+    /// Whether the z measurement comes from the downward range sensor (its vertical projection)
+    /// instead of the true height. Default false.
+    pub height_from_range: bool,
 }
 
 impl Default for RapierQuadParams {
@@ -72,6 +75,7 @@ impl Default for RapierQuadParams {
             crash_speed_m_s: 2.0,
             flip_tilt_deg: 80.0,
             range_max_m: 40.0,
+            height_from_range: false,
         }
     }
 }

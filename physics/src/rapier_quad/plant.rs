@@ -441,6 +441,18 @@ impl Plant<12, 4> for RapierQuadrotor {
         ])
     }
 
+    fn sensed_state(&self) -> SVector<f64, 12> {
+        let mut x = self.state();
+        if self.params.height_from_range {
+            // Beyond the sensor's reach the reading is lost; the loop then sees the true height
+            // (a range finder with a barometric fallback).
+            if let Some(h) = self.range_height_m() {
+                x[2] = h;
+            }
+        }
+        x
+    }
+
     fn time_s(&self) -> f64 {
         self.t_s
     }
