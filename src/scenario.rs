@@ -413,7 +413,7 @@ impl Scenario {
     /// Checks values that the types cannot: positive times, a section for the plant.
     pub fn validate(&self) -> Result<()> {
         for (key, v) in [("duration_s", self.duration_s), ("dt_s", self.dt_s)] {
-            if !(v > 0.0) || !v.is_finite() {
+            if !v.is_finite() || v <= 0.0 {
                 bail!("key `{key}` must be a positive number of seconds, got {v}");
             }
         }
@@ -424,7 +424,7 @@ impl Scenario {
                 self.duration_s
             );
         }
-        if !(self.ftc.margin >= 1.0) {
+        if self.ftc.margin.is_nan() || self.ftc.margin < 1.0 {
             bail!(
                 "key `ftc.margin` must be at least 1, got {}",
                 self.ftc.margin
@@ -467,7 +467,9 @@ impl Scenario {
                         q.trajectory.order
                     );
                 }
-                if !(q.limits.thrust_max_n > q.model.mass_kg * q.model.g_m_s2) {
+                if q.limits.thrust_max_n.is_nan()
+                    || q.limits.thrust_max_n <= q.model.mass_kg * q.model.g_m_s2
+                {
                     bail!("key `quadrotor.limits.thrust_max_n` must exceed the weight m·g");
                 }
             }

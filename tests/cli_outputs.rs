@@ -53,14 +53,13 @@ impl Drop for TestDir {
     }
 }
 
-/// Runs the binary; lavapipe wants an XDG_RUNTIME_DIR, give it one if unset.
-
 /// The three-tank scenario (the default `flatbed run` is the quadrotor).
 const THREE_TANK: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/assets/scenarios/three-tank.toml"
 );
 
+/// Runs the binary; lavapipe wants an XDG_RUNTIME_DIR, give it one if unset.
 fn flatbed(args: &[&str]) -> Result<Output> {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_flatbed"));
     cmd.args(args);

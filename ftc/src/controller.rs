@@ -46,6 +46,10 @@ pub struct LqrController<const NX: usize, const NU: usize, const NI: usize> {
 impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI> {
     /// Designs the controller at the operating point (x0, u0) for sample time `dt_s`, with
     /// integral action on the states `integrated` and input limits `[u_min, u_max]`.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "a design has this many independent inputs; each is named at the call"
+    )]
     pub fn design<M: Model<NX, NU>>(
         model: &M,
         x0: &SVector<f64, NX>,

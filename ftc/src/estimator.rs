@@ -69,7 +69,7 @@ impl<const K: usize, const N: usize> DerivativeEstimator<K, N> {
             ("epsilon_s", tuning.epsilon_s),
             ("dt_s", dt_s),
         ] {
-            if !(v > 0.0) || !v.is_finite() {
+            if !v.is_finite() || v <= 0.0 {
                 return Err(DesignError::InvalidParameter {
                     name,
                     value: v,

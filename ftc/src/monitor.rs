@@ -170,7 +170,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 why: "at most 64",
             });
         }
-        if thresholds.len() != specs.len() || thresholds.iter().any(|t| !(*t > 0.0)) {
+        if thresholds.len() != specs.len() || thresholds.iter().any(|t| t.is_nan() || *t <= 0.0) {
             return Err(DesignError::InvalidParameter {
                 name: "thresholds",
                 value: thresholds.len() as f64,
@@ -324,16 +324,12 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         self.update_fault_estimate();
         // The strategy follows the amplitude estimate while it settles (it rises through the
         // filters' delay after the onset): passive → reconfigure → restructure, never back.
-        if let Some(ti) = self.isolation_t_s {
-            if t_s
-                <= ti
-                    + STRATEGY_SETTLING_DELAYS
-                        * self
-                            .estimator_delay_s()
-                            .max(self.settings.estimator.epsilon_s)
-            {
-                self.revise_strategy(t_s);
-            }
+        let settling_s = STRATEGY_SETTLING_DELAYS
+            * self
+                .estimator_delay_s()
+                .max(self.settings.estimator.epsilon_s);
+        if self.isolation_t_s.is_some_and(|ti| t_s <= ti + settling_s) {
+            self.revise_strategy(t_s);
         }
         // 6. Reconfiguration.
         self.x_used = *y;

@@ -29,7 +29,7 @@ impl Polynomial {
         start: &[f64],
         end: &[f64],
     ) -> Result<Self, DesignError> {
-        if !(duration_s > 0.0) || !duration_s.is_finite() {
+        if !duration_s.is_finite() || duration_s <= 0.0 {
             return Err(DesignError::BadDuration { duration_s });
         }
         let n = start.len() + end.len();
@@ -66,7 +66,7 @@ impl Polynomial {
         to: f64,
         order: usize,
     ) -> Result<Self, DesignError> {
-        if order < 3 || order % 2 == 0 {
+        if order < 3 || order.is_multiple_of(2) {
             return Err(DesignError::InvalidParameter {
                 name: "polynomial order",
                 value: order as f64,
