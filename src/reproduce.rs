@@ -252,21 +252,24 @@ pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
             } else {
                 "x1"
             };
-            let mut errs = [0.0; 2];
-            let mut switch = None;
-            for (i, method) in [ReconfigMethod::Off, base.ftc.reconfiguration]
-                .into_iter()
-                .enumerate()
-            {
+            // Without, with the scenario's method, and with the other method.
+            let other_method = match base.ftc.reconfiguration {
+                ReconfigMethod::MeasurementMinusFault => ReconfigMethod::FlatEstimate,
+                _ => ReconfigMethod::MeasurementMinusFault,
+            };
+            let mut runs = Vec::new();
+            for method in [ReconfigMethod::Off, base.ftc.reconfiguration, other_method] {
                 let mut s = sc.clone();
                 s.ftc.reconfiguration = method;
                 s.faults = vec![fault(target, kind, onset)];
                 let out = three_tank::simulate(&s, Some(&th.values), &table, true)?;
                 let tr = crate::summary::tracking(&out.series, &[tank], Some(onset));
-                errs[i] = tr.first().map_or(f64::NAN, |t| t.final_abs_error);
-                if i == 1 {
-                    switch = out.ftc.reconfiguration().map(|r| r.t_s);
-                }
+                let err = tr.first().map_or(f64::NAN, |t| t.final_abs_error);
+                runs.push((
+                    err,
+                    out.ftc.reconfiguration().map(|r| r.t_s),
+                    exit_name(&out.exit),
+                ));
             }
             reconfiguration.push(ReconfigResult {
                 id: format!(
@@ -274,15 +277,15 @@ pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
                     kind_name(kind),
                     target.label()
                 ),
-                error_without: errs[0],
-                error_with: errs[1],
+                error_without: runs[0].0,
+                error_with: runs[1].0,
                 unit: "m".into(),
                 metric: "final |true level - reference| of the faulty sensor's tank".into(),
-                method: format!("{:?}", base.ftc.reconfiguration),
-                switch_t_s: switch,
-                other_method: None,
-                other_error: None,
-                other_exit: None,
+                method: method_name(base.ftc.reconfiguration).into(),
+                switch_t_s: runs[1].1,
+                other_method: Some(method_name(other_method).into()),
+                other_error: Some(runs[2].0),
+                other_exit: Some(runs[2].2.clone()),
             });
         }
         thresholds.push((case_name.to_string(), th));
