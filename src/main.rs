@@ -67,6 +67,9 @@ enum Command {
         /// the tanks.
         #[arg(long, value_enum, default_value_t = FidelityArg::Analytical)]
         fidelity: FidelityArg,
+        /// Also draw each experiment's signature table as a coloured matrix into this directory.
+        #[arg(long)]
+        charts: Option<PathBuf>,
     },
     /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped).
     Campaign {
@@ -198,6 +201,7 @@ fn main() -> ExitCode {
             system,
             json,
             fidelity,
+            charts,
         } => (|| {
             let tanks = || {
                 Scenario::from_toml(THREE_TANK_TOML, "built-in assets/scenarios/three-tank.toml")
@@ -238,6 +242,11 @@ fn main() -> ExitCode {
                     reproduce::three_tank(&tanks()?, ft)?.join(reproduce::quadrotor(&quad()?, fq)?)
                 }
             };
+            if let Some(dir) = &charts {
+                for f in rep.write_signature_charts(dir)? {
+                    eprintln!("wrote {}", f.display());
+                }
+            }
             if json {
                 println!("{}", serde_json::to_string(&rep)?);
             } else {

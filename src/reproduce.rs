@@ -527,3 +527,53 @@ impl Reproduction {
         self
     }
 }
+
+impl Reproduction {
+    /// Writes one signature matrix per experiment (fired pattern, isolated label per row, peaks)
+    /// to `dir/<id with / replaced by _>.png`; returns the files written.
+    pub fn write_signature_charts(&self, dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
+        use flatbed_render::{Signature, SignatureTable as Chart, signature_table};
+        std::fs::create_dir_all(dir)?;
+        let mut files = Vec::new();
+        for e in &self.experiments {
+            let chart = Chart {
+                title: format!(
+                    "{} ({}): fired after onset; peak |r|/threshold",
+                    e.id, e.fidelity
+                ),
+                faults: e
+                    .faults
+                    .iter()
+                    .zip(&e.isolated)
+                    .map(|(f, i)| format!("{f} → {i}"))
+                    .collect(),
+                residuals: e.residuals.clone(),
+                cells: e
+                    .signatures
+                    .iter()
+                    .map(|r| {
+                        r.iter()
+                            .map(|&b| {
+                                if b == 1 {
+                                    Signature::One
+                                } else {
+                                    Signature::Zero
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect(),
+                peaks: Some(e.peak_normalized.clone()),
+            };
+            let rows = u32::try_from(e.faults.len()).unwrap_or(8);
+            let image = signature_table(&chart, (1280, 160 + 70 * rows))
+                .map_err(|err| anyhow::anyhow!("{}: {err}", e.id))?;
+            let path = dir.join(format!("{}.png", e.id.replace('/', "_")));
+            image
+                .write_png(&path)
+                .map_err(|err| anyhow::anyhow!("{}: {err}", path.display()))?;
+            files.push(path);
+        }
+        Ok(files)
+    }
+}

@@ -169,3 +169,30 @@ fn same_seed_same_bits_and_another_seed_differs() {
     let c = flatbed::runner::run_with(&other, th, true).expect("run c");
     assert_ne!(bits(&a.series), bits(&c.series));
 }
+
+#[test]
+fn reproduce_draws_the_signature_tables() {
+    let dir = temp_dir("sig");
+    let out = flatbed()
+        .args(["reproduce", "three-tank", "--charts"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for case in ["case-a", "case-b"] {
+        for kind in ["additive", "multiplicative"] {
+            let png = std::fs::read(dir.join(format!("three-tank_{case}_{kind}.png")))
+                .expect("chart written");
+            // PNG signature, then the IHDR width (big-endian) at bytes 16..20.
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+            assert_eq!(
+                u32::from_be_bytes([png[16], png[17], png[18], png[19]]),
+                1280
+            );
+        }
+    }
+}
