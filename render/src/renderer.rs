@@ -11,7 +11,8 @@ use crate::error::{RenderError, Result};
 use crate::image::Image;
 use crate::mesh::{INSTANCE, MeshData, MeshVertex};
 
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Plain unorm holding sRGB-encoded values (the shaders encode; see `encode_srgb`).
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Default MSAA sample count of every frame (see [`Renderer::with_samples`]).
 pub const SAMPLE_COUNT: u32 = 4;
@@ -154,6 +155,8 @@ pub(crate) struct DrawList {
     pub markers: Vec<MarkerInstance>,
     /// Lines always on top (after the markers are not needed; drawn before them).
     pub overlay_lines: Vec<LineInstance>,
+    /// Scratch screen positions [px] for path simplification (capacity kept).
+    pub scratch_px: Vec<glam::Vec2>,
 }
 
 impl DrawList {
@@ -303,6 +306,7 @@ pub struct Renderer {
     storage_layout: wgpu::BindGroupLayout,
     storage_group: wgpu::BindGroup,
     mesh_backdrop: wgpu::RenderPipeline,
+    mesh_ground: wgpu::RenderPipeline,
     mesh_opaque: wgpu::RenderPipeline,
     mesh_translucent: wgpu::RenderPipeline,
     line: wgpu::RenderPipeline,
@@ -506,6 +510,18 @@ impl Renderer {
             depth_compare: C::Always,
             blend: true,
         });
+        // The ground plane: opaque, unlit (emissive), no blending - it covers most of the
+        // picture, and blending into an sRGB target is costly on CPU rasterisers.
+        let mesh_ground = make(P {
+            label: "mesh ground",
+            vs: "vs_mesh",
+            fs: "fs_flat",
+            buffers: &mesh_buffers,
+            cull: None,
+            depth_write: false,
+            depth_compare: C::Always,
+            blend: false,
+        });
         let mesh_opaque = make(P {
             label: "mesh opaque",
             vs: "vs_mesh",
@@ -612,6 +628,7 @@ impl Renderer {
             globals,
             bind_group,
             mesh_backdrop,
+            mesh_ground,
             mesh_opaque,
             mesh_translucent,
             line,
@@ -719,7 +736,9 @@ impl Renderer {
             );
         }
         let n_markers = list.markers.len() as u32;
-        let clear = list.clear.unwrap_or(Color::WHITE);
+        // The target holds sRGB-encoded values (see COLOR_FORMAT).
+        let clear = list.clear.unwrap_or(Color::WHITE).to_srgba8();
+        let clear = clear.map(|c| f64::from(c) / 255.0);
 
         let multisampled = self.targets.samples > 1;
         let mut enc = self
@@ -740,9 +759,9 @@ impl Renderer {
                     resolve_target: multisampled.then_some(&self.targets.resolve_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: f64::from(clear.r),
-                            g: f64::from(clear.g),
-                            b: f64::from(clear.b),
+                            r: clear[0],
+                            g: clear[1],
+                            b: clear[2],
                             a: 1.0,
                         }),
                         store: if multisampled {
@@ -795,7 +814,13 @@ impl Renderer {
                 pass.set_pipeline(pipeline);
                 pass.draw(6 * a..6 * b, 0..1);
             };
-            mesh_pass(&mut pass, &self.mesh_backdrop, &mesh_draws[0]);
+            // Backdrop: opaque ground planes first (sorted by kind), then blended meshes.
+            let n_ground = mesh_draws[0]
+                .iter()
+                .take_while(|(k, _, _)| *k == MeshKind::Plane)
+                .count();
+            mesh_pass(&mut pass, &self.mesh_ground, &mesh_draws[0][..n_ground]);
+            mesh_pass(&mut pass, &self.mesh_backdrop, &mesh_draws[0][n_ground..]);
             line_pass(&mut pass, &self.line, 0, n_under);
             mesh_pass(&mut pass, &self.mesh_opaque, &mesh_draws[1]);
             line_pass(&mut pass, &self.line, n_under, n_under + n_lines);

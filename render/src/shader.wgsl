@@ -10,6 +10,17 @@ struct Globals {
 
 @group(0) @binding(0) var<uniform> g: Globals;
 
+// The target is plain Rgba8Unorm holding sRGB-encoded values: shading happens in linear
+// light and every fragment shader encodes its result here (blending and MSAA resolve then
+// work on the encoded values). Much cheaper on CPU rasterisers than an sRGB target,
+// which converts every blended pixel both ways.
+fn encode_srgb(c: vec3<f32>) -> vec3<f32> {
+    let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
+    let lo = x * 12.92;
+    let hi = 1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, x <= vec3<f32>(0.0031308));
+}
+
 // ---------------------------------------------------------------- meshes
 
 struct MeshIn {
@@ -58,7 +69,13 @@ fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
     let diffuse = max(dot(n, l), 0.0);
     let lit = in.color.rgb * (ambient + (1.0 - g.light.w) * diffuse);
     let rgb = mix(lit, in.color.rgb, in.emissive);
-    return vec4<f32>(rgb, in.color.a);
+    return vec4<f32>(encode_srgb(rgb), in.color.a);
+}
+
+// Unlit, opaque (the ground).
+@fragment
+fn fs_flat(in: MeshOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(encode_srgb(in.color.rgb), 1.0);
 }
 
 // ---------------------------------------------------------------- lines
@@ -89,7 +106,13 @@ struct LineOut {
     @location(0) color: vec4<f32>,
     @location(1) s: f32,
     @location(2) dash: vec2<f32>,
+    // x: position along the segment [px] from its start, y: across it [px] from the
+    // centre line, z: segment length [px], w: half width [px]. Screen-space, so linear.
+    @location(3) @interpolate(linear) local: vec4<f32>,
 };
+
+// Extra pixels around each line quad for the anti-aliased fringe.
+const LINE_AA_PX: f32 = 1.0;
 
 @vertex
 fn vs_line(@builtin(vertex_index) vi: u32) -> LineOut {
@@ -130,14 +153,18 @@ fn vs_line(@builtin(vertex_index) vi: u32) -> LineOut {
     }
     let normal = vec2<f32>(-dir.y, dir.x);
     let hw = 0.5 * v.style.x;
+    let ext = hw + LINE_AA_PX;
     var c = c0;
     out.s = s0;
     if (corner.x > 0.5) {
         c = c1;
         out.s = s1;
     }
-    // Widen sideways and extend by half a width at both ends so joints have no gaps.
-    let off_px = normal * corner.y * hw + dir * (corner.x * 2.0 - 1.0) * hw;
+    // Widen sideways and extend by half a width (plus the AA fringe) at both ends; the
+    // fragment shader cuts a capsule out of the quad, so joints are round and gap-free.
+    let along = (corner.x * 2.0 - 1.0) * ext;
+    let off_px = normal * corner.y * ext + dir * along;
+    out.local = vec4<f32>(corner.x * len + along, corner.y * ext, len, hw);
     let off_ndc = off_px / half_vp;
     out.clip = vec4<f32>(c.xy + off_ndc * c.w, c.z, c.w);
     return out;
@@ -145,14 +172,26 @@ fn vs_line(@builtin(vertex_index) vi: u32) -> LineOut {
 
 @fragment
 fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
+    // Analytic coverage: distance [px] from the pixel centre to the segment (a capsule of
+    // radius hw), a one-pixel ramp at the edge. Clean edges without MSAA.
+    let u = in.local.x;
+    let over = max(max(-u, u - in.local.z), 0.0);
+    let d = length(vec2<f32>(over, in.local.y));
+    var alpha = clamp(in.local.w + 0.5 - d, 0.0, 1.0);
+    // Pixels per metre along the line (derivatives in uniform control flow).
+    let px_per_m = 1.0 / max(fwidth(in.s), 1e-6);
     if (in.dash.x > 0.0) {
         let period = in.dash.x + in.dash.y;
         let phase = in.s - floor(in.s / period) * period;
-        if (phase > in.dash.x) {
-            discard;
-        }
+        // Distance [px] into the dash from its nearer end (negative in the gap).
+        let inside = min(phase, in.dash.x - phase) * px_per_m;
+        let gap_end = (period - phase) * px_per_m;
+        alpha *= clamp(max(inside, -gap_end) + 0.5, 0.0, 1.0);
     }
-    return in.color;
+    if (alpha <= 0.0) {
+        discard;
+    }
+    return vec4<f32>(encode_srgb(in.color.rgb), in.color.a * alpha);
 }
 
 // ---------------------------------------------------------------- markers
@@ -210,5 +249,5 @@ fn fs_marker(in: MarkerOut) -> @location(0) vec4<f32> {
     // Dark outline about 2 px wide around a filled centre.
     let edge = smoothstep(1.0 - 5.0 * px, 1.0 - 3.5 * px, d);
     let rgb = mix(in.color.rgb, in.color.rgb * 0.18, edge);
-    return vec4<f32>(rgb, in.color.a * alpha);
+    return vec4<f32>(encode_srgb(rgb), in.color.a * alpha);
 }
