@@ -306,8 +306,9 @@ impl QuadScene<'_> {
 
     fn fill(&self, list: &mut DrawList, camera: &Camera, size: RenderSize) {
         list.clear = Some(self.background);
+        let view_proj = camera.view_proj(size.aspect());
         if self.grid.visible {
-            self.fill_grid(list);
+            self.fill_grid(list, view_proj);
         }
         for v in &self.vehicles {
             list.opaque.push((
@@ -325,13 +326,14 @@ impl QuadScene<'_> {
                             Quat::IDENTITY,
                             Vec3::new(v.position.x, v.position.y, 0.0),
                         ),
-                        Color::linear(0.0, 0.0, 0.0).with_alpha(0.18),
+                        // Blending works on sRGB-encoded values: 9 % matches the
+                        // darkening of 18 % in linear light on the ground colour.
+                        Color::linear(0.0, 0.0, 0.0).with_alpha(0.09),
                         1.0,
                     ),
                 ));
             }
         }
-        let view_proj = camera.view_proj(size.aspect());
         let half = glam::Vec2::new(size.width as f32, size.height as f32) * 0.5;
         // Screen position [px] of a point, or None if (nearly) behind the camera.
         let screen = |p: Vec3| {
@@ -343,41 +345,87 @@ impl QuadScene<'_> {
                 LineStyle::Solid => [0.0, 0.0],
                 LineStyle::Dashed { dash, gap } => [dash.max(1e-4), gap.max(0.0)],
             };
-            // Dense paths are decimated in screen space: a point is kept once it is at
-            // least MIN_STEP_PX from the last kept one (error well below a pixel-wide
-            // line), which keeps the segment count proportional to the picture, not to
-            // the sample count. Arc length (for dashes) is measured on all points.
-            const MIN_STEP_PX: f32 = 2.0;
-            let n = p.points.len();
-            let mut last: Option<(Vec3, f32, Option<glam::Vec2>)> = None;
+            // Dense paths are simplified in screen space: a segment is extended over the
+            // following points as long as every skipped point stays within SIMPLIFY_PX of
+            // it (and it is at most MAX_SEGMENT_PX long), so the segment count follows
+            // the curvature on screen, not the sample count. Arc length (for dashes) is
+            // measured on all points.
+            const SIMPLIFY_PX: f32 = 0.25;
+            const MAX_SEGMENT_PX: f32 = 96.0;
+            type Pt = (Vec3, f32, Option<glam::Vec2>);
+            // Whether segment a→b [px] is short enough and passes within SIMPLIFY_PX of
+            // every point in `inner`; false if either end is behind the camera.
+            let fits = |a: Option<glam::Vec2>, b: Option<glam::Vec2>, inner: &[glam::Vec2]| {
+                let (Some(u), Some(v)) = (a, b) else {
+                    return false;
+                };
+                let d = v - u;
+                let len2 = d.length_squared();
+                len2 <= MAX_SEGMENT_PX * MAX_SEGMENT_PX
+                    && inner.iter().all(|&q| {
+                        let t = if len2 > 0.0 {
+                            ((q - u).dot(d) / len2).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        (q - (u + t * d)).length_squared() <= SIMPLIFY_PX * SIMPLIFY_PX
+                    })
+            };
+            let push = |list: &mut DrawList, a: Pt, b: Pt| {
+                list.lines.push(LineInstance::new(
+                    a.0, a.1, b.0, b.1, p.color, p.width_px, dash,
+                ));
+            };
+            let mut inner = std::mem::take(&mut list.scratch_px);
+            inner.clear();
+            // Start of the segment being grown, its current end, and whether it has one.
+            let mut run: Option<(Pt, Pt)> = None;
+            let mut pending = false;
             let mut s = 0.0f32;
-            let mut prev: Option<Vec3> = None;
-            for (i, &b) in p.points.iter().enumerate() {
+            for &b in p.points.iter() {
                 if !b.is_finite() {
                     continue;
                 }
-                if let Some(a) = prev {
-                    s += (b - a).length();
+                let Some((a, l)) = run else {
+                    let first = (b, 0.0, screen(b));
+                    run = Some((first, first));
+                    continue;
+                };
+                s += (b - l.0).length();
+                let b = (b, s, screen(b));
+                if !pending {
+                    // Nothing pending: a→b is the new run if it may grow at all.
+                    if fits(a.2, b.2, &inner) {
+                        run = Some((a, b));
+                        pending = true;
+                    } else {
+                        push(list, a, b);
+                        run = Some((b, b));
+                    }
+                    continue;
                 }
-                prev = Some(b);
-                let sb = screen(b);
-                match last {
-                    None => last = Some((b, s, sb)),
-                    Some((a, sa, scr_a)) => {
-                        let far_enough = match (scr_a, sb) {
-                            (Some(u), Some(v)) => {
-                                (u - v).length_squared() >= MIN_STEP_PX * MIN_STEP_PX
-                            }
-                            _ => true,
-                        };
-                        if far_enough || i + 1 == n {
-                            list.lines
-                                .push(LineInstance::new(a, sa, b, s, p.color, p.width_px, dash));
-                            last = Some((b, s, sb));
-                        }
+                inner.push(l.2.unwrap_or_default());
+                if fits(a.2, b.2, &inner) {
+                    run = Some((a, b));
+                } else {
+                    // Close the run at the last point that fitted and restart there.
+                    inner.clear();
+                    push(list, a, l);
+                    if fits(l.2, b.2, &inner) {
+                        run = Some((l, b));
+                    } else {
+                        push(list, l, b);
+                        run = Some((b, b));
+                        pending = false;
                     }
                 }
             }
+            if let Some((a, l)) = run
+                && pending
+            {
+                push(list, a, l);
+            }
+            list.scratch_px = inner;
         }
         for m in &self.markers {
             let shape = match m.shape {
@@ -390,22 +438,32 @@ impl QuadScene<'_> {
         }
     }
 
-    fn fill_grid(&self, list: &mut DrawList) {
+    fn fill_grid(&self, list: &mut DrawList, view_proj: Mat4) {
         let g = &self.grid;
         let ([x0, y0], [x1, y1]) = self.grid_extent();
         let centre = Vec3::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0);
-        list.backdrop.push((
-            MeshKind::Plane,
-            MeshInstance::new(
-                Mat4::from_scale_rotation_translation(
-                    Vec3::new(x1 - x0, y1 - y0, 1.0),
-                    Quat::IDENTITY,
-                    centre,
-                ),
-                g.ground,
-                1.0,
-            ),
-        ));
+        // The plane's two triangles share a diagonal. Where that crosses the near plane,
+        // clipping can leave a crack of single pixels along it (visible at 1 sample), so
+        // the plane is turned by 90° when the other diagonal stays further in front of
+        // the camera (turning swaps which corners the shared edge joins).
+        let depth = |x: f32, y: f32| (view_proj * Vec3::new(x, y, 0.0).extend(1.0)).w;
+        let main_diag = depth(x0, y0).min(depth(x1, y1));
+        let other_diag = depth(x1, y0).min(depth(x0, y1));
+        let plane = if main_diag >= other_diag {
+            Mat4::from_scale_rotation_translation(
+                Vec3::new(x1 - x0, y1 - y0, 1.0),
+                Quat::IDENTITY,
+                centre,
+            )
+        } else {
+            Mat4::from_scale_rotation_translation(
+                Vec3::new(y1 - y0, x1 - x0, 1.0),
+                Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
+                centre,
+            )
+        };
+        list.backdrop
+            .push((MeshKind::Plane, MeshInstance::new(plane, g.ground, 1.0)));
         let step = g.spacing.max(1e-3);
         let major = g.major_every.max(1) as i64;
         let mut line = |a: Vec3, b: Vec3, k: i64| {
