@@ -105,4 +105,23 @@ fn main() {
     full.grid = Grid::default();
     full.vehicles = veh.vehicles.clone();
     time("full", &mut r, &full);
+    let big_grid = QuadScene {
+        camera: Some(cam),
+        grid: Grid {
+            extent: Some(full.grid_extent()),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    time("grid (full)", &mut r, &big_grid);
+    let ground_only = QuadScene {
+        camera: Some(cam),
+        grid: Grid {
+            extent: Some(full.grid_extent()),
+            spacing: 1e3,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    time("ground only", &mut r, &ground_only);
 }

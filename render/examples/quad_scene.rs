@@ -8,7 +8,12 @@ use flatbed_render::{Color, Marker, Polyline, QuadScene, RenderSize, Renderer, V
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out".into()));
     std::fs::create_dir_all(&out)?;
-    let mut renderer = match Renderer::new(RenderSize::HD) {
+    // SAMPLES=4 for 4× MSAA (default: the renderer's default).
+    let renderer = match std::env::var("SAMPLES").ok().and_then(|v| v.parse().ok()) {
+        Some(n) => Renderer::with_samples(RenderSize::HD, n),
+        None => Renderer::new(RenderSize::HD),
+    };
+    let mut renderer = match renderer {
         Ok(r) => r,
         Err(e) => {
             eprintln!("{e}");
