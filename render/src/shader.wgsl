@@ -125,22 +125,36 @@ fn vs_line(@builtin(vertex_index) vi: u32) -> LineOut {
     var c1 = g.view_proj * vec4<f32>(v.p1.xyz, 1.0);
     var s0 = v.p0.w;
     var s1 = v.p1.w;
-    let eps = 1e-4;
-    if (c0.w < eps && c1.w < eps) {
-        out.clip = vec4<f32>(0.0, 0.0, -2.0, 1.0);
-        out.s = 0.0;
-        return out;
-    }
-    // Clip the segment against the camera plane so the screen-space expansion stays sane.
-    if (c0.w < eps) {
-        let t = (eps - c0.w) / (c1.w - c0.w);
-        c0 = mix(c0, c1, t);
-        s0 = mix(s0, s1, t);
-    }
-    if (c1.w < eps) {
-        let t = (eps - c1.w) / (c0.w - c1.w);
-        c1 = mix(c1, c0, t);
-        s1 = mix(s1, s0, t);
+    // Clip the segment to the view volume: just inside the near plane (clip z = 0 in
+    // wgpu's depth range) and a little outside the picture's sides. Both ends then
+    // project to pixels near the picture; an end far outside it (or at w ≈ 0) gives
+    // a huge, thin quad whose interpolated coverage the rasteriser gets wrong.
+    let k = 1.1;
+    let planes = array<vec4<f32>, 5>(
+        vec4<f32>(0.0, 0.0, 1.0, -1e-4),
+        vec4<f32>(-1.0, 0.0, 0.0, k),
+        vec4<f32>(1.0, 0.0, 0.0, k),
+        vec4<f32>(0.0, -1.0, 0.0, k),
+        vec4<f32>(0.0, 1.0, 0.0, k),
+    );
+    for (var i = 0; i < 5; i++) {
+        let f0 = dot(planes[i], c0);
+        let f1 = dot(planes[i], c1);
+        if (f0 < 0.0 && f1 < 0.0) {
+            out.clip = vec4<f32>(0.0, 0.0, -2.0, 1.0);
+            out.s = 0.0;
+            out.local = vec4<f32>(0.0);
+            return out;
+        }
+        if (f0 < 0.0) {
+            let t = f0 / (f0 - f1);
+            c0 = mix(c0, c1, t);
+            s0 = mix(s0, s1, t);
+        } else if (f1 < 0.0) {
+            let t = f1 / (f1 - f0);
+            c1 = mix(c1, c0, t);
+            s1 = mix(s1, s0, t);
+        }
     }
     let half_vp = 0.5 * g.viewport.xy;
     let n0 = c0.xy / c0.w;
