@@ -91,6 +91,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     renderer
         .render_quad(&close)?
         .write_png(out.join("quad_closeup.png"))?;
+    // A short straight flight (0,0,1) → (4,3,3) that the actual path follows closely:
+    // checks the auto framing and that the reference stays visible under the path.
+    let short_ref: Vec<Vec3> = (0..=200)
+        .map(|i| Vec3::new(0.0, 0.0, 1.0).lerp(Vec3::new(4.0, 3.0, 3.0), i as f32 / 200.0))
+        .collect();
+    let short_run: Vec<Vec3> = short_ref
+        .iter()
+        .enumerate()
+        .map(|(i, p)| *p + Vec3::new(0.0, 0.0, 0.02 * (i as f32 * 0.05).sin()))
+        .collect();
+    let short = QuadScene {
+        vehicles: vec![Vehicle::new(short_run[150], Quat::IDENTITY, palette(0))],
+        paths: vec![
+            Polyline::reference(&short_ref[..]),
+            Polyline::run(&short_run[..151], 0),
+        ],
+        markers: vec![Marker::fault_onset(short_run[60])],
+        ..Default::default()
+    };
+    renderer
+        .render_quad(&short)?
+        .write_png(out.join("quad_short.png"))?;
     println!("wrote {}", out.display());
     Ok(())
 }

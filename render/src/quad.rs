@@ -86,12 +86,14 @@ impl<'a> Polyline<'a> {
         }
     }
 
-    /// The reference-path look: dark grey, dashed (0.25 m dash, 0.15 m gap), 2.5 px.
+    /// The reference-path look: mid grey, dashed (0.25 m dash, 0.15 m gap), 6 px: wider
+    /// than a run, so drawn first (underneath) it still shows as a dashed halo on both
+    /// sides where an actual path lies right on top of it.
     pub fn reference(points: impl Into<Cow<'a, [Vec3]>>) -> Self {
         Self {
             points: points.into(),
-            color: Color::srgb(40, 40, 48),
-            width_px: 2.5,
+            color: Color::srgb(125, 128, 140),
+            width_px: 6.0,
             style: LineStyle::Dashed {
                 dash: 0.25,
                 gap: 0.15,
@@ -259,7 +261,11 @@ impl QuadScene<'_> {
     /// The camera used for an image of `size`: [`QuadScene::camera`] or the auto framing.
     ///
     /// The auto framing fits a sample of the path points, the markers and the vehicles
-    /// (with their size and ground shadow), not the loose bounding box.
+    /// (with their size and ground shadow), not the loose bounding box, centred in the
+    /// picture with a margin. The view is from [`FRAMING_ELEVATION_DEG`] above; its azimuth
+    /// is [`FRAMING_AZIMUTH_DEG`] unless the scene is clearly elongated on the ground,
+    /// then the 3/4 view (60° off the long axis) nearest to it, so a straight flight is
+    /// seen from the side at an angle, not along its length.
     pub fn resolved_camera(&self, size: RenderSize) -> Camera {
         if let Some(c) = self.camera {
             return c;
@@ -285,7 +291,7 @@ impl QuadScene<'_> {
         Camera::framing_points(
             &pts,
             size.aspect(),
-            FRAMING_AZIMUTH_DEG,
+            three_quarter_azimuth_deg(&pts),
             FRAMING_ELEVATION_DEG,
         )
     }
@@ -509,6 +515,43 @@ impl QuadScene<'_> {
             ));
         }
     }
+}
+
+/// Azimuth [deg] of the auto framing for `points`: [`FRAMING_AZIMUTH_DEG`], or for points
+/// elongated on the ground (principal axes more than 1.5:1) the direction 60° off the long
+/// axis nearest to it.
+fn three_quarter_azimuth_deg(points: &[Vec3]) -> f32 {
+    let pts = points.iter().filter(|p| p.is_finite());
+    let n = pts.clone().count();
+    if n < 2 {
+        return FRAMING_AZIMUTH_DEG;
+    }
+    let mean = pts.clone().fold(glam::Vec2::ZERO, |m, p| m + p.truncate()) / n as f32;
+    let (mut sxx, mut syy, mut sxy) = (0.0f32, 0.0f32, 0.0f32);
+    for p in pts {
+        let d = p.truncate() - mean;
+        sxx += d.x * d.x;
+        syy += d.y * d.y;
+        sxy += d.x * d.y;
+    }
+    // Eigenvalues of the 2×2 covariance; the long axis angle.
+    let tr = 0.5 * (sxx + syy);
+    let disc = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
+    let (l1, l2) = (tr + disc, (tr - disc).max(0.0));
+    if l1 <= 1e-9 || l1 < 1.5f32.powi(2) * l2 {
+        return FRAMING_AZIMUTH_DEG;
+    }
+    let axis = (0.5 * (2.0 * sxy).atan2(sxx - syy)).to_degrees();
+    let wrap = |a: f32| (a + 180.0).rem_euclid(360.0) - 180.0;
+    [60.0f32, -60.0, 120.0, -120.0]
+        .into_iter()
+        .map(|off| wrap(axis + off))
+        .min_by(|a, b| {
+            let da = wrap(a - FRAMING_AZIMUTH_DEG).abs();
+            let db = wrap(b - FRAMING_AZIMUTH_DEG).abs();
+            da.total_cmp(&db)
+        })
+        .unwrap_or(FRAMING_AZIMUTH_DEG)
 }
 
 impl Renderer {
