@@ -25,12 +25,18 @@
 //! * Tank levels are metres of water above the tank floor.
 //!
 //! # Cost
-//! [`Renderer::new`] creates the device, pipelines and the 4× MSAA targets once (≈0.3 s);
-//! every `render_*` call reuses them and the instance buffers, so rendering many frames of
-//! a scene with a moving vehicle and growing paths only uploads the per-frame instances.
-//! Dense paths are decimated in screen space (2 px steps) before upload. On the CPU
-//! rasteriser (lavapipe) 4× MSAA dominates the frame time; [`Renderer::with_samples`]
-//! with 1 sample is several times faster for long frame sequences.
+//! [`Renderer::new`] creates the device, pipelines and targets once (≈0.3 s); every
+//! `render_*` call reuses them, the instance buffers and the read-back buffer, so rendering
+//! many frames of a scene with a moving vehicle and growing paths only uploads the
+//! per-frame instances. Dense paths are simplified in screen space (skipped points stay
+//! within 0.25 px of the drawn segments) before upload.
+//!
+//! Lines, grid, dashes and markers get analytic anti-aliasing in the fragment shaders
+//! (coverage from the distance to the line), so the default of 1 sample per pixel already
+//! draws them with clean edges. On the CPU rasteriser (lavapipe) 4× MSAA costs 3-4× the
+//! frame time; [`Renderer::with_samples`] with 4 samples also smooths mesh silhouettes
+//! (vehicles, tanks). The colour target stores sRGB-encoded values written by the shaders
+//! (shading is in linear light; blending and MSAA resolve act on the encoded values).
 
 mod camera;
 mod charts;

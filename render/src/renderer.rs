@@ -14,8 +14,10 @@ use crate::mesh::{INSTANCE, MeshData, MeshVertex};
 /// Plain unorm holding sRGB-encoded values (the shaders encode; see `encode_srgb`).
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// Default MSAA sample count of every frame (see [`Renderer::with_samples`]).
-pub const SAMPLE_COUNT: u32 = 4;
+/// Default MSAA sample count of every frame (see [`Renderer::with_samples`]): 1. Lines,
+/// grid, dashes and markers are anti-aliased analytically in the shaders, so they are clean
+/// without MSAA; only mesh silhouettes (vehicles, tanks) need 4× MSAA to be smooth.
+pub const SAMPLE_COUNT: u32 = 1;
 
 /// Size of the images a [`Renderer`] produces, in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -294,8 +296,9 @@ struct MeshRange {
 /// Offscreen renderer: device, pipelines, MSAA targets and buffers are created once in
 /// [`Renderer::new`] and reused for every frame.
 ///
-/// Each `render_*` call draws one scene into the internal 4× MSAA target, resolves it and
-/// reads it back as an [`Image`]. For many frames, reuse one `Renderer` and (optionally)
+/// Each `render_*` call draws one scene into the internal target (1 sample by default,
+/// 4× MSAA with [`Renderer::with_samples`], then resolved) and reads it back as an
+/// [`Image`]. For many frames, reuse one `Renderer` and (optionally)
 /// one `Image` with the `*_into` variants.
 pub struct Renderer {
     device: wgpu::Device,
@@ -344,8 +347,9 @@ impl Renderer {
         Self::with_samples(size, SAMPLE_COUNT)
     }
 
-    /// Like [`Renderer::new`] with another MSAA sample count: 4 (default) or 1 (no
-    /// anti-aliasing, faster on CPU rasterisers).
+    /// Like [`Renderer::new`] with another MSAA sample count: 1 (default; lines and
+    /// markers still anti-aliased in the shaders) or 4 (also smooth mesh silhouettes,
+    /// about 3-4× slower per frame on CPU rasterisers such as lavapipe).
     pub fn with_samples(size: RenderSize, samples: u32) -> Result<Self> {
         let samples = if samples >= 4 { 4 } else { 1 };
         pollster::block_on(Self::new_async(size, samples))
