@@ -11,10 +11,13 @@ use crate::error::{RenderError, Result};
 use crate::image::Image;
 use crate::mesh::{INSTANCE, MeshData, MeshVertex};
 
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Plain unorm holding sRGB-encoded values (the shaders encode; see `encode_srgb`).
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// Default MSAA sample count of every frame (see [`Renderer::with_samples`]).
-pub const SAMPLE_COUNT: u32 = 4;
+/// Default MSAA sample count of every frame (see [`Renderer::with_samples`]): 1. Lines,
+/// grid, dashes and markers are anti-aliased analytically in the shaders, so they are clean
+/// without MSAA; only mesh silhouettes (vehicles, tanks) need 4× MSAA to be smooth.
+pub const SAMPLE_COUNT: u32 = 1;
 
 /// Size of the images a [`Renderer`] produces, in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -154,6 +157,8 @@ pub(crate) struct DrawList {
     pub markers: Vec<MarkerInstance>,
     /// Lines always on top (after the markers are not needed; drawn before them).
     pub overlay_lines: Vec<LineInstance>,
+    /// Scratch screen positions [px] for path simplification (capacity kept).
+    pub scratch_px: Vec<glam::Vec2>,
 }
 
 impl DrawList {
@@ -291,8 +296,9 @@ struct MeshRange {
 /// Offscreen renderer: device, pipelines, MSAA targets and buffers are created once in
 /// [`Renderer::new`] and reused for every frame.
 ///
-/// Each `render_*` call draws one scene into the internal 4× MSAA target, resolves it and
-/// reads it back as an [`Image`]. For many frames, reuse one `Renderer` and (optionally)
+/// Each `render_*` call draws one scene into the internal target (1 sample by default,
+/// 4× MSAA with [`Renderer::with_samples`], then resolved) and reads it back as an
+/// [`Image`]. For many frames, reuse one `Renderer` and (optionally)
 /// one `Image` with the `*_into` variants.
 pub struct Renderer {
     device: wgpu::Device,
@@ -303,6 +309,7 @@ pub struct Renderer {
     storage_layout: wgpu::BindGroupLayout,
     storage_group: wgpu::BindGroup,
     mesh_backdrop: wgpu::RenderPipeline,
+    mesh_ground: wgpu::RenderPipeline,
     mesh_opaque: wgpu::RenderPipeline,
     mesh_translucent: wgpu::RenderPipeline,
     line: wgpu::RenderPipeline,
@@ -340,8 +347,9 @@ impl Renderer {
         Self::with_samples(size, SAMPLE_COUNT)
     }
 
-    /// Like [`Renderer::new`] with another MSAA sample count: 4 (default) or 1 (no
-    /// anti-aliasing, faster on CPU rasterisers).
+    /// Like [`Renderer::new`] with another MSAA sample count: 1 (default; lines and
+    /// markers still anti-aliased in the shaders) or 4 (also smooth mesh silhouettes,
+    /// about 3-4× slower per frame on CPU rasterisers such as lavapipe).
     pub fn with_samples(size: RenderSize, samples: u32) -> Result<Self> {
         let samples = if samples >= 4 { 4 } else { 1 };
         pollster::block_on(Self::new_async(size, samples))
@@ -506,6 +514,18 @@ impl Renderer {
             depth_compare: C::Always,
             blend: true,
         });
+        // The ground plane: opaque, unlit (emissive), no blending - it covers most of the
+        // picture, and blending into an sRGB target is costly on CPU rasterisers.
+        let mesh_ground = make(P {
+            label: "mesh ground",
+            vs: "vs_mesh",
+            fs: "fs_flat",
+            buffers: &mesh_buffers,
+            cull: None,
+            depth_write: false,
+            depth_compare: C::Always,
+            blend: false,
+        });
         let mesh_opaque = make(P {
             label: "mesh opaque",
             vs: "vs_mesh",
@@ -612,6 +632,7 @@ impl Renderer {
             globals,
             bind_group,
             mesh_backdrop,
+            mesh_ground,
             mesh_opaque,
             mesh_translucent,
             line,
@@ -719,7 +740,9 @@ impl Renderer {
             );
         }
         let n_markers = list.markers.len() as u32;
-        let clear = list.clear.unwrap_or(Color::WHITE);
+        // The target holds sRGB-encoded values (see COLOR_FORMAT).
+        let clear = list.clear.unwrap_or(Color::WHITE).to_srgba8();
+        let clear = clear.map(|c| f64::from(c) / 255.0);
 
         let multisampled = self.targets.samples > 1;
         let mut enc = self
@@ -740,9 +763,9 @@ impl Renderer {
                     resolve_target: multisampled.then_some(&self.targets.resolve_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: f64::from(clear.r),
-                            g: f64::from(clear.g),
-                            b: f64::from(clear.b),
+                            r: clear[0],
+                            g: clear[1],
+                            b: clear[2],
                             a: 1.0,
                         }),
                         store: if multisampled {
@@ -795,7 +818,13 @@ impl Renderer {
                 pass.set_pipeline(pipeline);
                 pass.draw(6 * a..6 * b, 0..1);
             };
-            mesh_pass(&mut pass, &self.mesh_backdrop, &mesh_draws[0]);
+            // Backdrop: opaque ground planes first (sorted by kind), then blended meshes.
+            let n_ground = mesh_draws[0]
+                .iter()
+                .take_while(|(k, _, _)| *k == MeshKind::Plane)
+                .count();
+            mesh_pass(&mut pass, &self.mesh_ground, &mesh_draws[0][..n_ground]);
+            mesh_pass(&mut pass, &self.mesh_backdrop, &mesh_draws[0][n_ground..]);
             line_pass(&mut pass, &self.line, 0, n_under);
             mesh_pass(&mut pass, &self.mesh_opaque, &mesh_draws[1]);
             line_pass(&mut pass, &self.line, n_under, n_under + n_lines);
