@@ -1,6 +1,6 @@
 use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
 
-/// An axis-aligned box in world coordinates [m].
+/// An axis-aligned box in world coordinates (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounds {
     /// Smallest corner.
@@ -74,14 +74,14 @@ impl Bounds {
 /// How the camera projects.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Projection {
-    /// Perspective with the given vertical field of view [deg].
+    /// Perspective with the given vertical field of view (deg).
     Perspective {
-        /// Vertical field of view [deg].
+        /// Vertical field of view (deg).
         vfov_deg: f32,
     },
-    /// Orthographic; `height` is the visible world height [m] at any depth.
+    /// Orthographic; `height` is the visible world height (m) at any depth.
     Orthographic {
-        /// Visible height [m].
+        /// Visible height (m).
         height: f32,
     },
 }
@@ -89,17 +89,17 @@ pub enum Projection {
 /// A look-at camera in the world frame (x forward, y left, z up, metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
-    /// Camera position [m].
+    /// Camera position (m).
     pub eye: Vec3,
-    /// The point looked at [m]; it appears at the image centre.
+    /// The point looked at (m); it appears at the image centre.
     pub target: Vec3,
     /// World direction that appears up in the image (usually +z).
     pub up: Vec3,
     /// Projection kind.
     pub projection: Projection,
-    /// Near clip distance [m].
+    /// Near clip distance (m).
     pub near: f32,
-    /// Far clip distance [m].
+    /// Far clip distance (m).
     pub far: f32,
 }
 
@@ -107,7 +107,7 @@ pub struct Camera {
 /// scene (seen from above, at −x and −y), so +x runs to the right and away, +y to the left
 /// and away.
 pub const FRAMING_AZIMUTH_DEG: f32 = -125.0;
-/// Default elevation of [`Camera::framing`] above the horizon [deg].
+/// Default elevation of [`Camera::framing`] above the horizon (deg).
 pub const FRAMING_ELEVATION_DEG: f32 = 30.0;
 const FRAMING_VFOV_DEG: f32 = 40.0;
 

@@ -34,7 +34,7 @@ pub struct Series {
     pub color: Color,
     /// Stroke style.
     pub style: SeriesStyle,
-    /// Stroke width [px] (default 2).
+    /// Stroke width (px) (default 2).
     pub width: u32,
 }
 
@@ -67,7 +67,7 @@ impl Series {
 pub struct Panel {
     /// Panel title (e.g. "x position").
     pub title: String,
-    /// Y axis label with unit (e.g. "x [m]").
+    /// Y axis label with unit (e.g. "x (m)").
     pub y_label: String,
     /// Series drawn in this panel, in order (later on top).
     pub series: Vec<Series>,
@@ -78,17 +78,17 @@ pub struct Panel {
 pub struct ResidualChart<'a> {
     /// Figure title.
     pub title: String,
-    /// Time samples [s].
+    /// Time samples (s).
     pub time: &'a [f64],
-    /// Time axis label (default "t [s]").
+    /// Time axis label (default "t (s)").
     pub time_label: String,
     /// One residual per panel (its `name` is the panel title, e.g. "r1x_alpha").
     pub residuals: Vec<Series>,
     /// Threshold of the normalised residuals (default 1).
     pub threshold: f64,
-    /// Time of the fault onset [s], drawn as a dashed orange line.
+    /// Time of the fault onset (s), drawn as a dashed orange line.
     pub fault_onset: Option<f64>,
-    /// Time of the detection [s], drawn as a solid red line.
+    /// Time of the detection (s), drawn as a solid red line.
     pub detection: Option<f64>,
 }
 
@@ -112,15 +112,15 @@ impl<'a> ResidualChart<'a> {
 pub struct StateChart<'a> {
     /// Figure title.
     pub title: String,
-    /// Time samples [s].
+    /// Time samples (s).
     pub time: &'a [f64],
-    /// Time axis label (default "t [s]").
+    /// Time axis label (default "t (s)").
     pub time_label: String,
     /// Panels top to bottom.
     pub panels: Vec<Panel>,
     /// Optional event lines as in [`ResidualChart`].
     pub fault_onset: Option<f64>,
-    /// Optional detection time [s].
+    /// Optional detection time (s).
     pub detection: Option<f64>,
 }
 

@@ -15,14 +15,14 @@ use crate::renderer::{
 /// One quadrotor to draw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vehicle {
-    /// Position of the body origin (centre of mass) in the world frame [m].
+    /// Position of the body origin (centre of mass) in the world frame (m).
     pub position: Vec3,
     /// Attitude: rotation taking body-frame vectors (x forward, y left, z up) to world.
     pub world_from_body: Quat,
     /// Body colour. The front rotors are light, the rear ones dark, and a white nose
     /// marks +x of the body.
     pub color: Color,
-    /// Hub-to-rotor-axis distance [m] of the drawn model (default 0.2 m). Set it larger
+    /// Hub-to-rotor-axis distance (m) of the drawn model (default 0.2 m). Set it larger
     /// than the physical arm to make small vehicles readable in a large scene.
     pub arm_length: f32,
 }
@@ -55,9 +55,9 @@ pub enum LineStyle {
     /// Dashes of `dash` metres separated by `gap` metres, measured along the path in the
     /// world (so the pattern does not crawl when the camera moves).
     Dashed {
-        /// Dash length [m].
+        /// Dash length (m).
         dash: f32,
-        /// Gap length [m].
+        /// Gap length (m).
         gap: f32,
     },
 }
@@ -65,11 +65,11 @@ pub enum LineStyle {
 /// A polyline in the world frame, drawn as a camera-facing ribbon of constant pixel width.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Polyline<'a> {
-    /// Points [m]. Borrow a prefix (`&path[..k]`) to draw a growing path without copying.
+    /// Points (m). Borrow a prefix (`&path[..k]`) to draw a growing path without copying.
     pub points: Cow<'a, [Vec3]>,
     /// Line colour (alpha < 1 blends).
     pub color: Color,
-    /// Width on screen [px] (default 3 px, reads well at 1280×720).
+    /// Width on screen (px) (default 3 px, reads well at 1280×720).
     pub width_px: f32,
     /// Solid or dashed.
     pub style: LineStyle,
@@ -106,7 +106,7 @@ impl<'a> Polyline<'a> {
         Self::new(points, palette(i))
     }
 
-    /// This line with another width [px].
+    /// This line with another width (px).
     pub fn with_width(mut self, width_px: f32) -> Self {
         self.width_px = width_px;
         self
@@ -134,11 +134,11 @@ pub enum MarkerShape {
 /// e.g. where a fault started (◆) and where it was isolated (●).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Marker {
-    /// Centre in the world frame [m].
+    /// Centre in the world frame (m).
     pub position: Vec3,
     /// Fill colour.
     pub color: Color,
-    /// Diameter on screen [px] (default 18 px).
+    /// Diameter on screen (px) (default 18 px).
     pub size_px: f32,
     /// Shape.
     pub shape: MarkerShape,
@@ -171,11 +171,11 @@ impl Marker {
 pub struct Grid {
     /// Draw the ground and grid at all (default true).
     pub visible: bool,
-    /// Spacing of the thin lines [m] (default 1 m).
+    /// Spacing of the thin lines (m) (default 1 m).
     pub spacing: f32,
     /// Every `major_every`-th line is drawn stronger (default 5, i.e. every 5 m).
     pub major_every: u32,
-    /// Grid extent `(min, max)` in x and y [m]; `None` covers the scene bounds plus a
+    /// Grid extent `(min, max)` in x and y (m); `None` covers the scene bounds plus a
     /// margin, rounded out to whole major cells.
     pub extent: Option<([f32; 2], [f32; 2])>,
     /// Ground colour.
@@ -296,7 +296,7 @@ impl QuadScene<'_> {
         )
     }
 
-    /// Grid extent actually drawn: `(min, max)` in x and y [m].
+    /// Grid extent actually drawn: `(min, max)` in x and y (m).
     pub fn grid_extent(&self) -> ([f32; 2], [f32; 2]) {
         if let Some(e) = self.grid.extent {
             return e;
@@ -341,7 +341,7 @@ impl QuadScene<'_> {
             }
         }
         let half = glam::Vec2::new(size.width as f32, size.height as f32) * 0.5;
-        // Screen position [px] of a point, or None if (nearly) behind the camera.
+        // Screen position (px) of a point, or None if (nearly) behind the camera.
         let screen = |p: Vec3| {
             let c = view_proj * p.extend(1.0);
             (c.w > 1e-3).then(|| glam::Vec2::new(c.x, c.y) / c.w * half)
@@ -359,7 +359,7 @@ impl QuadScene<'_> {
             const SIMPLIFY_PX: f32 = 0.25;
             const MAX_SEGMENT_PX: f32 = 96.0;
             type Pt = (Vec3, f32, Option<glam::Vec2>);
-            // Whether segment a→b [px] is short enough and passes within SIMPLIFY_PX of
+            // Whether segment a→b (px) is short enough and passes within SIMPLIFY_PX of
             // every point in `inner`; false if either end is behind the camera.
             let fits = |a: Option<glam::Vec2>, b: Option<glam::Vec2>, inner: &[glam::Vec2]| {
                 let (Some(u), Some(v)) = (a, b) else {
@@ -517,7 +517,7 @@ impl QuadScene<'_> {
     }
 }
 
-/// Azimuth [deg] of the auto framing for `points`: [`FRAMING_AZIMUTH_DEG`], or for points
+/// Azimuth (deg) of the auto framing for `points`: [`FRAMING_AZIMUTH_DEG`], or for points
 /// elongated on the ground (principal axes more than 1.5:1) the direction 60° off the long
 /// axis nearest to it.
 fn three_quarter_azimuth_deg(points: &[Vec3]) -> f32 {

@@ -22,9 +22,9 @@ pub const SAMPLE_COUNT: u32 = 1;
 /// Size of the images a [`Renderer`] produces, in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RenderSize {
-    /// Width [px].
+    /// Width (px).
     pub width: u32,
-    /// Height [px].
+    /// Height (px).
     pub height: u32,
 }
 
@@ -92,7 +92,7 @@ pub(crate) struct LineInstance {
 }
 
 impl LineInstance {
-    /// Segment `a`→`b`, with arc lengths `sa`, `sb` [m] for dashes.
+    /// Segment `a`→`b`, with arc lengths `sa`, `sb` (m) for dashes.
     pub fn new(
         a: Vec3,
         sa: f32,
@@ -157,7 +157,7 @@ pub(crate) struct DrawList {
     pub markers: Vec<MarkerInstance>,
     /// Lines always on top (after the markers are not needed; drawn before them).
     pub overlay_lines: Vec<LineInstance>,
-    /// Scratch screen positions [px] for path simplification (capacity kept).
+    /// Scratch screen positions (px) for path simplification (capacity kept).
     pub scratch_px: Vec<glam::Vec2>,
 }
 

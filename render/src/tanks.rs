@@ -67,11 +67,11 @@ pub enum TankComponent {
 /// (a cylinder of radius ≈ 0.070 m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TankGeometry {
-    /// Inner height of each tank [m] (default 0.62).
+    /// Inner height of each tank (m) (default 0.62).
     pub height: f64,
-    /// Inner cross-section of each tank [m²] (default 0.0154).
+    /// Inner cross-section of each tank (m²) (default 0.0154).
     pub cross_section: f64,
-    /// Distance between neighbouring tank axes [m] (default 0.36).
+    /// Distance between neighbouring tank axes (m) (default 0.36).
     pub spacing: f64,
 }
 
@@ -86,12 +86,12 @@ impl Default for TankGeometry {
 }
 
 impl TankGeometry {
-    /// Radius of the cylinder with the given cross-section [m].
+    /// Radius of the cylinder with the given cross-section (m).
     pub fn radius(&self) -> f64 {
         (self.cross_section / std::f64::consts::PI).sqrt()
     }
 
-    /// Centre of the floor of `tank` in the scene frame [m] (x to the right, y into the
+    /// Centre of the floor of `tank` in the scene frame (m) (x to the right, y into the
     /// image, z up; floors at z = 0).
     pub fn floor_center(&self, tank: TankId) -> Vec3 {
         Vec3::new(tank.slot() * self.spacing as f32, 0.0, 0.0)
@@ -101,10 +101,10 @@ impl TankGeometry {
 /// Everything the three-tank view shows. Plain data, metres.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TankScene {
-    /// Water levels above each tank floor [m], index order T1, T2, T3 (see
+    /// Water levels above each tank floor (m), index order T1, T2, T3 (see
     /// [`TankId::index`]); clamped to 0..=height when drawn.
     pub levels: [f64; 3],
-    /// Reference level per tank [m] (drawn as a thin amber ring), index order T1, T2, T3.
+    /// Reference level per tank (m) (drawn as a thin amber ring), index order T1, T2, T3.
     pub references: [Option<f64>; 3],
     /// Components drawn red with a halo (e.g. the isolated fault).
     pub highlight: Vec<TankComponent>,
