@@ -141,6 +141,57 @@ pub struct Reproduction {
     pub strategy: Vec<StrategyResult>,
     /// Plant fidelity of the experiments.
     pub fidelity: String,
+    /// Recorded trajectories of the reconfiguration comparisons, for charts (not in the JSON).
+    #[serde(skip)]
+    pub comparisons: Vec<Comparison>,
+}
+
+/// The trajectories of one reconfiguration comparison (thesis Figs. 3.10–3.13, 3.25–3.26,
+/// 3.37–3.38): the reference and the true states without and with reconfiguration.
+#[derive(Debug, Clone)]
+pub struct Comparison {
+    /// The reconfiguration id (`three-tank/case-a/additive/Fx2`).
+    pub id: String,
+    /// Time samples, s.
+    pub time: Vec<f64>,
+    /// Per compared state: name, reference, without, with.
+    pub states: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// Fault onset, s.
+    pub onset_s: f64,
+    /// Switch time of the reconfiguration, s.
+    pub switch_t_s: Option<f64>,
+}
+
+impl Comparison {
+    /// Picks `states` (true and reference columns) from the runs without and with.
+    fn from_series(
+        id: String,
+        states: &[&str],
+        without: &crate::closed_loop::TimeSeries,
+        with: &crate::closed_loop::TimeSeries,
+        onset_s: f64,
+        switch_t_s: Option<f64>,
+    ) -> Self {
+        let col =
+            |s: &crate::closed_loop::TimeSeries, name: &str| s.column(name).unwrap_or_default();
+        Self {
+            id,
+            time: col(with, "t_s"),
+            states: states
+                .iter()
+                .map(|n| {
+                    (
+                        (*n).to_string(),
+                        col(with, &format!("ref_{n}")),
+                        col(without, &format!("true_{n}")),
+                        col(with, &format!("true_{n}")),
+                    )
+                })
+                .collect(),
+            onset_s,
+            switch_t_s,
+        }
+    }
 }
 
 /// The name of a fidelity as written in files.
@@ -210,6 +261,7 @@ fn kind_name(k: FaultKind) -> &'static str {
 /// `fidelity`.
 pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
     let onset = 250.0;
+    let mut comparisons = Vec::new();
     let mut experiments = Vec::new();
     let mut reconfiguration = Vec::new();
     let mut thresholds = Vec::new();
@@ -269,8 +321,21 @@ pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
                     err,
                     out.ftc.reconfiguration().map(|r| r.t_s),
                     exit_name(&out.exit),
+                    out.series,
                 ));
             }
+            comparisons.push(Comparison::from_series(
+                format!(
+                    "three-tank/{case_name}/{}/{}",
+                    kind_name(kind),
+                    target.label()
+                ),
+                &[tank],
+                &runs[0].3,
+                &runs[1].3,
+                onset,
+                runs[1].1,
+            ));
             reconfiguration.push(ReconfigResult {
                 id: format!(
                     "three-tank/{case_name}/{}/{}",
@@ -296,6 +361,7 @@ pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
         thresholds,
         strategy: Vec::new(),
         fidelity: fidelity_name(fidelity).to_string(),
+        comparisons,
     })
 }
 
@@ -422,6 +488,7 @@ pub fn quadrotor(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
         exp.push_run(&out, onset, false);
     }
     let mut reconfiguration = Vec::new();
+    let mut comparisons = Vec::new();
     for target in [FaultTarget::Theta, FaultTarget::Phi] {
         let mut errors = Vec::new();
         for method in [
@@ -435,11 +502,13 @@ pub fn quadrotor(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
             let out = quadrotor::simulate(&s, Some(&th.values), &table, true)?;
             let completed = out.exit == ExitStatus::Completed;
             let err = quadrotor::position_rms_after(&out, onset);
+            let switch = out.ftc.reconfiguration().map(|r| r.t_s);
             errors.push((
                 method,
                 if completed { Some(err) } else { None },
                 exit_name(&out.exit),
-                out.ftc.reconfiguration().map(|r| r.t_s),
+                switch,
+                out.series,
             ));
         }
         // Use the base scenario's method when it kept the loop stable, else the other one.
@@ -454,6 +523,14 @@ pub fn quadrotor(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
             3 - preferred
         };
         let other = 3 - chosen;
+        comparisons.push(Comparison::from_series(
+            format!("quadrotor/additive/{}", target.label()),
+            &["x", "y", "z"],
+            &errors[0].4,
+            &errors[chosen].4,
+            onset,
+            errors[chosen].3,
+        ));
         reconfiguration.push(ReconfigResult {
             id: format!("quadrotor/additive/{}", target.label()),
             error_without: errors[0].1.unwrap_or(f64::INFINITY),
@@ -514,6 +591,7 @@ pub fn quadrotor(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
         thresholds: vec![("quadrotor".into(), th)],
         strategy,
         fidelity: fidelity_name(fidelity).to_string(),
+        comparisons,
     })
 }
 
@@ -524,6 +602,7 @@ impl Reproduction {
         self.reconfiguration.extend(other.reconfiguration);
         self.thresholds.extend(other.thresholds);
         self.strategy.extend(other.strategy);
+        self.comparisons.extend(other.comparisons);
         self
     }
 }
@@ -572,6 +651,68 @@ impl Reproduction {
             image
                 .write_png(&path)
                 .map_err(|err| anyhow::anyhow!("{}: {err}", path.display()))?;
+            files.push(path);
+        }
+        files.extend(self.write_comparison_charts(dir)?);
+        Ok(files)
+    }
+
+    /// Writes one chart per reconfiguration comparison: one panel per compared state, with the
+    /// reference and the true state without and with reconfiguration (tanks: levels; quadrotor:
+    /// position errors true − reference, whose centimetres would vanish on a metre scale).
+    fn write_comparison_charts(&self, dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
+        use flatbed_render::{Color, Panel, Series, StateChart, state_chart};
+        let mut files = Vec::new();
+        for c in &self.comparisons {
+            let as_error = c.id.starts_with("quadrotor");
+            let minus =
+                |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, r)| x - r).collect::<Vec<f64>>();
+            let panels = c
+                .states
+                .iter()
+                .map(|(name, reference, without, with)| {
+                    let (r, wo, w, label) = if as_error {
+                        (
+                            vec![0.0; reference.len()],
+                            minus(without, reference),
+                            minus(with, reference),
+                            format!("{name} − ref (m)"),
+                        )
+                    } else {
+                        (
+                            reference.clone(),
+                            without.clone(),
+                            with.clone(),
+                            format!("{name} (m)"),
+                        )
+                    };
+                    Panel {
+                        title: name.clone(),
+                        y_label: label,
+                        series: vec![
+                            Series::reference("reference", r),
+                            Series::new("without reconfiguration", wo, Color::srgb(214, 39, 40)),
+                            Series::new("with reconfiguration", w, Color::srgb(31, 119, 180)),
+                        ],
+                    }
+                })
+                .collect();
+            let switch = c
+                .switch_t_s
+                .map_or("no switch".to_string(), |t| format!("switch at {t:.1} s"));
+            let mut chart = StateChart::new(
+                format!("{}: without and with reconfiguration ({switch})", c.id),
+                &c.time,
+                panels,
+            );
+            chart.fault_onset = Some(c.onset_s);
+            let rows = u32::try_from(c.states.len()).unwrap_or(3);
+            let image = state_chart(&chart, (1280, 120 + 260 * rows))
+                .map_err(|e| anyhow::anyhow!("{}: {e}", c.id))?;
+            let path = dir.join(format!("{}.png", c.id.replace('/', "_")));
+            image
+                .write_png(&path)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             files.push(path);
         }
         Ok(files)
