@@ -154,12 +154,25 @@ pub struct Comparison {
     pub id: String,
     /// Time samples, s.
     pub time: Vec<f64>,
-    /// Per compared state: name, reference, without, with.
-    pub states: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// The compared states.
+    pub states: Vec<ComparedState>,
     /// Fault onset, s.
     pub onset_s: f64,
     /// Switch time of the reconfiguration, s.
     pub switch_t_s: Option<f64>,
+}
+
+/// One state of a [`Comparison`]: its reference and true values without and with.
+#[derive(Debug, Clone)]
+pub struct ComparedState {
+    /// State name.
+    pub name: String,
+    /// Reference, per time sample.
+    pub reference: Vec<f64>,
+    /// True value without reconfiguration.
+    pub without: Vec<f64>,
+    /// True value with reconfiguration.
+    pub with: Vec<f64>,
 }
 
 impl Comparison {
@@ -179,13 +192,11 @@ impl Comparison {
             time: col(with, "t_s"),
             states: states
                 .iter()
-                .map(|n| {
-                    (
-                        (*n).to_string(),
-                        col(with, &format!("ref_{n}")),
-                        col(without, &format!("true_{n}")),
-                        col(with, &format!("true_{n}")),
-                    )
+                .map(|n| ComparedState {
+                    name: (*n).to_string(),
+                    reference: col(with, &format!("ref_{n}")),
+                    without: col(without, &format!("true_{n}")),
+                    with: col(with, &format!("true_{n}")),
                 })
                 .collect(),
             onset_s,
@@ -670,32 +681,43 @@ impl Reproduction {
             let panels = c
                 .states
                 .iter()
-                .map(|(name, reference, without, with)| {
-                    let (r, wo, w, label) = if as_error {
-                        (
-                            vec![0.0; reference.len()],
-                            minus(without, reference),
-                            minus(with, reference),
-                            format!("{name} − ref (m)"),
-                        )
-                    } else {
-                        (
-                            reference.clone(),
-                            without.clone(),
-                            with.clone(),
-                            format!("{name} (m)"),
-                        )
-                    };
-                    Panel {
-                        title: name.clone(),
-                        y_label: label,
-                        series: vec![
-                            Series::reference("reference", r),
-                            Series::new("without reconfiguration", wo, Color::srgb(214, 39, 40)),
-                            Series::new("with reconfiguration", w, Color::srgb(31, 119, 180)),
-                        ],
-                    }
-                })
+                .map(
+                    |ComparedState {
+                         name,
+                         reference,
+                         without,
+                         with,
+                     }| {
+                        let (r, wo, w, label) = if as_error {
+                            (
+                                vec![0.0; reference.len()],
+                                minus(without, reference),
+                                minus(with, reference),
+                                format!("{name} − ref (m)"),
+                            )
+                        } else {
+                            (
+                                reference.clone(),
+                                without.clone(),
+                                with.clone(),
+                                format!("{name} (m)"),
+                            )
+                        };
+                        Panel {
+                            title: name.clone(),
+                            y_label: label,
+                            series: vec![
+                                Series::reference("reference", r),
+                                Series::new(
+                                    "without reconfiguration",
+                                    wo,
+                                    Color::srgb(214, 39, 40),
+                                ),
+                                Series::new("with reconfiguration", w, Color::srgb(31, 119, 180)),
+                            ],
+                        }
+                    },
+                )
                 .collect();
             let switch = c
                 .switch_t_s
