@@ -196,3 +196,100 @@ fn reproduce_draws_the_signature_tables() {
         }
     }
 }
+
+#[test]
+fn reproduce_quadrotor_json_carries_methods_and_strategy() {
+    let out = flatbed()
+        .args(["reproduce", "quadrotor", "--json"])
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON value");
+    assert_eq!(v["fidelity"], "analytical");
+    let e = &v["experiments"][0];
+    assert_eq!(e["id"], "quadrotor/additive");
+    assert_eq!(
+        e["residuals"],
+        serde_json::json!(["r1x", "r2x", "r1u", "r2u", "r3u", "r4u"])
+    );
+    assert_eq!(
+        e["faults"],
+        serde_json::json!(["Fx1", "Fx2", "Fx3", "Fx4", "Fx5", "Fx6", "Fu1"])
+    );
+    let ids: Vec<&str> = v["reconfiguration"]
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|r| r["id"].as_str().expect("id"))
+        .collect();
+    assert_eq!(ids, ["quadrotor/additive/Fx5", "quadrotor/additive/Fx6"]);
+    for r in v["reconfiguration"].as_array().expect("array") {
+        assert!(
+            r["method"].is_string() && r["other_method"].is_string() && r["other_exit"].is_string()
+        );
+    }
+    let strategy = v["strategy"].as_array().expect("strategy array");
+    assert_eq!(strategy.len(), 6);
+    for s in strategy {
+        assert!(
+            s["estimated_deg"].is_f64() && s["strategy"].is_string() && s["amplitude_deg"].is_f64()
+        );
+    }
+}
+
+#[test]
+fn saved_thresholds_are_reused_by_a_scenario() {
+    let dir = temp_dir("thresholds");
+    let scenario = dir.join("tanks.toml");
+    std::fs::write(&scenario, flatbed::scenario::THREE_TANK_TOML).expect("write");
+    let out = flatbed()
+        .arg("thresholds")
+        .arg(&scenario)
+        .args(["--seeds", "1"])
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let saved = dir.join("tanks.thresholds.json");
+    let th: flatbed_ftc::ThresholdSet =
+        serde_json::from_slice(&std::fs::read(&saved).expect("saved")).expect("parses");
+    assert_eq!(th.values.len(), 6);
+    // A scenario naming the file runs without calibrating and reports those thresholds.
+    let with_file = flatbed::scenario::THREE_TANK_TOML.replacen(
+        "margin = 1.25",
+        "margin = 1.25\nthresholds = \"tanks.thresholds.json\"",
+        1,
+    );
+    let reuse = dir.join("reuse.toml");
+    std::fs::write(&reuse, with_file).expect("write");
+    let out = flatbed()
+        .arg("run")
+        .arg(&reuse)
+        .arg("--out")
+        .arg(dir.join("o"))
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("calibrating"));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("o/summary.json")).expect("summary"))
+            .expect("json");
+    let used: Vec<f64> = summary["thresholds"]
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect();
+    assert_eq!(used, th.values);
+}
