@@ -8,6 +8,17 @@ fn flatbed() -> Command {
     Command::new(env!("CARGO_BIN_EXE_flatbed"))
 }
 
+/// Runs a prepared `flatbed` command and insists that it succeeded, showing its stderr if not.
+fn succeed(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().expect("flatbed runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("flatbed-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -17,15 +28,7 @@ fn temp_dir(name: &str) -> PathBuf {
 
 #[test]
 fn reproduce_json_is_one_object_with_the_documented_shape() {
-    let out = flatbed()
-        .args(["reproduce", "three-tank", "--json"])
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeed(flatbed().args(["reproduce", "three-tank", "--json"]));
     let v: serde_json::Value =
         serde_json::from_slice(&out.stdout).expect("stdout is exactly one JSON value");
     let exps = v["experiments"].as_array().expect("experiments array");
@@ -69,16 +72,7 @@ fn run_writes_summary_and_timeseries() {
         env!("CARGO_MANIFEST_DIR"),
         "/assets/scenarios/three-tank.toml"
     );
-    let out = flatbed()
-        .args(["run", scenario, "--out"])
-        .arg(&dir)
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(flatbed().args(["run", scenario, "--out"]).arg(&dir));
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary"))
             .expect("json");
@@ -93,16 +87,7 @@ fn run_writes_summary_and_timeseries() {
 #[test]
 fn run_without_a_scenario_runs_the_default_quadrotor_scenario() {
     let dir = temp_dir("default");
-    let out = flatbed()
-        .args(["run", "--out"])
-        .arg(&dir)
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(flatbed().args(["run", "--out"]).arg(&dir));
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary"))
             .expect("json");
@@ -173,15 +158,10 @@ fn same_seed_same_bits_and_another_seed_differs() {
 #[test]
 fn reproduce_draws_the_signature_tables() {
     let dir = temp_dir("sig");
-    let out = flatbed()
-        .args(["reproduce", "three-tank", "--charts"])
-        .arg(&dir)
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        flatbed()
+            .args(["reproduce", "three-tank", "--charts"])
+            .arg(&dir),
     );
     for case in ["case-a", "case-b"] {
         for kind in ["additive", "multiplicative"] {
@@ -199,15 +179,7 @@ fn reproduce_draws_the_signature_tables() {
 
 #[test]
 fn reproduce_quadrotor_json_carries_methods_and_strategy() {
-    let out = flatbed()
-        .args(["reproduce", "quadrotor", "--json"])
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeed(flatbed().args(["reproduce", "quadrotor", "--json"]));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON value");
     assert_eq!(v["fidelity"], "analytical");
     let e = &v["experiments"][0];
@@ -246,16 +218,11 @@ fn saved_thresholds_are_reused_by_a_scenario() {
     let dir = temp_dir("thresholds");
     let scenario = dir.join("tanks.toml");
     std::fs::write(&scenario, flatbed::scenario::THREE_TANK_TOML).expect("write");
-    let out = flatbed()
-        .arg("thresholds")
-        .arg(&scenario)
-        .args(["--seeds", "1"])
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        flatbed()
+            .arg("thresholds")
+            .arg(&scenario)
+            .args(["--seeds", "1"]),
     );
     let saved = dir.join("tanks.thresholds.json");
     let th: flatbed_ftc::ThresholdSet =
@@ -269,17 +236,12 @@ fn saved_thresholds_are_reused_by_a_scenario() {
     );
     let reuse = dir.join("reuse.toml");
     std::fs::write(&reuse, with_file).expect("write");
-    let out = flatbed()
-        .arg("run")
-        .arg(&reuse)
-        .arg("--out")
-        .arg(dir.join("o"))
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = succeed(
+        flatbed()
+            .arg("run")
+            .arg(&reuse)
+            .arg("--out")
+            .arg(dir.join("o")),
     );
     assert!(!String::from_utf8_lossy(&out.stderr).contains("calibrating"));
     let summary: serde_json::Value =
