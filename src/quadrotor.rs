@@ -1,7 +1,8 @@
 //! The quadrotor testbed (thesis section 3.2): builds the FTC layer, controller, reference and
 //! plant of a scenario and runs them through the same closed loop as the three-tank.
 
-use crate::closed_loop::{self, ExitStatus, LoopOutcome, LoopParts, Reference};
+use crate::calibration::{self, Variation};
+use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference};
 use crate::scenario::{FaultSection, FaultTarget, Fidelity, QuadrotorSection, Scenario};
 use anyhow::{Context, Result, anyhow};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
@@ -200,31 +201,22 @@ pub fn training_onset(sc: &Scenario) -> f64 {
 /// parameter), `seeds` noise realisations each (seeds `base + 1000 + i`).
 pub fn calibrate(sc: &Scenario, seeds: u64) -> Result<ThresholdSet> {
     let table = structural_table(sc)?;
-    let mut runs = Vec::new();
-    let mut peaks = Vec::new();
-    for (name, dm) in [("mass+10%", 0.1), ("mass-10%", -0.1)] {
-        for i in 0..seeds {
-            let mut s = sc.clone();
-            s.faults.clear();
-            s.seed = sc.seed + 1000 + i;
+    let mass = |dm: f64| {
+        move |s: &mut Scenario| -> Result<()> {
             s.quadrotor
                 .as_mut()
                 .ok_or_else(|| anyhow!("no [quadrotor] section"))?
                 .mass_mismatch = dm;
-            let out = simulate(&s, None, &table, false)?;
-            if out.exit != ExitStatus::Completed {
-                return Err(anyhow!(
-                    "calibration run {name} (seed {}) did not complete: {:?}",
-                    s.seed,
-                    out.exit
-                ));
-            }
-            runs.push(format!("{name} seed {}", s.seed));
-            peaks.push(out.peak_raw.clone());
+            Ok(())
         }
-    }
+    };
+    let (heavy, light) = (mass(0.1), mass(-0.1));
+    let variations: [Variation<'_>; 2] = [("mass+10%", &heavy), ("mass-10%", &light)];
     let names = residual_specs().into_iter().map(|r| r.name).collect();
-    Ok(ThresholdSet::from_peaks(names, runs, &peaks, sc.ftc.margin))
+    calibration::thresholds(sc, seeds, &variations, names, |s| {
+        let out = simulate(s, None, &table, false)?;
+        Ok((out.exit, out.peak_raw))
+    })
 }
 
 /// Builds and runs one quadrotor scenario with the given thresholds (`None`: nothing fires) and

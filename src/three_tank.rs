@@ -1,6 +1,7 @@
 //! The three-tank testbed: builds the FTC layer, controller, reference and plant of a scenario
 //! and runs them through the closed loop.
 
+use crate::calibration::{self, Variation};
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference};
 use crate::scenario::{Fidelity, FlatCase, Scenario, ThreeTankSection};
 use anyhow::{Context, Result, anyhow};
@@ -278,44 +279,36 @@ pub fn simulate(
 pub fn calibrate(sc: &Scenario, seeds: u64) -> Result<flatbed_ftc::ThresholdSet> {
     let case = sc.ftc.case;
     let table = structural_table(sc, case)?;
-    let variations: [(&str, f64, f64); 6] = [
-        ("az1+10%", 0.1, 0.0),
-        ("az1-10%", -0.1, 0.0),
-        ("az3+10%", 0.0, 0.1),
-        ("az3-10%", 0.0, -0.1),
-        ("all+10%", 0.1, 0.1),
-        ("all-10%", -0.1, -0.1),
-    ];
-    let mut runs = Vec::new();
-    let mut peaks = Vec::new();
-    for (name, d1, d3) in variations {
-        for i in 0..seeds {
-            let mut s = sc.clone();
-            s.faults.clear();
-            s.seed = sc.seed + 1000 + i;
+    let flows = |d1: f64, d3: f64| {
+        move |s: &mut Scenario| -> Result<()> {
             let tt = s
                 .three_tank
                 .as_mut()
                 .ok_or_else(|| anyhow!("no [three_tank] section"))?;
             tt.plant_mismatch.az1 = d1;
             tt.plant_mismatch.az3 = d3;
-            let out = simulate(&s, None, &table, false)?;
-            if out.exit != closed_loop::ExitStatus::Completed {
-                return Err(anyhow!(
-                    "calibration run {name} (seed {}) did not complete: {:?}",
-                    s.seed,
-                    out.exit
-                ));
-            }
-            runs.push(format!("{name} seed {}", s.seed));
-            peaks.push(out.peak_raw.clone());
+            Ok(())
         }
-    }
+    };
+    let (a_up, a_down, b_up, b_down, all_up, all_down) = (
+        flows(0.1, 0.0),
+        flows(-0.1, 0.0),
+        flows(0.0, 0.1),
+        flows(0.0, -0.1),
+        flows(0.1, 0.1),
+        flows(-0.1, -0.1),
+    );
+    let variations: [Variation<'_>; 6] = [
+        ("az1+10%", &a_up),
+        ("az1-10%", &a_down),
+        ("az3+10%", &b_up),
+        ("az3-10%", &b_down),
+        ("all+10%", &all_up),
+        ("all-10%", &all_down),
+    ];
     let names = residual_specs(case).into_iter().map(|r| r.name).collect();
-    Ok(flatbed_ftc::ThresholdSet::from_peaks(
-        names,
-        runs,
-        &peaks,
-        sc.ftc.margin,
-    ))
+    calibration::thresholds(sc, seeds, &variations, names, |s| {
+        let out = simulate(s, None, &table, false)?;
+        Ok((out.exit, out.peak_raw))
+    })
 }
