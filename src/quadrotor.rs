@@ -144,10 +144,10 @@ pub fn structural_table(sc: &Scenario) -> Result<SignatureTable> {
         .collect();
     let set = QuadrotorFlatSet(q.model);
     SignatureTable::structural(
-        &[&set as &dyn FlatOutputSet<12, 4, 5>],
+        &[&set as &dyn flatbed_ftc::FlatSet<12, 4, 5>],
         &residual_specs(),
         &fault_hypotheses(),
-        &jets,
+        &[jets],
     )
     .map_err(|e| anyhow!("probing the flat map: {e}"))
 }
@@ -265,7 +265,8 @@ pub fn simulate(
         ));
     }
     let settings = sc.ftc.settings();
-    let sets: Vec<Box<dyn FlatOutputSet<12, 4, 5>>> = vec![Box::new(QuadrotorFlatSet(model))];
+    let sets: Vec<Box<dyn flatbed_ftc::FlatSet<12, 4, 5>>> =
+        vec![Box::new(QuadrotorFlatSet(model))];
     let mut ftc = QuadFtc::new(sets, specs, table.clone(), thresholds, settings, sc.dt_s)
         .context("building the FTC layer")?;
     let band = |state, b: [f64; 2]| StrategyBand {

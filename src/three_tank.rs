@@ -64,8 +64,11 @@ pub fn fault_hypotheses() -> Vec<FaultHypothesis> {
     .collect()
 }
 
-fn flat_sets(model: ThreeTankParams, case: FlatCase) -> Vec<Box<dyn FlatOutputSet<3, 2, 3>>> {
-    let mut sets: Vec<Box<dyn FlatOutputSet<3, 2, 3>>> = vec![Box::new(AlphaSet(model))];
+fn flat_sets(
+    model: ThreeTankParams,
+    case: FlatCase,
+) -> Vec<Box<dyn flatbed_ftc::FlatSet<3, 2, 3>>> {
+    let mut sets: Vec<Box<dyn flatbed_ftc::FlatSet<3, 2, 3>>> = vec![Box::new(AlphaSet(model))];
     if case == FlatCase::B {
         sets.push(Box::new(BetaSet(model)));
     }
@@ -114,37 +117,16 @@ pub fn structural_table(sc: &Scenario, case: FlatCase) -> Result<SignatureTable>
         jets_alpha.push(ja);
         jets_beta.push(jb);
     }
-    let specs = residual_specs(case);
-    let faults = fault_hypotheses();
     let alpha_set = AlphaSet(tt.model);
     let beta_set = BetaSet(tt.model);
     // Each set is probed with jets of its own outputs.
-    let table_a = SignatureTable::structural(
-        &[&alpha_set as &dyn FlatOutputSet<3, 2, 3>, &beta_set],
-        &specs,
-        &faults,
-        &jets_alpha,
-    );
-    let table_b = SignatureTable::structural(
-        &[&alpha_set as &dyn FlatOutputSet<3, 2, 3>, &beta_set],
-        &specs,
-        &faults,
-        &jets_beta,
-    );
-    let (ta, tb) = (
-        table_a.map_err(|e| anyhow!("{e}"))?,
-        table_b.map_err(|e| anyhow!("{e}"))?,
-    );
-    // Take α's columns from the α probe and β's from the β probe.
-    let mut table = ta.clone();
-    for (c, spec) in specs.iter().enumerate() {
-        if spec.set == 1 {
-            for f in 0..faults.len() {
-                table.cells[f][c] = tb.cells[f][c];
-            }
-        }
-    }
-    Ok(table)
+    SignatureTable::structural(
+        &[&alpha_set as &dyn flatbed_ftc::FlatSet<3, 2, 3>, &beta_set],
+        &residual_specs(case),
+        &fault_hypotheses(),
+        &[jets_alpha, jets_beta],
+    )
+    .map_err(|e| anyhow!("{e}"))
 }
 
 fn section(sc: &Scenario) -> Result<&ThreeTankSection> {

@@ -6,7 +6,7 @@ use flatbed_ftc::models::quadrotor::{QuadrotorParams, idx};
 use flatbed_ftc::models::quadrotor_flat::QuadrotorFlatSet;
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTankParams};
 use flatbed_ftc::{
-    EstimatorTuning, FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings,
+    EstimatorTuning, FaultHypothesis, FaultSite, FlatSet, FtcLayer, FtcSettings,
     IsolationRule, Measured, ReconfigMethod, ResidualSpec, SignatureTable,
 };
 use nalgebra::SVector;
@@ -36,7 +36,7 @@ fn spec(name: &str, set: usize, measured: Measured) -> ResidualSpec {
 
 fn three_tank(c: &mut Criterion) {
     let p = ThreeTankParams::default();
-    let sets: Vec<Box<dyn FlatOutputSet<3, 2, 3>>> =
+    let sets: Vec<Box<dyn FlatSet<3, 2, 3>>> =
         vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
     let specs = vec![
         spec("r1x_alpha", 0, Measured::State(1)),
@@ -61,10 +61,10 @@ fn three_tank(c: &mut Criterion) {
         0.45, 1e-4, 1e-7, 0.40, 1e-4, 1e-7,
     ])];
     let table = SignatureTable::structural(
-        &[&AlphaSet(p) as &dyn FlatOutputSet<3, 2, 3>, &BetaSet(p)],
+        &[&AlphaSet(p) as &dyn FlatSet<3, 2, 3>, &BetaSet(p)],
         &specs,
         &faults,
-        &jets,
+        &[jets.to_vec(), jets.to_vec()],
     )
     .expect("table");
     let mut ftc = FtcLayer::<3, 2, 3, 5>::new(
@@ -88,7 +88,7 @@ fn three_tank(c: &mut Criterion) {
 
 fn quadrotor(c: &mut Criterion) {
     let p = QuadrotorParams::default();
-    let sets: Vec<Box<dyn FlatOutputSet<12, 4, 5>>> = vec![Box::new(QuadrotorFlatSet(p))];
+    let sets: Vec<Box<dyn FlatSet<12, 4, 5>>> = vec![Box::new(QuadrotorFlatSet(p))];
     let specs = vec![
         spec("r1x", 0, Measured::State(idx::THETA)),
         spec("r2x", 0, Measured::State(idx::PHI)),

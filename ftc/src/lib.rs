@@ -33,7 +33,7 @@ pub mod trajectory;
 pub use controller::{LqrController, LqrWeights};
 pub use error::{DesignError, FlatError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
-pub use flat::{FlatOutputSet, FlatPoint, Model, Scalar};
+pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
 pub use jet::Jet;
 pub use monitor::{
     FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration, Strategy,

@@ -2,8 +2,10 @@
 //! fault-size estimation and reconfiguration, in that order, without heap allocation.
 //!
 //! Tick order (one call of [`FtcLayer::tick`] per control sample):
-//! 1. every needed measured state and every measured input passes through its own
-//!    [`DerivativeEstimator`] (low-pass + high-gain observer);
+//! 1. every needed measured state, every flat output z = h(y) of each set (computed from the
+//!    measured states y; an output that is a plain state shares that state's estimator) and
+//!    every measured input passes through its own [`DerivativeEstimator`] (low-pass + high-gain
+//!    observer);
 //! 2. each flat-output set's reverse map turns its outputs' jets into flat estimates of all
 //!    states and inputs;
 //! 3. each residual = filtered measurement − flat estimate (both sides through identical
@@ -18,7 +20,7 @@
 
 use crate::error::DesignError;
 use crate::estimator::{DerivativeEstimator, EstimatorTuning};
-use crate::flat::{FlatOutputSet, FlatPoint};
+use crate::flat::{FlatPoint, FlatSet, output_reads, plain_state_outputs};
 use crate::jet::Jet;
 use crate::residuals::{FaultSite, Measured, ResidualSpec};
 use crate::signature::SignatureTable;
@@ -126,7 +128,13 @@ pub struct FaultEstimate {
 /// Flatness-based FTC for a model with `NX` states and `NU` inputs, jets of `K` entries and
 /// estimators with `N` states (`N − K` low-pass sections).
 pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: usize> {
-    sets: Vec<Box<dyn FlatOutputSet<NX, NU, K>>>,
+    sets: Vec<Box<dyn FlatSet<NX, NU, K>>>,
+    /// Per set and output: the state the output is identically equal to, if any.
+    plain_outputs: Vec<[Option<usize>; NU]>,
+    /// Per set: which states its outputs read.
+    set_reads: Vec<[bool; NX]>,
+    /// Per set and output: the estimator of an output that is not a plain state.
+    output_est: Vec<[DerivativeEstimator<K, N>; NU]>,
     specs: Vec<ResidualSpec>,
     table: SignatureTable,
     thresholds: Vec<f64>,
@@ -156,7 +164,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     /// Builds the layer. `thresholds[i]` belongs to `specs[i]` (use `f64::INFINITY` before
     /// calibration: nothing fires); `dt_s` is the control sample time.
     pub fn new(
-        sets: Vec<Box<dyn FlatOutputSet<NX, NU, K>>>,
+        sets: Vec<Box<dyn FlatSet<NX, NU, K>>>,
         specs: Vec<ResidualSpec>,
         table: SignatureTable,
         thresholds: Vec<f64>,
@@ -185,21 +193,41 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             });
         }
         let est = DerivativeEstimator::<K, N>::new(settings.estimator, dt_s)?;
+        let plain_outputs: Vec<[Option<usize>; NU]> =
+            sets.iter().map(|s| plain_state_outputs(s.as_ref())).collect();
+        let set_reads: Vec<[bool; NX]> = sets
+            .iter()
+            .map(|s| {
+                let reads = output_reads(s.as_ref(), &[]);
+                std::array::from_fn(|k| reads.iter().any(|row| row[k]))
+            })
+            .collect();
         let mut needed_state = [false; NX];
-        for s in &sets {
-            for o in s.outputs() {
-                needed_state[o] = true;
-            }
+        for k in plain_outputs.iter().flatten().flatten() {
+            needed_state[*k] = true;
         }
         for spec in &specs {
             if let Measured::State(k) = spec.measured {
                 needed_state[k] = true;
             }
         }
+        for hyp in &table.faults {
+            if let FaultSite::Sensor(k) = hyp.site
+                && k < NX
+            {
+                needed_state[k] = true;
+            }
+        }
         let n_sets = sets.len();
         let n_res = specs.len();
         Ok(Self {
+            output_est: sets
+                .iter()
+                .map(|_| std::array::from_fn(|_| est.clone()))
+                .collect(),
             sets,
+            plain_outputs,
+            set_reads,
             specs,
             table,
             thresholds,
@@ -240,6 +268,12 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         for (i, e) in self.input_est.iter_mut().enumerate() {
             e.reset(u0[i]);
         }
+        for (s, set) in self.sets.iter().enumerate() {
+            let z0 = set.output(y0);
+            for (r, e) in self.output_est[s].iter_mut().enumerate() {
+                e.reset(z0[r]);
+            }
+        }
         self.x_used = *y0;
     }
 
@@ -271,11 +305,29 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         for (i, e) in self.input_est.iter_mut().enumerate() {
             e.update(u_m[i]);
         }
+        for (s, set) in self.sets.iter().enumerate() {
+            if self.plain_outputs[s].iter().all(Option::is_some) {
+                continue;
+            }
+            let z = set.output(y);
+            for (r, e) in self.output_est[s].iter_mut().enumerate() {
+                if self.plain_outputs[s][r].is_none() {
+                    e.update(z[r]);
+                }
+            }
+        }
         // 2. Flat maps.
         for (s, set) in self.sets.iter().enumerate() {
-            let outputs = set.outputs();
-            let jet = Jet::<NU, K>::from_fn(|r, c| self.state_est[outputs[r]].derivative(c));
-            match set.reverse(&jet) {
+            let jet = Jet::<NU, K>::from_fn(|r, c| match self.plain_outputs[s][r] {
+                Some(k) => self.state_est[k].derivative(c),
+                None => self.output_est[s][r].derivative(c),
+            });
+            let result = if self.flat_valid[s] {
+                set.reverse_near(&jet, &self.flat[s])
+            } else {
+                set.reverse(&jet)
+            };
+            match result {
                 Ok(p) => {
                     self.flat[s] = p;
                     self.flat_valid[s] = true;
@@ -381,7 +433,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         {
             return;
         }
-        if let Some(set) = self.sets.iter().position(|s| !s.outputs().contains(&k)) {
+        if let Some(set) = self.set_reads.iter().position(|reads| !reads[k]) {
             self.reconfig = Some(Reconfiguration {
                 state: k,
                 set,
@@ -398,12 +450,9 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         let f = self.isolated.trailing_zeros() as usize;
         let site = self.table.faults[f].site;
         let pair = match site {
-            FaultSite::Sensor(k) => self
-                .sets
-                .iter()
-                .enumerate()
-                .find(|(s, set)| !set.outputs().contains(&k) && self.flat_valid[*s])
-                .map(|(s, _)| (self.state_est[k].derivative(0), self.flat[s].x[k])),
+            FaultSite::Sensor(k) => (0..self.sets.len())
+                .find(|&s| !self.set_reads[s][k] && self.flat_valid[s])
+                .map(|s| (self.state_est[k].derivative(0), self.flat[s].x[k])),
             FaultSite::Actuator(l) => self
                 .flat_valid
                 .iter()

@@ -1,7 +1,7 @@
 //! Fault signature tables and isolation by matching the fired pattern against them.
 
 use crate::error::FlatError;
-use crate::flat::FlatOutputSet;
+use crate::flat::{FlatSet, output_reads};
 use crate::jet::Jet;
 use crate::residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
 use serde::{Deserialize, Serialize};
@@ -35,31 +35,38 @@ const UNEXPLAINED_WEIGHT: usize = 100;
 
 impl SignatureTable {
     /// The structural table, derived from the flat maps: residual `r` (set s, measured q) reads
-    /// the sensor of q (if q is a state) and the sensors of the flat outputs of s that its estimate
-    /// depends on; it reads actuator l if q is input l. Dependence is probed by central
-    /// differences of the reverse map at the given jets (e.g. samples of the reference), so a map
-    /// that ignores an output at the operating points does not count as reading it.
+    /// the sensor of q (if q is a state) and the sensors that the flat outputs z = h(x) of s read,
+    /// for those outputs its estimate depends on; it reads actuator l if q is input l. Dependence
+    /// on an output is probed by central differences of the reverse map at the set's probe jets
+    /// (`probe_jets[s]`, e.g. samples of the reference), so a map that ignores an output at the
+    /// operating points does not count as reading it; which sensors an output reads comes from
+    /// ∂h/∂x at the states of those probe points.
     pub fn structural<const NX: usize, const NU: usize, const K: usize>(
-        sets: &[&dyn FlatOutputSet<NX, NU, K>],
+        sets: &[&dyn FlatSet<NX, NU, K>],
         residuals: &[ResidualSpec],
         faults: &[FaultHypothesis],
-        probe_jets: &[Jet<NU, K>],
+        probe_jets: &[Vec<Jet<NU, K>>],
     ) -> Result<Self, FlatError> {
         let mut cells = vec![vec![Expect::Quiet; residuals.len()]; faults.len()];
         for (c, spec) in residuals.iter().enumerate() {
             let set = sets[spec.set];
-            let outputs = set.outputs();
-            let reads_output = output_dependence(set, spec.measured, probe_jets)?;
+            let jets = &probe_jets[spec.set];
+            let states = jets
+                .iter()
+                .map(|j| set.reverse(j).map(|p| p.x))
+                .collect::<Result<Vec<_>, _>>()?;
+            let output_reads = output_reads(set, &states);
+            let reads_output = output_dependence(set, spec.measured, jets)?;
             for (f, hyp) in faults.iter().enumerate() {
                 let reads = match (hyp.site, spec.measured) {
                     (FaultSite::Actuator(l), Measured::Input(q)) => l == q,
                     (FaultSite::Actuator(_), Measured::State(_)) => false,
                     (FaultSite::Sensor(k), measured) => {
                         measured == Measured::State(k)
-                            || outputs
+                            || output_reads
                                 .iter()
                                 .zip(&reads_output)
-                                .any(|(&o, &dep)| o == k && dep)
+                                .any(|(reads, &dep)| dep && reads.get(k) == Some(&true))
                     }
                 };
                 if reads {
@@ -194,7 +201,7 @@ impl SignatureTable {
 /// For each flat output of `set`, whether the estimate of `measured` depends on it (any
 /// derivative order) at any of the probe jets.
 fn output_dependence<const NX: usize, const NU: usize, const K: usize>(
-    set: &dyn FlatOutputSet<NX, NU, K>,
+    set: &dyn FlatSet<NX, NU, K>,
     measured: Measured,
     probe_jets: &[Jet<NU, K>],
 ) -> Result<[bool; NU], FlatError> {

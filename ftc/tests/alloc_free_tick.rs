@@ -3,7 +3,7 @@
 
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTankParams};
 use flatbed_ftc::{
-    EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatOutputSet, FtcLayer, FtcSettings,
+    EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatSet, FtcLayer, FtcSettings,
     IsolationRule, Measured, ReconfigMethod, ResidualSpec, SignatureTable,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -39,7 +39,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn a_tick_does_not_allocate() {
     let p = ThreeTankParams::default();
-    let sets: Vec<Box<dyn FlatOutputSet<3, 2, 3>>> =
+    let sets: Vec<Box<dyn FlatSet<3, 2, 3>>> =
         vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
     let spec = |n: &str, set, m| ResidualSpec {
         name: n.into(),

@@ -95,8 +95,12 @@ impl FlatOutputSet<12, 4, 5> for QuadrotorFlatSet {
         "alpha"
     }
 
-    fn outputs(&self) -> [usize; 4] {
-        [idx::X, idx::Y, idx::Z, idx::PSI]
+    fn output_units(&self) -> [&'static str; 4] {
+        ["m", "m", "m", "rad"]
+    }
+
+    fn h<T: Scalar>(&self, x: &[T; 12]) -> [T; 4] {
+        [x[idx::X], x[idx::Y], x[idx::Z], x[idx::PSI]]
     }
 
     fn reverse(&self, jet: &Jet<4, 5>) -> Result<FlatPoint<12, 4>, FlatError> {

@@ -149,8 +149,11 @@ impl FlatOutputSet<3, 2, 3> for AlphaSet {
     fn name(&self) -> &'static str {
         "alpha"
     }
-    fn outputs(&self) -> [usize; 2] {
-        [0, 2]
+    fn output_units(&self) -> [&'static str; 2] {
+        ["m", "m"]
+    }
+    fn h<T: Scalar>(&self, x: &[T; 3]) -> [T; 2] {
+        [x[0], x[2]]
     }
     fn reverse(&self, jet: &Jet<2, 3>) -> Result<FlatPoint<3, 2>, FlatError> {
         let p = &self.0;
@@ -199,8 +202,11 @@ impl FlatOutputSet<3, 2, 3> for BetaSet {
     fn name(&self) -> &'static str {
         "beta"
     }
-    fn outputs(&self) -> [usize; 2] {
-        [1, 2]
+    fn output_units(&self) -> [&'static str; 2] {
+        ["m", "m"]
+    }
+    fn h<T: Scalar>(&self, x: &[T; 3]) -> [T; 2] {
+        [x[1], x[2]]
     }
     fn reverse(&self, jet: &Jet<2, 3>) -> Result<FlatPoint<3, 2>, FlatError> {
         let p = &self.0;
