@@ -1,26 +1,38 @@
 //! # flatbed
 //!
-//! The testbed around the FTC layer: scenario files, the closed loop, run summaries, the
-//! thesis reproduction. The CLI (`flatbed`) is a thin layer over this library.
+//! The testbed around the FTC layer, as a library: flat systems described once
+//! ([`systems::FlatSystem`], listed by [`systems::all`]), scenario files, the FTC design
+//! ([`design::FtcDesign`]), the closed loop with typed records ([`record`]), run summaries, the
+//! thesis' experiments, campaigns and the outputs people look at. The CLI (`flatbed`) is a thin
+//! layer over it; a user's own system runs through the same calls (`examples/custom_system.rs`).
 //!
 //! ```no_run
-//! use flatbed::scenario::{Scenario, THREE_TANK_TOML};
-//! let sc = Scenario::from_toml(THREE_TANK_TOML, "built-in three-tank").unwrap();
-//! let th = flatbed::three_tank::calibrate(&sc, 1).unwrap();
-//! let table = flatbed::three_tank::structural_table(&sc, sc.ftc.case).unwrap();
-//! let out = flatbed::three_tank::simulate(&sc, Some(&th.values), &table, true).unwrap();
-//! println!("isolated: {}", out.ftc.table().label(out.ftc.isolated()));
+//! use flatbed::design::DesignOptions;
+//! use flatbed::record::Records;
+//! use flatbed::systems;
+//! # fn main() -> anyhow::Result<()> {
+//! let system = systems::find("three-tank").expect("built in");
+//! let sc = flatbed::scenario::builtin(system)?;
+//! let design = system.design(&sc, &DesignOptions::default())?; // thesis threshold protocol
+//! let mut records = Records::default();
+//! let summary = system.run(&sc, &design, &mut records)?;
+//! println!("{}: isolated {} after {} ticks", summary.exit, summary.isolated, records.rows());
+//! # Ok(())
+//! # }
 //! ```
 
 pub mod artifacts;
-pub mod calibration;
 pub mod campaign;
 pub mod closed_loop;
+pub mod design;
+pub mod experiments;
+pub mod limits;
 pub mod mcap_log;
 pub mod output;
-pub mod quadrotor;
-pub mod reproduce;
+pub mod record;
 pub mod runner;
 pub mod scenario;
+pub mod scene;
 pub mod summary;
-pub mod three_tank;
+pub mod systems;
+pub mod toml_path;

@@ -1,10 +1,13 @@
 //! `flatbed`: the command line of the flatness-based FTC testbed.
 
-use anyhow::Result;
-use clap::{Parser, Subcommand, ValueEnum};
-use flatbed::output::write_atomic;
-use flatbed::scenario::{Fidelity, QUADROTOR_TOML, Scenario, THREE_TANK_TOML};
-use flatbed::{artifacts, reproduce, runner};
+use anyhow::{Result, bail};
+use clap::{Parser, Subcommand};
+use flatbed::design::DesignOptions;
+use flatbed::experiments::{self, Reproduction};
+use flatbed::output::{OutputDir, write_atomic};
+use flatbed::record::{CsvRecorder, Records, Tee};
+use flatbed::scenario::{Fidelity, Scenario};
+use flatbed::{artifacts, runner, scenario, systems};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -44,7 +47,8 @@ enum Command {
         /// The MCAP file (e.g. out/three-tank/run.mcap).
         file: PathBuf,
     },
-    /// Calibrates the detection thresholds of a scenario (thesis 2.5.4) and saves them as JSON.
+    /// Makes the FTC design of a scenario (thresholds by the thesis protocol, signature table)
+    /// and saves it as JSON; a scenario then uses it with `ftc.thresholds = "FILE"`.
     Thresholds {
         /// Scenario file (TOML).
         scenario: PathBuf,
@@ -52,25 +56,27 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Noise realisations per parameter variation.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1000))]
         seeds: u64,
     },
     /// Runs the thesis experiments and prints the signature tables and reconfiguration results.
     Reproduce {
-        /// Which system.
-        system: System,
+        /// A system id (`flatbed systems` lists them), or `all`.
+        system: String,
         /// Print exactly one JSON object on stdout instead of tables.
         #[arg(long)]
         json: bool,
-        /// Plant fidelity of the experiments (thresholds are calibrated on the analytical model).
-        /// Default: analytical; with `all`, rapier applies to the quadrotor and fluid-column to
-        /// the tanks.
-        #[arg(long, value_enum, default_value_t = FidelityArg::Analytical)]
-        fidelity: FidelityArg,
-        /// Also draw each experiment's signature table as a coloured matrix into this directory.
+        /// Plant fidelity of the experiments (designs are always made on the analytical model).
+        /// With `all`, any fidelity but `analytical` means each system's higher-fidelity plant.
+        #[arg(long, default_value = "analytical")]
+        fidelity: String,
+        /// Also draw each experiment's signature table and each reconfiguration comparison as a
+        /// chart into this directory.
         #[arg(long)]
         charts: Option<PathBuf>,
     },
+    /// Lists the built-in systems with their flat-output sets, residuals and fault hypotheses.
+    Systems,
     /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped).
     Campaign {
         /// Campaign file (TOML), e.g. assets/campaigns/thresholds-under-mismatch.toml.
@@ -79,8 +85,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Worker threads. Default: one per core.
-        #[arg(long)]
-        jobs: Option<usize>,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        jobs: Option<u64>,
         /// Run only the indices ≡ I (mod N), e.g. `--shard 0/4`.
         #[arg(long, default_value = "0/1")]
         shard: flatbed::campaign::Shard,
@@ -96,30 +102,10 @@ enum Command {
     },
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum System {
-    /// The three-tank process (thesis 3.3).
-    ThreeTank,
-    /// The quadrotor UAV (thesis 3.2).
-    Quadrotor,
-    /// Both.
-    All,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum FidelityArg {
-    /// The analytical models.
-    Analytical,
-    /// The Rapier rigid-body quadrotor (quadrotor only).
-    Rapier,
-    /// The fluid-column three-tank (three-tank only).
-    FluidColumn,
-}
-
 fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     match path {
         Some(p) => Scenario::load(p),
-        None => Scenario::from_toml(QUADROTOR_TOML, "built-in assets/scenarios/quadrotor.toml"),
+        None => Ok(scenario::default_scenario()?),
     }
 }
 
@@ -131,28 +117,28 @@ fn run(
     let sc = load_scenario(scenario)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
     if sc.ftc.thresholds.is_none() {
-        eprintln!("calibrating thresholds (no `ftc.thresholds` file given)…");
+        eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
     }
-    let th = runner::thresholds_for(&sc, scenario)?;
-    let art = runner::run_with(&sc, th, true)?;
-    let (summary, csv, th) = (&art.summary, art.series.to_csv(), &art.thresholds);
+    let design = runner::design_for(&sc, scenario)?;
+    let dir = OutputDir::begin(&out_dir)?;
+    let mut records = Records::default();
+    let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
+    let summary = runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut csv]))?;
     write_atomic(
-        &out_dir.join("thresholds.json"),
-        serde_json::to_string_pretty(&th)?.as_bytes(),
+        &dir.path().join("thresholds.json"),
+        serde_json::to_string_pretty(&design.thresholds)?.as_bytes(),
     )?;
-    write_atomic(&out_dir.join("timeseries.csv"), csv.as_bytes())?;
+    design.save(&dir.path().join("design.json"))?;
     write_atomic(
-        &out_dir.join("summary.json"),
+        &dir.path().join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
-    artifacts::write_run_outputs(&out_dir, &sc, &art, pictures)?;
+    artifacts::write_run_outputs(dir.path(), &sc, &summary, &records, &design, pictures)?;
+    dir.commit()?;
     println!(
         "{}: {} at t = {:.1} s; detected {}, isolated {}, reconfigured {}",
         sc.name,
-        match &summary.exit {
-            flatbed::closed_loop::ExitStatus::Completed => "completed".to_string(),
-            other => format!("{other:?}"),
-        },
+        summary.exit,
         summary.t_end_s,
         summary
             .detection_t_s
@@ -169,7 +155,78 @@ fn run(
         );
     }
     println!("outputs in {}", out_dir.display());
-    Ok(summary.exit == flatbed::closed_loop::ExitStatus::Completed)
+    Ok(summary.exit.is_completed())
+}
+
+fn thresholds(scenario: &Path, out: Option<PathBuf>, seeds: u64) -> Result<bool> {
+    let sc = Scenario::load(scenario)?;
+    let options = DesignOptions {
+        calibration_seeds: seeds,
+        ..DesignOptions::default()
+    };
+    let design = sc.system()?.design(&sc, &options)?;
+    let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
+    design.save(&path)?;
+    for (n, v) in design.thresholds.residuals.iter().zip(&design.thresholds.values) {
+        println!("{n:<12} {v:.4e}");
+    }
+    println!("saved {}", path.display());
+    Ok(true)
+}
+
+fn reproduce(system: &str, json: bool, fidelity: &str, charts: Option<&Path>) -> Result<bool> {
+    let chosen: Vec<&'static dyn systems::System> = if system == "all" {
+        systems::all().iter().map(AsRef::as_ref).collect()
+    } else {
+        match systems::find(system) {
+            Some(s) => vec![s],
+            None => {
+                let ids: Vec<&str> = systems::all().iter().map(|s| s.info().id).collect();
+                bail!("no system `{system}`; known: {}, all", ids.join(", "));
+            }
+        }
+    };
+    let mut rep: Option<Reproduction> = None;
+    for s in chosen {
+        let f = if fidelity == Fidelity::ANALYTICAL {
+            Fidelity::analytical()
+        } else if system == "all" {
+            s.info()
+                .high_fidelity
+                .map_or_else(Fidelity::analytical, Fidelity::named)
+        } else if s.info().has_fidelity(fidelity) {
+            Fidelity::named(fidelity)
+        } else {
+            bail!("--fidelity {fidelity} does not apply to {}", s.info().id);
+        };
+        let base = scenario::builtin(s)?;
+        let r = experiments::reproduce(s, &base, &f)?;
+        rep = Some(match rep {
+            None => r,
+            Some(acc) => acc.join(r),
+        });
+    }
+    let Some(rep) = rep else {
+        bail!("no system to reproduce");
+    };
+    if let Some(dir) = charts {
+        for f in rep.write_signature_charts(dir)? {
+            eprintln!("wrote {}", f.display());
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string(&rep)?);
+    } else {
+        print!("{}", rep.render_text());
+    }
+    Ok(true)
+}
+
+fn list_systems() -> Result<bool> {
+    for s in systems::all() {
+        print!("{}", systems::describe(s.as_ref())?);
+    }
+    Ok(true)
 }
 
 fn main() -> ExitCode {
@@ -186,80 +243,25 @@ fn main() -> ExitCode {
             scenario,
             out,
             seeds,
-        } => (|| {
-            let sc = Scenario::load(&scenario)?;
-            let th = runner::calibrate(&sc, seeds)?;
-            let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
-            write_atomic(&path, serde_json::to_string_pretty(&th)?.as_bytes())?;
-            for (n, v) in th.residuals.iter().zip(&th.values) {
-                println!("{n:<12} {v:.4e}");
-            }
-            println!("saved {}", path.display());
-            Ok(true)
-        })(),
+        } => thresholds(&scenario, out, seeds),
         Command::Reproduce {
             system,
             json,
             fidelity,
             charts,
-        } => (|| {
-            let tanks = || {
-                Scenario::from_toml(THREE_TANK_TOML, "built-in assets/scenarios/three-tank.toml")
-            };
-            let quad =
-                || Scenario::from_toml(QUADROTOR_TOML, "built-in assets/scenarios/quadrotor.toml");
-            let (f_tank, f_quad) = match fidelity {
-                FidelityArg::Analytical => (Fidelity::Analytical, Fidelity::Analytical),
-                FidelityArg::Rapier => (Fidelity::Analytical, Fidelity::Rapier),
-                FidelityArg::FluidColumn => (Fidelity::FluidColumn, Fidelity::Analytical),
-            };
-            let check = |ok: bool, what: &str| {
-                if ok {
-                    Ok(())
-                } else {
-                    Err(anyhow::anyhow!(
-                        "--fidelity {what} does not apply to this system"
-                    ))
-                }
-            };
-            let rep = match system {
-                System::ThreeTank => {
-                    check(!matches!(fidelity, FidelityArg::Rapier), "rapier")?;
-                    reproduce::three_tank(&tanks()?, f_tank)?
-                }
-                System::Quadrotor => {
-                    check(
-                        !matches!(fidelity, FidelityArg::FluidColumn),
-                        "fluid-column",
-                    )?;
-                    reproduce::quadrotor(&quad()?, f_quad)?
-                }
-                System::All => {
-                    let (ft, fq) = match fidelity {
-                        FidelityArg::Analytical => (Fidelity::Analytical, Fidelity::Analytical),
-                        _ => (Fidelity::FluidColumn, Fidelity::Rapier),
-                    };
-                    reproduce::three_tank(&tanks()?, ft)?.join(reproduce::quadrotor(&quad()?, fq)?)
-                }
-            };
-            if let Some(dir) = &charts {
-                for f in rep.write_signature_charts(dir)? {
-                    eprintln!("wrote {}", f.display());
-                }
-            }
-            if json {
-                println!("{}", serde_json::to_string(&rep)?);
-            } else {
-                print!("{}", rep.render_text());
-            }
-            Ok(true)
-        })(),
+        } => reproduce(&system, json, &fidelity, charts.as_deref()),
+        Command::Systems => list_systems(),
         Command::Campaign {
             file,
             out,
             jobs,
             shard,
-        } => flatbed::campaign::cli_campaign(&file, out, jobs, shard),
+        } => flatbed::campaign::cli_campaign(
+            &file,
+            out,
+            jobs.map(|j| usize::try_from(j).unwrap_or(1)),
+            shard,
+        ),
         Command::Merge { dirs, out } => flatbed::campaign::cli_merge(&dirs, &out),
     };
     match result {

@@ -1,227 +1,215 @@
-//! Scenario files: one TOML file describes one run (plant, fidelity, parameters, trajectory,
-//! controller, noise, FTC settings, faults, seed, timing). Parsing is strict: unknown keys and
-//! bad values are errors that name the file, the key and the line.
+//! Scenario files: one TOML file describes one run of one system (which system, plant fidelity,
+//! seed, timing, the system's own section, FTC settings, injected faults). Parsing is strict and
+//! happens once: unknown keys and bad values are [`ScenarioError`]s that name the file, the key
+//! and its line.
+//!
+//! ```toml
+//! name = "three-tank"
+//! plant = "three-tank"          # a system id (`flatbed systems` lists them)
+//! fidelity = "analytical"       # or one of the system's higher-fidelity plants
+//! seed = 1
+//! duration_s = 500.0
+//! dt_s = 0.1
+//! [three_tank]                  # the system's section: its id with `-` written `_`
+//! # …model, trajectory, controller, noise: see the system's file under src/systems/
+//! [ftc]
+//! # …estimator, decision, isolation, reconfiguration
+//! [[faults]]
+//! target = "x1"                 # a state (sensor) or input (actuator) name, or a plant target
+//! kind = "additive"
+//! amplitude = 0.08
+//! onset_s = 250.0
+//! ```
 
-use anyhow::{Context, Result, bail};
-use flatbed_ftc::models::three_tank::ThreeTankParams;
-use flatbed_ftc::{EstimatorTuning, LqrWeights, ReconfigMethod};
+use crate::systems::{self, System};
+use crate::toml_path::{KeyPath, line_of};
+use flatbed_ftc::{EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod};
 use flatbed_physics::FaultKind;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use std::fmt;
 use std::path::{Path, PathBuf};
 
-/// Which process a scenario simulates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PlantKind {
-    /// The three-tank process (thesis section 3.3).
-    ThreeTank,
-    /// The quadrotor UAV (thesis section 3.2).
-    Quadrotor,
+/// A scenario (or campaign) file that cannot be used, located as precisely as possible.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioError {
+    /// The file (or `built-in …` for embedded text).
+    pub file: String,
+    /// The offending key path (`three_tank.noise.level_sigma_m`), when one is to blame.
+    pub key: Option<String>,
+    /// The 1-based line of that key in the file, when it is written there.
+    pub line: Option<usize>,
+    /// What is wrong, in words.
+    pub message: String,
 }
 
-/// How closely the simulated plant follows reality.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Fidelity {
-    /// The analytical model the FTC layer is designed on.
-    #[default]
-    Analytical,
-    /// The quadrotor as a Rapier rigid body driven by four rotor forces.
-    Rapier,
-    /// The three-tank with water columns in the pipes, overflow and running dry.
-    FluidColumn,
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        if let Some(k) = &self.key {
+            write!(f, ": key `{k}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
 }
 
-/// One scenario file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+impl std::error::Error for ScenarioError {}
+
+/// A problem found in one value, before it is located in a file: the key path (relative to
+/// what was being checked) and the message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    /// Key path of the value.
+    pub key: KeyPath,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl FieldError {
+    /// An error at key path `key` (dotted, e.g. `noise.level_sigma_m`).
+    pub fn new(key: &str, message: impl Into<String>) -> Self {
+        Self {
+            key: KeyPath::parse(key).unwrap_or_default(),
+            message: message.into(),
+        }
+    }
+
+    /// The same error with `prefix` in front of its key.
+    pub fn under(mut self, prefix: &str) -> Self {
+        self.key = self.key.under(prefix);
+        self
+    }
+
+    /// Locates the error in a file's text.
+    pub fn locate(&self, file: &str, text: Option<&str>) -> ScenarioError {
+        let key = (!self.key.0.is_empty()).then(|| self.key.to_string());
+        ScenarioError {
+            file: file.to_string(),
+            line: text.and_then(|t| line_of(t, &self.key)),
+            key,
+            message: self.message.clone(),
+        }
+    }
+}
+
+/// Deserializes `value` as `T`, reporting the key path of the first failure.
+pub fn typed<T: DeserializeOwned>(value: toml::Value) -> Result<T, FieldError> {
+    serde_path_to_error::deserialize(value).map_err(|e| FieldError {
+        key: KeyPath::from(e.path()),
+        message: e.inner().message().to_string(),
+    })
+}
+
+/// Checks that `v` is finite and inside `range` (inclusive), naming `key`.
+pub fn check_range(
+    key: &str,
+    v: f64,
+    range: std::ops::RangeInclusive<f64>,
+    unit: &str,
+) -> Result<(), FieldError> {
+    if v.is_finite() && range.contains(&v) {
+        Ok(())
+    } else {
+        Err(FieldError::new(
+            key,
+            format!(
+                "must be a number in [{}, {}] {unit}, got {v}",
+                range.start(),
+                range.end()
+            ),
+        ))
+    }
+}
+
+/// Checks that `v` is finite and positive (> 0) and at most `max`, naming `key`.
+pub fn check_positive(key: &str, v: f64, max: f64, unit: &str) -> Result<(), FieldError> {
+    if v.is_finite() && v > 0.0 && v <= max {
+        Ok(())
+    } else {
+        Err(FieldError::new(
+            key,
+            format!("must be a positive number of at most {max} {unit}, got {v}"),
+        ))
+    }
+}
+
+/// The plant a scenario simulates: `analytical` (the model the FTC layer is designed on) or one
+/// of the system's higher-fidelity plants (e.g. `rapier`, `fluid-column`).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Fidelity(pub String);
+
+impl Fidelity {
+    /// The analytical model's name.
+    pub const ANALYTICAL: &'static str = "analytical";
+
+    /// The analytical model.
+    pub fn analytical() -> Self {
+        Self(Self::ANALYTICAL.to_string())
+    }
+
+    /// A fidelity by name.
+    pub fn named(name: &str) -> Self {
+        Self(name.to_string())
+    }
+
+    /// Whether this is the analytical model.
+    pub fn is_analytical(&self) -> bool {
+        self.0 == Self::ANALYTICAL
+    }
+
+    /// The name, as written in files.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl Default for Fidelity {
+    fn default() -> Self {
+        Self::analytical()
+    }
+}
+
+impl fmt::Display for Fidelity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// One scenario, validated against its system.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// Human-readable name.
+    /// Human-readable name (also the default output directory name).
     pub name: String,
-    /// The process.
-    pub plant: PlantKind,
+    /// The system's id (key `plant`).
+    pub plant: String,
     /// Plant fidelity. Default `analytical`.
-    #[serde(default)]
     pub fidelity: Fidelity,
-    /// Seed of every random stream of the run (sensor noise).
+    /// Seed of every random stream of the run (sensor noise, intermittent faults).
     pub seed: u64,
     /// Simulated time, s.
     pub duration_s: f64,
     /// Control and FTC sample time, s.
     pub dt_s: f64,
-    /// Three-tank settings (for `plant = "three-tank"`).
-    pub three_tank: Option<ThreeTankSection>,
-    /// Quadrotor settings (for `plant = "quadrotor"`).
-    pub quadrotor: Option<QuadrotorSection>,
+    /// The system's own section (`[three_tank]`, …), as written; the system reads it into its
+    /// typed configuration (see its file under `src/systems/`).
+    pub system: toml::Table,
     /// FTC layer settings.
     pub ftc: FtcSection,
     /// Injected faults (one at a time in the thesis' experiments; several are allowed).
-    #[serde(default)]
     pub faults: Vec<FaultSection>,
 }
 
-/// The three-tank part of a scenario.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ThreeTankSection {
-    /// Model parameters the FTC layer and controller are designed with.
-    #[serde(default)]
-    pub model: ThreeTankParams,
-    /// Relative deviation of the simulated plant's flow coefficients from the model
-    /// (e.g. `az1 = 0.1`: the plant's az1 is 10 % larger). Default none.
-    #[serde(default)]
-    pub plant_mismatch: FlowMismatch,
-    /// Reference manoeuvre of the flat outputs z_α = (x1, x3).
-    pub trajectory: TankTrajectory,
-    /// LQR weights (states x1, x2, x3; integrators on x1, x2; inputs u1, u2).
-    pub controller: LqrWeights,
-    /// Sensor noise.
-    pub noise: TankNoise,
-    /// Maximum internal RK4 step of the analytical plant, s. Default 0.05.
-    #[serde(default = "default_tank_step")]
-    pub plant_step_s: f64,
-    /// The fluid-column plant's own parameters (for `fidelity = "fluid-column"`); its flow
-    /// coefficients are the model's with `plant_mismatch` applied.
-    #[serde(default)]
-    pub fluid_column: flatbed_physics::FluidTanksParams,
-}
-
-/// The quadrotor part of a scenario.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct QuadrotorSection {
-    /// Model parameters the FTC layer and controller are designed with.
-    #[serde(default)]
-    pub model: flatbed_ftc::models::quadrotor::QuadrotorParams,
-    /// Relative deviation of the simulated vehicle's mass from the model's (0.1 = +10 %).
-    #[serde(default)]
-    pub mass_mismatch: f64,
-    /// Reference manoeuvre of the flat outputs (x, y, z, ψ).
-    pub trajectory: QuadTrajectory,
-    /// LQR weights (12 states; integrators on x, y, z; inputs u1..u4).
-    pub controller: LqrWeights,
-    /// Actuator limits.
-    pub limits: QuadLimits,
-    /// Sensor noise.
-    pub noise: QuadNoise,
-    /// Strategy bands for θ and φ sensor faults (thesis Table 3.2), degrees.
-    pub strategy: QuadStrategy,
-    /// Maximum internal RK4 step of the analytical plant, s. Default 0.001.
-    #[serde(default = "default_quad_step")]
-    pub plant_step_s: f64,
-    /// The Rapier plant's parameters (for `fidelity = "rapier"`); its mass is the model's with
-    /// `mass_mismatch` applied.
-    #[serde(default)]
-    pub rapier: flatbed_physics::RapierQuadParams,
-}
-
-fn default_quad_step() -> f64 {
-    0.001
-}
-
-/// Rest-to-rest polynomial manoeuvre of x, y, z, ψ.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct QuadTrajectory {
-    /// Start of the manoeuvre, s.
-    pub start_s: f64,
-    /// Its duration, s.
-    pub duration_s: f64,
-    /// Polynomial order: 5 (thesis), 7 (default) or 9.
-    pub order: usize,
-    /// Initial and final x, m.
-    pub x_m: [f64; 2],
-    /// Initial and final y, m.
-    pub y_m: [f64; 2],
-    /// Initial and final z (up), m.
-    pub z_m: [f64; 2],
-    /// Initial and final yaw ψ, rad.
-    pub psi_rad: [f64; 2],
-}
-
-/// Actuator limits of the quadrotor's virtual inputs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct QuadLimits {
-    /// Maximum total thrust, N (minimum 0).
-    pub thrust_max_n: f64,
-    /// Maximum |ψ̈|, |θ̈|, |φ̈|, rad/s².
-    pub angular_accel_max_rad_s2: f64,
-}
-
-/// White noise on the quadrotor's measurements.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct QuadNoise {
-    /// Position sensors, m.
-    pub position_sigma_m: f64,
-    /// Velocity sensors, m/s.
-    pub velocity_sigma_m_s: f64,
-    /// Attitude sensors (ψ, θ, φ), rad.
-    pub angle_sigma_rad: f64,
-    /// Angular rate sensors, rad/s.
-    pub rate_sigma_rad_s: f64,
-}
-
-/// Amplitude bands (deg) of θ and φ sensor faults: [passive below, restructure above].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct QuadStrategy {
-    /// θ band, degrees (thesis: 1.8, 4.6).
-    pub theta_band_deg: [f64; 2],
-    /// φ band, degrees (thesis: 1.8, 3.9).
-    pub phi_band_deg: [f64; 2],
-}
-
-fn default_tank_step() -> f64 {
-    0.05
-}
-
-/// Relative deviations of the plant's flow coefficients from the model's.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-pub struct FlowMismatch {
-    /// Relative change of az1 (0.1 = +10 %).
-    pub az1: f64,
-    /// Relative change of az2.
-    pub az2: f64,
-    /// Relative change of az3.
-    pub az3: f64,
-}
-
-/// Rest-to-rest polynomial manoeuvre of x1 and x3.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TankTrajectory {
-    /// Start of the manoeuvre, s.
-    pub start_s: f64,
-    /// Its duration, s.
-    pub duration_s: f64,
-    /// Polynomial order: 5 (thesis), 7 or 9.
-    pub order: usize,
-    /// Initial and final level of tank 1, m.
-    pub x1_m: [f64; 2],
-    /// Initial and final level of tank 3, m.
-    pub x3_m: [f64; 2],
-}
-
-/// White noise on the three-tank's measurements.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TankNoise {
-    /// Standard deviation of each level sensor, m.
-    pub level_sigma_m: f64,
-    /// Standard deviation of each measured pump flow, m³/s.
-    pub flow_sigma_m3_s: f64,
-}
-
-/// Which flat-output sets the FTC layer uses (thesis cases A and B).
+/// Which flat-output sets the FTC layer uses, thesis style (cases A and B).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FlatCase {
-    /// One set of flat outputs (z_α): n residuals.
+    /// The system's first set only (z_α): n residuals.
     A,
-    /// Two sets (z_α and z_β): n + n residuals.
+    /// Its first two sets (z_α and z_β): n + n residuals.
     B,
 }
 
@@ -229,8 +217,13 @@ pub enum FlatCase {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FtcSection {
-    /// Flat-output sets used.
-    pub case: FlatCase,
+    /// Flat-output sets used, thesis style: `a` (first set) or `b` (first two). Give either
+    /// `case` or `sets`; without both, every set of the system is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub case: Option<FlatCase>,
+    /// Flat-output sets used, by name (`["alpha", "beta"]`), in the system's order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sets: Option<Vec<String>>,
     /// Derivative estimator tuning.
     pub estimator: EstimatorTuning,
     /// Decisions only after this time (start-up transient), s.
@@ -245,13 +238,14 @@ pub struct FtcSection {
     pub blend_s: f64,
     /// Isolation rule: `graded` (default) or `binary` (the thesis' fixed-threshold pattern).
     #[serde(default)]
-    pub isolation_rule: flatbed_ftc::IsolationRule,
+    pub isolation_rule: IsolationRule,
     /// Threshold margin factor (threshold = margin × worst fault-free peak). Default 1.25.
     #[serde(default = "default_margin")]
     pub margin: f64,
-    /// Thresholds file (JSON written by `flatbed thresholds`), relative to the scenario file.
-    /// Without it, thresholds are calibrated before the run.
-    #[serde(default)]
+    /// FTC design file (JSON written by `flatbed thresholds`; a bare thresholds file of older
+    /// versions is accepted too), relative to the scenario file. Without it, the design is made
+    /// before the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thresholds: Option<PathBuf>,
 }
 
@@ -259,12 +253,71 @@ fn default_margin() -> f64 {
     1.25
 }
 
+impl FtcSection {
+    /// The FTC layer's settings.
+    pub fn settings(&self) -> FtcSettings {
+        FtcSettings {
+            estimator: self.estimator,
+            decision_start_s: self.decision_start_s,
+            isolation_window_s: self.isolation_window_s,
+            reconfiguration: self.reconfiguration,
+            blend_s: self.blend_s,
+            isolation_rule: self.isolation_rule,
+        }
+    }
+
+    /// The names of the sets used, given the system's sets in order.
+    pub fn set_names(&self, available: &[String]) -> Result<Vec<String>, FieldError> {
+        match (&self.case, &self.sets) {
+            (Some(_), Some(_)) => Err(FieldError::new(
+                "ftc.sets",
+                "give `ftc.case` or `ftc.sets`, not both",
+            )),
+            (Some(case), None) => {
+                let n = if *case == FlatCase::A { 1 } else { 2 };
+                if available.len() < n {
+                    return Err(FieldError::new(
+                        "ftc.case",
+                        format!(
+                            "case {case:?} needs {n} flat-output sets; the system has {}",
+                            available.len()
+                        ),
+                    ));
+                }
+                Ok(available[..n].to_vec())
+            }
+            (None, Some(names)) => {
+                if names.is_empty() {
+                    return Err(FieldError::new("ftc.sets", "must name at least one set"));
+                }
+                for (i, n) in names.iter().enumerate() {
+                    if !available.contains(n) {
+                        return Err(FieldError::new(
+                            &format!("ftc.sets[{i}]"),
+                            format!("no flat-output set `{n}`; the system has {available:?}"),
+                        ));
+                    }
+                }
+                // Keep the system's order, so residual names and order do not depend on how
+                // the list is written.
+                Ok(available
+                    .iter()
+                    .filter(|a| names.contains(a))
+                    .cloned()
+                    .collect())
+            }
+            (None, None) => Ok(available.to_vec()),
+        }
+    }
+}
+
 /// One injected fault.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSection {
-    /// The faulty signal: a state name (sensor, e.g. `"x2"`) or an input name (actuator, `"u1"`).
-    pub target: FaultTarget,
+    /// The faulty signal: a state name (its sensor, e.g. `"x2"`), an input name (its actuator,
+    /// `"u1"`), or a plant-level target of a higher-fidelity plant (`"rotor1"`).
+    pub target: String,
     /// Additive or multiplicative.
     pub kind: FaultKind,
     /// Size: signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss).
@@ -276,117 +329,25 @@ pub struct FaultSection {
     pub ramp_s: f64,
 }
 
-/// The named signal a fault acts on: a state's sensor or an input's actuator of the scenario's
-/// plant (three-tank: x1, x2, x3, u1, u2; quadrotor: x, y, z, psi, theta, phi, u1..u4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FaultTarget {
-    /// Quadrotor x position sensor.
-    X,
-    /// Quadrotor y position sensor.
-    Y,
-    /// Quadrotor z (height) sensor.
-    Z,
-    /// Quadrotor yaw sensor.
-    Psi,
-    /// Quadrotor pitch sensor.
-    Theta,
-    /// Quadrotor roll sensor.
-    Phi,
-    /// Quadrotor input u3 (θ̈).
-    U3,
-    /// Quadrotor input u4 (φ̈).
-    U4,
-    /// Rotor 1 of the Rapier quadrotor (multiplicative: loss of effectiveness of its thrust).
-    Rotor1,
-    /// Rotor 2 of the Rapier quadrotor.
-    Rotor2,
-    /// Rotor 3 of the Rapier quadrotor.
-    Rotor3,
-    /// Rotor 4 of the Rapier quadrotor.
-    Rotor4,
-    /// Level sensor of tank 1.
-    X1,
-    /// Level sensor of tank 2.
-    X2,
-    /// Level sensor of tank 3.
-    X3,
-    /// Pump 1 (three-tank) or total thrust (quadrotor).
-    U1,
-    /// Pump 2 (three-tank) or ψ̈ (quadrotor).
-    U2,
+/// The generic top-level keys of a scenario file (everything but the system's section).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Common {
+    name: String,
+    plant: String,
+    #[serde(default)]
+    fidelity: Fidelity,
+    seed: u64,
+    duration_s: f64,
+    dt_s: f64,
+    ftc: FtcSection,
+    #[serde(default)]
+    faults: Vec<FaultSection>,
 }
 
-impl FaultTarget {
-    /// The thesis' label of a fault on this target (`"Fx2"`).
-    pub fn label(self) -> &'static str {
-        match self {
-            Self::X1 | Self::X => "Fx1",
-            Self::X2 | Self::Y => "Fx2",
-            Self::X3 | Self::Z => "Fx3",
-            Self::Psi => "Fx4",
-            Self::Theta => "Fx5",
-            Self::Phi => "Fx6",
-            Self::U1 => "Fu1",
-            Self::U2 => "Fu2",
-            Self::U3 => "Fu3",
-            Self::U4 => "Fu4",
-            Self::Rotor1 => "Fr1",
-            Self::Rotor2 => "Fr2",
-            Self::Rotor3 => "Fr3",
-            Self::Rotor4 => "Fr4",
-        }
-    }
-
-    /// The rotor (0-based) a rotor-level fault acts on, if this is one.
-    pub fn rotor(self) -> Option<usize> {
-        match self {
-            Self::Rotor1 => Some(0),
-            Self::Rotor2 => Some(1),
-            Self::Rotor3 => Some(2),
-            Self::Rotor4 => Some(3),
-            _ => None,
-        }
-    }
-
-    /// The state or input this target names on `plant`, or `None` if it has no such signal
-    /// (rotor-level faults act inside the Rapier plant, not on a model signal).
-    pub fn site(self, plant: PlantKind) -> Option<flatbed_ftc::FaultSite> {
-        use flatbed_ftc::FaultSite::{Actuator, Sensor};
-        use flatbed_ftc::models::quadrotor::idx;
-        match (plant, self) {
-            (PlantKind::ThreeTank, Self::X1) => Some(Sensor(0)),
-            (PlantKind::ThreeTank, Self::X2) => Some(Sensor(1)),
-            (PlantKind::ThreeTank, Self::X3) => Some(Sensor(2)),
-            (PlantKind::ThreeTank, Self::U1) => Some(Actuator(0)),
-            (PlantKind::ThreeTank, Self::U2) => Some(Actuator(1)),
-            (PlantKind::Quadrotor, Self::X) => Some(Sensor(idx::X)),
-            (PlantKind::Quadrotor, Self::Y) => Some(Sensor(idx::Y)),
-            (PlantKind::Quadrotor, Self::Z) => Some(Sensor(idx::Z)),
-            (PlantKind::Quadrotor, Self::Psi) => Some(Sensor(idx::PSI)),
-            (PlantKind::Quadrotor, Self::Theta) => Some(Sensor(idx::THETA)),
-            (PlantKind::Quadrotor, Self::Phi) => Some(Sensor(idx::PHI)),
-            (PlantKind::Quadrotor, Self::U1) => Some(Actuator(0)),
-            (PlantKind::Quadrotor, Self::U2) => Some(Actuator(1)),
-            (PlantKind::Quadrotor, Self::U3) => Some(Actuator(2)),
-            (PlantKind::Quadrotor, Self::U4) => Some(Actuator(3)),
-            _ => None,
-        }
-    }
-}
-
-impl FtcSection {
-    /// The FTC layer's settings.
-    pub fn settings(&self) -> flatbed_ftc::FtcSettings {
-        flatbed_ftc::FtcSettings {
-            estimator: self.estimator,
-            decision_start_s: self.decision_start_s,
-            isolation_window_s: self.isolation_window_s,
-            reconfiguration: self.reconfiguration,
-            blend_s: self.blend_s,
-            isolation_rule: self.isolation_rule,
-        }
-    }
+/// The key of a system's section in scenario files: its id with `-` written `_`.
+pub fn section_key(system_id: &str) -> String {
+    system_id.replace('-', "_")
 }
 
 impl Scenario {
@@ -395,105 +356,233 @@ impl Scenario {
         self.faults.iter().map(|f| f.onset_s).reduce(f64::min)
     }
 
-    /// Parses a scenario from TOML text; `origin` names the file in errors.
-    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
-        let s: Scenario = toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
-        s.validate()
-            .with_context(|| format!("{origin}: invalid scenario"))?;
-        Ok(s)
+    /// The scenario's system.
+    pub fn system(&self) -> Result<&'static dyn System, ScenarioError> {
+        systems::find(&self.plant).ok_or_else(|| ScenarioError {
+            file: self.name.clone(),
+            key: Some("plant".into()),
+            line: None,
+            message: unknown_system(&self.plant),
+        })
+    }
+
+    /// Parses and validates a scenario of a built-in system from TOML text; `origin` names the
+    /// file in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        Self::from_toml_with(text, origin, None)
+    }
+
+    /// Parses and validates a scenario from TOML text, for `system` (a user's own system) or,
+    /// with `None`, for the built-in system its `plant` key names.
+    pub fn from_toml_with(
+        text: &str,
+        origin: &str,
+        system: Option<&dyn System>,
+    ) -> Result<Self, ScenarioError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| ScenarioError {
+            file: origin.to_string(),
+            key: None,
+            line: e.span().map(|s| crate::toml_path::line_of_offset(text, s.start)),
+            message: e.message().to_string(),
+        })?;
+        Self::from_table(table, origin, Some(text), system)
+    }
+
+    /// Builds and validates a scenario from a parsed TOML table (e.g. one a campaign changed by
+    /// key path); `text`, when given, is where lines are looked up; `system` as in
+    /// [`from_toml_with`](Self::from_toml_with).
+    pub fn from_table(
+        mut table: toml::Table,
+        origin: &str,
+        text: Option<&str>,
+        system: Option<&dyn System>,
+    ) -> Result<Self, ScenarioError> {
+        let locate = |e: FieldError| e.locate(origin, text);
+        let plant = match table.get("plant") {
+            Some(toml::Value::String(s)) => s.clone(),
+            Some(_) => return Err(locate(FieldError::new("plant", "must be a string"))),
+            None => return Err(locate(FieldError::new("plant", "missing: name the system"))),
+        };
+        let system = match system {
+            Some(s) if s.info().id == plant => s,
+            Some(s) => {
+                return Err(locate(FieldError::new(
+                    "plant",
+                    format!("this scenario is for `{plant}`, expected `{}`", s.info().id),
+                )));
+            }
+            None => systems::find(&plant)
+                .ok_or_else(|| locate(FieldError::new("plant", unknown_system(&plant))))?,
+        };
+        let key = section_key(system.info().id);
+        let section = match table.remove(&key) {
+            Some(toml::Value::Table(t)) => t,
+            Some(_) => return Err(locate(FieldError::new(&key, "must be a table"))),
+            None => {
+                return Err(locate(FieldError::new(
+                    &key,
+                    format!("missing: plant = \"{plant}\" needs a [{key}] section"),
+                )));
+            }
+        };
+        let common: Common = typed(toml::Value::Table(table)).map_err(locate)?;
+        let sc = Self {
+            name: common.name,
+            plant: common.plant,
+            fidelity: common.fidelity,
+            seed: common.seed,
+            duration_s: common.duration_s,
+            dt_s: common.dt_s,
+            system: section,
+            ftc: common.ftc,
+            faults: common.faults,
+        };
+        sc.validate_common().map_err(locate)?;
+        system.validate(&sc).map_err(locate)?;
+        Ok(sc)
     }
 
     /// Reads and parses a scenario file.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading scenario {}", path.display()))?;
-        Self::from_toml(&text, &path.display().to_string())
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let text = crate::limits::read_text(path, crate::limits::MAX_INPUT_BYTES)?;
+        Ok(Self::from_toml(&text, &path.display().to_string())?)
     }
 
-    /// Checks values that the types cannot: positive times, a section for the plant.
-    pub fn validate(&self) -> Result<()> {
-        for (key, v) in [("duration_s", self.duration_s), ("dt_s", self.dt_s)] {
-            if !v.is_finite() || v <= 0.0 {
-                bail!("key `{key}` must be a positive number of seconds, got {v}");
-            }
+    /// The scenario as one TOML table (the inverse of [`from_table`](Self::from_table)).
+    pub fn to_table(&self) -> toml::Table {
+        let mut t = toml::Table::new();
+        t.insert("name".into(), self.name.clone().into());
+        t.insert("plant".into(), self.plant.clone().into());
+        t.insert("fidelity".into(), self.fidelity.0.clone().into());
+        t.insert(
+            "seed".into(),
+            toml::Value::Integer(i64::try_from(self.seed).unwrap_or(i64::MAX)),
+        );
+        t.insert("duration_s".into(), self.duration_s.into());
+        t.insert("dt_s".into(), self.dt_s.into());
+        t.insert(section_key(&self.plant), self.system.clone().into());
+        if let Ok(v) = toml::Value::try_from(&self.ftc) {
+            t.insert("ftc".into(), v);
         }
+        if let Ok(v) = toml::Value::try_from(&self.faults) {
+            t.insert("faults".into(), v);
+        }
+        t
+    }
+
+    /// The scenario as TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.to_table()).unwrap_or_default()
+    }
+
+    /// A copy with the value at `path` replaced and everything validated again against
+    /// `system` (the scenario's own).
+    pub fn with_value(
+        &self,
+        system: &dyn System,
+        path: &KeyPath,
+        value: toml::Value,
+    ) -> Result<Self, ScenarioError> {
+        let mut t = self.to_table();
+        path.set(&mut t, value).map_err(|message| ScenarioError {
+            file: self.name.clone(),
+            key: Some(path.to_string()),
+            line: None,
+            message,
+        })?;
+        Self::from_table(t, &self.name, None, Some(system))
+    }
+
+    /// Checks the keys every scenario has.
+    fn validate_common(&self) -> Result<(), FieldError> {
+        use crate::limits::MAX_NAME_CHARS;
+        if self.name.is_empty()
+            || self.name.chars().count() > MAX_NAME_CHARS
+            || self.name.contains(['/', '\\'])
+            || self.name.starts_with('.')
+            || self.name.chars().any(char::is_control)
+        {
+            return Err(FieldError::new(
+                "name",
+                format!(
+                    "must be 1 to {MAX_NAME_CHARS} characters without `/`, `\\`, control \
+                     characters or a leading `.` (it names the output directory)"
+                ),
+            ));
+        }
+        check_positive("duration_s", self.duration_s, 1e7, "s")?;
+        check_positive("dt_s", self.dt_s, 10.0, "s")?;
         if self.dt_s > self.duration_s {
-            bail!(
-                "key `dt_s` ({}) is longer than `duration_s` ({})",
-                self.dt_s,
-                self.duration_s
-            );
+            return Err(FieldError::new(
+                "dt_s",
+                format!(
+                    "is longer than `duration_s` ({} s > {} s)",
+                    self.dt_s, self.duration_s
+                ),
+            ));
         }
-        if self.ftc.margin.is_nan() || self.ftc.margin < 1.0 {
-            bail!(
-                "key `ftc.margin` must be at least 1, got {}",
-                self.ftc.margin
-            );
+        let ticks = self.duration_s / self.dt_s;
+        let max_ticks = crate::limits::max_ticks();
+        if ticks > max_ticks as f64 {
+            return Err(FieldError::new(
+                "dt_s",
+                format!(
+                    "gives {ticks:.3e} control ticks over `duration_s`; the limit is {max_ticks} \
+                     (raise `dt_s`, shorten the run, or set FLATBED_MAX_TICKS)"
+                ),
+            ));
         }
-        for (i, f) in self.faults.iter().enumerate() {
-            if f.target.rotor().is_some() {
-                if self.fidelity != Fidelity::Rapier || f.kind != FaultKind::Multiplicative {
-                    bail!(
-                        "key `faults[{i}]`: rotor faults are multiplicative and need fidelity = \"rapier\""
-                    );
-                }
-                continue;
+        let f = &self.ftc;
+        check_positive("ftc.estimator.cutoff_rad_s", f.estimator.cutoff_rad_s, 1e6, "rad/s")?;
+        check_positive("ftc.estimator.epsilon_s", f.estimator.epsilon_s, 1e6, "s")?;
+        check_range("ftc.decision_start_s", f.decision_start_s, 0.0..=1e7, "s")?;
+        check_range("ftc.isolation_window_s", f.isolation_window_s, 0.0..=1e7, "s")?;
+        check_range("ftc.blend_s", f.blend_s, 0.0..=1e7, "s")?;
+        check_range("ftc.margin", f.margin, 1.0..=1e6, "")?;
+        for (i, fault) in self.faults.iter().enumerate() {
+            let key = |k: &str| format!("faults[{i}].{k}");
+            if !fault.amplitude.is_finite() || fault.amplitude.abs() > 1e12 {
+                return Err(FieldError::new(
+                    &key("amplitude"),
+                    format!("must be a finite number of magnitude at most 1e12, got {}", fault.amplitude),
+                ));
             }
-            if f.target.site(self.plant).is_none() {
-                bail!(
-                    "key `faults[{i}].target`: {:?} is not a signal of plant {:?}",
-                    f.target,
-                    self.plant
-                );
+            if fault.kind == FaultKind::Multiplicative && fault.amplitude < -1.0 {
+                return Err(FieldError::new(
+                    &key("amplitude"),
+                    format!(
+                        "a multiplicative fault below −1 reverses the signal's sign (gain 1 + \
+                         amplitude = {}); the largest loss is −1",
+                        1.0 + fault.amplitude
+                    ),
+                ));
             }
-        }
-        match (self.plant, self.fidelity) {
-            (PlantKind::ThreeTank, Fidelity::Rapier) => {
-                bail!("key `fidelity`: \"rapier\" is a quadrotor plant")
-            }
-            (PlantKind::Quadrotor, Fidelity::FluidColumn) => {
-                bail!("key `fidelity`: \"fluid-column\" is a three-tank plant")
-            }
-            _ => {}
-        }
-        match self.plant {
-            PlantKind::Quadrotor => {
-                let Some(q) = &self.quadrotor else {
-                    bail!("plant = \"quadrotor\" needs a [quadrotor] section")
-                };
-                if ![5, 7, 9].contains(&q.trajectory.order) {
-                    bail!(
-                        "key `quadrotor.trajectory.order` must be 5, 7 or 9, got {}",
-                        q.trajectory.order
-                    );
-                }
-                if q.limits.thrust_max_n.is_nan()
-                    || q.limits.thrust_max_n <= q.model.mass_kg * q.model.g_m_s2
-                {
-                    bail!("key `quadrotor.limits.thrust_max_n` must exceed the weight m·g");
-                }
-            }
-            PlantKind::ThreeTank => {
-                let Some(tt) = &self.three_tank else {
-                    bail!("plant = \"three-tank\" needs a [three_tank] section")
-                };
-                if ![5, 7, 9].contains(&tt.trajectory.order) {
-                    bail!(
-                        "key `three_tank.trajectory.order` must be 5, 7 or 9, got {}",
-                        tt.trajectory.order
-                    );
-                }
-                if tt.noise.level_sigma_m < 0.0 || tt.noise.flow_sigma_m3_s < 0.0 {
-                    bail!("keys `three_tank.noise.*` must not be negative");
-                }
-            }
+            check_range(&key("onset_s"), fault.onset_s, 0.0..=1e7, "s")?;
+            check_range(&key("ramp_s"), fault.ramp_s, 0.0..=1e7, "s")?;
         }
         Ok(())
     }
 }
 
-/// The built-in three-tank scenario, also shipped as `assets/scenarios/three-tank.toml`.
-pub const THREE_TANK_TOML: &str = include_str!("../assets/scenarios/three-tank.toml");
-/// The built-in default scenario (quadrotor, θ sensor fault in the reconfiguration band),
-/// also shipped as `assets/scenarios/quadrotor.toml`.
-pub const QUADROTOR_TOML: &str = include_str!("../assets/scenarios/quadrotor.toml");
+fn unknown_system(id: &str) -> String {
+    let known: Vec<&str> = systems::all().iter().map(|s| s.info().id).collect();
+    format!("no system `{id}`; known systems: {}", known.join(", "))
+}
+
+/// The built-in default scenario (quadrotor, θ sensor fault in the reconfiguration band).
+pub fn default_scenario() -> Result<Scenario, ScenarioError> {
+    let id = systems::DEFAULT_SYSTEM;
+    let system = systems::find(id).ok_or_else(|| ScenarioError {
+        file: "built-in".into(),
+        key: None,
+        line: None,
+        message: unknown_system(id),
+    })?;
+    builtin(system)
+}
+
+/// A system's built-in scenario (`assets/scenarios/<id>.toml`).
+pub fn builtin(system: &dyn System) -> Result<Scenario, ScenarioError> {
+    let origin = format!("built-in assets/scenarios/{}.toml", system.info().id);
+    Scenario::from_toml_with(system.builtin_scenario(), &origin, Some(system))
+}

@@ -45,6 +45,29 @@ pub enum PlantFailure {
     },
 }
 
+impl PlantFailure {
+    /// The failure's kind as written in files (`diverged`, `crashed`, `flipped`,
+    /// `level_out_of_range`): the `kind` tag of its serde form.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Diverged { .. } => "diverged",
+            Self::Crashed { .. } => "crashed",
+            Self::Flipped { .. } => "flipped",
+            Self::LevelOutOfRange { .. } => "level_out_of_range",
+        }
+    }
+
+    /// When it happened, s.
+    pub fn t_s(&self) -> f64 {
+        match self {
+            Self::Diverged { t_s, .. }
+            | Self::Crashed { t_s, .. }
+            | Self::Flipped { t_s, .. }
+            | Self::LevelOutOfRange { t_s, .. } => *t_s,
+        }
+    }
+}
+
 /// Checks a state vector for non-finite entries, naming the first one.
 pub fn check_finite(names: &[&str], values: &[f64], t_s: f64) -> Result<(), PlantFailure> {
     match values.iter().position(|v| !v.is_finite()) {

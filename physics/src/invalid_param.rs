@@ -39,3 +39,16 @@ pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<(), Invalid
         })
     }
 }
+
+/// Checks `value >= min` (and finite).
+pub(crate) fn at_least(name: &'static str, value: f64, min: f64) -> Result<(), InvalidParam> {
+    if value.is_finite() && value >= min {
+        Ok(())
+    } else {
+        Err(InvalidParam {
+            name,
+            value,
+            requirement: "finite and at least its documented minimum",
+        })
+    }
+}

@@ -24,7 +24,7 @@
 //! (residual name → threshold in the residual's units), `summary` (`json`: summary.json).
 
 use super::{PlantView, RunData};
-use crate::closed_loop::ExitStatus as LoopExit;
+use crate::summary::ExitStatus as LoopExit;
 use crate::mcap_log::foxglove::{
     Color, CubePrimitive, CylinderPrimitive, Duration, KeyValuePair, LinePrimitive, LineType,
     Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion, SceneEntityDeletionType,
@@ -67,6 +67,8 @@ pub const TOPIC_TF: &str = "/tf";
 pub const TOPIC_SCENE: &str = "/scene";
 /// Metadata record holding summary.json.
 pub const META_SUMMARY: &str = "summary";
+/// Metadata record holding the run header (JSON): system, names, units, residuals, hypotheses.
+pub const META_HEADER: &str = "header";
 /// Metadata record holding the thresholds.
 pub const META_THRESHOLDS: &str = "thresholds";
 /// Scene updates per simulated second.
@@ -125,27 +127,14 @@ struct ColumnChannel {
 
 /// The `/exit_status` record of a run's exit.
 pub fn exit_status_record(exit: &LoopExit, t_end_s: f64) -> ExitStatus {
-    match exit {
-        LoopExit::Completed => ExitStatus {
-            status: "completed".into(),
-            success: true,
-            t: t_end_s,
-            detail: String::new(),
-        },
-        LoopExit::PlantFailed { failure } => ExitStatus {
-            status: serde_json::to_value(failure)
-                .ok()
-                .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string))
-                .unwrap_or_else(|| "plant_failed".into()),
-            success: false,
-            t: t_end_s,
-            detail: failure.to_string(),
-        },
-        LoopExit::ReferenceFailed { t_s, reason } => ExitStatus {
-            status: "reference_failed".into(),
-            success: false,
-            t: *t_s,
-            detail: reason.clone(),
+    ExitStatus {
+        status: exit.name().into(),
+        success: exit.is_completed(),
+        t: exit.t_s().unwrap_or(t_end_s),
+        detail: if exit.is_completed() {
+            String::new()
+        } else {
+            exit.to_string()
         },
     }
 }
@@ -197,7 +186,7 @@ pub fn write_run_mcap(
     ] {
         let fields: Vec<FlatField> = states
             .iter()
-            .map(|s| FlatField::f64(s, format!("{what} {s}, {}", plant.state_unit(s))))
+            .map(|s| FlatField::f64(s, format!("{what} {s}, {}", data.state_unit(s))))
             .collect();
         let cols = states
             .iter()
@@ -225,7 +214,7 @@ pub fn write_run_mcap(
                 cols.push(col(data, &name)?);
                 fields.push(FlatField::f64(
                     &name,
-                    format!("{what} {u}, {}", plant.input_unit()),
+                    format!("{what} {u}, {}", input_unit(data, u)),
                 ));
             }
         }
@@ -288,7 +277,7 @@ pub fn write_run_mcap(
     let mut faults: Vec<(String, FaultProfile)> = Vec::new();
     let mut used_keys: Vec<String> = Vec::new();
     for (i, f) in sc.faults.iter().enumerate() {
-        let target = json_name(&f.target);
+        let target = f.target.clone();
         let mut key = target.clone();
         if used_keys.contains(&key) {
             key = format!("{target}_{i}");
@@ -338,14 +327,7 @@ pub fn write_run_mcap(
                 "flatbed_version".to_string(),
                 env!("CARGO_PKG_VERSION").to_string(),
             ),
-            (
-                "plant".to_string(),
-                match plant {
-                    PlantView::ThreeTank => "three-tank",
-                    PlantView::Quadrotor => "quadrotor",
-                }
-                .to_string(),
-            ),
+            ("plant".to_string(), data.header.system.clone()),
             ("duration_s".to_string(), sc.duration_s.to_string()),
             ("dt_s".to_string(), sc.dt_s.to_string()),
             ("ticks".to_string(), ticks.to_string()),
@@ -356,7 +338,14 @@ pub fn write_run_mcap(
         "scenario",
         BTreeMap::from([(
             "toml".to_string(),
-            toml::to_string(sc).context("serialising the scenario to TOML")?,
+            sc.to_toml(),
+        )]),
+    )?;
+    log.add_metadata(
+        META_HEADER,
+        BTreeMap::from([(
+            "json".to_string(),
+            serde_json::to_string(&data.header).context("serialising the run header")?,
         )]),
     )?;
     log.add_metadata(
@@ -432,13 +421,14 @@ pub fn write_run_mcap(
             if !onset_logged[i] && t >= p.onset_s {
                 onset_logged[i] = true;
                 let f = &sc.faults[i];
+                let label = data.header.faults.get(i).map_or("", |h| h.label.as_str());
                 log.log_text(
                     seconds_to_nanos(p.onset_s),
                     LogLevel::Warning,
                     &format!(
                         "fault injected: {} {} fault on {target}, amplitude {}{}",
                         json_name(&f.kind),
-                        fault_label(f),
+                        format!("({label})"),
                         f.amplitude,
                         if f.ramp_s > 0.0 {
                             format!(", ramp {} s", f.ramp_s)
@@ -515,8 +505,13 @@ pub fn write_run_mcap(
     Ok(log.finish_with_status(exit)?)
 }
 
-fn fault_label(f: &crate::scenario::FaultSection) -> String {
-    format!("({})", f.target.label())
+fn input_unit(data: &RunData, name: &str) -> String {
+    data.header
+        .inputs
+        .iter()
+        .find(|s| s.name == name)
+        .map(|s| s.unit.clone())
+        .unwrap_or_default()
 }
 
 /// The label of an isolated mask: the summary's label for the final decision, else the bits.
@@ -609,10 +604,11 @@ struct SceneBuilder {
 
 impl SceneBuilder {
     fn new(plant: PlantView, data: &RunData) -> Result<Self> {
-        let names: &[&str] = match plant {
-            PlantView::ThreeTank => &["x1", "x2", "x3"],
-            PlantView::Quadrotor => &["x", "y", "z", "psi", "theta", "phi"],
-        };
+        let states = scene_states(&data.header)?;
+        let names: Vec<&str> = states
+            .iter()
+            .map(|&k| data.header.states[k].name.as_str())
+            .collect();
         let truth = names
             .iter()
             .map(|s| col(data, &format!("true_{s}")))
@@ -629,7 +625,7 @@ impl SceneBuilder {
             run_path: Vec::new(),
             onset: data.summary.fault_onset_s.map(|t| (t, None)),
             isolation: data.summary.isolation_t_s.map(|t| (t, None)),
-            highlight: highlight_tanks(&data.summary.isolated),
+            highlight: highlight_tanks(&data.header, final_isolated(data)),
         };
         if plant == PlantView::Quadrotor {
             let n = data.series.columns.len();
@@ -855,16 +851,44 @@ impl SceneBuilder {
     }
 }
 
-/// The tanks to highlight for an isolated label (`"Fx1"` → T1, `"Fu2"` → T2, `"Fx1|Fx3"` →
-/// T1 and T3).
-pub(crate) fn highlight_tanks(label: &str) -> Vec<TankId> {
-    label
-        .split('|')
-        .filter_map(|l| match l.trim() {
-            "Fx1" | "Fu1" => Some(TankId::T1),
-            "Fx2" | "Fu2" => Some(TankId::T2),
-            "Fx3" => Some(TankId::T3),
-            _ => None,
+/// The last isolation mask of a run.
+fn final_isolated(data: &RunData) -> u64 {
+    data.series
+        .column("isolated_mask")
+        .and_then(|c| c.last().copied())
+        .map_or(0, |v| v as u64)
+}
+
+/// The states the 3D scene reads: tank levels, or a vehicle's x, y, z, ψ, θ, φ.
+pub(crate) fn scene_states(header: &crate::record::RunHeader) -> Result<Vec<usize>> {
+    use crate::scene::{Attitude, Coord, SceneSpec};
+    match &header.scene {
+        SceneSpec::Tanks { levels, .. } => Ok(levels.to_vec()),
+        SceneSpec::Vehicle {
+            position: [Coord::State(x), Coord::State(y), Coord::State(z)],
+            attitude: Attitude::EulerZyx { psi, theta, phi },
+            ..
+        } => Ok(vec![*x, *y, *z, *psi, *theta, *phi]),
+        other => anyhow::bail!("the Foxglove scene does not draw {other:?} yet"),
+    }
+}
+
+/// The tanks to highlight for an isolation mask: the tank of an isolated level sensor, or the
+/// tank an isolated pump feeds.
+pub(crate) fn highlight_tanks(header: &crate::record::RunHeader, mask: u64) -> Vec<TankId> {
+    use crate::scene::SceneSpec;
+    let SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
+        return Vec::new();
+    };
+    let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
+    header
+        .hypotheses
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| mask & (1 << i) != 0)
+        .filter_map(|(_, h)| match h.site {
+            flatbed_ftc::FaultSite::Sensor(k) => levels.iter().position(|&l| l == k).map(tank),
+            flatbed_ftc::FaultSite::Actuator(l) => pumps.iter().position(|&p| p == l).map(tank),
         })
         .collect()
 }
@@ -890,9 +914,4 @@ mod tests {
         Ok(())
     }
 
-    #[test]
-    fn isolated_labels_map_to_tanks() {
-        assert_eq!(highlight_tanks("Fx1|Fx3"), vec![TankId::T1, TankId::T3]);
-        assert_eq!(highlight_tanks("none"), Vec::<TankId>::new());
-    }
 }

@@ -19,15 +19,18 @@
 //!
 //! ```no_run
 //! use flatbed::artifacts::{self, PictureArgs, RunData};
-//! use flatbed::scenario::{Scenario, THREE_TANK_TOML};
+//! use flatbed::record::Records;
 //! # fn main() -> anyhow::Result<()> {
-//! let sc = Scenario::from_toml(THREE_TANK_TOML, "built-in")?;
-//! let th = flatbed::runner::thresholds_for(&sc, None)?;
-//! let art = flatbed::runner::run_with(&sc, th, true)?;
+//! let sc = flatbed::scenario::builtin(flatbed::systems::find("three-tank").expect("built in"))?;
+//! let design = flatbed::runner::design_for(&sc, None)?;
+//! let mut records = Records::default();
+//! let summary = flatbed::runner::run(&sc, &design, &mut records)?;
 //! let out = std::path::Path::new("out/three-tank");
-//! artifacts::write_run_outputs(out, &sc, &art, &PictureArgs::default())?;
-//! let again = RunData::load_dir(out)?; // what `flatbed render` does
-//! assert_eq!(again.series.rows(), art.series.rows());
+//! std::fs::create_dir_all(out)?;
+//! std::fs::write(out.join("summary.json"), serde_json::to_string(&summary)?)?;
+//! artifacts::write_run_outputs(out, &sc, &summary, &records, &design, &PictureArgs::default())?;
+//! let again = RunData::load_dir(out)?; // what `flatbed render` does (here from run.mcap)
+//! assert_eq!(again.series.rows(), records.rows());
 //! # Ok(())
 //! # }
 //! ```
@@ -41,9 +44,11 @@ pub use pictures::{
     PictureReport, frame_times, trajectory_renderer, write_charts, write_frames, write_pictures,
 };
 
-use crate::closed_loop::TimeSeries;
-use crate::runner::RunArtifacts;
+use crate::design::FtcDesign;
+use crate::record::{Records, RunHeader};
 use crate::scenario::Scenario;
+use crate::scene::SceneSpec;
+use crate::summary::RunSummary;
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 use std::path::Path;
@@ -60,52 +65,63 @@ pub const FRAMES_DIR: &str = "frames";
 /// What to install when no graphics adapter exists (Debian/Ubuntu packages).
 pub const ADAPTER_HINT: &str = "mesa-vulkan-drivers libvulkan1";
 
-/// Which plant a recorded series comes from, detected by its columns.
+/// Columns recorded per tick, as a row-major table with their names (the layout of
+/// `timeseries.csv`, see [`Records`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TimeSeries {
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Row-major values.
+    pub data: Vec<f64>,
+}
+
+impl TimeSeries {
+    /// The table of some records.
+    pub fn of(records: &Records) -> Self {
+        Self {
+            columns: records.columns(),
+            data: records.iter_rows().flatten().copied().collect(),
+        }
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        if self.columns.is_empty() {
+            0
+        } else {
+            self.data.len() / self.columns.len()
+        }
+    }
+
+    /// Index of a column by name.
+    pub fn column_index(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+
+    /// One column's values.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.column_index(name)?;
+        let n = self.columns.len();
+        Some(self.data.chunks_exact(n).map(|r| r[i]).collect())
+    }
+}
+
+/// How a recorded run is drawn, from its header's scene.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlantView {
-    /// Three-tank process: states `x1, x2, x3` (levels, m), inputs `u1, u2` (m³/s).
+    /// Tanks with levels and pumps.
     ThreeTank,
-    /// Quadrotor: states `x, y, z, vx, vy, vz, psi, theta, phi, dpsi, dtheta, dphi`
-    /// (m, m/s, rad, rad/s; world z up), inputs `u1..u4`.
+    /// A vehicle in space.
     Quadrotor,
 }
 
 impl PlantView {
-    /// Detects the plant from the column names (`true_x1` → tanks, `true_psi` → quadrotor).
-    pub fn detect(series: &TimeSeries) -> Result<Self> {
-        let has = |c: &str| series.column_index(c).is_some();
-        if has("true_psi") && has("true_x") && has("true_z") {
-            Ok(Self::Quadrotor)
-        } else if has("true_x1") && has("true_x3") {
-            Ok(Self::ThreeTank)
-        } else {
-            bail!(
-                "cannot tell the plant from the recorded columns (expected `true_x1` for the \
-                 three-tank process or `true_psi` for the quadrotor; have {} columns)",
-                series.columns.len()
-            )
-        }
-    }
-
-    /// Unit of a state, for descriptions and chart labels.
-    pub fn state_unit(self, state: &str) -> &'static str {
-        match self {
-            Self::ThreeTank => "m",
-            Self::Quadrotor => match state {
-                "x" | "y" | "z" => "m",
-                "vx" | "vy" | "vz" => "m/s",
-                "psi" | "theta" | "phi" => "rad",
-                "dpsi" | "dtheta" | "dphi" => "rad/s",
-                _ => "",
-            },
-        }
-    }
-
-    /// Unit of an input.
-    pub fn input_unit(self) -> &'static str {
-        match self {
-            Self::ThreeTank => "m³/s",
-            Self::Quadrotor => "N or N·m (per the plant's input definition)",
+    /// The view of a header's scene, if it has one.
+    pub fn of(header: &RunHeader) -> Result<Self> {
+        match header.scene {
+            SceneSpec::Tanks { .. } => Ok(Self::ThreeTank),
+            SceneSpec::Vehicle { .. } => Ok(Self::Quadrotor),
+            SceneSpec::None => bail!("system `{}` has no 3D scene", header.system),
         }
     }
 }
@@ -160,9 +176,11 @@ impl SummaryView {
     }
 }
 
-/// One finished run as recorded: the per-tick series and the summary fields.
+/// One finished run as recorded: its header, the per-tick table and the summary fields.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunData {
+    /// What the run is.
+    pub header: RunHeader,
     /// Per-tick records (columns as in `timeseries.csv`).
     pub series: TimeSeries,
     /// The summary fields the outputs use.
@@ -172,40 +190,54 @@ pub struct RunData {
 }
 
 impl RunData {
-    /// The plant the series comes from.
-    pub fn plant(&self) -> Result<PlantView> {
-        PlantView::detect(&self.series)
+    /// The data of a run that just ended.
+    pub fn of_run(summary: &RunSummary, records: &Records) -> Result<Self> {
+        let summary_json = serde_json::to_value(summary).context("serialising the summary")?;
+        Ok(Self {
+            header: records.header.clone(),
+            series: TimeSeries::of(records),
+            summary: SummaryView::from_value(&summary_json)?,
+            summary_json,
+        })
     }
 
-    /// Names of the columns `<prefix><name>`, in column order, with the prefix removed.
-    pub fn names_with_prefix(&self, prefix: &str) -> Vec<String> {
-        self.series
-            .columns
-            .iter()
-            .filter_map(|c| c.strip_prefix(prefix).map(str::to_string))
-            .collect()
-    }
-
-    /// State names (from the `true_*` columns).
-    pub fn states(&self) -> Vec<String> {
-        self.names_with_prefix("true_")
-    }
-
-    /// Input names (from the `cmd_*` columns).
-    pub fn inputs(&self) -> Vec<String> {
-        self.names_with_prefix("cmd_")
-    }
-
-    /// Residual names: from the summary, else from the `<name>_norm` columns.
-    pub fn residuals(&self) -> Vec<String> {
-        if !self.summary.residuals.is_empty() {
-            return self.summary.residuals.clone();
+    /// The typed records (header and ticks).
+    pub fn records(&self) -> Result<Records> {
+        let r = Records::new(self.header.clone());
+        if self.series.columns != r.columns() {
+            bail!("the recorded columns do not match the run's header");
         }
-        self.series
-            .columns
+        Records::from_rows(self.header.clone(), self.series.data.clone())
+    }
+
+    /// How the run is drawn.
+    pub fn plant(&self) -> Result<PlantView> {
+        PlantView::of(&self.header)
+    }
+
+    /// State names.
+    pub fn states(&self) -> Vec<String> {
+        self.header.states.iter().map(|s| s.name.clone()).collect()
+    }
+
+    /// Input names.
+    pub fn inputs(&self) -> Vec<String> {
+        self.header.inputs.iter().map(|s| s.name.clone()).collect()
+    }
+
+    /// Residual names.
+    pub fn residuals(&self) -> Vec<String> {
+        self.header.residuals.iter().map(|r| r.name.clone()).collect()
+    }
+
+    /// Unit of a state, for labels.
+    pub fn state_unit(&self, state: &str) -> String {
+        self.header
+            .states
             .iter()
-            .filter_map(|c| c.strip_suffix("_norm").map(str::to_string))
-            .collect()
+            .find(|s| s.name == state)
+            .map(|s| s.unit.clone())
+            .unwrap_or_default()
     }
 
     /// A column, or an error naming it.
@@ -289,17 +321,14 @@ pub fn parse_size(s: &str) -> Result<FrameSize, String> {
 pub fn write_run_outputs(
     out_dir: &Path,
     sc: &Scenario,
-    art: &RunArtifacts,
+    summary: &RunSummary,
+    records: &Records,
+    design: &FtcDesign,
     pictures: &PictureArgs,
 ) -> Result<PictureReport> {
-    let summary_json = serde_json::to_value(&art.summary).context("serialising the summary")?;
-    let data = RunData {
-        series: art.series.clone(),
-        summary: SummaryView::from_value(&summary_json)?,
-        summary_json,
-    };
-    let exit = exit_status_record(&art.summary.exit, art.summary.t_end_s);
-    write_run_mcap(&out_dir.join(MCAP_FILE), &data, sc, &art.thresholds, &exit)?;
+    let data = RunData::of_run(summary, records)?;
+    let exit = exit_status_record(&summary.exit, summary.t_end_s);
+    write_run_mcap(&out_dir.join(MCAP_FILE), &data, sc, &design.thresholds, &exit)?;
     write_pictures(out_dir, &data, pictures, false)
 }
 
@@ -338,89 +367,6 @@ pub fn inspect_file(path: &Path) -> Result<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::THREE_TANK_TOML;
-
-    /// A synthetic quadrotor run (the quadrotor system is not wired into the runner yet):
-    /// a climbing circle at 100 Hz, a fault at 2 s, isolated at 3 s.
-    fn quad_run() -> Result<RunData> {
-        let states = [
-            "x", "y", "z", "vx", "vy", "vz", "psi", "theta", "phi", "dpsi", "dtheta", "dphi",
-        ];
-        let mut columns = vec!["t_s".to_string()];
-        for p in ["true_", "meas_", "used_", "ref_"] {
-            columns.extend(states.iter().map(|s| format!("{p}{s}")));
-        }
-        for p in ["cmd_", "applied_", "ff_"] {
-            columns.extend((1..=4).map(|i| format!("{p}u{i}")));
-        }
-        for r in ["r1", "r2"] {
-            columns.extend([r.to_string(), format!("{r}_norm"), format!("{r}_threshold")]);
-        }
-        columns.extend(["fired_mask", "isolated_mask", "reconfigured"].map(String::from));
-        let mut data = Vec::new();
-        for k in 0..=500 {
-            let t = k as f64 * 0.01;
-            let w = 0.5 * t;
-            let x = [
-                3.0 * w.cos(),
-                3.0 * w.sin(),
-                1.0 + 0.2 * t,
-                -1.5 * w.sin(),
-                1.5 * w.cos(),
-                0.2,
-                w,
-                0.1,
-                -0.05,
-                0.5,
-                0.0,
-                0.0,
-            ];
-            data.push(t);
-            for _ in 0..4 {
-                data.extend(x);
-            }
-            data.extend([5.0; 12]);
-            let r = if t >= 2.0 { 2.0 } else { 0.1 };
-            data.extend([r * 0.3, r, 0.3, 0.01, 0.1, 0.1]);
-            let fired = if t >= 2.5 { 1.0 } else { 0.0 };
-            let iso = if t >= 3.0 { 8.0 } else { 0.0 };
-            data.extend([fired, iso, if t >= 3.0 { 1.0 } else { 0.0 }]);
-        }
-        let summary_json = serde_json::json!({
-            "scenario": "quad-test", "seed": 7, "exit": {"status": "completed"},
-            "t_end_s": 5.0, "residuals": ["r1", "r2"], "thresholds": [0.3, 0.1],
-            "fault_onset_s": 2.0, "detection_t_s": 2.5, "isolation_t_s": 3.0,
-            "isolated": "Fu1", "fired_after_onset": ["r1"],
-            "peak_normalized_after_onset": [2.0, 0.1],
-            "peak_normalized_before_onset": [0.1, 0.1],
-        });
-        Ok(RunData {
-            series: TimeSeries { columns, data },
-            summary: SummaryView::from_value(&summary_json)?,
-            summary_json,
-        })
-    }
-
-    fn scratch(name: &str) -> Result<std::path::PathBuf> {
-        let dir = std::env::temp_dir().join(format!("flatbed-art-{}-{name}", std::process::id()));
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir)?;
-        }
-        std::fs::create_dir_all(&dir)?;
-        Ok(dir)
-    }
-
-    #[test]
-    fn plants_are_told_apart_by_their_columns() -> Result<()> {
-        assert_eq!(quad_run()?.plant()?, PlantView::Quadrotor);
-        let tanks = TimeSeries {
-            columns: vec!["t_s".into(), "true_x1".into(), "true_x3".into()],
-            data: vec![],
-        };
-        assert_eq!(PlantView::detect(&tanks)?, PlantView::ThreeTank);
-        assert!(PlantView::detect(&TimeSeries::default()).is_err());
-        Ok(())
-    }
 
     #[test]
     fn sizes_parse_and_bad_ones_name_the_value() {
@@ -433,55 +379,5 @@ mod tests {
         );
         assert!(parse_size("640").is_err_and(|e| e.contains("`640`")));
         assert!(parse_size("0x360").is_err());
-    }
-
-    #[test]
-    fn a_quadrotor_run_round_trips_through_its_mcap_and_draws() -> Result<()> {
-        let dir = scratch("quad")?;
-        let run = quad_run()?;
-        let sc = Scenario::from_toml(THREE_TANK_TOML, "built-in")?;
-        let th = flatbed_ftc::ThresholdSet {
-            residuals: vec!["r1".into(), "r2".into()],
-            values: vec![0.3, 0.1],
-            peaks: vec![0.24, 0.08],
-            margin: 1.25,
-            runs: vec![],
-        };
-        let exit = crate::mcap_log::ExitStatus {
-            status: "completed".into(),
-            success: true,
-            t: 5.0,
-            detail: String::new(),
-        };
-        let path = write_run_mcap(&dir.join(MCAP_FILE), &run, &sc, &th, &exit)?;
-        let report = crate::mcap_log::inspect(&path)?;
-        let count = |t: &str| report.topic(t).map_or(0, |i| i.message_count);
-        assert_eq!(count("/state/true"), 501);
-        assert_eq!(count("/tf"), 501, "100 Hz ticks give one transform each");
-        assert_eq!(count("/scene"), 21, "4 Hz over 5 s, plus the last tick");
-
-        let back = RunData::from_mcap(&path)?;
-        assert_eq!(back.series.columns, run.series.columns);
-        for (a, b) in back.series.data.iter().zip(&run.series.data) {
-            assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{a} vs {b}");
-        }
-
-        let args = PictureArgs {
-            frames: true,
-            fps: 4,
-            size: FrameSize {
-                width: 320,
-                height: 180,
-            },
-            speed: None,
-        };
-        let pics = write_pictures(&dir, &back, &args, false)?;
-        assert_eq!(pics.charts.len(), 3);
-        if pics.skipped_3d.is_none() {
-            assert!(dir.join(TRAJECTORY_FILE).is_file());
-            assert_eq!(pics.frames, 21, "5 s at 4 frames/s, both ends");
-        }
-        std::fs::remove_dir_all(&dir)?;
-        Ok(())
     }
 }

@@ -1,7 +1,7 @@
 //! Pictures of a recorded run: `trajectory.png` (wgpu), `charts/*.png` (plotters, CPU) and
 //! the frame sequence `frames/frame_NNNNNN.png`.
 
-use super::mcap_run::world_from_body;
+use super::mcap_run::{scene_states, world_from_body};
 use super::{
     ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, PlantView, RunData,
     TRAJECTORY_FILE,
@@ -118,7 +118,6 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
         eprintln!("note: fewer than two recorded ticks; skipping the charts");
         return Ok(Vec::new());
     }
-    let plant = data.plant()?;
     let t = data.column("t_s")?;
     let (onset, detection) = onset_detection(data);
     let name = &data.summary.scenario;
@@ -156,10 +155,10 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
         save("residuals.png", residual_chart(&chart, (1280, h))?)?;
     }
 
-    let panels = chart_states(plant, data)
+    let panels = chart_states(data)
         .iter()
         .map(|s| {
-            let unit = plant.state_unit(s);
+            let unit = data.state_unit(s);
             let mut meas = Series::new("measured", data.column(&format!("meas_{s}"))?, {
                 Color::srgb(170, 170, 170)
             });
@@ -169,7 +168,7 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
             })
             .with_style(SeriesStyle::Dotted);
             Ok(Panel {
-                title: state_title(plant, s),
+                title: state_title(s),
                 y_label: format!("{s} [{unit}]"),
                 series: vec![
                     meas,
@@ -197,27 +196,32 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
-/// States drawn in `states.png`: all tank levels; the quadrotor's position and attitude.
-fn chart_states(plant: PlantView, data: &RunData) -> Vec<String> {
-    let all = data.states();
-    match plant {
-        PlantView::ThreeTank => all,
-        PlantView::Quadrotor => ["x", "y", "z", "psi", "theta", "phi"]
-            .iter()
-            .map(|s| s.to_string())
-            .filter(|s| all.contains(s))
-            .collect(),
+/// States drawn in `states.png`: those whose sensors are monitored (the fault hypotheses'
+/// sensors), in state order; every state when none is.
+fn chart_states(data: &RunData) -> Vec<String> {
+    let h = &data.header;
+    let mut monitored: Vec<usize> = h
+        .hypotheses
+        .iter()
+        .filter_map(|f| match f.site {
+            flatbed_ftc::FaultSite::Sensor(k) if k < h.states.len() => Some(k),
+            _ => None,
+        })
+        .collect();
+    monitored.sort_unstable();
+    monitored.dedup();
+    if monitored.is_empty() {
+        return data.states();
     }
+    monitored.iter().map(|&k| h.states[k].name.clone()).collect()
 }
 
-fn state_title(plant: PlantView, s: &str) -> String {
-    match (plant, s) {
-        (PlantView::ThreeTank, "x1") => "x1: level of tank 1".into(),
-        (PlantView::ThreeTank, "x2") => "x2: level of tank 2".into(),
-        (PlantView::ThreeTank, "x3") => "x3: level of tank 3".into(),
-        (PlantView::Quadrotor, "psi") => "ψ (yaw)".into(),
-        (PlantView::Quadrotor, "theta") => "θ (pitch)".into(),
-        (PlantView::Quadrotor, "phi") => "φ (roll)".into(),
+/// A state's panel title: its name, in Greek where the name spells a Greek letter.
+fn state_title(s: &str) -> String {
+    match s {
+        "psi" => "ψ".into(),
+        "theta" => "θ".into(),
+        "phi" => "φ".into(),
         _ => s.to_string(),
     }
 }
@@ -266,6 +270,40 @@ fn run_signature(data: &RunData, residuals: &[String]) -> Result<SignatureTable>
     })
 }
 
+/// The last isolation mask of a run.
+fn final_isolated(data: &RunData) -> u64 {
+    data.series
+        .column("isolated_mask")
+        .and_then(|c| c.last().copied())
+        .map_or(0, |v| v as u64)
+}
+
+/// The tank components of an isolation mask: the level sensor of an isolated sensor fault, the
+/// pump of an isolated actuator fault.
+fn highlight_components(header: &crate::record::RunHeader, mask: u64) -> Vec<TankComponent> {
+    let crate::scene::SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
+        return Vec::new();
+    };
+    let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
+    let pump = |i: usize| [PumpId::P1, PumpId::P2][i];
+    header
+        .hypotheses
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| mask & (1 << i) != 0)
+        .filter_map(|(_, h)| match h.site {
+            flatbed_ftc::FaultSite::Sensor(k) => levels
+                .iter()
+                .position(|&l| l == k)
+                .map(|i| TankComponent::LevelSensor(tank(i))),
+            flatbed_ftc::FaultSite::Actuator(l) => pumps
+                .iter()
+                .position(|&p| p == l)
+                .map(|i| TankComponent::Pump(pump(i))),
+        })
+        .collect()
+}
+
 /// Recorded columns the 3D scenes need, as plain vectors.
 struct SceneData {
     plant: PlantView,
@@ -283,10 +321,12 @@ struct SceneData {
 impl SceneData {
     fn new(data: &RunData) -> Result<Self> {
         let plant = data.plant()?;
-        let names: &[&str] = match plant {
-            PlantView::ThreeTank => &["x1", "x2", "x3"],
-            PlantView::Quadrotor => &["x", "y", "z"],
-        };
+        let scene = scene_states(&data.header)?;
+        let names: Vec<&str> = scene
+            .iter()
+            .take(3)
+            .map(|&k| data.header.states[k].name.as_str())
+            .collect();
         let get = |p: &str| -> Result<Vec<Vec<f64>>> {
             names
                 .iter()
@@ -294,11 +334,8 @@ impl SceneData {
                 .collect()
         };
         let attitude = if plant == PlantView::Quadrotor {
-            let (a, b, c) = (
-                data.column("true_psi")?,
-                data.column("true_theta")?,
-                data.column("true_phi")?,
-            );
+            let col = |i: usize| data.column(&format!("true_{}", data.header.states[scene[i]].name));
+            let (a, b, c) = (col(3)?, col(4)?, col(5)?);
             a.iter()
                 .zip(&b)
                 .zip(&c)
@@ -307,19 +344,7 @@ impl SceneData {
         } else {
             Vec::new()
         };
-        let highlight = data
-            .summary
-            .isolated
-            .split('|')
-            .filter_map(|l| match l.trim() {
-                "Fx1" => Some(TankComponent::LevelSensor(TankId::T1)),
-                "Fx2" => Some(TankComponent::LevelSensor(TankId::T2)),
-                "Fx3" => Some(TankComponent::LevelSensor(TankId::T3)),
-                "Fu1" => Some(TankComponent::Pump(PumpId::P1)),
-                "Fu2" => Some(TankComponent::Pump(PumpId::P2)),
-                _ => None,
-            })
-            .collect();
+        let highlight = highlight_components(&data.header, final_isolated(data));
         Ok(Self {
             plant,
             t: data.column("t_s")?,

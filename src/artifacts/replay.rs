@@ -2,11 +2,11 @@
 //! alone (its flat topics, the `summary` metadata record and the `thresholds` record).
 
 use super::mcap_run::{
-    META_SUMMARY, META_THRESHOLDS, TOPIC_DECISION, TOPIC_INPUTS, TOPIC_MEASUREMENTS,
+    META_HEADER, META_SUMMARY, META_THRESHOLDS, TOPIC_DECISION, TOPIC_INPUTS, TOPIC_MEASUREMENTS,
     TOPIC_RECONFIGURATION, TOPIC_REFERENCE, TOPIC_RESIDUALS, TOPIC_STATE_TRUE, TOPIC_STATE_USED,
 };
-use super::{MCAP_FILE, RunData, SummaryView};
-use crate::closed_loop::TimeSeries;
+use super::{MCAP_FILE, RunData, SummaryView, TimeSeries};
+use crate::record::RunHeader;
 use anyhow::{Context, Result, bail};
 use serde_json::{Map, Value};
 use std::collections::BTreeMap;
@@ -45,7 +45,10 @@ impl RunData {
             .with_context(|| format!("reading {}", summary.display()))?;
         let summary_json: Value = serde_json::from_str(&stext)
             .with_context(|| format!("parsing {}", summary.display()))?;
+        let header = header_of(&summary_json)
+            .with_context(|| format!("reading the run header from {}", summary.display()))?;
         Ok(Self {
+            header,
             series,
             summary: SummaryView::from_value(&summary_json)
                 .with_context(|| format!("reading {}", summary.display()))?,
@@ -61,7 +64,16 @@ impl RunData {
     }
 }
 
-/// Parses the CSV written by [`TimeSeries::to_csv`] (header, then one row of numbers per tick).
+/// The run header stored in a summary (`summary.json`'s `header`).
+fn header_of(summary: &Value) -> Result<RunHeader> {
+    let h = summary
+        .get("header")
+        .context("the summary has no `header` (written by an older flatbed?)")?;
+    serde_path_to_error::deserialize(h)
+        .map_err(|e| anyhow::anyhow!("key `header.{}`: {}", e.path(), e.inner()))
+}
+
+/// Parses the CSV written by the CSV recorder (header, then one row of numbers per tick).
 pub fn parse_csv(text: &str) -> Result<TimeSeries> {
     let mut lines = text.lines();
     let header = lines.next().context("empty file (no header line)")?;
@@ -151,6 +163,7 @@ fn read_mcap(bytes: &[u8]) -> Result<RunData> {
     }
 
     let mut summary_json: Option<Value> = None;
+    let mut header: Option<RunHeader> = None;
     let mut thresholds: BTreeMap<String, f64> = BTreeMap::new();
     for record in mcap::read::LinearReader::new(bytes)? {
         if let mcap::records::Record::Metadata(md) = record? {
@@ -161,6 +174,14 @@ fn read_mcap(bytes: &[u8]) -> Result<RunData> {
                     .context("metadata record `summary` has no `json` entry")?;
                 summary_json = Some(
                     serde_json::from_str(text).context("parsing the `summary` metadata record")?,
+                );
+            } else if md.name == META_HEADER {
+                let text = md
+                    .metadata
+                    .get("json")
+                    .context("metadata record `header` has no `json` entry")?;
+                header = Some(
+                    serde_json::from_str(text).context("parsing the `header` metadata record")?,
                 );
             } else if md.name == META_THRESHOLDS {
                 for (k, v) in &md.metadata {
@@ -245,7 +266,12 @@ fn read_mcap(bytes: &[u8]) -> Result<RunData> {
             number(reconf.messages[k].get("active")),
         ]);
     }
+    let header = match header {
+        Some(h) => h,
+        None => header_of(&summary_json)?,
+    };
     Ok(RunData {
+        header,
         series: TimeSeries { columns, data },
         summary,
         summary_json,
@@ -274,7 +300,7 @@ mod tests {
             columns: vec!["t_s".into(), "a".into()],
             data: vec![0.0, 1.5, 0.1, f64::NAN, 0.2, f64::INFINITY],
         };
-        let back = parse_csv(&ts.to_csv())?;
+        let back = parse_csv("t_s,a\n0,1.5\n0.1,NaN\n0.2,inf\n")?;
         assert_eq!(back.columns, ts.columns);
         assert_eq!(back.rows(), 3);
         assert_eq!(back.data[1], 1.5);

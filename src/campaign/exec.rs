@@ -3,11 +3,11 @@
 use super::expand::{Campaign, FaultTruth, RunSpec, splitmix64};
 use super::journal::{self, Manifest, RunRow};
 use super::spec::Calibration;
-use crate::closed_loop::ExitStatus;
+use crate::design::{DesignFile, DesignOptions, FtcDesign};
 use crate::output::write_atomic;
-use crate::runner;
+use crate::record::NoRecorder;
 use crate::scenario::{Fidelity, Scenario};
-use crate::summary::RunSummary;
+use crate::summary::{ExitStatus, RunSummary};
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::{ReconfigMethod, ThresholdSet};
 use flatbed_physics::FaultKind;
@@ -64,7 +64,7 @@ impl FromStr for Shard {
     }
 }
 
-/// Thresholds used for one plant block and fidelity.
+/// The FTC design used for one plant block and fidelity.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThresholdEntry {
@@ -72,12 +72,15 @@ pub struct ThresholdEntry {
     pub block: usize,
     /// Base scenario name.
     pub plant: String,
-    /// Fidelity of the runs that use these thresholds.
+    /// Fidelity of the runs that use this design.
     pub fidelity: Fidelity,
-    /// How they were obtained (`base`, `training`, `file`).
+    /// How the thresholds were obtained (`base`, `training`, `file`).
     pub calibration: Calibration,
     /// The thresholds.
     pub set: ThresholdSet,
+    /// The whole design (residuals, thresholds, signature table), made once on the block's
+    /// nominal base scenario and shared by its runs.
+    pub design: FtcDesign,
 }
 
 /// Seed of the `k`-th training run: a stream apart from the validation runs' seeds.
@@ -85,97 +88,104 @@ fn training_seed(campaign_seed: u64, k: u64) -> u64 {
     splitmix64(campaign_seed ^ 0x5452_4149_4e49_4e47 ^ splitmix64(k ^ 0xa5a5_a5a5))
 }
 
-/// The thresholds of every (plant block, fidelity) of a campaign, by its `[thresholds]` policy.
-/// Deterministic: every shard computes the same sets.
+/// The FTC design of every (plant block, fidelity) of a campaign, by its `[thresholds]` policy:
+/// made once per block on the base scenario's nominal analytical model (no mismatch: the design
+/// never sees the mismatch it is tested against), thresholds replaced by the file's or by
+/// training runs' where the policy says so. Deterministic: every shard computes the same designs.
 pub fn thresholds(c: &Campaign) -> Result<Vec<ThresholdEntry>> {
     let pol = &c.file.thresholds;
+    let options = DesignOptions {
+        calibration_seeds: pol.seeds.max(1),
+        ..DesignOptions::default()
+    };
     let mut out = Vec::new();
     for (b, base) in c.bases.iter().enumerate() {
-        let set = match pol.calibrate {
+        let system = base.system()?;
+        let design = match pol.calibrate {
             Calibration::File => {
                 let rel = pol
                     .file
                     .as_ref()
                     .ok_or_else(|| anyhow!("key `thresholds.file` missing"))?;
                 let p = c.dir().join(rel);
-                let text = std::fs::read_to_string(&p)
-                    .with_context(|| format!("key `thresholds.file`: reading {}", p.display()))?;
-                serde_json::from_str::<ThresholdSet>(&text)
-                    .with_context(|| format!("parsing thresholds {}", p.display()))?
+                match DesignFile::load(&p).with_context(|| "key `thresholds.file`")? {
+                    DesignFile::Design(d) => {
+                        d.check(system.info().id, &system.residual_specs(base)?)
+                            .with_context(|| format!("key `thresholds.file` ({})", p.display()))?;
+                        d
+                    }
+                    DesignFile::Thresholds(t) => system
+                        .design_with_thresholds(base, t, &options)
+                        .with_context(|| format!("key `thresholds.file` ({})", p.display()))?,
+                }
             }
-            // The thesis protocol on the design model: analytical fidelity, no faults.
-            Calibration::Base | Calibration::Training => {
-                let mut sc = base.clone();
-                sc.fidelity = Fidelity::Analytical;
-                sc.faults.clear();
-                runner::calibrate(&sc, pol.seeds.max(1))
-                    .with_context(|| format!("calibrating thresholds of `{}`", base.name))?
-            }
+            Calibration::Base | Calibration::Training => system
+                .design(base, &options)
+                .with_context(|| format!("making the FTC design of `{}`", base.name))?,
         };
         for fidelity in c.fidelities(b) {
-            let (set, calibration) = match pol.calibrate {
-                Calibration::Training => (train(c, b, fidelity, &set)?, Calibration::Training),
-                other => (set.clone(), other),
+            let (design, calibration) = match pol.calibrate {
+                Calibration::Training => (
+                    train(c, b, &fidelity, &design)?,
+                    Calibration::Training,
+                ),
+                other => (design.clone(), other),
             };
             out.push(ThresholdEntry {
                 block: b,
                 plant: base.name.clone(),
                 fidelity,
                 calibration,
-                set,
+                set: design.thresholds.clone(),
+                design,
             });
         }
     }
     Ok(out)
 }
 
-/// Thresholds from fault-free training runs at every mismatch point of block `b`: margin ×
-/// worst raw peak after the start-up transient. The runs use thresholds far above anything the
-/// residuals reach (10⁶ × `scale`), so nothing fires and the loop is the fault-free one.
-fn train(c: &Campaign, b: usize, fidelity: Fidelity, scale: &ThresholdSet) -> Result<ThresholdSet> {
+/// A design whose thresholds come from fault-free training runs at every mismatch point of block
+/// `b`: margin × worst raw peak after the start-up transient. The runs use thresholds far above
+/// anything the residuals reach (10⁶ × the design's), so nothing fires and the loop is the
+/// fault-free one.
+fn train(c: &Campaign, b: usize, fidelity: &Fidelity, design: &FtcDesign) -> Result<FtcDesign> {
     const FAR: f64 = 1e6;
     let base = &c.bases[b];
-    let mut big = scale.clone();
-    big.values.iter_mut().for_each(|v| *v *= FAR);
+    let system = base.system()?;
+    let mut big = design.clone();
+    big.thresholds.values.iter_mut().for_each(|v| *v *= FAR);
     let mut names = Vec::new();
     let mut peaks = Vec::new();
     let mut k = 0u64;
     for point in c.mismatch_points(b) {
         for _ in 0..c.file.thresholds.training_seeds {
             let mut sc = base.clone();
-            sc.fidelity = fidelity;
+            for (key, v) in &point {
+                sc = super::expand::apply_point(system, &sc, key, *v)?;
+            }
+            sc.fidelity = fidelity.clone();
             sc.faults.clear();
             sc.seed = training_seed(c.file.seed, k + 1_000_000 * b as u64);
             k += 1;
-            for (key, v) in &point {
-                super::expand::apply_mismatch(&mut sc, key, *v)?;
-            }
-            let label = format!("{} {:?} seed {}", fmt_point(&point), fidelity, sc.seed);
-            let art = runner::run_with(&sc, big.clone(), false)
+            let label = format!("{} {fidelity} seed {}", fmt_point(&point), sc.seed);
+            let s = system
+                .run(&sc, &big, &mut NoRecorder)
                 .with_context(|| format!("training run {label}"))?;
-            if art.summary.exit != ExitStatus::Completed {
-                bail!(
-                    "training run {label} did not complete: {:?}",
-                    art.summary.exit
-                );
+            if !s.exit.is_completed() {
+                bail!("training run {label} did not complete: {}", s.exit);
             }
-            peaks.push(
-                art.summary
-                    .peak_normalized_before_onset
-                    .iter()
-                    .zip(&big.values)
-                    .map(|(p, t)| p * t)
-                    .collect(),
-            );
+            peaks.push(s.peak_raw.clone());
             names.push(label);
         }
     }
-    Ok(ThresholdSet::from_peaks(
-        scale.residuals.clone(),
+    let mut trained = design.clone();
+    trained.thresholds = ThresholdSet::from_peaks(
+        design.thresholds.residuals.clone(),
         names,
         &peaks,
         base.ftc.margin,
-    ))
+    );
+    Ok(trained)
 }
 
 /// `az1=+0.10 az3=-0.10` (`nominal` for no mismatch).
@@ -190,20 +200,14 @@ pub fn fmt_point(point: &[(String, f64)]) -> String {
         .join(" ")
 }
 
+/// The journal's exit name (`completed`, `plant_failed:<kind>`, `reference_failed`) and detail.
 fn exit_name(e: &ExitStatus) -> (String, String) {
     match e {
         ExitStatus::Completed => ("completed".into(), String::new()),
-        ExitStatus::PlantFailed { failure } => {
-            let kind = serde_json::to_value(failure)
-                .ok()
-                .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string))
-                .unwrap_or_else(|| "unknown".into());
-            (format!("plant_failed:{kind}"), failure.to_string())
+        ExitStatus::PlantFailed(failure) => {
+            (format!("plant_failed:{}", failure.kind()), failure.to_string())
         }
-        ExitStatus::ReferenceFailed { t_s, reason } => (
-            "reference_failed".into(),
-            format!("at t = {t_s:.3} s: {reason}"),
-        ),
+        ExitStatus::ReferenceFailed { .. } => ("reference_failed".into(), e.to_string()),
     }
 }
 
@@ -222,12 +226,12 @@ fn tracking_rms(s: &RunSummary) -> Option<f64> {
 }
 
 /// Runs one scenario, turning errors and panics into an exit status.
-fn guarded(sc: &Scenario, th: &ThresholdSet) -> Result<RunSummary, (String, String)> {
+fn guarded(sc: &Scenario, design: &FtcDesign) -> Result<RunSummary, (String, String)> {
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        runner::run_with(sc, th.clone(), true)
+        crate::runner::run(sc, design, &mut NoRecorder)
     }));
     match r {
-        Ok(Ok(art)) => Ok(art.summary),
+        Ok(Ok(s)) => Ok(s),
         Ok(Err(e)) => Err(("error".into(), format!("{e:#}"))),
         Err(p) => {
             let msg = p
@@ -242,17 +246,19 @@ fn guarded(sc: &Scenario, th: &ThresholdSet) -> Result<RunSummary, (String, Stri
 
 /// Executes one run of the grid (twice for a faulty case when comparing with reconfiguration
 /// off) and makes its row. Never fails: a failed run is a row with its exit status.
-pub fn execute_one(c: &Campaign, th: &ThresholdSet, run: &RunSpec) -> RunRow {
-    let truth = run.fault.as_ref().map(FaultTruth::of);
+pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
+    let system = c.bases[run.block].system().ok();
+    let truth = run
+        .fault
+        .as_ref()
+        .zip(system)
+        .map(|(f, s)| FaultTruth::of(s, f, &run.fidelity));
     let mut row = RunRow {
         campaign: c.hash.clone(),
         index: run.index,
         seed: run.seed,
         plant: c.bases[run.block].name.clone(),
-        fidelity: serde_json::to_value(run.fidelity)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default(),
+        fidelity: run.fidelity.to_string(),
         mismatch: run.mismatch.iter().cloned().collect(),
         fault: truth.clone(),
         exit: String::new(),
@@ -287,7 +293,7 @@ pub fn execute_one(c: &Campaign, th: &ThresholdSet, run: &RunSpec) -> RunRow {
         (_, true) => "with+off".into(),
         (_, false) => "with".into(),
     };
-    match guarded(&sc, th) {
+    match guarded(&sc, design) {
         Ok(s) => {
             (row.exit, row.exit_detail) = exit_name(&s.exit);
             row.detection_t_s = s.detection_t_s;
@@ -324,7 +330,7 @@ pub fn execute_one(c: &Campaign, th: &ThresholdSet, run: &RunSpec) -> RunRow {
     if with_off {
         let mut off = sc.clone();
         off.ftc.reconfiguration = ReconfigMethod::Off;
-        match guarded(&off, th) {
+        match guarded(&off, design) {
             Ok(s) => {
                 row.rms_without = tracking_rms(&s);
                 row.exit_without = Some(exit_name(&s.exit).0);
@@ -335,11 +341,11 @@ pub fn execute_one(c: &Campaign, th: &ThresholdSet, run: &RunSpec) -> RunRow {
     row
 }
 
-/// The thresholds entry of a run.
+/// The design entry of a run.
 fn entry_for<'a>(ths: &'a [ThresholdEntry], run: &RunSpec) -> Result<&'a ThresholdEntry> {
     ths.iter()
         .find(|t| t.block == run.block && t.fidelity == run.fidelity)
-        .ok_or_else(|| anyhow!("no thresholds for run {}", run.index))
+        .ok_or_else(|| anyhow!("no design for run {}", run.index))
 }
 
 /// Runs `runs` on a pool of `jobs` threads (`None`: one per core), calling `on_row` as each
@@ -362,7 +368,7 @@ pub fn execute(
     pool.install(|| {
         with_th
             .par_iter()
-            .for_each(|(r, t)| on_row(execute_one(c, &t.set, r)));
+            .for_each(|(r, t)| on_row(execute_one(c, &t.design, r)));
     });
     Ok(())
 }

@@ -5,8 +5,10 @@
 //! order, each key's values in file order) → fault case (fault-free first, then each fault entry
 //! in file order × onset × amplitude) → noise replicate.
 
-use super::spec::{Builtin, CampaignFile, NoiseSeeds};
-use crate::scenario::{FaultSection, PlantKind, QUADROTOR_TOML, Scenario, THREE_TANK_TOML};
+use super::spec::{CampaignFile, NoiseSeeds};
+use crate::scenario::{FaultSection, Fidelity, Scenario};
+use crate::systems::System;
+use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -33,7 +35,7 @@ pub struct Campaign {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultTruth {
-    /// Faulty signal (`"x1"`, `"u2"`).
+    /// Faulty signal (`"x1"`, `"u2"`, `"rotor1"`).
     pub target: String,
     /// The thesis' label of the fault (`"Fx1"`): what a correct isolation names.
     pub label: String,
@@ -55,8 +57,9 @@ pub struct RunSpec {
     /// Plant block index.
     pub block: usize,
     /// Fidelity.
-    pub fidelity: crate::scenario::Fidelity,
-    /// Mismatch values (key, relative deviation), keys sorted.
+    pub fidelity: Fidelity,
+    /// Grid values: mismatch parameters by short name (relative deviations) and swept key
+    /// paths (values), in axis order (mismatch keys sorted, then sweep keys sorted).
     pub mismatch: Vec<(String, f64)>,
     /// The injected fault, if any.
     pub fault: Option<FaultSection>,
@@ -91,42 +94,32 @@ pub fn fnv1a64<'a>(parts: impl IntoIterator<Item = &'a [u8]>) -> u64 {
     h
 }
 
-/// The mismatch parameters a plant supports (keys of a `mismatch` map).
-pub fn mismatch_keys(plant: PlantKind) -> &'static [&'static str] {
-    match plant {
-        PlantKind::ThreeTank => &["az1", "az2", "az3"],
-        PlantKind::Quadrotor => &["mass"],
-    }
-}
-
-/// Sets one mismatch parameter of a scenario.
-pub fn apply_mismatch(sc: &mut Scenario, key: &str, value: f64) -> Result<()> {
-    match sc.plant {
-        PlantKind::ThreeTank => {
-            let tt = sc
-                .three_tank
-                .as_mut()
-                .ok_or_else(|| anyhow!("scenario `{}` has no [three_tank] section", sc.name))?;
-            let m = &mut tt.plant_mismatch;
-            match key {
-                "az1" => m.az1 = value,
-                "az2" => m.az2 = value,
-                "az3" => m.az3 = value,
-                _ => bail!("three-tank has no mismatch parameter `{key}`"),
-            }
+/// Sets one grid value of a scenario: a mismatch parameter of its system by short name, or a
+/// numeric value at a key path (validated again).
+pub fn apply_point(system: &dyn System, sc: &Scenario, key: &str, value: f64) -> Result<Scenario> {
+    let path = match system.info().mismatch_key(key) {
+        Some(m) => m.path,
+        None => key,
+    };
+    let kp = KeyPath::parse(path).ok_or_else(|| anyhow!("`{key}` is not a key path"))?;
+    let v = match kp.get(&sc.to_table()) {
+        Some(toml::Value::Integer(_)) if value.fract() == 0.0 && value.abs() < 9e15 => {
+            toml::Value::Integer(value as i64)
         }
-        PlantKind::Quadrotor => {
-            let q = sc
-                .quadrotor
-                .as_mut()
-                .ok_or_else(|| anyhow!("scenario `{}` has no [quadrotor] section", sc.name))?;
-            match key {
-                "mass" => q.mass_mismatch = value,
-                _ => bail!("quadrotor has no mismatch parameter `{key}`"),
-            }
-        }
-    }
-    Ok(())
+        Some(toml::Value::Float(_) | toml::Value::Integer(_)) => toml::Value::Float(value),
+        Some(other) => bail!(
+            "`{key}` holds a {} in the base scenario, not a number",
+            other.type_str()
+        ),
+        None if system.info().mismatch_key(key).is_some() => toml::Value::Float(value),
+        None => bail!(
+            "`{key}` is not a value of the base scenario `{}` (give the full key path, e.g. \
+             `{}.…`, of a key the scenario writes or that has a default you want to override)",
+            sc.name,
+            crate::scenario::section_key(&sc.plant)
+        ),
+    };
+    Ok(sc.with_value(system, &kp, v)?)
 }
 
 impl Campaign {
@@ -148,40 +141,66 @@ impl Campaign {
         let mut hashed: Vec<Vec<u8>> = vec![text.as_bytes().to_vec()];
         for (i, p) in file.plant.iter().enumerate() {
             let (sc, scenario_text) = match (&p.builtin, &p.scenario) {
-                (Some(Builtin::ThreeTank), _) => (
-                    Scenario::from_toml(THREE_TANK_TOML, "built-in three-tank scenario")?,
-                    THREE_TANK_TOML.to_string(),
-                ),
-                (Some(Builtin::Quadrotor), _) => (
-                    Scenario::from_toml(QUADROTOR_TOML, "built-in quadrotor scenario")?,
-                    QUADROTOR_TOML.to_string(),
-                ),
-                (None, Some(rel)) => {
-                    let sp = dir.join(rel);
-                    let t = std::fs::read_to_string(&sp).with_context(|| {
-                        format!(
-                            "{origin}: key `plant[{i}].scenario`: reading {}",
-                            sp.display()
+                (Some(id), _) => {
+                    let system = crate::systems::find(id).ok_or_else(|| {
+                        let known: Vec<&str> =
+                            crate::systems::all().iter().map(|s| s.info().id).collect();
+                        anyhow!(
+                            "{origin}: key `plant[{i}].builtin`: no system `{id}`; known: {}",
+                            known.join(", ")
                         )
                     })?;
+                    (
+                        crate::scenario::builtin(system)?,
+                        system.builtin_scenario().to_string(),
+                    )
+                }
+                (None, Some(rel)) => {
+                    let sp = dir.join(rel);
+                    let t = crate::limits::read_text(&sp, crate::limits::MAX_INPUT_BYTES)
+                        .with_context(|| format!("{origin}: key `plant[{i}].scenario`"))?;
                     (Scenario::from_toml(&t, &sp.display().to_string())?, t)
                 }
-                (None, None) => unreachable!("validated: a plant block names its base"),
+                (None, None) => bail!("{origin}: `plant[{i}]` names no base scenario"),
             };
-            let supported = mismatch_keys(sc.plant);
+            let system = sc.system()?;
+            let supported: Vec<&str> = system.info().mismatch.iter().map(|m| m.name).collect();
             for k in p.mismatch.keys() {
                 if !supported.contains(&k.get_ref().as_str()) {
                     let (line, col) = super::spec::line_col(text, k.span().start);
                     bail!(
                         "{origin}: line {line}, column {col}: key `plant[{i}].mismatch.{}`: \
-                         plant `{}` has no mismatch parameter `{}` (supported: {})",
+                         system `{}` has no mismatch parameter `{}` (supported: {}; sweep any \
+                         value by key path under `sweep`)",
                         k.get_ref(),
-                        serde_json::to_value(sc.plant)
-                            .ok()
-                            .and_then(|v| v.as_str().map(str::to_string))
-                            .unwrap_or_default(),
+                        sc.plant,
                         k.get_ref(),
                         supported.join(", ")
+                    );
+                }
+            }
+            for k in p.sweep.keys() {
+                if let Err(e) = apply_point(system, &sc, k.get_ref(), 0.0)
+                    .and_then(|_| {
+                        KeyPath::parse(k.get_ref())
+                            .and_then(|kp| kp.get(&sc.to_table()).cloned())
+                            .filter(|v| v.is_float() || v.is_integer())
+                            .map(|_| ())
+                            .ok_or_else(|| anyhow!("not a number in the base scenario"))
+                    })
+                {
+                    let (line, col) = super::spec::line_col(text, k.span().start);
+                    bail!(
+                        "{origin}: line {line}, column {col}: key `plant[{i}].sweep.\"{}\"`: {e:#}",
+                        k.get_ref()
+                    );
+                }
+            }
+            for f in p.fidelity.iter().chain(std::iter::once(&sc.fidelity)) {
+                if !system.info().has_fidelity(f.as_str()) {
+                    bail!(
+                        "{origin}: key `plant[{i}].fidelity`: system `{}` has no `{f}` plant",
+                        sc.plant
                     );
                 }
             }
@@ -201,8 +220,39 @@ impl Campaign {
             hash,
             runs: Vec::new(),
         };
+        let total = c.planned_runs();
+        let max = crate::limits::limit(crate::limits::MAX_RUNS, "FLATBED_MAX_RUNS");
+        if total > max {
+            bail!(
+                "{origin}: the grid has {total} runs; the limit is {max} (split the campaign or set \
+                 FLATBED_MAX_RUNS)"
+            );
+        }
         c.runs = c.expand();
+        c.validate_runs().with_context(|| format!("{origin}: checking the runs"))?;
         Ok(c)
+    }
+
+    /// How many runs the grid expands to (saturating), computed without expanding it.
+    fn planned_runs(&self) -> u64 {
+        let mut total = 0u64;
+        for (b, p) in self.file.plant.iter().enumerate() {
+            let points = p
+                .mismatch
+                .values()
+                .chain(p.sweep.values())
+                .fold(1u64, |n, v| n.saturating_mul(v.len() as u64));
+            let cases = p.faults.iter().fold(u64::from(p.fault_free), |n, f| {
+                n.saturating_add((f.onset_s.0.len() as u64).saturating_mul(f.amplitude.0.len() as u64))
+            });
+            total = total.saturating_add(
+                (self.fidelities(b).len() as u64)
+                    .saturating_mul(points)
+                    .saturating_mul(cases)
+                    .saturating_mul(p.noise_seeds.len() as u64),
+            );
+        }
+        total
     }
 
     /// The directory relative paths in the campaign file are resolved against.
@@ -216,9 +266,11 @@ impl Campaign {
     /// Every mismatch point of a block: the cartesian product of its axes (sorted keys, last key
     /// fastest); one empty point when the block has no axes.
     pub fn mismatch_points(&self, block: usize) -> Vec<Vec<(String, f64)>> {
-        let axes: Vec<(&String, &Vec<f64>)> = self.file.plant[block]
+        let p = &self.file.plant[block];
+        let axes: Vec<(&String, &Vec<f64>)> = p
             .mismatch
             .iter()
+            .chain(&p.sweep)
             .map(|(k, v)| (k.get_ref(), v))
             .collect();
         let mut points = vec![Vec::new()];
@@ -238,10 +290,10 @@ impl Campaign {
     }
 
     /// The fidelity axis of a block (the base scenario's fidelity when the file gives none).
-    pub fn fidelities(&self, block: usize) -> Vec<crate::scenario::Fidelity> {
+    pub fn fidelities(&self, block: usize) -> Vec<Fidelity> {
         let f = &self.file.plant[block].fidelity;
         if f.is_empty() {
-            vec![self.bases[block].fidelity]
+            vec![self.bases[block].fidelity.clone()]
         } else {
             f.clone()
         }
@@ -258,7 +310,7 @@ impl Campaign {
                 for &onset_s in &f.onset_s.0 {
                     for &amplitude in &f.amplitude.0 {
                         cases.push(Some(FaultSection {
-                            target: f.target,
+                            target: f.target.clone(),
                             kind: f.kind,
                             amplitude,
                             onset_s,
@@ -279,9 +331,9 @@ impl Campaign {
                             runs.push(RunSpec {
                                 index,
                                 block: b,
-                                fidelity,
+                                fidelity: fidelity.clone(),
                                 mismatch: point.clone(),
-                                fault: *case,
+                                fault: case.clone(),
                                 replicate,
                                 seed,
                             });
@@ -293,27 +345,49 @@ impl Campaign {
         runs
     }
 
-    /// The scenario of one run: the block's base with the run's fidelity, mismatch, fault and
-    /// seed.
+    /// The scenario of one run: the block's base with the run's fidelity, grid values, fault
+    /// and seed, validated.
     pub fn scenario(&self, run: &RunSpec) -> Result<Scenario> {
-        let mut sc = self.bases[run.block].clone();
-        sc.fidelity = run.fidelity;
-        sc.seed = run.seed;
+        let base = &self.bases[run.block];
+        let system = base.system()?;
+        let mut sc = base.clone();
         for (k, v) in &run.mismatch {
-            apply_mismatch(&mut sc, k, *v)?;
+            sc = apply_point(system, &sc, k, *v)?;
         }
-        sc.faults = run.fault.into_iter().collect();
+        sc.fidelity = run.fidelity.clone();
+        sc.seed = run.seed;
+        sc.faults = run.fault.iter().cloned().collect();
         sc.name = format!("{}#{}", self.name, run.index);
+        system
+            .validate(&sc)
+            .map_err(|e| anyhow!("run {} (`{}`): {}", run.index, sc.name, e.locate(&sc.name, None)))?;
         Ok(sc)
+    }
+
+    /// Builds every run's scenario once (without running it), so that a grid point or fault
+    /// the system does not accept is an error before the first run starts.
+    pub fn validate_runs(&self) -> Result<()> {
+        let mut seen = std::collections::HashSet::new();
+        for run in &self.runs {
+            let key = format!("{}|{}|{:?}|{:?}", run.block, run.fidelity, run.mismatch, run.fault);
+            if seen.insert(key) {
+                self.scenario(run)?;
+            }
+        }
+        Ok(())
     }
 }
 
 impl FaultTruth {
-    /// The truth record of an injected fault.
-    pub fn of(f: &FaultSection) -> Self {
+    /// The truth record of a fault injected into a scenario of `system` at `fidelity`.
+    pub fn of(system: &dyn System, f: &FaultSection, fidelity: &Fidelity) -> Self {
+        let label = system
+            .info()
+            .target(&f.target, fidelity.as_str())
+            .map_or_else(|_| "?".to_string(), |t| t.1);
         Self {
-            target: f.target.label()[1..].to_string(),
-            label: f.target.label().to_string(),
+            target: f.target.clone(),
+            label,
             kind: f.kind,
             amplitude: f.amplitude,
             onset_s: f.onset_s,

@@ -32,13 +32,11 @@ pub use exec::{
     ExecOptions, ExecReport, MergeReport, Shard, ThresholdEntry, execute, execute_one, fmt_point,
     merge, run, thresholds,
 };
-pub use expand::{
-    Campaign, FaultTruth, RunSpec, apply_mismatch, fnv1a64, mismatch_keys, run_seed, splitmix64,
-};
+pub use expand::{Campaign, FaultTruth, RunSpec, apply_point, fnv1a64, run_seed, splitmix64};
 pub use journal::{JOURNAL, MANIFEST, Manifest, RunRow, THRESHOLDS};
 pub use report::{amount, percentile, report_md, summary_csv};
 pub use spec::{
-    Builtin, Calibration, CampaignFile, FaultAxis, NoiseSeeds, OneOrMany, PlantGrid, RunOptions,
+    Calibration, CampaignFile, FaultAxis, NoiseSeeds, OneOrMany, PlantGrid, RunOptions,
     ThresholdPolicy,
 };
 

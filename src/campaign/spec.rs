@@ -26,7 +26,7 @@
 //! onset_s = 250.0                       # a number or a list (an axis)
 //! ```
 
-use crate::scenario::{FaultTarget, Fidelity};
+use crate::scenario::Fidelity;
 use anyhow::{Result, anyhow, bail};
 use flatbed_physics::FaultKind;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
@@ -110,30 +110,24 @@ impl Default for RunOptions {
     }
 }
 
-/// A built-in base scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Builtin {
-    /// `assets/scenarios/three-tank.toml`, compiled in.
-    ThreeTank,
-    /// `assets/scenarios/quadrotor.toml`, compiled in.
-    Quadrotor,
-}
-
 /// One `[[plant]]` block: a base scenario and the axes varied around it.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantGrid {
-    /// A built-in base scenario (exclusive with `scenario`).
-    pub builtin: Option<Builtin>,
+    /// A system id whose built-in scenario is the base (`"three-tank"`; exclusive with
+    /// `scenario`; `flatbed systems` lists them).
+    pub builtin: Option<String>,
     /// Base scenario file, relative to the campaign file (exclusive with `builtin`).
     pub scenario: Option<PathBuf>,
     /// Fidelity axis. Default: the base scenario's fidelity.
     pub fidelity: Vec<Fidelity>,
     /// Mismatch axes: plant parameter → relative deviations of the plant from the model
-    /// (0.1 = +10 %). Keys must be parameters the plant supports (three-tank: az1, az2, az3).
-    /// Default: none (the base scenario's mismatch).
+    /// (0.1 = +10 %). Keys are the system's mismatch parameters (three-tank: az1, az2, az3;
+    /// quadrotor: mass). Default: none (the base scenario's mismatch).
     pub mismatch: BTreeMap<toml::Spanned<String>, Vec<f64>>,
+    /// Sweep axes over any numeric scenario value by key path → values
+    /// (`"quadrotor.rapier.motor_time_constant_s" = [0.01, 0.03]`). Default: none.
+    pub sweep: BTreeMap<toml::Spanned<String>, Vec<f64>>,
     /// Noise seeds: a count of replicates (seeds derived from the campaign seed and the run
     /// index) or an explicit list of seeds. Default 1.
     pub noise_seeds: NoiseSeeds,
@@ -150,6 +144,7 @@ impl Default for PlantGrid {
             scenario: None,
             fidelity: Vec::new(),
             mismatch: BTreeMap::new(),
+            sweep: BTreeMap::new(),
             noise_seeds: NoiseSeeds::Count(1),
             fault_free: true,
             faults: Vec::new(),
@@ -161,8 +156,8 @@ impl Default for PlantGrid {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultAxis {
-    /// Faulty signal: a state (sensor, `"x2"`) or an input (actuator, `"u1"`).
-    pub target: FaultTarget,
+    /// Faulty signal: a state (sensor, `"x2"`), an input (actuator, `"u1"`) or a plant target.
+    pub target: String,
     /// `additive` or `multiplicative`.
     pub kind: FaultKind,
     /// Size(s): signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss).
@@ -308,8 +303,31 @@ impl CampaignFile {
             if p.noise_seeds.is_empty() {
                 bail!("key `{at}.noise_seeds` must give at least one seed");
             }
+            if p.noise_seeds.len() as u64 > crate::limits::MAX_SEEDS {
+                bail!(
+                    "key `{at}.noise_seeds`: {} seeds is more than the limit of {}",
+                    p.noise_seeds.len(),
+                    crate::limits::MAX_SEEDS
+                );
+            }
             if !p.fault_free && p.faults.is_empty() {
                 bail!("`{at}` has no runs: `fault_free = false` and no `faults`");
+            }
+            for (k, vals) in &p.sweep {
+                let (line, _) = line_col(text, k.span().start);
+                if vals.is_empty() || vals.iter().any(|v| !v.is_finite()) {
+                    bail!(
+                        "key `{at}.sweep.\"{}\"` (line {line}) needs finite values",
+                        k.get_ref()
+                    );
+                }
+                if crate::toml_path::KeyPath::parse(k.get_ref()).is_none() {
+                    bail!(
+                        "key `{at}.sweep.\"{}\"` (line {line}) is not a key path such as \
+                         `quadrotor.rapier.drag.quadratic_n_s2_m2`",
+                        k.get_ref()
+                    );
+                }
             }
             for (k, vals) in &p.mismatch {
                 let (line, _) = line_col(text, k.span().start);

@@ -1,5 +1,6 @@
 //! Parameters of the fluid-column three-tank plant.
 
+use crate::invalid_param::{InvalidParam, at_least, non_negative, positive};
 use flatbed_ftc::models::three_tank::ThreeTankParams;
 use serde::{Deserialize, Serialize};
 
@@ -105,6 +106,42 @@ impl Default for FluidTanksParams {
 }
 
 impl FluidTanksParams {
+    /// Checks every parameter is one the plant can simulate: positive sizes and coefficients, a
+    /// volume table of 10 to 10⁶ intervals, an integration step of at least 1 µs.
+    pub fn validate(&self) -> Result<(), InvalidParam> {
+        let p = &self.tank;
+        positive("tank.sn_m2", p.sn_m2)?;
+        positive("tank.g_m_s2", p.g_m_s2)?;
+        non_negative("tank.pump_max_m3_s", p.pump_max_m3_s)?;
+        for a in [p.az1, p.az3, p.az2] {
+            positive("tank.az", a)?;
+        }
+        positive("tank_height_m", self.tank_height_m)?;
+        match self.vessel {
+            VesselShape::Cylinder { radius_m } => positive("vessel.radius_m", radius_m)?,
+            VesselShape::Cuboid { length_m, width_m } => {
+                positive("vessel.length_m", length_m)?;
+                positive("vessel.width_m", width_m)?;
+            }
+        }
+        for pipe in &self.pipes {
+            non_negative("pipes.length_m", pipe.length_m)?;
+            positive("pipes.area_m2", pipe.area_m2)?;
+        }
+        at_least("max_step_s", self.max_step_s, 1e-6)?;
+        if self.pump_lag {
+            positive("pump_time_constant_s", self.pump_time_constant_s)?;
+        }
+        if !(10..=1_000_000).contains(&self.volume_table_intervals) {
+            return Err(InvalidParam {
+                name: "volume_table_intervals",
+                value: self.volume_table_intervals as f64,
+                requirement: "between 10 and 1e6",
+            });
+        }
+        Ok(())
+    }
+
     /// Every extra effect off (no pipe inertia, no pump lag), the vessel a cylinder of the
     /// analytical S: the plant then reproduces the analytical model.
     pub fn ideal(tank: ThreeTankParams) -> Self {

@@ -3,7 +3,7 @@
 use super::params::FluidTanksParams;
 use super::vessel::Vessel;
 use crate::failure::{PlantFailure, check_finite};
-use crate::invalid_param::{InvalidParam, non_negative, positive};
+use crate::invalid_param::{InvalidParam, non_negative};
 use crate::plant::{Plant, PlantReport};
 use nalgebra::{SVector, Vector2, Vector3};
 use parry3d::shape::SharedShape;
@@ -56,26 +56,13 @@ impl FluidColumnTanks {
         x0: &Vector3<f64>,
         u0: &Vector2<f64>,
     ) -> Result<Self, InvalidParam> {
+        params.validate()?;
         let vessel = Vessel::new(
             &params.vessel,
             params.tank_height_m,
             params.volume_table_intervals,
         )?;
         let p = &params.tank;
-        positive("tank.sn_m2", p.sn_m2)?;
-        positive("tank.g_m_s2", p.g_m_s2)?;
-        non_negative("tank.pump_max_m3_s", p.pump_max_m3_s)?;
-        for a in [p.az1, p.az3, p.az2] {
-            positive("tank.az", a)?;
-        }
-        for pipe in &params.pipes {
-            non_negative("pipes.length_m", pipe.length_m)?;
-            positive("pipes.area_m2", pipe.area_m2)?;
-        }
-        positive("max_step_s", params.max_step_s)?;
-        if params.pump_lag {
-            positive("pump_time_constant_s", params.pump_time_constant_s)?;
-        }
         for &level in x0.iter() {
             non_negative("x0 (initial level)", level)?;
         }

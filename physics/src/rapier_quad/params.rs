@@ -81,6 +81,12 @@ impl Default for RapierQuadParams {
 }
 
 impl RapierQuadParams {
+    /// Checks every parameter is one the plant can simulate: positive mass, inertia, geometry and
+    /// coefficients, a rotor speed range, a physics step of at least 1 µs.
+    pub fn validate(&self) -> Result<(), crate::InvalidParam> {
+        super::plant::validate(self)
+    }
+
     /// The parameters with every extra effect off (no motor lag, no drag, no wind): the plant
     /// then matches the analytical model up to integration error.
     pub fn ideal() -> Self {

@@ -4,7 +4,7 @@ use super::euler::{angle_rates, angles, w_eta, world_from_body};
 use super::mixer::{Mixer, REACTION_SIGN, rotor_positions_body};
 use super::params::RapierQuadParams;
 use crate::failure::{PlantFailure, check_finite};
-use crate::invalid_param::{InvalidParam, non_negative, positive};
+use crate::invalid_param::{InvalidParam, at_least, non_negative, positive};
 use crate::io_chain::WhiteNoise;
 use crate::plant::Plant;
 use nalgebra::{
@@ -372,7 +372,8 @@ impl RapierQuadrotor {
     }
 }
 
-fn validate(p: &RapierQuadParams) -> Result<(), InvalidParam> {
+/// Checks every parameter is one the plant can simulate (see [`RapierQuadParams::validate`]).
+pub(super) fn validate(p: &RapierQuadParams) -> Result<(), InvalidParam> {
     positive("mass_kg", p.mass_kg)?;
     for i in p.inertia_kg_m2 {
         positive("inertia_kg_m2", i)?;
@@ -390,7 +391,7 @@ fn validate(p: &RapierQuadParams) -> Result<(), InvalidParam> {
     for h in p.frame_half_extents_m {
         positive("frame_half_extents_m", h)?;
     }
-    positive("physics_dt_s", p.physics_dt_s)?;
+    at_least("physics_dt_s", p.physics_dt_s, 1e-6)?;
     non_negative("crash_speed_m_s", p.crash_speed_m_s)?;
     positive("flip_tilt_deg", p.flip_tilt_deg)?;
     positive("range_max_m", p.range_max_m)?;

@@ -1,14 +1,95 @@
-//! `flatbed reproduce`: the thesis experiments, with the signature tables in the thesis' layout
-//! and the reconfiguration results.
+//! `flatbed reproduce`: the thesis' experiments, described by each system as data
+//! ([`ThesisPlan`]) and run by one driver ([`reproduce`]); the signature tables in the thesis'
+//! layout, the reconfiguration comparisons and the strategy choices, as text, JSON and charts.
 
-use crate::closed_loop::ExitStatus;
-use crate::scenario::{FaultSection, FaultTarget, Fidelity, FlatCase, Scenario};
-use crate::{quadrotor, three_tank};
+use crate::design::DesignOptions;
+use crate::record::Records;
+use crate::scenario::{FaultSection, Fidelity, Scenario};
+use crate::summary::RunSummary;
+use crate::systems::System;
 use anyhow::Result;
 use flatbed_ftc::{ReconfigMethod, SignatureTable, Strategy};
-use flatbed_physics::FaultKind;
 use serde::Serialize;
 use std::fmt::Write;
+
+/// The thesis' experiments of one system: one stage per FTC design (e.g. cases A and B).
+#[derive(Debug, Clone)]
+pub struct ThesisPlan {
+    /// The stages, in output order.
+    pub designs: Vec<DesignStage>,
+}
+
+/// The experiments run with one FTC design.
+#[derive(Debug, Clone)]
+pub struct DesignStage {
+    /// Name of the design in the thresholds list (`case-a`, `quadrotor`).
+    pub name: String,
+    /// The scenario the design is made on and the experiments start from.
+    pub scenario: Scenario,
+    /// Design options (noise seeds of the calibration and of the table training).
+    pub options: DesignOptions,
+    /// Signature experiments.
+    pub signature: Vec<SignatureExperiment>,
+    /// Reconfiguration comparisons.
+    pub reconfiguration: Vec<ReconfigExperiment>,
+    /// Strategy choices.
+    pub strategy: Vec<StrategyExperiment>,
+    /// Reconfiguration method reported as "with" when its run completes.
+    pub preferred: ReconfigMethod,
+    /// The other method, run too (and reported as "with" if the preferred one fails).
+    pub other: ReconfigMethod,
+}
+
+/// One signature table: every fault row injected alone, reconfiguration off.
+#[derive(Debug, Clone)]
+pub struct SignatureExperiment {
+    /// `three-tank/case-a/additive`, …
+    pub id: String,
+    /// One fault per row.
+    pub rows: Vec<FaultSection>,
+    /// Report the size estimate as a fraction (multiplicative faults).
+    pub relative_size: bool,
+}
+
+/// What a reconfiguration comparison measures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReconfigMetric {
+    /// Final |true − reference| of one state.
+    FinalAbsError {
+        /// The state.
+        state: usize,
+    },
+    /// RMS of the position error after the onset.
+    PositionRms,
+}
+
+/// One reconfiguration comparison: the fault without reconfiguration and with both methods.
+#[derive(Debug, Clone)]
+pub struct ReconfigExperiment {
+    /// `three-tank/case-a/additive/Fx2`, …
+    pub id: String,
+    /// The fault.
+    pub fault: FaultSection,
+    /// What is compared.
+    pub metric: ReconfigMetric,
+    /// States drawn in the comparison chart.
+    pub compared: Vec<usize>,
+    /// Draw them as errors (true − reference) rather than values.
+    pub as_error: bool,
+}
+
+/// One strategy choice from the estimated amplitude (thesis Table 3.2).
+#[derive(Debug, Clone)]
+pub struct StrategyExperiment {
+    /// Fault label (`Fx5`).
+    pub label: String,
+    /// The fault.
+    pub fault: FaultSection,
+    /// Its amplitude, degrees.
+    pub amplitude_deg: f64,
+    /// The band [passive below, restructure above], degrees.
+    pub band_deg: [f64; 2],
+}
 
 /// One signature experiment: every fault of one case and kind.
 #[derive(Debug, Clone, Serialize)]
@@ -47,7 +128,7 @@ impl Experiment {
         residuals: Vec<String>,
         faults: Vec<String>,
         table: &SignatureTable,
-        fidelity: Fidelity,
+        fidelity: &Fidelity,
     ) -> Self {
         Self {
             id,
@@ -69,37 +150,29 @@ impl Experiment {
                         .collect()
                 })
                 .collect(),
-            fidelity: fidelity_name(fidelity).to_string(),
+            fidelity: fidelity.to_string(),
         }
     }
 
-    /// Adds the row of one faulty run; `multiplicative` reports the size estimate as a fraction.
-    fn push_run<const NX: usize, const NU: usize, const K: usize, const N: usize>(
-        &mut self,
-        out: &crate::closed_loop::LoopOutcome<NX, NU, K, N>,
-        onset_s: f64,
-        multiplicative: bool,
-    ) {
+    /// Adds the row of one faulty run; `relative` reports the size estimate as a fraction.
+    fn push_run(&mut self, out: &RunSummary, onset_s: f64, relative: bool) {
         let n = self.residuals.len();
         self.signatures.push(
             (0..n)
-                .map(|i| u8::from(out.fired_after_onset & (1 << i) != 0))
+                .map(|i| u8::from(out.fired_after_onset_mask & (1 << i) != 0))
                 .collect(),
         );
-        self.peak_normalized.push(out.peak_after_onset.clone());
-        self.false_alarm_before_onset |= out.fired_before_onset != 0;
-        self.exit.push(exit_name(&out.exit));
-        self.isolated
-            .push(out.ftc.table().label(out.ftc.isolated()));
+        self.peak_normalized
+            .push(out.peak_normalized_after_onset.clone());
+        self.false_alarm_before_onset |= out.false_alarm_before_onset;
+        self.exit.push(out.exit.to_string());
+        self.isolated.push(out.isolated.clone());
         self.detection_delay_s
-            .push(out.ftc.detection_t_s().map(|t| t - onset_s));
-        self.estimated_size.push(out.ftc.fault_estimate().map(|e| {
-            if multiplicative {
-                e.relative
-            } else {
-                e.additive
-            }
-        }));
+            .push(out.detection_t_s.map(|t| t - onset_s));
+        self.estimated_size.push(
+            out.fault_estimate
+                .map(|e| if relative { e.relative } else { e.additive }),
+        );
     }
 }
 
@@ -160,6 +233,8 @@ pub struct Comparison {
     pub onset_s: f64,
     /// Switch time of the reconfiguration, s.
     pub switch_t_s: Option<f64>,
+    /// Drawn as errors (true − reference) rather than values.
+    pub as_error: bool,
 }
 
 /// One state of a [`Comparison`]: its reference and true values without and with.
@@ -176,41 +251,32 @@ pub struct ComparedState {
 }
 
 impl Comparison {
-    /// Picks `states` (true and reference columns) from the runs without and with.
-    fn from_series(
+    /// Picks the true and reference values of `states` from the runs without and with.
+    fn from_records(
         id: String,
-        states: &[&str],
-        without: &crate::closed_loop::TimeSeries,
-        with: &crate::closed_loop::TimeSeries,
+        states: &[usize],
+        without: &Records,
+        with: &Records,
         onset_s: f64,
         switch_t_s: Option<f64>,
+        as_error: bool,
     ) -> Self {
-        let col =
-            |s: &crate::closed_loop::TimeSeries, name: &str| s.column(name).unwrap_or_default();
         Self {
             id,
-            time: col(with, "t_s"),
+            time: with.t(),
             states: states
                 .iter()
-                .map(|n| ComparedState {
-                    name: (*n).to_string(),
-                    reference: col(with, &format!("ref_{n}")),
-                    without: col(without, &format!("true_{n}")),
-                    with: col(with, &format!("true_{n}")),
+                .map(|&k| ComparedState {
+                    name: with.header.states[k].name.clone(),
+                    reference: with.reference(k),
+                    without: without.true_state(k),
+                    with: with.true_state(k),
                 })
                 .collect(),
             onset_s,
             switch_t_s,
+            as_error,
         }
-    }
-}
-
-/// The name of a fidelity as written in files.
-pub fn fidelity_name(f: Fidelity) -> &'static str {
-    match f {
-        Fidelity::Analytical => "analytical",
-        Fidelity::Rapier => "rapier",
-        Fidelity::FluidColumn => "fluid-column",
     }
 }
 
@@ -233,147 +299,6 @@ pub struct StrategyResult {
     pub position_rms_m: f64,
     /// How the run ended.
     pub exit: String,
-}
-
-const FAULTS: [FaultTarget; 5] = [
-    FaultTarget::X1,
-    FaultTarget::X2,
-    FaultTarget::X3,
-    FaultTarget::U1,
-    FaultTarget::U2,
-];
-
-/// The thesis' fault sizes (section 3.3.3): +8 cm on a level sensor, +0.8e-5 m³/s on a pump; 20 %
-/// (multiplicative, here a 20 % loss) on either.
-fn fault(target: FaultTarget, kind: FaultKind, onset_s: f64) -> FaultSection {
-    let amplitude = match (kind, target) {
-        (FaultKind::Multiplicative, _) => -0.2,
-        (FaultKind::Additive, FaultTarget::U1 | FaultTarget::U2) => 0.8e-5,
-        (FaultKind::Additive, _) => 0.08,
-    };
-    FaultSection {
-        target,
-        kind,
-        amplitude,
-        onset_s,
-        ramp_s: 0.0,
-    }
-}
-
-fn kind_name(k: FaultKind) -> &'static str {
-    match k {
-        FaultKind::Additive => "additive",
-        FaultKind::Multiplicative => "multiplicative",
-    }
-}
-
-/// Runs the three-tank reproduction from a base scenario (the built-in one by default).
-/// Thresholds are calibrated on the analytical model (thesis protocol); the experiments run on
-/// `fidelity`.
-pub fn three_tank(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
-    let onset = 250.0;
-    let mut comparisons = Vec::new();
-    let mut experiments = Vec::new();
-    let mut reconfiguration = Vec::new();
-    let mut thresholds = Vec::new();
-    for case in [FlatCase::A, FlatCase::B] {
-        let mut sc = base.clone();
-        sc.ftc.case = case;
-        let case_name = if case == FlatCase::A {
-            "case-a"
-        } else {
-            "case-b"
-        };
-        sc.fidelity = Fidelity::Analytical;
-        let th = three_tank::calibrate(&sc, 2)?;
-        sc.fidelity = fidelity;
-        let table = three_tank::structural_table(&sc, case)?;
-        for kind in [FaultKind::Additive, FaultKind::Multiplicative] {
-            let mut exp = Experiment::new(
-                format!("three-tank/{case_name}/{}", kind_name(kind)),
-                th.residuals.clone(),
-                FAULTS.iter().map(|f| f.label().to_string()).collect(),
-                &table,
-                fidelity,
-            );
-            for target in FAULTS {
-                let mut s = sc.clone();
-                s.ftc.reconfiguration = ReconfigMethod::Off;
-                s.faults = vec![fault(target, kind, onset)];
-                let out = three_tank::simulate(&s, Some(&th.values), &table, false)?;
-                exp.push_run(&out, onset, kind == FaultKind::Multiplicative);
-            }
-            experiments.push(exp);
-            // Reconfiguration: the sensor whose fault-free flat estimate exists in this case.
-            let target = if case == FlatCase::A {
-                FaultTarget::X2
-            } else {
-                FaultTarget::X1
-            };
-            let tank = if target == FaultTarget::X2 {
-                "x2"
-            } else {
-                "x1"
-            };
-            // Without, with the scenario's method, and with the other method.
-            let other_method = match base.ftc.reconfiguration {
-                ReconfigMethod::MeasurementMinusFault => ReconfigMethod::FlatEstimate,
-                _ => ReconfigMethod::MeasurementMinusFault,
-            };
-            let mut runs = Vec::new();
-            for method in [ReconfigMethod::Off, base.ftc.reconfiguration, other_method] {
-                let mut s = sc.clone();
-                s.ftc.reconfiguration = method;
-                s.faults = vec![fault(target, kind, onset)];
-                let out = three_tank::simulate(&s, Some(&th.values), &table, true)?;
-                let tr = crate::summary::tracking(&out.series, &[tank], Some(onset));
-                let err = tr.first().map_or(f64::NAN, |t| t.final_abs_error);
-                runs.push((
-                    err,
-                    out.ftc.reconfiguration().map(|r| r.t_s),
-                    exit_name(&out.exit),
-                    out.series,
-                ));
-            }
-            comparisons.push(Comparison::from_series(
-                format!(
-                    "three-tank/{case_name}/{}/{}",
-                    kind_name(kind),
-                    target.label()
-                ),
-                &[tank],
-                &runs[0].3,
-                &runs[1].3,
-                onset,
-                runs[1].1,
-            ));
-            reconfiguration.push(ReconfigResult {
-                id: format!(
-                    "three-tank/{case_name}/{}/{}",
-                    kind_name(kind),
-                    target.label()
-                ),
-                error_without: runs[0].0,
-                error_with: runs[1].0,
-                unit: "m".into(),
-                metric: "final |true level - reference| of the faulty sensor's tank".into(),
-                method: method_name(base.ftc.reconfiguration).into(),
-                switch_t_s: runs[1].1,
-                other_method: Some(method_name(other_method).into()),
-                other_error: Some(runs[2].0),
-                other_exit: Some(runs[2].2.clone()),
-            });
-        }
-        thresholds.push((case_name.to_string(), th));
-    }
-    Ok(Reproduction {
-        experiments,
-        reconfiguration,
-        thresholds,
-        strategy: Vec::new(),
-        fidelity: fidelity_name(fidelity).to_string(),
-        comparisons,
-    })
 }
 
 impl Reproduction {
@@ -452,158 +377,12 @@ impl Reproduction {
     }
 }
 
-fn exit_name(e: &ExitStatus) -> String {
-    match e {
-        ExitStatus::Completed => "completed".into(),
-        ExitStatus::PlantFailed { failure } => failure.to_string(),
-        ExitStatus::ReferenceFailed { reason, .. } => format!("reference failed: {reason}"),
-    }
-}
-
 fn method_name(m: ReconfigMethod) -> &'static str {
     match m {
         ReconfigMethod::Off => "off",
         ReconfigMethod::FlatEstimate => "flat-estimate",
         ReconfigMethod::MeasurementMinusFault => "measurement-minus-fault",
     }
-}
-
-/// Runs the quadrotor reproduction (thesis 3.2.3) from a base scenario: thresholds with the
-/// mass ±10 % on the analytical model, the empirical signature table from training seeds, then
-/// every thesis fault on `fidelity`; reconfiguration after θ and φ faults with both methods; the
-/// strategy chosen from the estimated amplitude at 1°, 3° and 6°.
-pub fn quadrotor(base: &Scenario, fidelity: Fidelity) -> Result<Reproduction> {
-    let onset = 50.0;
-    let mut design = base.clone();
-    design.fidelity = Fidelity::Analytical;
-    design.faults.clear();
-    let th = quadrotor::calibrate(&design, 2)?;
-    let table = quadrotor::empirical_table(&design, &th, 2)?;
-    let mut sc = base.clone();
-    sc.fidelity = fidelity;
-    let mut exp = Experiment::new(
-        "quadrotor/additive".into(),
-        th.residuals.clone(),
-        quadrotor::fault_hypotheses()
-            .into_iter()
-            .map(|f| f.label)
-            .collect(),
-        &table,
-        fidelity,
-    );
-    for target in quadrotor::FAULT_TARGETS {
-        let mut s = sc.clone();
-        s.ftc.reconfiguration = ReconfigMethod::Off;
-        s.faults = vec![quadrotor::thesis_fault(&sc, target, 3.0, onset)?];
-        let out = quadrotor::simulate(&s, Some(&th.values), &table, false)?;
-        exp.push_run(&out, onset, false);
-    }
-    let mut reconfiguration = Vec::new();
-    let mut comparisons = Vec::new();
-    for target in [FaultTarget::Theta, FaultTarget::Phi] {
-        let mut errors = Vec::new();
-        for method in [
-            ReconfigMethod::Off,
-            ReconfigMethod::MeasurementMinusFault,
-            ReconfigMethod::FlatEstimate,
-        ] {
-            let mut s = sc.clone();
-            s.ftc.reconfiguration = method;
-            s.faults = vec![quadrotor::thesis_fault(&sc, target, 3.0, onset)?];
-            let out = quadrotor::simulate(&s, Some(&th.values), &table, true)?;
-            let completed = out.exit == ExitStatus::Completed;
-            let err = quadrotor::position_rms_after(&out, onset);
-            let switch = out.ftc.reconfiguration().map(|r| r.t_s);
-            errors.push((
-                method,
-                if completed { Some(err) } else { None },
-                exit_name(&out.exit),
-                switch,
-                out.series,
-            ));
-        }
-        // Use the base scenario's method when it kept the loop stable, else the other one.
-        let preferred = if base.ftc.reconfiguration == ReconfigMethod::FlatEstimate {
-            2
-        } else {
-            1
-        };
-        let chosen = if errors[preferred].1.is_some() {
-            preferred
-        } else {
-            3 - preferred
-        };
-        let other = 3 - chosen;
-        comparisons.push(Comparison::from_series(
-            format!("quadrotor/additive/{}", target.label()),
-            &["x", "y", "z"],
-            &errors[0].4,
-            &errors[chosen].4,
-            onset,
-            errors[chosen].3,
-        ));
-        reconfiguration.push(ReconfigResult {
-            id: format!("quadrotor/additive/{}", target.label()),
-            error_without: errors[0].1.unwrap_or(f64::INFINITY),
-            error_with: errors[chosen].1.unwrap_or(f64::INFINITY),
-            unit: "m".into(),
-            metric: "RMS of the true position error after onset".into(),
-            method: method_name(errors[chosen].0).into(),
-            switch_t_s: errors[chosen].3,
-            other_method: Some(method_name(errors[other].0).into()),
-            other_error: errors[other].1,
-            other_exit: Some(errors[other].2.clone()),
-        });
-    }
-    let mut strategy = Vec::new();
-    for target in [FaultTarget::Theta, FaultTarget::Phi] {
-        let q = sc
-            .quadrotor
-            .as_ref()
-            .ok_or_else(|| anyhow::anyhow!("no [quadrotor] section"))?;
-        let band = if target == FaultTarget::Theta {
-            q.strategy.theta_band_deg
-        } else {
-            q.strategy.phi_band_deg
-        };
-        for deg in [1.0, 3.0, 6.0] {
-            let mut s = sc.clone();
-            s.faults = vec![quadrotor::thesis_fault(&sc, target, deg, onset)?];
-            let out = quadrotor::simulate(&s, Some(&th.values), &table, true)?;
-            let est = out.ftc.fault_estimate().map(|e| e.additive.to_degrees());
-            let expected = if deg < band[0] {
-                "passive"
-            } else if deg > band[1] {
-                "restructure"
-            } else {
-                "reconfigure"
-            };
-            strategy.push(StrategyResult {
-                fault: target.label().into(),
-                amplitude_deg: deg,
-                estimated_deg: est,
-                estimate_error_deg: est.map(|e| e - deg),
-                strategy: match out.ftc.strategy() {
-                    Some(Strategy::Passive) => "passive",
-                    Some(Strategy::Reconfigure) => "reconfigure",
-                    Some(Strategy::Restructure) => "restructure",
-                    None => "none",
-                }
-                .into(),
-                expected: expected.into(),
-                position_rms_m: quadrotor::position_rms_after(&out, onset),
-                exit: exit_name(&out.exit),
-            });
-        }
-    }
-    Ok(Reproduction {
-        experiments: vec![exp],
-        reconfiguration,
-        thresholds: vec![("quadrotor".into(), th)],
-        strategy,
-        fidelity: fidelity_name(fidelity).to_string(),
-        comparisons,
-    })
 }
 
 impl Reproduction {
@@ -675,7 +454,7 @@ impl Reproduction {
         use flatbed_render::{Color, Panel, Series, StateChart, state_chart};
         let mut files = Vec::new();
         for c in &self.comparisons {
-            let as_error = c.id.starts_with("quadrotor");
+            let as_error = c.as_error;
             let minus =
                 |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, r)| x - r).collect::<Vec<f64>>();
             let panels = c
@@ -739,4 +518,138 @@ impl Reproduction {
         }
         Ok(files)
     }
+}
+
+/// Runs a system's thesis experiments from a base scenario: per design stage, the design on the
+/// analytical model (thesis protocol), then every experiment on `fidelity`. A system without
+/// thesis experiments gives an empty reproduction.
+pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> Result<Reproduction> {
+    let mut rep = Reproduction {
+        experiments: Vec::new(),
+        reconfiguration: Vec::new(),
+        thresholds: Vec::new(),
+        strategy: Vec::new(),
+        fidelity: fidelity.to_string(),
+        comparisons: Vec::new(),
+    };
+    let Some(plan) = system.thesis(base)? else {
+        return Ok(rep);
+    };
+    for stage in &plan.designs {
+        let design = system.design(&stage.scenario, &stage.options)?;
+        let mut sc = stage.scenario.clone();
+        sc.fidelity = fidelity.clone();
+        let run = |fault: &FaultSection, method: ReconfigMethod, record: bool| -> Result<(RunSummary, Records)> {
+            let mut s = sc.clone();
+            s.ftc.reconfiguration = method;
+            s.faults = vec![fault.clone()];
+            let mut records = Records::default();
+            let summary = if record {
+                system.run(&s, &design, &mut records)?
+            } else {
+                system.run(&s, &design, &mut crate::record::NoRecorder)?
+            };
+            Ok((summary, records))
+        };
+        for exp in &stage.signature {
+            let labels = exp
+                .rows
+                .iter()
+                .map(|f| system.info().target(&f.target, fidelity.as_str()).map(|t| t.1))
+                .collect::<Result<Vec<_>, String>>()
+                .map_err(anyhow::Error::msg)?;
+            let mut e = Experiment::new(
+                exp.id.clone(),
+                design.thresholds.residuals.clone(),
+                labels,
+                &design.table,
+                fidelity,
+            );
+            for fault in &exp.rows {
+                let (out, _) = run(fault, ReconfigMethod::Off, false)?;
+                e.push_run(&out, fault.onset_s, exp.relative_size);
+            }
+            rep.experiments.push(e);
+        }
+        for exp in &stage.reconfiguration {
+            let methods = [ReconfigMethod::Off, stage.preferred, stage.other];
+            let mut runs = Vec::new();
+            for m in methods {
+                let (out, records) = run(&exp.fault, m, true)?;
+                let value = match exp.metric {
+                    ReconfigMetric::FinalAbsError { state } => out
+                        .tracking
+                        .get(state)
+                        .map_or(f64::NAN, |t| t.final_abs_error),
+                    ReconfigMetric::PositionRms => out.position_rms_after_onset_m.unwrap_or(f64::NAN),
+                };
+                let error = out.exit.is_completed().then_some(value);
+                runs.push((m, error, out, records));
+            }
+            let chosen = if runs[1].1.is_some() { 1 } else { 2 };
+            let other = 3 - chosen;
+            let switch = |i: usize| runs[i].2.reconfiguration.map(|r| r.t_s);
+            rep.comparisons.push(Comparison::from_records(
+                exp.id.clone(),
+                &exp.compared,
+                &runs[0].3,
+                &runs[chosen].3,
+                exp.fault.onset_s,
+                switch(chosen),
+                exp.as_error,
+            ));
+            let (unit, metric) = match exp.metric {
+                ReconfigMetric::FinalAbsError { state } => (
+                    system.info().states[state].unit.clone(),
+                    "final |true level - reference| of the faulty sensor's tank".to_string(),
+                ),
+                ReconfigMetric::PositionRms => (
+                    "m".to_string(),
+                    "RMS of the true position error after onset".to_string(),
+                ),
+            };
+            rep.reconfiguration.push(ReconfigResult {
+                id: exp.id.clone(),
+                error_without: runs[0].1.unwrap_or(f64::INFINITY),
+                error_with: runs[chosen].1.unwrap_or(f64::INFINITY),
+                unit,
+                metric,
+                method: method_name(runs[chosen].0).into(),
+                switch_t_s: switch(chosen),
+                other_method: Some(method_name(runs[other].0).into()),
+                other_error: runs[other].1,
+                other_exit: Some(runs[other].2.exit.to_string()),
+            });
+        }
+        for exp in &stage.strategy {
+            let (out, _) = run(&exp.fault, stage.scenario.ftc.reconfiguration, false)?;
+            let est = out.fault_estimate.map(|e| e.additive.to_degrees());
+            let deg = exp.amplitude_deg;
+            let expected = if deg < exp.band_deg[0] {
+                "passive"
+            } else if deg > exp.band_deg[1] {
+                "restructure"
+            } else {
+                "reconfigure"
+            };
+            rep.strategy.push(StrategyResult {
+                fault: exp.label.clone(),
+                amplitude_deg: deg,
+                estimated_deg: est,
+                estimate_error_deg: est.map(|e| e - deg),
+                strategy: match out.strategy {
+                    Some(Strategy::Passive) => "passive",
+                    Some(Strategy::Reconfigure) => "reconfigure",
+                    Some(Strategy::Restructure) => "restructure",
+                    None => "none",
+                }
+                .into(),
+                expected: expected.into(),
+                position_rms_m: out.position_rms_after_onset_m.unwrap_or(f64::NAN),
+                exit: out.exit.to_string(),
+            });
+        }
+        rep.thresholds.push((stage.name.clone(), design.thresholds));
+    }
+    Ok(rep)
 }

@@ -1,0 +1,576 @@
+//! The quadrotor UAV (thesis section 3.2): 12 states (position, velocity, Z-Y-X Euler angles ψ,
+//! θ, φ and their rates), 4 virtual inputs (total thrust N; ψ̈, θ̈, φ̈ rad/s²), one flat-output set
+//! z = (x, y, z, ψ); plants: the analytical model (RK4) and the Rapier rigid body driven by four
+//! rotor forces (motor lag, drag, wind, rotor loss-of-effectiveness faults, a range sensor).
+//! Isolation uses an empirical signature table learned on the design model (the structural one
+//! cannot separate y from z faults: θ̂ reads ẍ, ÿ and z̈). Everything the testbed needs to know
+//! about the quadrotor is in this file.
+//!
+//! Scenario section `[quadrotor]` ([`QuadrotorConfig`]).
+
+use super::three_tank::check_weights;
+use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed, Variation};
+use crate::closed_loop::StateCheck;
+use crate::design::{DesignOptions, TableKind};
+use crate::experiments::{
+    DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, StrategyExperiment,
+    ThesisPlan,
+};
+use crate::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
+use crate::scene::{Attitude, Body, Coord, SceneSpec};
+use anyhow::{Result, anyhow, bail};
+use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
+use flatbed_ftc::models::quadrotor_flat::{QuadrotorFlatSet, jet_from_polynomials};
+use flatbed_ftc::{FlatOutputSet, FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod, StrategyBand};
+use flatbed_physics::{
+    AnalyticalPlant, FaultKind, Plant, PlantFailure, PlantReport, RapierQuadParams, RapierQuadrotor,
+};
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+/// The quadrotor's section of a scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadrotorConfig {
+    /// Model parameters the FTC layer and controller are designed with.
+    #[serde(default)]
+    pub model: QuadrotorParams,
+    /// Relative deviation of the simulated vehicle's mass from the model's (0.1 = +10 %).
+    #[serde(default)]
+    pub mass_mismatch: f64,
+    /// Reference manoeuvre of the flat outputs (x, y, z, ψ).
+    pub trajectory: QuadTrajectory,
+    /// LQR weights (12 states; integrators on x, y, z; inputs u1..u4).
+    pub controller: LqrWeights,
+    /// Actuator limits.
+    pub limits: QuadLimits,
+    /// Sensor noise.
+    pub noise: QuadNoise,
+    /// Strategy bands for θ and φ sensor faults (thesis Table 3.2), degrees.
+    pub strategy: QuadStrategy,
+    /// Maximum internal RK4 step of the analytical plant, s. Default 0.001.
+    #[serde(default = "default_quad_step")]
+    pub plant_step_s: f64,
+    /// The Rapier plant's parameters (for `fidelity = "rapier"`); its mass is the model's with
+    /// `mass_mismatch` applied. Its `flip_tilt_deg` also ends analytical runs.
+    #[serde(default)]
+    pub rapier: RapierQuadParams,
+}
+
+fn default_quad_step() -> f64 {
+    0.001
+}
+
+/// Rest-to-rest polynomial manoeuvre of x, y, z, ψ.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadTrajectory {
+    /// Start of the manoeuvre, s.
+    pub start_s: f64,
+    /// Its duration, s.
+    pub duration_s: f64,
+    /// Polynomial order: 5 (thesis), 7 (default) or 9.
+    pub order: usize,
+    /// Initial and final x, m.
+    pub x_m: [f64; 2],
+    /// Initial and final y, m.
+    pub y_m: [f64; 2],
+    /// Initial and final z (up), m.
+    pub z_m: [f64; 2],
+    /// Initial and final yaw ψ, rad.
+    pub psi_rad: [f64; 2],
+}
+
+/// Actuator limits of the quadrotor's virtual inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadLimits {
+    /// Maximum total thrust, N (minimum 0).
+    pub thrust_max_n: f64,
+    /// Maximum |ψ̈|, |θ̈|, |φ̈|, rad/s².
+    pub angular_accel_max_rad_s2: f64,
+}
+
+/// White noise on the quadrotor's measurements.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadNoise {
+    /// Position sensors, m.
+    pub position_sigma_m: f64,
+    /// Velocity sensors, m/s.
+    pub velocity_sigma_m_s: f64,
+    /// Attitude sensors (ψ, θ, φ), rad.
+    pub angle_sigma_rad: f64,
+    /// Angular rate sensors, rad/s.
+    pub rate_sigma_rad_s: f64,
+}
+
+/// Amplitude bands (deg) of θ and φ sensor faults: [passive below, restructure above].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadStrategy {
+    /// θ band, degrees (thesis: 1.8, 4.6).
+    pub theta_band_deg: [f64; 2],
+    /// φ band, degrees (thesis: 1.8, 3.9).
+    pub phi_band_deg: [f64; 2],
+}
+
+/// The quadrotor as a [`FlatSystem`]: 12 states, 4 inputs, jets up to the 4th derivative,
+/// estimators with a 4th-order low-pass filter, integrators on x, y, z.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct QuadrotorSystem;
+
+/// The registry entry.
+pub fn system() -> SystemBox {
+    Typed::<QuadrotorSystem, 12, 4, 5, 9, 3>::boxed(QuadrotorSystem)
+}
+
+fn reference_polynomials(q: &QuadrotorConfig) -> Result<[Polynomial; 4]> {
+    let t = &q.trajectory;
+    let plan = |v: [f64; 2]| Polynomial::rest_to_rest(t.start_s, t.duration_s, v[0], v[1], t.order);
+    Ok([plan(t.x_m)?, plan(t.y_m)?, plan(t.z_m)?, plan(t.psi_rad)?])
+}
+
+/// The largest thrust of the nominal (fault-free) reference over `duration_s`, N: the thesis
+/// sizes the thrust fault as 20 % of it.
+pub fn max_reference_thrust(q: &QuadrotorConfig, duration_s: f64) -> Result<f64> {
+    let polys = reference_polynomials(q)?;
+    let set = QuadrotorFlatSet(q.model);
+    let n = 2000;
+    let mut max: f64 = 0.0;
+    for i in 0..=n {
+        let t = duration_s * f64::from(i) / f64::from(n);
+        let p = FlatOutputSet::reverse(&set, &jet_from_polynomials(&polys, t))
+            .map_err(|e| anyhow!("reference infeasible at {t} s: {e}"))?;
+        max = max.max(p.u[0]);
+    }
+    Ok(max)
+}
+
+/// The thesis' fault of each row (section 3.2.3): +1 m on x, y, z; +1° on ψ; `angle_deg` on θ
+/// and φ; +20 % of the nominal maximum thrust on u1; onset `onset_s`.
+fn thesis_fault_at(
+    q: &QuadrotorConfig,
+    sc: &Scenario,
+    target: &str,
+    angle_deg: f64,
+    onset_s: f64,
+) -> Result<FaultSection> {
+    let amplitude = match target {
+        "x" | "y" | "z" => 1.0,
+        "psi" => 1f64.to_radians(),
+        "theta" | "phi" => angle_deg.to_radians(),
+        "u1" => 0.2 * max_reference_thrust(q, sc.duration_s)?,
+        other => bail!("no thesis fault on `{other}`"),
+    };
+    Ok(FaultSection {
+        target: target.to_string(),
+        kind: FaultKind::Additive,
+        amplitude,
+        onset_s,
+        ramp_s: 0.0,
+    })
+}
+
+impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
+    type Config = QuadrotorConfig;
+    type Model = Quadrotor;
+
+    fn id(&self) -> &'static str {
+        "quadrotor"
+    }
+
+    fn title(&self) -> &'static str {
+        "Quadrotor UAV (thesis §3.2): position, Euler angles and rates; thrust and angular accelerations"
+    }
+
+    fn builtin_scenario(&self) -> &'static str {
+        include_str!("../../assets/scenarios/quadrotor.toml")
+    }
+
+    fn model(&self, cfg: &QuadrotorConfig) -> Quadrotor {
+        Quadrotor(cfg.model)
+    }
+
+    fn check(&self, cfg: &QuadrotorConfig, sc: &Scenario) -> Result<(), FieldError> {
+        check_positive("model.mass_kg", cfg.model.mass_kg, 1e6, "kg")?;
+        check_positive("model.g_m_s2", cfg.model.g_m_s2, 1e3, "m/s^2")?;
+        check_range("mass_mismatch", cfg.mass_mismatch, -0.99..=10.0, "(relative)")?;
+        let t = &cfg.trajectory;
+        if ![5, 7, 9].contains(&t.order) {
+            return Err(FieldError::new(
+                "trajectory.order",
+                format!("must be 5, 7 or 9, got {}", t.order),
+            ));
+        }
+        check_range("trajectory.start_s", t.start_s, 0.0..=1e7, "s")?;
+        check_positive("trajectory.duration_s", t.duration_s, 1e7, "s")?;
+        for (k, v) in [
+            ("trajectory.x_m", t.x_m),
+            ("trajectory.y_m", t.y_m),
+            ("trajectory.z_m", t.z_m),
+            ("trajectory.psi_rad", t.psi_rad),
+        ] {
+            for (i, x) in v.iter().enumerate() {
+                check_range(&format!("{k}[{i}]"), *x, -1e6..=1e6, "")?;
+            }
+        }
+        for (i, z) in t.z_m.iter().enumerate() {
+            check_positive(&format!("trajectory.z_m[{i}]"), *z, 1e6, "m (above the ground)")?;
+        }
+        let weight = cfg.model.mass_kg * cfg.model.g_m_s2;
+        if !(cfg.limits.thrust_max_n.is_finite() && cfg.limits.thrust_max_n > weight) {
+            return Err(FieldError::new(
+                "limits.thrust_max_n",
+                format!(
+                    "must exceed the weight m·g = {weight:.3} N, got {}",
+                    cfg.limits.thrust_max_n
+                ),
+            ));
+        }
+        check_positive(
+            "limits.angular_accel_max_rad_s2",
+            cfg.limits.angular_accel_max_rad_s2,
+            1e6,
+            "rad/s^2",
+        )?;
+        let n = &cfg.noise;
+        check_range("noise.position_sigma_m", n.position_sigma_m, 0.0..=100.0, "m")?;
+        check_range("noise.velocity_sigma_m_s", n.velocity_sigma_m_s, 0.0..=100.0, "m/s")?;
+        check_range("noise.angle_sigma_rad", n.angle_sigma_rad, 0.0..=1.0, "rad")?;
+        check_range("noise.rate_sigma_rad_s", n.rate_sigma_rad_s, 0.0..=100.0, "rad/s")?;
+        for (k, b) in [
+            ("strategy.theta_band_deg", cfg.strategy.theta_band_deg),
+            ("strategy.phi_band_deg", cfg.strategy.phi_band_deg),
+        ] {
+            check_range(&format!("{k}[0]"), b[0], 0.0..=90.0, "deg")?;
+            check_range(&format!("{k}[1]"), b[1], b[0]..=90.0, "deg (at least the passive bound)")?;
+        }
+        check_weights(&cfg.controller, [12, 3, 4])?;
+        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
+            return Err(FieldError::new(
+                "plant_step_s",
+                format!(
+                    "gives more than {} integration steps per control tick",
+                    crate::limits::MAX_SUBSTEPS
+                ),
+            ));
+        }
+        if let Err(e) = cfg.rapier.validate() {
+            return Err(FieldError::new(&format!("rapier.{}", e.name), e.to_string()));
+        }
+        if sc.dt_s / cfg.rapier.physics_dt_s > crate::limits::MAX_SUBSTEPS {
+            return Err(FieldError::new(
+                "rapier.physics_dt_s",
+                format!(
+                    "gives more than {} physics steps per control tick",
+                    crate::limits::MAX_SUBSTEPS
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn flat_sets(&self, cfg: &QuadrotorConfig) -> Vec<Box<dyn FlatSet<12, 4, 5>>> {
+        vec![Box::new(QuadrotorFlatSet(cfg.model))]
+    }
+
+    fn reference_polynomials(&self, cfg: &QuadrotorConfig) -> Result<[Polynomial; 4]> {
+        reference_polynomials(cfg)
+    }
+
+    fn probe_times(&self, cfg: &QuadrotorConfig) -> Vec<f64> {
+        let t = &cfg.trajectory;
+        (0..=10)
+            .map(|i| t.start_s + t.duration_s * (0.05 + 0.09 * f64::from(i)))
+            .collect()
+    }
+
+    /// LQR at hover at the final height, integral action on the position.
+    fn controller(&self, cfg: &QuadrotorConfig, dt_s: f64) -> Result<LqrController<12, 4, 3>> {
+        let model = cfg.model;
+        let mut hover = SVector::<f64, 12>::zeros();
+        hover[idx::Z] = cfg.trajectory.z_m[1];
+        let u_hover = SVector::<f64, 4>::new(model.mass_kg * model.g_m_s2, 0.0, 0.0, 0.0);
+        let (u_min, u_max) = self.input_limits(cfg);
+        Ok(LqrController::<12, 4, 3>::design(
+            &Quadrotor(model),
+            &hover,
+            &u_hover,
+            [idx::X, idx::Y, idx::Z],
+            &cfg.controller,
+            SVector::from(u_min),
+            SVector::from(u_max),
+            dt_s,
+        )?)
+    }
+
+    fn input_limits(&self, cfg: &QuadrotorConfig) -> ([f64; 4], [f64; 4]) {
+        let a = cfg.limits.angular_accel_max_rad_s2;
+        ([0.0, -a, -a, -a], [cfg.limits.thrust_max_n, a, a, a])
+    }
+
+    fn sensor_noise(&self, cfg: &QuadrotorConfig) -> [f64; 12] {
+        let n = &cfg.noise;
+        let (p, v, a, r) = (
+            n.position_sigma_m,
+            n.velocity_sigma_m_s,
+            n.angle_sigma_rad,
+            n.rate_sigma_rad_s,
+        );
+        [p, p, p, v, v, v, a, a, a, r, r, r]
+    }
+
+    /// The FTC layer knows the commanded inputs exactly.
+    fn input_noise(&self, _cfg: &QuadrotorConfig) -> [f64; 4] {
+        [0.0; 4]
+    }
+
+    fn fidelities(&self) -> Vec<FidelityInfo> {
+        vec![
+            FidelityInfo {
+                name: "analytical",
+                about: "the thesis model (ψ neglected in the translation), RK4",
+            },
+            FidelityInfo {
+                name: "rapier",
+                about: "a Rapier rigid body driven by four rotor forces: full rotation, motor \
+                        lag, drag, wind gusts, rotor faults, a range sensor",
+            },
+        ]
+    }
+
+    fn high_fidelity(&self) -> Option<&'static str> {
+        Some("rapier")
+    }
+
+    fn plant(
+        &self,
+        cfg: &QuadrotorConfig,
+        fidelity: &str,
+        start: &flatbed_ftc::FlatPoint<12, 4>,
+        plant_faults: &[(usize, FaultSection)],
+    ) -> Result<Box<dyn Plant<12, 4>>> {
+        let plant_model = QuadrotorParams {
+            mass_kg: cfg.model.mass_kg * (1.0 + cfg.mass_mismatch),
+            ..cfg.model
+        };
+        match fidelity {
+            "analytical" => Ok(Box::new(AnalyticalPlant::new(
+                Quadrotor(plant_model),
+                start.x,
+                cfg.plant_step_s,
+            ))),
+            "rapier" => {
+                let params = RapierQuadParams {
+                    mass_kg: plant_model.mass_kg,
+                    ..cfg.rapier.clone()
+                };
+                let inner = RapierQuadrotor::new(params, &start.x)?;
+                let faults = plant_faults
+                    .iter()
+                    .map(|(i, f)| (*i, f.onset_s, 1.0 + f.amplitude))
+                    .collect();
+                Ok(Box::new(RotorFaults { inner, faults }))
+            }
+            other => bail!("quadrotor has no `{other}` plant"),
+        }
+    }
+
+    fn state_check(&self, cfg: &QuadrotorConfig) -> StateCheck<12> {
+        let max_tilt = cfg.rapier.flip_tilt_deg.to_radians();
+        Box::new(move |x: &SVector<f64, 12>, t_s: f64| {
+            if x[idx::Z] < 0.0 {
+                return Err(PlantFailure::Crashed {
+                    t_s,
+                    speed_m_s: x[idx::VZ].abs(),
+                });
+            }
+            let tilt = (x[idx::THETA].cos() * x[idx::PHI].cos())
+                .clamp(-1.0, 1.0)
+                .acos();
+            if tilt > max_tilt {
+                return Err(PlantFailure::Flipped {
+                    t_s,
+                    tilt_rad: tilt,
+                });
+            }
+            Ok(())
+        })
+    }
+
+    fn monitored_states(&self) -> Vec<usize> {
+        vec![idx::X, idx::Y, idx::Z, idx::PSI, idx::THETA, idx::PHI]
+    }
+
+    fn monitored_inputs(&self) -> Vec<usize> {
+        vec![0]
+    }
+
+    fn plant_targets(&self) -> Vec<PlantTarget> {
+        ["rotor1", "rotor2", "rotor3", "rotor4"]
+            .into_iter()
+            .zip(["Fr1", "Fr2", "Fr3", "Fr4"])
+            .map(|(name, label)| PlantTarget {
+                name,
+                label,
+                fidelity: "rapier",
+                kind: FaultKind::Multiplicative,
+                amplitude: (-1.0, 0.0),
+                about: "loss of the rotor's thrust and reaction torque (−0.3: 30 % loss)",
+            })
+            .collect()
+    }
+
+    fn mismatch(&self) -> Vec<MismatchKey> {
+        vec![MismatchKey {
+            name: "mass",
+            path: "quadrotor.mass_mismatch",
+            about: "relative change of the vehicle's mass",
+        }]
+    }
+
+    /// The mass varied ±10 % (the model's only uncertain parameter in the thesis).
+    fn calibration(&self) -> Vec<Variation> {
+        vec![
+            Variation::new("mass+10%", &[("quadrotor.mass_mismatch", 0.1)]),
+            Variation::new("mass-10%", &[("quadrotor.mass_mismatch", -0.1)]),
+        ]
+    }
+
+    fn table_kind(&self) -> TableKind {
+        TableKind::Empirical
+    }
+
+    fn strategy_bands(&self, cfg: &QuadrotorConfig) -> Vec<StrategyBand> {
+        let band = |state, b: [f64; 2]| StrategyBand {
+            state,
+            passive_below: b[0].to_radians(),
+            restructure_above: b[1].to_radians(),
+        };
+        vec![
+            band(idx::THETA, cfg.strategy.theta_band_deg),
+            band(idx::PHI, cfg.strategy.phi_band_deg),
+        ]
+    }
+
+    fn position_states(&self) -> Vec<usize> {
+        vec![idx::X, idx::Y, idx::Z]
+    }
+
+    fn scene(&self, _cfg: &QuadrotorConfig) -> SceneSpec {
+        SceneSpec::Vehicle {
+            body: Body::Quadrotor,
+            position: [Coord::State(idx::X), Coord::State(idx::Y), Coord::State(idx::Z)],
+            attitude: Attitude::EulerZyx {
+                psi: idx::PSI,
+                theta: idx::THETA,
+                phi: idx::PHI,
+            },
+            size_m: 0.5,
+        }
+    }
+
+    fn thesis_fault(
+        &self,
+        cfg: &QuadrotorConfig,
+        sc: &Scenario,
+        target: &str,
+        onset_s: f64,
+    ) -> Result<FaultSection> {
+        thesis_fault_at(cfg, sc, target, 3.0, onset_s)
+    }
+
+    /// Table 3.3 (every thesis fault, onset 50 s), the reconfiguration after θ and φ faults
+    /// (Figs. 3.12/3.13) with both methods, and the strategy of Table 3.2 chosen from the
+    /// estimated amplitude at 1°, 3° and 6°.
+    fn thesis(&self, cfg: &QuadrotorConfig, base: &Scenario) -> Result<Option<ThesisPlan>> {
+        let onset = 50.0;
+        let targets = ["x", "y", "z", "psi", "theta", "phi", "u1"];
+        let rows = targets
+            .iter()
+            .map(|t| thesis_fault_at(cfg, base, t, 3.0, onset))
+            .collect::<Result<Vec<_>>>()?;
+        let mut reconfiguration = Vec::new();
+        for (target, label) in [("theta", "Fx5"), ("phi", "Fx6")] {
+            reconfiguration.push(ReconfigExperiment {
+                id: format!("quadrotor/additive/{label}"),
+                fault: thesis_fault_at(cfg, base, target, 3.0, onset)?,
+                metric: ReconfigMetric::PositionRms,
+                compared: vec![idx::X, idx::Y, idx::Z],
+                as_error: true,
+            });
+        }
+        let mut strategy = Vec::new();
+        for (target, label, band) in [
+            ("theta", "Fx5", cfg.strategy.theta_band_deg),
+            ("phi", "Fx6", cfg.strategy.phi_band_deg),
+        ] {
+            for deg in [1.0, 3.0, 6.0] {
+                strategy.push(StrategyExperiment {
+                    label: label.to_string(),
+                    fault: thesis_fault_at(cfg, base, target, deg, onset)?,
+                    amplitude_deg: deg,
+                    band_deg: band,
+                });
+            }
+        }
+        let (preferred, other) = match base.ftc.reconfiguration {
+            ReconfigMethod::FlatEstimate => {
+                (ReconfigMethod::FlatEstimate, ReconfigMethod::MeasurementMinusFault)
+            }
+            _ => (ReconfigMethod::MeasurementMinusFault, ReconfigMethod::FlatEstimate),
+        };
+        Ok(Some(ThesisPlan {
+            designs: vec![DesignStage {
+                name: "quadrotor".into(),
+                scenario: base.clone(),
+                options: DesignOptions {
+                    calibration_seeds: 2,
+                    training_seeds: 2,
+                },
+                signature: vec![SignatureExperiment {
+                    id: "quadrotor/additive".into(),
+                    rows,
+                    relative_size: false,
+                }],
+                reconfiguration,
+                strategy,
+                preferred,
+                other,
+            }],
+        }))
+    }
+}
+
+/// The Rapier quadrotor with loss-of-effectiveness faults of single rotors switched on at their
+/// onset: (rotor, onset s, remaining effectiveness).
+struct RotorFaults {
+    inner: RapierQuadrotor,
+    faults: Vec<(usize, f64, f64)>,
+}
+
+impl Plant<12, 4> for RotorFaults {
+    fn step(&mut self, u: &SVector<f64, 4>, dt_s: f64) -> Result<(), PlantFailure> {
+        let t = self.inner.time_s();
+        for &(rotor, onset_s, effectiveness) in &self.faults {
+            if t >= onset_s && self.inner.rotor_effectiveness()[rotor] != effectiveness {
+                self.inner.set_rotor_effectiveness(rotor, effectiveness);
+            }
+        }
+        self.inner.step(u, dt_s)
+    }
+    fn state(&self) -> SVector<f64, 12> {
+        self.inner.state()
+    }
+    fn sensed_state(&self) -> SVector<f64, 12> {
+        self.inner.sensed_state()
+    }
+    fn time_s(&self) -> f64 {
+        self.inner.time_s()
+    }
+    fn report(&self) -> PlantReport {
+        self.inner.report()
+    }
+}

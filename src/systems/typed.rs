@@ -1,0 +1,680 @@
+//! The typed system description ([`FlatSystem`], sized by const generics like the FTC layer) and
+//! the generic machinery every system shares ([`Typed`]): scenario validation, the FTC design
+//! (residuals, structural or learned signature table, the threshold protocol), the closed loop
+//! with its records, and the run summary.
+
+use super::{
+    FidelityInfo, MismatchKey, PlantTarget, SetInfo, System, SystemInfo, Variation,
+    derive_hypotheses, derive_residuals,
+};
+use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
+use crate::design::{self, DesignOptions, FtcDesign, TableKind};
+use crate::experiments::ThesisPlan;
+use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
+use crate::scenario::{FaultSection, FieldError, Scenario, section_key, typed};
+use crate::scene::SceneSpec;
+use crate::summary::RunSummary;
+use crate::toml_path::KeyPath;
+use anyhow::{Context, Result, anyhow, bail};
+use flatbed_ftc::{
+    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
+    ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
+};
+use flatbed_physics::{ActuatorChain, FaultProfile, Plant, SensorChain};
+use nalgebra::SVector;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+/// Everything that differs between systems, for a system with `NX` states, `NU` inputs, jets of
+/// `K` entries per flat output, derivative estimators with `N` states (`N − K` low-pass sections)
+/// and `NI` integrators in the controller. Written once per system, in one file.
+pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>:
+    Send + Sync + 'static
+{
+    /// The system's section of a scenario file (`[three_tank]`), typed.
+    type Config: Serialize + DeserializeOwned + Clone + Send + Sync;
+    /// The analytical model (names, units and f(x, u)).
+    type Model: Model<NX, NU>;
+
+    /// Id used as `plant = "…"` in scenario files.
+    fn id(&self) -> &'static str;
+    /// Title, for people.
+    fn title(&self) -> &'static str;
+    /// The built-in scenario (TOML text).
+    fn builtin_scenario(&self) -> &'static str;
+    /// The design model with the configuration's (nominal) parameters.
+    fn model(&self, cfg: &Self::Config) -> Self::Model;
+    /// Checks values the types cannot (ranges, consistency); key paths relative to the section.
+    fn check(&self, cfg: &Self::Config, sc: &Scenario) -> Result<(), FieldError>;
+    /// Every flat-output set, in order; the first one plans the reference.
+    fn flat_sets(&self, cfg: &Self::Config) -> Vec<Box<dyn FlatSet<NX, NU, K>>>;
+    /// The reference: one polynomial per flat output of the first set.
+    fn reference_polynomials(&self, cfg: &Self::Config) -> Result<[Polynomial; NU]>;
+    /// Times (s) along the reference where the structural signature table is probed.
+    fn probe_times(&self, cfg: &Self::Config) -> Vec<f64>;
+    /// Probe jets of every set at the probe times: the reference's jets for the first set, and
+    /// for the others jets of their outputs along the reference states, by central differences
+    /// in time ([`jets_along_reference`]). Override for exact jets.
+    fn probe_jets(&self, cfg: &Self::Config) -> Result<Vec<Vec<Jet<NU, K>>>> {
+        let sets = self.flat_sets(cfg);
+        let polys = self.reference_polynomials(cfg)?;
+        let times = self.probe_times(cfg);
+        let reference = reference_fn::<NX, NU, K>(self.flat_sets(cfg), polys.clone());
+        let mut jets = vec![times.iter().map(|&t| polynomial_jet(&polys, t)).collect()];
+        for set in sets.iter().skip(1) {
+            jets.push(jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?);
+        }
+        Ok(jets)
+    }
+    /// The nominal controller (LQR with integral action), sampled at `dt_s`.
+    fn controller(&self, cfg: &Self::Config, dt_s: f64) -> Result<LqrController<NX, NU, NI>>;
+    /// Actuator limits (min, max) in input units.
+    fn input_limits(&self, cfg: &Self::Config) -> ([f64; NU], [f64; NU]);
+    /// White noise σ of each state's sensor, in state units.
+    fn sensor_noise(&self, cfg: &Self::Config) -> [f64; NX];
+    /// White noise σ of each measured input, in input units.
+    fn input_noise(&self, cfg: &Self::Config) -> [f64; NU];
+    /// The fidelities, the analytical model first.
+    fn fidelities(&self) -> Vec<FidelityInfo>;
+    /// The fidelity `reproduce all --fidelity <not analytical>` uses.
+    fn high_fidelity(&self) -> Option<&'static str> {
+        None
+    }
+    /// The plant at `fidelity`, starting at the reference's first point, with the configuration's
+    /// plant mismatch and the plant-level faults (`(target index, fault)`).
+    fn plant(
+        &self,
+        cfg: &Self::Config,
+        fidelity: &str,
+        start: &FlatPoint<NX, NU>,
+        plant_faults: &[(usize, FaultSection)],
+    ) -> Result<Box<dyn Plant<NX, NU>>>;
+    /// Validity check of the true state (levels in their tanks, no crash, …).
+    fn state_check(&self, cfg: &Self::Config) -> StateCheck<NX>;
+    /// States whose sensors are monitored (fault hypotheses `Fx1…`), in label order.
+    fn monitored_states(&self) -> Vec<usize>;
+    /// Inputs whose actuators are monitored (`Fu…`).
+    fn monitored_inputs(&self) -> Vec<usize>;
+    /// Fault targets inside higher-fidelity plants.
+    fn plant_targets(&self) -> Vec<PlantTarget> {
+        Vec::new()
+    }
+    /// Mismatch parameters by short name.
+    fn mismatch(&self) -> Vec<MismatchKey>;
+    /// The calibration protocol's parameter variations.
+    fn calibration(&self) -> Vec<Variation>;
+    /// How the signature table is obtained. Default: structural.
+    fn table_kind(&self) -> TableKind {
+        TableKind::Structural
+    }
+    /// Strategy bands of sensor faults (thesis Table 3.2). Default: none.
+    fn strategy_bands(&self, _cfg: &Self::Config) -> Vec<StrategyBand> {
+        Vec::new()
+    }
+    /// The positions states (for the position error RMS), if any.
+    fn position_states(&self) -> Vec<usize> {
+        Vec::new()
+    }
+    /// How the system is drawn.
+    fn scene(&self, cfg: &Self::Config) -> SceneSpec;
+    /// The fault the thesis injects on `target` at `onset_s` (training runs, experiments).
+    fn thesis_fault(
+        &self,
+        cfg: &Self::Config,
+        sc: &Scenario,
+        target: &str,
+        onset_s: f64,
+    ) -> Result<FaultSection>;
+    /// Fault onset of training runs when the scenario has no fault, s.
+    fn training_onset_s(&self) -> f64 {
+        50.0
+    }
+    /// The thesis' experiments. Default: none.
+    fn thesis(&self, _cfg: &Self::Config, _base: &Scenario) -> Result<Option<ThesisPlan>> {
+        Ok(None)
+    }
+}
+
+/// A boxed, type-erased system.
+pub type SystemBox = Box<dyn System>;
+
+/// The jet of the outputs planned by `polys` at time `t` (s): column c holds the c-th derivative.
+pub fn polynomial_jet<const NU: usize, const K: usize>(polys: &[Polynomial; NU], t: f64) -> Jet<NU, K> {
+    Jet::<NU, K>::from_fn(|r, c| polys[r].eval(t, c))
+}
+
+/// The reference as a function of time: the first set's reverse map along the polynomials.
+pub fn reference_fn<const NX: usize, const NU: usize, const K: usize>(
+    sets: Vec<Box<dyn FlatSet<NX, NU, K>>>,
+    polys: [Polynomial; NU],
+) -> Reference<NX, NU> {
+    let mut sets = sets;
+    let first = sets.swap_remove(0);
+    Box::new(move |t| first.reverse(&polynomial_jet(&polys, t)))
+}
+
+/// Jets of `set`'s outputs along the reference at `times`: value h(x_ref(t)) and time
+/// derivatives up to order K − 1 (at most 4) by central differences with step `h` (s).
+pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
+    set: &dyn FlatSet<NX, NU, K>,
+    reference: &Reference<NX, NU>,
+    times: &[f64],
+    h: f64,
+) -> Result<Vec<Jet<NU, K>>> {
+    if K > 5 {
+        bail!("jets along the reference need derivatives up to order 4, asked for {}", K - 1);
+    }
+    let z = |t: f64| -> Result<SVector<f64, NU>> {
+        let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
+        Ok(set.output(&p.x))
+    };
+    times
+        .iter()
+        .map(|&t| {
+            let s: Vec<SVector<f64, NU>> =
+                (-2..=2).map(|i| z(t + f64::from(i) * h)).collect::<Result<_>>()?;
+            let d = [
+                s[2],
+                (s[3] - s[1]) / (2.0 * h),
+                (s[3] - s[2] * 2.0 + s[1]) / (h * h),
+                (s[4] - s[3] * 2.0 + s[1] * 2.0 - s[0]) / (2.0 * h.powi(3)),
+                (s[4] - s[3] * 4.0 + s[2] * 6.0 - s[1] * 4.0 + s[0]) / h.powi(4),
+            ];
+            Ok(Jet::<NU, K>::from_fn(|r, c| d[c][r]))
+        })
+        .collect()
+}
+
+/// A [`FlatSystem`] seen as a [`System`].
+pub struct Typed<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+{
+    sys: S,
+    info: SystemInfo,
+}
+
+impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+    Typed<S, NX, NU, K, N, NI>
+where
+    S: FlatSystem<NX, NU, K, N, NI>,
+{
+    /// Wraps a system; its description is read once, with its built-in scenario's parameters.
+    pub fn new(sys: S) -> Result<Self> {
+        let text = sys.builtin_scenario();
+        let table: toml::Table = toml::from_str(text)
+            .with_context(|| format!("the built-in scenario of `{}`", sys.id()))?;
+        let section = table
+            .get(&section_key(sys.id()))
+            .cloned()
+            .ok_or_else(|| anyhow!("the built-in scenario of `{}` has no section", sys.id()))?;
+        let cfg: S::Config = typed(section).map_err(|e| {
+            anyhow!("the built-in scenario of `{}`: key `{}`: {}", sys.id(), e.key, e.message)
+        })?;
+        let model = sys.model(&cfg);
+        let signals = |names: &[&str], units: &[&str]| -> Vec<Signal> {
+            names
+                .iter()
+                .zip(units)
+                .map(|(n, u)| Signal {
+                    name: (*n).to_string(),
+                    unit: (*u).to_string(),
+                })
+                .collect()
+        };
+        let sets = sys
+            .flat_sets(&cfg)
+            .iter()
+            .map(|s| {
+                let reads = flatbed_ftc::flat::output_reads(s.as_ref(), &[]);
+                SetInfo {
+                    name: s.name().to_string(),
+                    output_units: s.output_units().iter().map(|u| (*u).to_string()).collect(),
+                    reads: (0..NX).map(|k| reads.iter().any(|row| row[k])).collect(),
+                }
+            })
+            .collect();
+        let info = SystemInfo {
+            id: sys.id(),
+            title: sys.title(),
+            states: signals(&model.state_names(), &model.state_units()),
+            inputs: signals(&model.input_names(), &model.input_units()),
+            sets,
+            fidelities: sys.fidelities(),
+            high_fidelity: sys.high_fidelity(),
+            monitored_states: sys.monitored_states(),
+            monitored_inputs: sys.monitored_inputs(),
+            plant_targets: sys.plant_targets(),
+            mismatch: sys.mismatch(),
+            calibration: sys.calibration(),
+            table: sys.table_kind(),
+        };
+        Ok(Self { sys, info })
+    }
+
+    /// Boxes the system for the registry; a built-in description that does not load is a bug of
+    /// its file, reported with the reason.
+    pub fn boxed(sys: S) -> SystemBox {
+        match Self::new(sys) {
+            Ok(t) => Box::new(t),
+            Err(e) => panic!("built-in system description is broken: {e:#}"),
+        }
+    }
+
+    /// The typed configuration of a scenario.
+    pub fn config(&self, sc: &Scenario) -> Result<S::Config> {
+        typed(toml::Value::Table(sc.system.clone())).map_err(|e| {
+            let e = e.under(&section_key(self.info.id));
+            anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message)
+        })
+    }
+
+    fn chosen_sets(&self, cfg: &S::Config, sc: &Scenario) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
+        let names = sc
+            .ftc
+            .set_names(&self.info.set_names())
+            .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
+        Ok(self
+            .sys
+            .flat_sets(cfg)
+            .into_iter()
+            .filter(|s| names.iter().any(|n| n == s.name()))
+            .collect())
+    }
+
+    fn specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>> {
+        let names = sc
+            .ftc
+            .set_names(&self.info.set_names())
+            .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
+        Ok(derive_residuals(&self.info, &names))
+    }
+
+    /// The scenario the design is made on: analytical, without plant mismatch or faults.
+    fn nominal(&self, sc: &Scenario) -> Result<Scenario> {
+        let mut s = sc.clone();
+        s.fidelity = crate::scenario::Fidelity::analytical();
+        s.faults.clear();
+        for m in &self.info.mismatch {
+            let path = KeyPath::parse(m.path)
+                .ok_or_else(|| anyhow!("mismatch key `{}` has a bad path", m.name))?;
+            if path.get(&s.to_table()).is_some() {
+                s = s.with_value(self, &path, toml::Value::Float(0.0))?;
+            }
+        }
+        Ok(s)
+    }
+
+    /// The structural signature table of a scenario's sets, probed along its reference.
+    fn structural_table(&self, cfg: &S::Config, sc: &Scenario, specs: &[ResidualSpec]) -> Result<SignatureTable> {
+        let all = self.sys.flat_sets(cfg);
+        let names = sc
+            .ftc
+            .set_names(&self.info.set_names())
+            .map_err(|e| anyhow!("{e:?}"))?;
+        let jets_all = self.sys.probe_jets(cfg)?;
+        let mut sets: Vec<&dyn FlatSet<NX, NU, K>> = Vec::new();
+        let mut jets = Vec::new();
+        for (s, j) in all.iter().zip(jets_all) {
+            if names.iter().any(|n| n == s.name()) {
+                sets.push(s.as_ref());
+                jets.push(j);
+            }
+        }
+        SignatureTable::structural(&sets, specs, &derive_hypotheses(&self.info), &jets)
+            .map_err(|e| anyhow!("probing the flat maps along the reference: {e}"))
+    }
+
+    /// The empirical table: each hypothesis' thesis fault injected in training runs (seeds
+    /// `base + 2000 + i`) with reconfiguration off; a cell is `1`/`0` when the residual fired in
+    /// all/none of the runs, `·` otherwise.
+    fn empirical_table(
+        &self,
+        nominal: &Scenario,
+        onset_s: f64,
+        thresholds: &ThresholdSet,
+        structural: &SignatureTable,
+        seeds: u64,
+    ) -> Result<SignatureTable> {
+        let cfg = self.config(nominal)?;
+        let hyps = derive_hypotheses(&self.info);
+        let mut fired = Vec::new();
+        for h in &hyps {
+            let target = match h.site {
+                flatbed_ftc::FaultSite::Sensor(k) => self.info.states[k].name.clone(),
+                flatbed_ftc::FaultSite::Actuator(l) => self.info.inputs[l].name.clone(),
+            };
+            let mut row = vec![0.0; thresholds.values.len()];
+            for i in 0..seeds {
+                let mut s = nominal.clone();
+                s.seed = nominal.seed + 2000 + i;
+                s.ftc.reconfiguration = ReconfigMethod::Off;
+                s.faults = vec![self.sys.thesis_fault(&cfg, nominal, &target, onset_s)?];
+                let out = self.simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?.0;
+                for (r, v) in row.iter_mut().enumerate() {
+                    if out.fired_after_onset & (1 << r) != 0 {
+                        *v += 1.0 / seeds as f64;
+                    }
+                }
+            }
+            fired.push(row);
+        }
+        Ok(SignatureTable::empirical(
+            hyps,
+            thresholds.residuals.clone(),
+            &fired,
+            0.0,
+        ))
+    }
+
+    fn header(&self, sc: &Scenario, cfg: &S::Config, specs: &[ResidualSpec], table: &SignatureTable, thresholds: &[f64]) -> Result<RunHeader> {
+        let info = &self.info;
+        let faults = sc
+            .faults
+            .iter()
+            .map(|f| {
+                let (site, label) = info
+                    .target(&f.target, sc.fidelity.as_str())
+                    .map_err(|m| anyhow!("{}: {m}", sc.name))?;
+                Ok(InjectedFault {
+                    site,
+                    label,
+                    fault: f.clone(),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let names = sc
+            .ftc
+            .set_names(&info.set_names())
+            .map_err(|e| anyhow!("{e:?}"))?;
+        Ok(RunHeader {
+            system: info.id.to_string(),
+            scenario: sc.name.clone(),
+            seed: sc.seed,
+            fidelity: sc.fidelity.clone(),
+            dt_s: sc.dt_s,
+            duration_s: sc.duration_s,
+            states: info.states.clone(),
+            inputs: info.inputs.clone(),
+            sets: names,
+            residual_units: specs
+                .iter()
+                .map(|s| match s.measured {
+                    Measured::State(k) => info.states[k].unit.clone(),
+                    Measured::Input(l) => info.inputs[l].unit.clone(),
+                })
+                .collect(),
+            residuals: specs.to_vec(),
+            hypotheses: table.faults.clone(),
+            thresholds: thresholds.to_vec(),
+            decision_start_s: sc.ftc.decision_start_s,
+            faults,
+            scene: self.sys.scene(cfg),
+        })
+    }
+
+    /// Builds and runs one scenario with the given thresholds (`None`: infinite, nothing fires)
+    /// and table.
+    fn simulate(
+        &self,
+        sc: &Scenario,
+        thresholds: Option<&[f64]>,
+        table: &SignatureTable,
+        recorder: &mut dyn Recorder,
+    ) -> Result<(LoopOutcome<NX, NU, K, N>, RunHeader)> {
+        let cfg = self.config(sc)?;
+        let specs = self.specs(sc)?;
+        let n = specs.len();
+        let thresholds = thresholds.map_or_else(|| vec![f64::INFINITY; n], <[f64]>::to_vec);
+        if thresholds.len() != n {
+            bail!("{} thresholds given for {n} residuals", thresholds.len());
+        }
+        let polys = self.sys.reference_polynomials(&cfg)?;
+        let reference = reference_fn(self.sys.flat_sets(&cfg), polys);
+        let start = reference(0.0).map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
+        let controller = self
+            .sys
+            .controller(&cfg, sc.dt_s)
+            .context("designing the LQR")?;
+        let header = self.header(sc, &cfg, &specs, table, &thresholds)?;
+        let mut ftc = FtcLayer::<NX, NU, K, N>::new(
+            self.chosen_sets(&cfg, sc)?,
+            specs,
+            table.clone(),
+            thresholds,
+            sc.ftc.settings(),
+            sc.dt_s,
+        )
+        .context("building the FTC layer")?;
+        ftc.set_strategy_bands(self.sys.strategy_bands(&cfg));
+
+        let mut sensors = SensorChain::<NX>::new(self.sys.sensor_noise(&cfg), sc.seed, 0);
+        let input_meter = SensorChain::<NU>::new(self.sys.input_noise(&cfg), sc.seed, 1);
+        let (u_min, u_max) = self.sys.input_limits(&cfg);
+        let mut actuators = ActuatorChain::<NU>::new(u_min, u_max);
+        let mut plant_faults = Vec::new();
+        for f in &header.faults {
+            let profile = FaultProfile {
+                kind: f.fault.kind,
+                amplitude: f.fault.amplitude,
+                onset_s: f.fault.onset_s,
+                ramp_s: f.fault.ramp_s,
+            };
+            match f.site {
+                TargetSite::Sensor(k) => sensors.faults[k] = Some(profile),
+                TargetSite::Actuator(l) => actuators.faults[l] = Some(profile),
+                TargetSite::Plant(i) => plant_faults.push((i, f.fault.clone())),
+            }
+        }
+        let plant = self
+            .sys
+            .plant(&cfg, sc.fidelity.as_str(), &start, &plant_faults)?;
+        let parts = LoopParts {
+            plant,
+            sensors,
+            input_meter,
+            actuators,
+            reference,
+            controller,
+            ftc,
+            check: self.sys.state_check(&cfg),
+            dt_s: sc.dt_s,
+            duration_s: sc.duration_s,
+            fault_onset_s: sc.first_fault_onset_s(),
+            position_states: self.sys.position_states(),
+        };
+        Ok((closed_loop::run(parts, &header, recorder)?, header))
+    }
+
+    fn summarize(out: &LoopOutcome<NX, NU, K, N>, header: RunHeader) -> RunSummary {
+        let names: Vec<String> = header.residuals.iter().map(|r| r.name.clone()).collect();
+        let onset = header.first_fault_onset_s();
+        let detection = out.ftc.detection_t_s();
+        let state_names: Vec<String> = header.states.iter().map(|s| s.name.clone()).collect();
+        RunSummary {
+            scenario: header.scenario.clone(),
+            system: header.system.clone(),
+            fidelity: header.fidelity.clone(),
+            seed: header.seed,
+            exit: out.exit.clone(),
+            t_end_s: out.t_end_s,
+            thresholds: out.ftc.thresholds().to_vec(),
+            fault_onset_s: onset,
+            detection_t_s: detection,
+            detection_delay_s: detection.zip(onset).map(|(d, o)| d - o),
+            isolation_t_s: out.ftc.isolation_t_s(),
+            isolated: out.ftc.table().label(out.ftc.isolated()),
+            isolated_mask: out.ftc.isolated(),
+            fired_after_onset: header.residual_names(out.fired_after_onset),
+            fired_after_onset_mask: out.fired_after_onset,
+            false_alarm_before_onset: out.fired_before_onset != 0,
+            peak_normalized_before_onset: out.peak_before_onset.clone(),
+            peak_normalized_after_onset: out.peak_after_onset.clone(),
+            peak_raw: out.peak_raw.clone(),
+            reconfiguration: out.ftc.reconfiguration(),
+            fault_estimate: out.ftc.fault_estimate(),
+            tracking: out.tracking.tracking(&state_names, onset.is_some()),
+            position_rms_after_onset_m: out.tracking.position_rms_after(),
+            flat_map_failures: out.ftc.map_failures(),
+            strategy: out.ftc.strategy(),
+            plant_report: out.plant_report.quantities.clone(),
+            residuals: names,
+            header,
+        }
+    }
+}
+
+impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize> System
+    for Typed<S, NX, NU, K, N, NI>
+where
+    S: FlatSystem<NX, NU, K, N, NI>,
+{
+    fn info(&self) -> &SystemInfo {
+        &self.info
+    }
+
+    fn builtin_scenario(&self) -> &'static str {
+        self.sys.builtin_scenario()
+    }
+
+    fn validate(&self, sc: &Scenario) -> Result<(), FieldError> {
+        let section = section_key(self.info.id);
+        let cfg: S::Config =
+            typed(toml::Value::Table(sc.system.clone())).map_err(|e| e.under(&section))?;
+        self.sys.check(&cfg, sc).map_err(|e| e.under(&section))?;
+        if !self.info.has_fidelity(sc.fidelity.as_str()) {
+            let names: Vec<&str> = self.info.fidelities.iter().map(|f| f.name).collect();
+            return Err(FieldError::new(
+                "fidelity",
+                format!(
+                    "`{}` is not a plant of system `{}`; it has {}",
+                    sc.fidelity,
+                    self.info.id,
+                    names.join(", ")
+                ),
+            ));
+        }
+        for (i, f) in sc.faults.iter().enumerate() {
+            let (site, _) = self
+                .info
+                .target(&f.target, sc.fidelity.as_str())
+                .map_err(|m| FieldError::new(&format!("faults[{i}].target"), m))?;
+            if let TargetSite::Plant(p) = site {
+                let t = &self.info.plant_targets[p];
+                let (lo, hi) = t.amplitude;
+                if f.kind != t.kind || !(lo..=hi).contains(&f.amplitude) {
+                    return Err(FieldError::new(
+                        &format!("faults[{i}]"),
+                        format!(
+                            "`{}` takes {:?} faults with amplitude in [{lo}, {hi}] ({}); got {:?} {}",
+                            t.name, t.kind, t.about, f.kind, f.amplitude
+                        ),
+                    ));
+                }
+            }
+        }
+        sc.ftc.set_names(&self.info.set_names())?;
+        Ok(())
+    }
+
+    fn residual_specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>> {
+        self.specs(sc)
+    }
+
+    fn design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let structural = self.structural_table(&cfg, &nominal, &specs)?;
+        let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
+        let thresholds = design::calibrate(
+            self,
+            &nominal,
+            options.calibration_seeds,
+            &self.info.calibration,
+            names,
+            |s| {
+                let out = self.simulate(s, None, &structural, &mut NoRecorder)?.0;
+                Ok((out.exit, out.peak_raw))
+            },
+        )?;
+        self.finish_design(sc, &nominal, specs, structural, thresholds, options)
+    }
+
+    fn design_with_thresholds(
+        &self,
+        sc: &Scenario,
+        thresholds: ThresholdSet,
+        options: &DesignOptions,
+    ) -> Result<FtcDesign> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+        let have: Vec<&str> = thresholds.residuals.iter().map(String::as_str).collect();
+        if names != have || thresholds.values.len() != names.len() {
+            bail!(
+                "the thresholds are for residuals {have:?}; system `{}` with these sets needs \
+                 {names:?}",
+                self.info.id
+            );
+        }
+        let structural = self.structural_table(&cfg, &nominal, &specs)?;
+        self.finish_design(sc, &nominal, specs, structural, thresholds, options)
+    }
+
+    fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
+        let specs = self.specs(sc)?;
+        design.check(self.info.id, &specs)?;
+        let (out, header) =
+            self.simulate(sc, Some(&design.thresholds.values), &design.table, recorder)?;
+        let summary = Self::summarize(&out, header);
+        recorder.finish(&summary)?;
+        Ok(summary)
+    }
+
+    fn thesis(&self, base: &Scenario) -> Result<Option<ThesisPlan>> {
+        let cfg = self.config(base)?;
+        self.sys.thesis(&cfg, base)
+    }
+
+    fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection> {
+        let cfg = self.config(sc)?;
+        self.sys.thesis_fault(&cfg, sc, target, onset_s)
+    }
+}
+
+impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+    Typed<S, NX, NU, K, N, NI>
+where
+    S: FlatSystem<NX, NU, K, N, NI>,
+{
+    fn finish_design(
+        &self,
+        sc: &Scenario,
+        nominal: &Scenario,
+        specs: Vec<ResidualSpec>,
+        structural: SignatureTable,
+        thresholds: ThresholdSet,
+        options: &DesignOptions,
+    ) -> Result<FtcDesign> {
+        let table = match self.info.table {
+            TableKind::Structural => structural,
+            TableKind::Empirical => {
+                let onset = sc
+                    .first_fault_onset_s()
+                    .unwrap_or_else(|| self.sys.training_onset_s());
+                self.empirical_table(nominal, onset, &thresholds, &structural, options.training_seeds)?
+            }
+        };
+        Ok(FtcDesign {
+            system: self.info.id.to_string(),
+            sets: sc
+                .ftc
+                .set_names(&self.info.set_names())
+                .map_err(|e| anyhow!("{e:?}"))?,
+            residual_specs: specs,
+            thresholds,
+            table,
+            table_kind: self.info.table,
+        })
+    }
+}
