@@ -3,51 +3,46 @@
 //! follows (1 s / median).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use flatbed::scenario::{Fidelity, QUADROTOR_TOML, Scenario, THREE_TANK_TOML};
+use flatbed::design::DesignOptions;
+use flatbed::experiments;
+use flatbed::record::NoRecorder;
+use flatbed::scenario::{self, Fidelity};
+use flatbed::systems;
 use std::hint::black_box;
 
 fn reproductions(c: &mut Criterion) {
-    let tanks = Scenario::from_toml(THREE_TANK_TOML, "built-in").expect("scenario");
-    let quad = Scenario::from_toml(QUADROTOR_TOML, "built-in").expect("scenario");
     let mut g = c.benchmark_group("reproduce");
     g.sample_size(10);
-    g.bench_function("three_tank", |b| {
-        b.iter(|| {
-            black_box(flatbed::reproduce::three_tank(&tanks, Fidelity::Analytical).expect("runs"))
-        })
-    });
-    g.bench_function("quadrotor", |b| {
-        b.iter(|| {
-            black_box(flatbed::reproduce::quadrotor(&quad, Fidelity::Analytical).expect("runs"))
-        })
-    });
+    for id in ["three-tank", "quadrotor"] {
+        let system = systems::find(id).expect("built-in system");
+        let base = scenario::builtin(system).expect("scenario");
+        g.bench_function(id.replace('-', "_"), |b| {
+            b.iter(|| {
+                black_box(
+                    experiments::reproduce(system, &base, &Fidelity::analytical()).expect("runs"),
+                )
+            })
+        });
+    }
     g.finish();
 }
 
 fn rapier_second(c: &mut Criterion) {
-    let mut sc = Scenario::from_toml(QUADROTOR_TOML, "built-in").expect("scenario");
-    sc.fidelity = Fidelity::Rapier;
+    let system = systems::find("quadrotor").expect("built-in system");
+    let mut sc = scenario::builtin(system).expect("scenario");
     sc.duration_s = 1.0;
     sc.faults.clear();
-    let th = flatbed::runner::calibrate(&sc, 1).expect("thresholds");
-    let table = flatbed::quadrotor::structural_table(&sc).expect("table");
+    let design = system
+        .design(&sc, &DesignOptions::default())
+        .expect("design");
     let mut g = c.benchmark_group("closed_loop_second");
     g.sample_size(20);
-    g.bench_function("rapier_quadrotor", |b| {
-        b.iter(|| {
-            black_box(
-                flatbed::quadrotor::simulate(&sc, Some(&th.values), &table, false).expect("runs"),
-            )
-        })
-    });
-    sc.fidelity = Fidelity::Analytical;
-    g.bench_function("analytical_quadrotor", |b| {
-        b.iter(|| {
-            black_box(
-                flatbed::quadrotor::simulate(&sc, Some(&th.values), &table, false).expect("runs"),
-            )
-        })
-    });
+    for fidelity in ["rapier", "analytical"] {
+        sc.fidelity = Fidelity::named(fidelity);
+        g.bench_function(format!("{fidelity}_quadrotor"), |b| {
+            b.iter(|| black_box(system.run(&sc, &design, &mut NoRecorder).expect("runs")))
+        });
+    }
     g.finish();
 }
 

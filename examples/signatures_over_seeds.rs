@@ -5,27 +5,24 @@
 //! Run: `cargo run --release --example signatures_over_seeds -- quadrotor 5`
 //! (or `three-tank`; the number is how many seeds).
 
-use anyhow::{Result, bail};
-use flatbed::reproduce;
-use flatbed::scenario::{Fidelity, QUADROTOR_TOML, Scenario, THREE_TANK_TOML};
+use anyhow::{Context, Result, bail};
+use flatbed::experiments;
+use flatbed::scenario::{self, Fidelity};
 
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);
-    let system = args.next().unwrap_or_else(|| "quadrotor".into());
+    let id = args.next().unwrap_or_else(|| "quadrotor".into());
     let seeds: u64 = args.next().map_or(Ok(5), |s| s.parse())?;
-    let base = match system.as_str() {
-        "quadrotor" => Scenario::from_toml(QUADROTOR_TOML, "built-in quadrotor")?,
-        "three-tank" => Scenario::from_toml(THREE_TANK_TOML, "built-in three-tank")?,
-        other => bail!("unknown system {other}: quadrotor or three-tank"),
-    };
+    let system = flatbed::systems::find(&id).with_context(|| format!("unknown system {id}"))?;
+    let base = scenario::builtin(system)?;
     let mut reps = Vec::new();
     for seed in 0..seeds {
         let mut sc = base.clone();
         sc.seed = base.seed + seed;
-        reps.push(match system.as_str() {
-            "quadrotor" => reproduce::quadrotor(&sc, Fidelity::Analytical)?,
-            _ => reproduce::three_tank(&sc, Fidelity::Analytical)?,
-        });
+        reps.push(experiments::reproduce(system, &sc, &Fidelity::analytical())?);
+    }
+    if reps.first().is_none_or(|r| r.experiments.is_empty()) {
+        bail!("system {id} has no thesis experiments");
     }
     for (e, exp) in reps[0].experiments.iter().enumerate() {
         println!("{} over {seeds} seeds: fired/seeds (min–max peak)", exp.id);

@@ -47,7 +47,7 @@ impl fmt::Display for ScenarioError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.file)?;
         if let Some(l) = self.line {
-            write!(f, ":{l}")?;
+            write!(f, ": line {l}")?;
         }
         if let Some(k) = &self.key {
             write!(f, ": key `{k}`")?;

@@ -27,7 +27,7 @@ impl KeyPath {
                 Some(i) => (&part[..i], &part[i..]),
                 None => (part, ""),
             };
-            if key.is_empty() {
+            if key.is_empty() || key.contains(']') {
                 return None;
             }
             steps.push(Step::Key(key.to_string()));

@@ -22,10 +22,9 @@ fn fluid_column_plant_keeps_the_analytical_thresholds_and_isolations() {
         "/assets/scenarios/three-tank-fluid-column.toml"
     );
     let sc = flatbed::scenario::Scenario::load(std::path::Path::new(path)).expect("scenario");
-    let th = flatbed::runner::calibrate(&sc, 1).expect("calibration");
-    let art = flatbed::runner::run_with(&sc, th, true).expect("run");
-    let s = &art.summary;
-    assert_eq!(s.exit, flatbed::closed_loop::ExitStatus::Completed);
+    let design = flatbed::runner::design_for(&sc, None).expect("design");
+    let s = &flatbed::runner::run(&sc, &design, &mut flatbed::record::NoRecorder).expect("run");
+    assert!(s.exit.is_completed(), "{}", s.exit);
     assert!(
         !s.false_alarm_before_onset,
         "peaks before onset {:?}",

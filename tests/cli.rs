@@ -99,7 +99,7 @@ fn run_without_a_scenario_runs_the_default_quadrotor_scenario() {
 #[test]
 fn unknown_keys_and_bad_values_name_the_file_key_and_line() {
     let dir = temp_dir("bad");
-    let good = flatbed::scenario::THREE_TANK_TOML;
+    let good = flatbed::systems::find("three-tank").expect("built in").builtin_scenario();
     let bad_key = good.replacen("dt_s = 0.1", "dt_s = 0.1\nspeed_of_light = 3e8", 1);
     let p = dir.join("bad-key.toml");
     std::fs::write(&p, bad_key).expect("write");
@@ -140,19 +140,18 @@ fn unknown_keys_and_bad_values_name_the_file_key_and_line() {
 
 #[test]
 fn same_seed_same_bits_and_another_seed_differs() {
-    let sc = flatbed::scenario::Scenario::from_toml(flatbed::scenario::THREE_TANK_TOML, "built-in")
-        .expect("parses");
-    let th = flatbed::runner::calibrate(&sc, 1).expect("calibrates");
-    let a = flatbed::runner::run_with(&sc, th.clone(), true).expect("run a");
-    let b = flatbed::runner::run_with(&sc, th.clone(), true).expect("run b");
-    let bits = |s: &flatbed::closed_loop::TimeSeries| {
-        s.data.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
+    let system = flatbed::systems::find("three-tank").expect("built in");
+    let sc = flatbed::scenario::builtin(system).expect("parses");
+    let design = flatbed::runner::design_for(&sc, None).expect("design");
+    let run = |sc: &flatbed::scenario::Scenario| {
+        let mut r = flatbed::record::Records::default();
+        flatbed::runner::run(sc, &design, &mut r).expect("run");
+        r.iter_rows().flatten().map(|v| v.to_bits()).collect::<Vec<u64>>()
     };
-    assert_eq!(bits(&a.series), bits(&b.series));
+    assert_eq!(run(&sc), run(&sc));
     let mut other = sc.clone();
     other.seed += 1;
-    let c = flatbed::runner::run_with(&other, th, true).expect("run c");
-    assert_ne!(bits(&a.series), bits(&c.series));
+    assert_ne!(run(&sc), run(&other));
 }
 
 #[test]
@@ -217,7 +216,7 @@ fn reproduce_quadrotor_json_carries_methods_and_strategy() {
 fn saved_thresholds_are_reused_by_a_scenario() {
     let dir = temp_dir("thresholds");
     let scenario = dir.join("tanks.toml");
-    std::fs::write(&scenario, flatbed::scenario::THREE_TANK_TOML).expect("write");
+    std::fs::write(&scenario, flatbed::systems::find("three-tank").expect("built in").builtin_scenario()).expect("write");
     succeed(
         flatbed()
             .arg("thresholds")
@@ -225,11 +224,13 @@ fn saved_thresholds_are_reused_by_a_scenario() {
             .args(["--seeds", "1"]),
     );
     let saved = dir.join("tanks.thresholds.json");
-    let th: flatbed_ftc::ThresholdSet =
+    let design: flatbed::design::FtcDesign =
         serde_json::from_slice(&std::fs::read(&saved).expect("saved")).expect("parses");
+    assert_eq!(design.system, "three-tank");
+    let th = design.thresholds;
     assert_eq!(th.values.len(), 6);
     // A scenario naming the file runs without calibrating and reports those thresholds.
-    let with_file = flatbed::scenario::THREE_TANK_TOML.replacen(
+    let with_file = flatbed::systems::find("three-tank").expect("built in").builtin_scenario().replacen(
         "margin = 1.25",
         "margin = 1.25\nthresholds = \"tanks.thresholds.json\"",
         1,
@@ -243,7 +244,7 @@ fn saved_thresholds_are_reused_by_a_scenario() {
             .arg("--out")
             .arg(dir.join("o")),
     );
-    assert!(!String::from_utf8_lossy(&out.stderr).contains("calibrating"));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("making the FTC design"));
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("o/summary.json")).expect("summary"))
             .expect("json");

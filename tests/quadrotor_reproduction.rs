@@ -1,15 +1,18 @@
 //! The thesis' quadrotor results (section 3.2.3, Tables 3.2–3.3, Figs. 3.10–3.13) on the
 //! analytical model, and the same FTC layer on the Rapier rigid-body plant.
 
-use flatbed::reproduce::{self, Reproduction};
-use flatbed::scenario::{Fidelity, QUADROTOR_TOML, Scenario};
+use flatbed::experiments::{self, Reproduction};
+use flatbed::record::NoRecorder;
+use flatbed::scenario::{self, Fidelity, Scenario};
+use flatbed::toml_path::KeyPath;
 use std::sync::OnceLock;
 
 fn reproduction() -> &'static Reproduction {
     static REP: OnceLock<Reproduction> = OnceLock::new();
     REP.get_or_init(|| {
-        let sc = Scenario::from_toml(QUADROTOR_TOML, "built-in").expect("built-in scenario parses");
-        reproduce::quadrotor(&sc, Fidelity::Analytical).expect("reproduction runs")
+        let system = flatbed::systems::find("quadrotor").expect("built in");
+        let sc = scenario::builtin(system).expect("built-in scenario parses");
+        experiments::reproduce(system, &sc, &Fidelity::analytical()).expect("reproduction runs")
     })
 }
 
@@ -110,10 +113,9 @@ fn analytical_thresholds_hold_on_the_rapier_plant() {
         "/assets/scenarios/quadrotor-rapier.toml"
     );
     let sc = Scenario::load(std::path::Path::new(path)).expect("scenario");
-    let th = flatbed::runner::calibrate(&sc, 1).expect("calibration");
-    let art = flatbed::runner::run_with(&sc, th, false).expect("run");
-    let s = &art.summary;
-    assert_eq!(s.exit, flatbed::closed_loop::ExitStatus::Completed);
+    let design = flatbed::runner::design_for(&sc, None).expect("design");
+    let s = &flatbed::runner::run(&sc, &design, &mut NoRecorder).expect("run");
+    assert!(s.exit.is_completed(), "{}", s.exit);
     assert!(
         !s.false_alarm_before_onset,
         "peaks before onset {:?}",
@@ -123,30 +125,27 @@ fn analytical_thresholds_hold_on_the_rapier_plant() {
     assert!(s.reconfiguration.is_some());
 }
 
-fn rapier_scenario(edit: impl Fn(&mut Scenario)) -> flatbed::summary::RunSummary {
+fn rapier_scenario(edit: impl Fn(Scenario) -> Scenario) -> flatbed::summary::RunSummary {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/assets/scenarios/quadrotor-rapier.toml"
     );
-    let mut sc = Scenario::load(std::path::Path::new(path)).expect("scenario");
-    edit(&mut sc);
-    sc.validate().expect("valid scenario");
-    let th = flatbed::runner::calibrate(&sc, 1).expect("calibration");
-    flatbed::runner::run_with(&sc, th, false)
-        .expect("run")
-        .summary
+    let sc = edit(Scenario::load(std::path::Path::new(path)).expect("scenario"));
+    let system = sc.system().expect("system");
+    system.validate(&sc).expect("valid scenario");
+    let design = flatbed::runner::design_for(&sc, None).expect("design");
+    flatbed::runner::run(&sc, &design, &mut NoRecorder).expect("run")
 }
 
 #[test]
 fn the_range_sensor_can_measure_the_height() {
     let s = rapier_scenario(|sc| {
-        sc.quadrotor
-            .as_mut()
-            .expect("quadrotor")
-            .rapier
-            .height_from_range = true
+        let system = sc.system().expect("system");
+        let path = KeyPath::parse("quadrotor.rapier.height_from_range").expect("path");
+        sc.with_value(system, &path, toml::Value::Boolean(true))
+            .expect("valid")
     });
-    assert_eq!(s.exit, flatbed::closed_loop::ExitStatus::Completed);
+    assert!(s.exit.is_completed(), "{}", s.exit);
     assert!(
         !s.false_alarm_before_onset,
         "peaks before onset {:?}",
@@ -157,16 +156,17 @@ fn the_range_sensor_can_measure_the_height() {
 
 #[test]
 fn a_rotor_losing_30_percent_is_detected_on_the_rigid_body() {
-    let s = rapier_scenario(|sc| {
+    let s = rapier_scenario(|mut sc| {
         sc.faults = vec![flatbed::scenario::FaultSection {
-            target: flatbed::scenario::FaultTarget::Rotor2,
+            target: "rotor2".into(),
             kind: flatbed_physics::FaultKind::Multiplicative,
             amplitude: -0.3,
             onset_s: 50.0,
             ramp_s: 0.0,
         }];
+        sc
     });
-    assert_eq!(s.exit, flatbed::closed_loop::ExitStatus::Completed);
+    assert!(s.exit.is_completed(), "{}", s.exit);
     assert!(!s.false_alarm_before_onset);
     let delay = s.detection_delay_s.expect("detected");
     assert!((0.0..1.0).contains(&delay), "detection delay {delay} s");

@@ -2,17 +2,16 @@
 //! 3.37–3.38): signature tables, isolation, no false alarms, and reconfiguration that brings the
 //! faulty sensor's tank back to its reference.
 
-use flatbed::reproduce::{self, Reproduction};
-use flatbed::scenario::{Scenario, THREE_TANK_TOML};
+use flatbed::experiments::{self, Reproduction};
+use flatbed::scenario::{self, Fidelity};
 use std::sync::OnceLock;
 
 fn reproduction() -> &'static Reproduction {
     static REP: OnceLock<Reproduction> = OnceLock::new();
     REP.get_or_init(|| {
-        let sc =
-            Scenario::from_toml(THREE_TANK_TOML, "built-in").expect("built-in scenario parses");
-        reproduce::three_tank(&sc, flatbed::scenario::Fidelity::Analytical)
-            .expect("reproduction runs")
+        let system = flatbed::systems::find("three-tank").expect("built in");
+        let sc = scenario::builtin(system).expect("built-in scenario parses");
+        experiments::reproduce(system, &sc, &Fidelity::analytical()).expect("reproduction runs")
     })
 }
 

@@ -426,9 +426,8 @@ pub fn write_run_mcap(
                     seconds_to_nanos(p.onset_s),
                     LogLevel::Warning,
                     &format!(
-                        "fault injected: {} {} fault on {target}, amplitude {}{}",
+                        "fault injected: {} ({label}) fault on {target}, amplitude {}{}",
                         json_name(&f.kind),
-                        format!("({label})"),
                         f.amplitude,
                         if f.ramp_s > 0.0 {
                             format!(", ramp {} s", f.ramp_s)

@@ -122,6 +122,15 @@ pub fn apply_point(system: &dyn System, sc: &Scenario, key: &str, value: f64) ->
     Ok(sc.with_value(system, &kp, v)?)
 }
 
+/// The fidelities a block runs (its axis, or its base scenario's).
+fn c_fidelities(p: &super::spec::PlantGrid, base: &Scenario) -> Vec<Fidelity> {
+    if p.fidelity.is_empty() {
+        vec![base.fidelity.clone()]
+    } else {
+        p.fidelity.clone()
+    }
+}
+
 impl Campaign {
     /// Reads and expands a campaign file.
     pub fn load(path: &Path) -> Result<Self> {
@@ -196,12 +205,29 @@ impl Campaign {
                     );
                 }
             }
-            for f in p.fidelity.iter().chain(std::iter::once(&sc.fidelity)) {
+            let at = |key: String| {
+                let line = KeyPath::parse(&key)
+                    .and_then(|k| crate::toml_path::line_of(text, &k))
+                    .map_or_else(String::new, |l| format!("line {l}: "));
+                format!("{origin}: {line}key `{key}`")
+            };
+            for f in &p.fidelity {
                 if !system.info().has_fidelity(f.as_str()) {
+                    let names: Vec<&str> =
+                        system.info().fidelities.iter().map(|f| f.name).collect();
                     bail!(
-                        "{origin}: key `plant[{i}].fidelity`: system `{}` has no `{f}` plant",
-                        sc.plant
+                        "{}: system `{}` has no `{f}` plant (it has {})",
+                        at(format!("plant[{i}].fidelity")),
+                        sc.plant,
+                        names.join(", ")
                     );
+                }
+            }
+            for (j, f) in p.faults.iter().enumerate() {
+                for fid in &c_fidelities(p, &sc) {
+                    if let Err(m) = system.info().target(&f.target, fid.as_str()) {
+                        bail!("{}: {m}", at(format!("plant[{i}].faults[{j}].target")));
+                    }
                 }
             }
             hashed.push(scenario_text.into_bytes());

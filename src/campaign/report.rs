@@ -232,7 +232,7 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
     for t in ths {
         let _ = writeln!(
             s,
-            "- block {} `{}` / {:?} ({:?}, margin {} × worst of {} fault-free runs): {}",
+            "- block {} `{}` / {} ({:?}, margin {} × worst of {} fault-free runs): {}",
             t.block,
             t.plant,
             t.fidelity,

@@ -51,7 +51,7 @@ impl Records {
     /// Records from a header and row-major values; the row width must match the header.
     pub fn from_rows(header: RunHeader, data: Vec<f64>) -> Result<Self> {
         let r = Self::new(header);
-        if data.len() % r.width() != 0 {
+        if !data.len().is_multiple_of(r.width()) {
             bail!(
                 "{} values are not a whole number of rows of {} columns",
                 data.len(),

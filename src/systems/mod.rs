@@ -18,7 +18,7 @@ mod typed;
 pub mod quadrotor;
 pub mod three_tank;
 
-pub use typed::{FlatSystem, SystemBox, Typed};
+pub use typed::{FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn};
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::{Recorder, Signal, TargetSite};
