@@ -4,4 +4,5 @@
 
 pub mod quadrotor;
 pub mod quadrotor_flat;
+pub mod quadrotor_full;
 pub mod three_tank;

@@ -52,7 +52,8 @@ pub struct QuadrotorFlatSet(pub QuadrotorParams);
 /// atan2(y, x), written so that its derivatives (by AD) stay finite everywhere except at the
 /// origin: atan(y/x) where |x| ≥ |y|, −atan(x/y) elsewhere, shifted to atan2's branch. Both have
 /// the derivative (x·ẏ − y·ẋ)/(x² + y²). (`DualNum::atan2` divides by x, which fails at x = 0.)
-fn atan2_smooth<T: Scalar>(y: T, x: T) -> T {
+/// Shared with the other models' flat maps.
+pub(crate) fn atan2_smooth<T: Scalar>(y: T, x: T) -> T {
     let (yr, xr) = (y.re(), x.re());
     let branch = if xr.abs() >= yr.abs() {
         (y / x).atan()
