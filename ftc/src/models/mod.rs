@@ -2,6 +2,7 @@
 //! higher-fidelity plants in `flatbed-physics` use the same parameter structs, so there is one
 //! source of truth for f(x, u) and its parameters.
 
+pub mod car;
 pub mod quadrotor;
 pub mod quadrotor_flat;
 pub mod quadrotor_full;
