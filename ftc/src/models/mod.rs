@@ -3,6 +3,7 @@
 //! source of truth for f(x, u) and its parameters.
 
 pub mod car;
+pub mod ducted_fan;
 pub mod quadrotor;
 pub mod quadrotor_flat;
 pub mod quadrotor_full;
