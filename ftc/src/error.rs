@@ -29,6 +29,18 @@ pub enum FlatError {
         /// Name of the non-finite output.
         quantity: &'static str,
     },
+    /// An iterative flat map (Newton on the jet equations) did not converge.
+    #[error(
+        "flat map did not converge after {iterations} Newton iterations (scaled residual {residual:e})"
+    )]
+    NotConverged {
+        /// Newton iterations done (Jacobian evaluations).
+        iterations: usize,
+        /// Scaled residual at the last iterate: each jet equation's residual divided by its
+        /// scale Σⱼ |∂Fᵢ/∂wⱼ|·scaleⱼ (taken at the map's nominal point), so dimensionless; the
+        /// largest over the equations.
+        residual: f64,
+    },
 }
 
 /// Errors raised while designing (not running) the FTC layer.
@@ -79,5 +91,79 @@ pub enum DesignError {
         t_s: f64,
         /// The underlying failure.
         source: FlatError,
+    },
+}
+
+/// Why an analysis (flatness test, candidate search, numeric flat map, structural analysis)
+/// could not be set up. A candidate that turns out not to be flat is a result, not an error.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum AnalysisError {
+    /// Flat outputs must be as many as the inputs.
+    #[error("{outputs} candidate outputs for {inputs} inputs: a flat output has one per input")]
+    OutputCount {
+        /// Number of candidate outputs.
+        outputs: usize,
+        /// Number of model inputs.
+        inputs: usize,
+    },
+    /// The jet order r is outside what the jet map supports.
+    #[error("jet order {order} outside 1..={max}")]
+    Order {
+        /// Requested order.
+        order: usize,
+        /// Highest supported order.
+        max: usize,
+    },
+    /// A problem is larger than a fixed-size buffer allows.
+    #[error("{what} is {size}, at most {max} supported")]
+    TooLarge {
+        /// What is too large.
+        what: &'static str,
+        /// Its size.
+        size: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// A box of the operating region is empty or not finite.
+    #[error("region bound of {quantity}[{index}] is [{min}, {max}]: must be finite with min ≤ max")]
+    BadRegion {
+        /// `"x"`, `"u"` or `"u rate"`.
+        quantity: &'static str,
+        /// Component index.
+        index: usize,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+    /// A state or input index is out of range or repeated.
+    #[error("index {index} invalid for {count} {what} (out of range or repeated)")]
+    BadIndex {
+        /// `"states"` or `"inputs"`.
+        what: &'static str,
+        /// The offending index.
+        index: usize,
+        /// How many there are.
+        count: usize,
+    },
+    /// A const-generic size does not match the sizes it is derived from.
+    #[error("{name} is {got}, expected {expected}")]
+    Dimension {
+        /// Which size (e.g. `"NW = NX + NU·(K − 1)"`).
+        name: &'static str,
+        /// What it must be.
+        expected: usize,
+        /// What it is.
+        got: usize,
+    },
+    /// A setting is out of range.
+    #[error("invalid {name}: {value} ({why})")]
+    BadSetting {
+        /// Setting name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is expected.
+        why: &'static str,
     },
 }

@@ -17,6 +17,7 @@
 //! assert!(p.x[1] < 0.4 && p.u[0] > 0.0);
 //! ```
 
+pub mod analysis;
 pub mod controller;
 pub mod error;
 pub mod estimator;
@@ -30,8 +31,12 @@ pub mod signature;
 pub mod thresholds;
 pub mod trajectory;
 
+pub use analysis::{
+    CandidateTable, FlatnessReport, FlatnessSettings, IsolabilityReport, NumericFlatSet,
+    Outputs, Region, StateSubset, StructuralModel, candidate_table, test_flatness,
+};
 pub use controller::{LqrController, LqrWeights};
-pub use error::{DesignError, FlatError};
+pub use error::{AnalysisError, DesignError, FlatError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
 pub use jet::Jet;
