@@ -1,25 +1,25 @@
 //! Detectability and isolability of faults read from a signature table.
-//!
-//! Rules, with `Either` read as "may or may not fire":
-//!
-//! ```text
-//! detectable(f)          some residual is Fires for f
-//! distinguishable(f, g)  some residual is Fires for one of f, g and Quiet for the other
-//! isolable(f)            detectable(f) and distinguishable(f, g) for every g ≠ f
-//! ```
-//!
-//! So an `Either` cell never helps: against `Fires` or `Quiet` it could produce the same
-//! observation. A `Fires` cell is read as "fires" (a fault too small to cross the threshold is
-//! outside a structural table). Without `Either` cells, "distinguishable" is "the columns of the
-//! fault signatures differ", an equivalence, and the ambiguity classes are its classes; with
-//! `Either` the relation is not transitive, and the classes reported are the connected
-//! components of "not distinguishable" (a conservative grouping: two faults in one class may be
-//! distinguishable from each other but are linked through a third).
 
 use crate::signature::{Expect, SignatureTable};
 use std::fmt;
 
-/// What a signature table says about each fault.
+/// What a signature table says about each fault: detectable, isolable, ambiguous.
+///
+/// Rules, with `Either` read as "may or may not fire":
+///
+/// ```text
+/// detectable(f)          some residual is Fires for f
+/// distinguishable(f, g)  some residual is Fires for one of f, g and Quiet for the other
+/// isolable(f)            detectable(f) and distinguishable(f, g) for every g ≠ f
+/// ```
+///
+/// So an `Either` cell never helps: against `Fires` or `Quiet` it could produce the same
+/// observation. A `Fires` cell is read as "fires" (a fault too small to cross the threshold is
+/// outside a structural table). Without `Either` cells, "distinguishable" is "the columns of the
+/// fault signatures differ", an equivalence, and the ambiguity classes are its classes; with
+/// `Either` the relation is not transitive, and the classes reported are the connected
+/// components of "not distinguishable" (a conservative grouping: two faults in one class may be
+/// distinguishable from each other but are linked through a third).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IsolabilityReport {
     /// Fault labels, in table row order.
@@ -36,7 +36,7 @@ pub struct IsolabilityReport {
 }
 
 impl IsolabilityReport {
-    /// Reads `table` with the rules of the [module doc](self).
+    /// Reads `table` with the rules above.
     pub fn of(table: &SignatureTable) -> Self {
         let n = table.faults.len();
         let detectable: Vec<bool> = table

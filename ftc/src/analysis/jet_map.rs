@@ -199,10 +199,13 @@ impl<L: Level> Level for Next<L> {
         let zero = T::from(0.0);
         let mut field = [zero; C];
         p.field(w, &mut field[..n]);
-        let mut lifted = [Dual::new(zero, zero); C];
-        for ((l, &v), &d) in lifted.iter_mut().zip(w).zip(&field[..n]) {
-            *l = Dual::new(v, d);
-        }
+        let lifted: [Dual<T>; C] = std::array::from_fn(|i| {
+            if i < n {
+                Dual::new(w[i], field[i])
+            } else {
+                Dual::new(zero, zero)
+            }
+        });
         let below = Self::ORDER * nz;
         let mut inner = [Dual::new(zero, zero); C];
         L::eval::<P, Dual<T>, C>(p, &lifted[..n], &mut inner[..below]);

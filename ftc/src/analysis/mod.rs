@@ -2,6 +2,45 @@
 //! the search over state subsets, a numeric reverse map, and isolability — read from signature
 //! tables and from a structural (MSO) analysis.
 //!
+//! ```
+//! use flatbed_ftc::analysis::{
+//!     FlatnessSettings, NumericFlatSet, Region, StateSubset, jet_equations, jet_unknowns,
+//!     test_flatness,
+//! };
+//! use flatbed_ftc::models::three_tank::{AlphaSet, ThreeTank, ThreeTankParams};
+//! use flatbed_ftc::{FlatOutputSet, Jet};
+//!
+//! let p = ThreeTankParams::default();
+//! let region = Region {
+//!     x_min: [0.40, 0.05, 0.25],
+//!     x_max: [0.55, 0.20, 0.38],
+//!     u_min: [1e-5; 2],
+//!     u_max: [1e-4; 2],
+//!     u_rate_max: [1e-6; 2],
+//! };
+//! // z_α = (x1, x3) is flat; x2 needs ż3 and the pump flows need z̈: order 2, jets of K = 3.
+//! let alpha = StateSubset::<3, 2>::new([0, 2])?;
+//! let report = test_flatness(&ThreeTank(p), &alpha, &region, &FlatnessSettings::default())?;
+//! assert_eq!(report.order, Some(2));
+//!
+//! // Its reverse map from f and h alone, against the hand-written one.
+//! const NW: usize = jet_unknowns(3, 2, 3);
+//! const NJ: usize = jet_equations(2, 3);
+//! let numeric = NumericFlatSet::<_, _, 3, 2, 3, NW, NJ>::new(
+//!     ThreeTank(p),
+//!     alpha,
+//!     "alpha",
+//!     ["m", "m"],
+//!     p.steady_state_alpha(0.5, 0.4).expect("feasible"),
+//! )?
+//! .with_scale([0.5; 3], [1e-4; 2])?;
+//! let jet = Jet::<2, 3>::from_row_slice(&[0.45, 1e-4, 0.0, 0.35, 2e-4, 1e-6]);
+//! let n = numeric.reverse(&jet).expect("converges");
+//! let h = AlphaSet(p).reverse(&jet).expect("feasible");
+//! assert!((n.x - h.x).amax() < 1e-12 && (n.u - h.u).amax() < 1e-15);
+//! # Ok::<(), flatbed_ftc::AnalysisError>(())
+//! ```
+//!
 //! # The jet map
 //!
 //! For ẋ = f(x, u) and candidate outputs z = h(x) (m = NU of them) the jet map of order r is

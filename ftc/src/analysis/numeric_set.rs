@@ -1,19 +1,4 @@
 //! A flat-output set whose reverse map is solved numerically from f and h alone.
-//!
-//! The jet equations F(w) = Z (see the [module doc](crate::analysis)) are solved for the
-//! unknowns w = (x, u, u̇, …, u⁽ᴷ⁻²⁾) by Newton's method with the Jacobian from automatic
-//! differentiation. There are NX + NU·(K − 1) unknowns for NU·K equations, so some input
-//! derivatives are not determined (for state outputs, e.g. u̇2 for z_α of the three-tank): each
-//! step is the minimum-norm least-squares solution by SVD (in scaled unknowns), which leaves the
-//! undetermined components where they were. After convergence the map checks that every state
-//! and input is determined (its direction lies in the row span of the Jacobian); where it is
-//! not — a singular point such as zero thrust — it returns [`FlatError::Singular`] instead of an
-//! arbitrary minimum-norm answer.
-//!
-//! Cost per iteration: NX + NU·(K − 1) forward passes of the jet map with nested duals, one
-//! primal evaluation and one SVD of the NU·K × (NX + NU·(K − 1)) Jacobian, all on the stack (no
-//! heap allocation, so the map can run in the FTC tick). Warm-started from the last tick's
-//! answer it converges in one to three iterations.
 
 use crate::analysis::jet_map::{JetMap, MAX_ORDER};
 use crate::analysis::outputs::Outputs;
@@ -21,7 +6,9 @@ use crate::error::{AnalysisError, FlatError};
 use crate::flat::{FlatOutputSet, FlatPoint, Model, Scalar};
 use crate::jet::Jet;
 use nalgebra::allocator::Allocator;
-use nalgebra::{Const, DefaultAllocator, DimDiff, DimMin, DimSub, SMatrix, SVD, SVector, U1};
+use nalgebra::{
+    Cholesky, Const, DefaultAllocator, DimDiff, DimMin, DimSub, SMatrix, SVD, SVector, U1,
+};
 
 /// Number of unknowns of the jet equations of a set with jets of `k` entries:
 /// NX + NU·(K − 1) (states, inputs and the input derivatives up to u⁽ᴷ⁻²⁾).
@@ -112,6 +99,28 @@ where
 /// Sizes: `NX` states, `NU` inputs and outputs, jets of `K` entries (z … z⁽ᴷ⁻¹⁾), `NW` =
 /// [`jet_unknowns`]`(NX, NU, K)` unknowns and `NJ` = [`jet_equations`]`(NU, K)` equations
 /// (stable Rust cannot compute them from the others in a type; [`new`](Self::new) checks them).
+///
+/// The jet equations F(w) = Z (see [the analysis module](crate::analysis)) are solved for the
+/// unknowns w = (x, u, u̇, …, u⁽ᴷ⁻²⁾) by Newton's method with the Jacobian from automatic
+/// differentiation. There are NX + NU·(K − 1) unknowns for NU·K equations, so some input
+/// derivatives are not determined (for state outputs, e.g. u̇2 for z_α of the three-tank): each
+/// step is the minimum-norm least-squares solution (in scaled unknowns), which leaves the
+/// undetermined components where they were. After convergence the map checks that every state
+/// and input is determined (its direction lies in the row span of the Jacobian); where it is
+/// not — a singular point such as zero thrust — it returns [`FlatError::Singular`] instead of an
+/// arbitrary minimum-norm answer.
+///
+/// Convergence: a step below the tolerance; a small step (below `jacobian_reuse`) may be
+/// followed by one chord step with the same factorisation instead of a new Jacobian. Warm-started
+/// from the last tick's answer (input derivatives set to zero) it takes two iterations on the
+/// three-tank and quadrotor references, three or fewer from a nominal point.
+///
+/// Cost per iteration: NX + NU·(K − 1) forward passes of the jet map with nested duals, one or
+/// two primal evaluations and one factorisation of the NU·K × (NX + NU·(K − 1)) Jacobian
+/// (Cholesky of A·Aᵀ when it is well-conditioned, SVD otherwise), all on the stack: no heap
+/// allocation, so the map can run in the FTC tick. Measured (benches/numeric_flat.rs, warm):
+/// about 5 µs for the three-tank, about 200 µs for the quadrotor — about a hundred resp. a
+/// thousand times the hand-written maps; the jet map's nested duals cost about 3ʳ per operation of f.
 #[derive(Debug, Clone)]
 pub struct NumericFlatSet<
     M,
@@ -321,22 +330,12 @@ where
             let scaled = |z: &SVector<f64, NJ>| (target - z).component_div(&row_scale);
             let b = scaled(&z);
             residual = b.amax();
-            let (u, sigma, v_t) = Sizes::<NJ, NW>::svd(a).ok_or(FlatError::NotConverged {
-                iterations: iteration,
-                residual,
-            })?;
-            let eps = st.rank_tolerance * sigma.max();
-            let step = |b: &SVector<f64, NJ>| {
-                let ub = u.transpose() * b;
-                let t = SVector::<f64, NJ>::from_fn(|k, _| {
-                    if sigma[k] > eps {
-                        ub[k] / sigma[k]
-                    } else {
-                        0.0
-                    }
-                });
-                (v_t.transpose() * t).component_mul(&self.scale)
-            };
+            let factor =
+                Factor::<NJ, NW>::new(a, st.rank_tolerance).ok_or(FlatError::NotConverged {
+                    iterations: iteration,
+                    residual,
+                })?;
+            let step = |b: &SVector<f64, NJ>| factor.step(b).component_mul(&self.scale);
             let size = |d: &SVector<f64, NW>, w: &SVector<f64, NW>| {
                 (0..NW)
                     .map(|j| d[j].abs() / (w[j].abs() + self.scale[j]))
@@ -346,7 +345,7 @@ where
             let full_size = size(&full, &w);
             if full_size <= st.tolerance {
                 w += full;
-                return self.finish(w, iteration, &sigma, eps, &v_t);
+                return self.finish(w, iteration, &factor);
             }
             // Backtracking on the scaled residual (row scales of this iteration).
             let mut alpha = 1.0;
@@ -374,7 +373,7 @@ where
                 let chord = step(&r);
                 if size(&chord, &w) <= st.tolerance {
                     w += chord;
-                    return self.finish(w, iteration, &sigma, eps, &v_t);
+                    return self.finish(w, iteration, &factor);
                 }
             }
         }
@@ -390,23 +389,16 @@ where
         &self,
         w: SVector<f64, NW>,
         iterations: usize,
-        sigma: &SVector<f64, NJ>,
-        eps: f64,
-        v_t: &SMatrix<f64, NJ, NW>,
+        factor: &Factor<NJ, NW>,
     ) -> Result<NumericSolution<NW>, FlatError> {
         if w.iter().any(|v| !v.is_finite()) {
             return Err(FlatError::NonFinite {
                 quantity: "solution of the jet equations",
             });
         }
-        let mut worst = 0.0f64;
-        for j in 0..NX + NU {
-            let in_span: f64 = (0..NJ)
-                .filter(|&k| sigma[k] > eps)
-                .map(|k| v_t[(k, j)] * v_t[(k, j)])
-                .sum();
-            worst = worst.max((1.0 - in_span).max(0.0).sqrt());
-        }
+        let worst = (0..NX + NU)
+            .map(|j| factor.distance_from_row_span(j))
+            .fold(0.0, f64::max);
         if worst > self.settings.determined_tolerance {
             return Err(FlatError::Singular {
                 quantity: "distance of a state or input from the jet Jacobian's row span",
@@ -414,6 +406,80 @@ where
             });
         }
         Ok(NumericSolution { w, iterations })
+    }
+}
+
+/// Smallest ratio of the Cholesky factor's diagonal entries (min/max) at which the normal
+/// equations are trusted; below it (A far from well-conditioned full row rank) the SVD is used.
+const GRAM_MIN_RATIO: f64 = 1e-4;
+
+/// A factorisation of the scaled Jacobian A (NJ × NW) for minimum-norm steps Δ = A⁺·b: the
+/// Cholesky factor of A·Aᵀ when A has well-conditioned full row rank (the usual case at regular
+/// points, several times cheaper), otherwise the SVD with singular values below `rank_tolerance`
+/// of the largest treated as zero.
+enum Factor<const NJ: usize, const NW: usize> {
+    /// A and the Cholesky factor of A·Aᵀ: Δ = Aᵀ·(A·Aᵀ)⁻¹·b.
+    Gram {
+        a: SMatrix<f64, NJ, NW>,
+        chol: Cholesky<f64, Const<NJ>>,
+    },
+    /// U, σ, Vᵀ and the threshold below which σ counts as zero.
+    Svd { parts: SvdParts<NJ, NW>, eps: f64 },
+}
+
+impl<const NJ: usize, const NW: usize> Factor<NJ, NW>
+where
+    Sizes<NJ, NW>: FixedSvd<NJ, NW>,
+{
+    fn new(a: SMatrix<f64, NJ, NW>, rank_tolerance: f64) -> Option<Self> {
+        if let Some(chol) = Cholesky::new(a * a.transpose()) {
+            let d = chol.l_dirty().diagonal();
+            if d.min() >= GRAM_MIN_RATIO * d.max() {
+                return Some(Self::Gram { a, chol });
+            }
+        }
+        let parts = Sizes::<NJ, NW>::svd(a)?;
+        let eps = rank_tolerance * parts.1.max();
+        Some(Self::Svd { parts, eps })
+    }
+
+    /// The minimum-norm least-squares solution of A·Δ = b.
+    fn step(&self, b: &SVector<f64, NJ>) -> SVector<f64, NW> {
+        match self {
+            Self::Gram { a, chol } => a.transpose() * chol.solve(b),
+            Self::Svd {
+                parts: (u, sigma, v_t),
+                eps,
+            } => {
+                let ub = u.transpose() * b;
+                let t = SVector::<f64, NJ>::from_fn(|k, _| {
+                    if sigma[k] > *eps {
+                        ub[k] / sigma[k]
+                    } else {
+                        0.0
+                    }
+                });
+                v_t.transpose() * t
+            }
+        }
+    }
+
+    /// Distance of the unit vector e_j from the row span of A (0 when unknown j is determined).
+    fn distance_from_row_span(&self, j: usize) -> f64 {
+        let in_span = match self {
+            Self::Gram { a, chol } => {
+                let col = a.column(j).into_owned();
+                col.dot(&chol.solve(&col))
+            }
+            Self::Svd {
+                parts: (_, sigma, v_t),
+                eps,
+            } => (0..NJ)
+                .filter(|&k| sigma[k] > *eps)
+                .map(|k| v_t[(k, j)] * v_t[(k, j)])
+                .sum(),
+        };
+        (1.0 - in_span).max(0.0).sqrt()
     }
 }
 

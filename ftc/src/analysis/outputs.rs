@@ -22,7 +22,7 @@ pub struct StateSubset<const NX: usize, const NZ: usize> {
 }
 
 impl<const NX: usize, const NZ: usize> StateSubset<NX, NZ> {
-    /// The outputs z_r = x_{indices[r]}; each index must be below `NX` and appear once.
+    /// The outputs z_r = x_(indices(r)); each index must be below `NX` and appear once.
     pub fn new(indices: [usize; NZ]) -> Result<Self, AnalysisError> {
         for (r, &i) in indices.iter().enumerate() {
             if i >= NX || indices[..r].contains(&i) {

@@ -1,36 +1,4 @@
-//! Structural analysis: the bipartite model of equations and unknowns, its minimal structurally
-//! overdetermined (MSO) sets, their fault signatures and the isolability they give.
-//!
-//! The structural model of ẋ = f(x, u) with sensors and measured inputs:
-//!
-//! ```text
-//! f:xᵢ   ẋᵢ = fᵢ(x, u)        unknowns ẋᵢ and the xₖ, uⱼ with ∂fᵢ/∂xₖ, ∂fᵢ/∂uⱼ ≠ 0
-//! d:xᵢ   ẋᵢ = d/dt xᵢ          unknowns xᵢ, ẋᵢ (differential constraint)
-//! y:xₖ   yₖ = xₖ + f_xₖ        unknown xₖ; fault Fxₖ (sensor)
-//! m:uⱼ   u_mⱼ = uⱼ + f_uⱼ      unknown uⱼ (the applied input); fault Fuⱼ (actuator)
-//! ```
-//!
-//! The sparsity of f comes from its AD Jacobian, the union of the non-zeros over sample points
-//! of an operating region (a derivative that vanishes at one point only is still seen).
-//!
-//! A set of equations is structurally overdetermined when its Dulmage–Mendelsohn
-//! overdetermined part M⁺ (the equations reachable by alternating paths from the equations a
-//! maximum matching leaves unmatched) is non-empty; its redundancy is φ(M) = |M⁺| − |var(M⁺)|.
-//! An MSO set is a proper structurally overdetermined (PSO, M = M⁺) set with φ = 1. They are
-//! found with the algorithm of Krysander, Åslund and Nyberg (IEEE SMC-A 38(1), 2008): in a PSO
-//! set S with φ(S) > 1, removing any equation e leaves the PSO set (S \ {e})⁺ = S \ [e] of
-//! redundancy φ(S) − 1, where [e] is e's equivalence class; every MSO set in S is a union of
-//! classes and misses at least one. Removing the removable classes C₁, C₂, … in turn, the branch
-//! of Cᵢ may no longer remove C₁ … Cᵢ₋₁, so every MSO set is found exactly once. Cost: per
-//! visited PSO set of s equations, s maximum matchings of O(s·|X|) each; the number of visited
-//! sets is at most the number of PSO sets (exponential in the redundancy in the worst case) and
-//! in practice close to the number of MSO sets. Equations and unknowns are bit sets of at most 64.
-//!
-//! Each MSO set is a candidate residual (a parity relation): fault f can fire it when f's
-//! equation belongs to it. The resulting signature table is read with the same rules as any
-//! other ([`IsolabilityReport`]); [`StructuralAnalysis::isolable_from`] gives the stricter
-//! reading without exoneration (f isolable from g when some MSO set contains f's equation and not
-//! g's).
+//! Structural analysis: equations × unknowns, MSO sets, their fault signatures.
 
 use crate::analysis::isolability::IsolabilityReport;
 use crate::analysis::region::Region;
@@ -68,7 +36,39 @@ pub struct Equation {
     pub fault: Option<FaultHypothesis>,
 }
 
-/// A bipartite structural model: equations × unknowns.
+/// A bipartite structural model (equations × unknowns), its minimal structurally
+/// overdetermined (MSO) sets, their fault signatures and the isolability they give.
+///
+/// The structural model of ẋ = f(x, u) with sensors and measured inputs:
+///
+/// ```text
+/// f:xᵢ   ẋᵢ = fᵢ(x, u)        unknowns ẋᵢ and the xₖ, uⱼ with ∂fᵢ/∂xₖ, ∂fᵢ/∂uⱼ ≠ 0
+/// d:xᵢ   ẋᵢ = d/dt xᵢ          unknowns xᵢ, ẋᵢ (differential constraint)
+/// y:xₖ   yₖ = xₖ + f_xₖ        unknown xₖ; fault Fxₖ (sensor)
+/// m:uⱼ   u_mⱼ = uⱼ + f_uⱼ      unknown uⱼ (the applied input); fault Fuⱼ (actuator)
+/// ```
+///
+/// The sparsity of f comes from its AD Jacobian, the union of the non-zeros over sample points
+/// of an operating region (a derivative that vanishes at one point only is still seen).
+///
+/// A set of equations is structurally overdetermined when its Dulmage–Mendelsohn
+/// overdetermined part M⁺ (the equations reachable by alternating paths from the equations a
+/// maximum matching leaves unmatched) is non-empty; its redundancy is φ(M) = |M⁺| − |var(M⁺)|.
+/// An MSO set is a proper structurally overdetermined (PSO, M = M⁺) set with φ = 1. They are
+/// found with the algorithm of Krysander, Åslund and Nyberg (IEEE SMC-A 38(1), 2008): in a PSO
+/// set S with φ(S) > 1, removing any equation e leaves the PSO set (S \ {e})⁺ = S \ E(e) of
+/// redundancy φ(S) − 1, where E(e) is e's equivalence class; every MSO set in S is a union of
+/// classes and misses at least one. Removing the removable classes C₁, C₂, … in turn, the branch
+/// of Cᵢ may no longer remove C₁ … Cᵢ₋₁, so every MSO set is found exactly once. Cost: per
+/// visited PSO set of s equations, s maximum matchings of O(s·|X|) each; the number of visited
+/// sets is at most the number of PSO sets (exponential in the redundancy in the worst case) and
+/// in practice close to the number of MSO sets. Equations and unknowns are bit sets of at most 64.
+///
+/// Each MSO set is a candidate residual (a parity relation): fault f can fire it when f's
+/// equation belongs to it. The resulting signature table is read with the same rules as any
+/// other ([`IsolabilityReport`]); [`StructuralAnalysis::isolable_from`] gives the stricter
+/// reading without exoneration (f isolable from g when some MSO set contains f's equation and not
+/// g's).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct StructuralModel {
     /// The equations: dynamics, differential constraints, sensors, measured inputs.
