@@ -182,7 +182,7 @@ fn three_tank_finds_alpha_and_beta_and_rejects_x1_x2() {
         assert_eq!(r.order, Some(2), "{label}");
         assert_eq!(r.fraction(), 1.0, "{label}");
         assert!(
-            r.decisive().expect("checked").worst_gap < 1e-6,
+            r.decisive().expect("checked").worst_selection_gap < 1e-8,
             "{label}: {r}"
         );
     }

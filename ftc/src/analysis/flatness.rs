@@ -98,8 +98,9 @@ pub struct OrderCheck<const NX: usize, const NU: usize> {
     pub failing: Vec<PointCheck<NX, NU>>,
     /// Worst conditioning (smallest σ_rank/σ_max) among the points where it holds.
     pub worst_condition: f64,
-    /// Largest gap σ_{rank+1}/σ_rank among the points where it holds.
-    pub worst_gap: f64,
+    /// Largest [`selection_gap`](SpanCheck::selection_gap) among the points where it holds
+    /// (near 0: a clear decision).
+    pub worst_selection_gap: f64,
 }
 
 impl<const NX: usize, const NU: usize> OrderCheck<NX, NU> {
@@ -180,7 +181,7 @@ where
             holding: 0,
             failing: Vec::new(),
             worst_condition: 1.0,
-            worst_gap: 0.0,
+            worst_selection_gap: 0.0,
         };
         for (i, sample) in points.into_iter().enumerate() {
             if settings.early_exit && check.holding + (settings.samples - i) < need {
@@ -232,7 +233,7 @@ where
         holding: 0,
         failing: Vec::new(),
         worst_condition: 1.0,
-        worst_gap: 0.0,
+        worst_selection_gap: 0.0,
     };
     for p in points {
         record(&mut check, point_check(&map, p.clone(), rank_tolerance));
@@ -246,7 +247,7 @@ fn record<const NX: usize, const NU: usize>(check: &mut OrderCheck<NX, NU>, p: P
         Some(c) if c.holds() => {
             check.holding += 1;
             check.worst_condition = check.worst_condition.min(c.condition);
-            check.worst_gap = check.worst_gap.max(c.gap);
+            check.worst_selection_gap = check.worst_selection_gap.max(c.selection_gap);
         }
         _ => check.failing.push(p),
     }
@@ -367,7 +368,8 @@ fn next_combination(idx: &mut [usize], n: usize) -> bool {
 }
 
 impl<const NX: usize, const NU: usize> fmt::Display for FlatnessReport<NX, NU> {
-    /// One table row: candidate, flat, order, fraction, conditioning, singular samples. The
+    /// One table row: candidate, flat, order, points where it holds / evaluated, worst
+    /// conditioning of dF and worst selection gap (where it holds), failing samples. The
     /// formatter's width (`{:40}`) sets the width of the candidate column.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let width = f.width().unwrap_or(self.label.len());
@@ -376,7 +378,7 @@ impl<const NX: usize, const NU: usize> fmt::Display for FlatnessReport<NX, NU> {
         };
         let order = self.order.map_or("-".to_string(), |r| r.to_string());
         let cond = if d.holding > 0 {
-            format!("{:.1e} / {:.1e}", d.worst_condition, d.worst_gap)
+            format!("{:.1e} / {:.1e}", d.worst_condition, d.worst_selection_gap)
         } else {
             "-".to_string()
         };
@@ -407,7 +409,7 @@ impl<const NX: usize, const NU: usize> fmt::Display for CandidateTable<NX, NU> {
         writeln!(
             f,
             "{:<width$} {:<5} {:>5} {:>7} {:>19} {:>8}",
-            "candidate", "flat", "order", "holds", "cond / gap (worst)", "singular"
+            "candidate", "flat", "order", "holds", "cond / sel. gap", "singular"
         )?;
         for r in self.rows.iter().filter(|r| r.is_flat()) {
             writeln!(f, "{r:width$}")?;

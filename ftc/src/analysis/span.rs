@@ -17,9 +17,13 @@ pub struct SpanCheck {
     /// Conditioning of dF: smallest retained singular value / largest (1 is perfect; near the
     /// tolerance the decision is fragile).
     pub condition: f64,
-    /// Gap to the first dropped singular value: σ_{rank+1}/σ_rank (0 when none is dropped; a
-    /// clear decision has a gap far below 1).
+    /// Gap to the first dropped singular value of dF: σ_{rank+1}/σ_rank (0 when none is
+    /// dropped, i.e. dF has full row rank; a clear rank decision has a gap far below 1).
     pub gap: f64,
+    /// How clearly P lies in (or out of) the row span: the singular value of [dF; P] just after
+    /// rank(dF), relative to the one before. Near 0 (rounding) when the condition holds; of order
+    /// one when it clearly fails; in between, the decision depends on the tolerance.
+    pub selection_gap: f64,
 }
 
 impl SpanCheck {
@@ -76,20 +80,24 @@ pub fn span_check(df: &DMatrix<f64>, selected: usize, rtol: f64) -> Option<SpanC
         }
     });
     let sigma = sorted_singular_values(&a);
+    let sigma_s = sorted_singular_values(&stacked);
     let rank = numerical_rank(&sigma, rtol);
-    let rank_with_selection = numerical_rank(&sorted_singular_values(&stacked), rtol);
-    let (condition, gap) = match rank {
-        0 => (0.0, 0.0),
-        r => (
-            sigma[r - 1] / sigma[0],
-            sigma.get(r).map_or(0.0, |s| s / sigma[r - 1]),
-        ),
+    let rank_with_selection = numerical_rank(&sigma_s, rtol);
+    // σ_{r+1}/σ_r of a list (0 without a σ_{r+1}); for r = 0, σ₁ itself.
+    let after = |s: &[f64], r: usize| match r {
+        0 => s.first().copied().unwrap_or(0.0),
+        r => s.get(r).map_or(0.0, |v| v / s[r - 1]),
     };
     Some(SpanCheck {
         rank,
         rank_with_selection,
-        condition,
-        gap,
+        condition: if rank == 0 {
+            0.0
+        } else {
+            sigma[rank - 1] / sigma[0]
+        },
+        gap: if rank == 0 { 0.0 } else { after(&sigma, rank) },
+        selection_gap: after(&sigma_s, rank),
     })
 }
 
@@ -121,9 +129,11 @@ mod tests {
         assert!(two.holds(), "{two:?}");
         assert_eq!(two.rank, 2);
         assert_eq!(two.gap, 0.0);
+        assert!(two.selection_gap < 1e-15, "{two:?}");
         let three = span_check(&df, 3, DEFAULT_RANK_TOLERANCE).expect("finite");
         assert!(!three.holds());
         assert_eq!(three.rank_with_selection, 3);
+        assert!(three.selection_gap > 0.1, "{three:?}");
     }
 
     #[test]
