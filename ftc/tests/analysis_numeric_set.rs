@@ -232,10 +232,20 @@ fn free_fall_is_singular_for_the_numeric_map_too() {
 #[test]
 fn failures_are_typed_errors() {
     // One iteration from a far nominal point is not enough.
-    let set = tank_set([0, 2], "alpha").with_settings(NewtonSettings {
-        max_iterations: 1,
+    let set = tank_set([0, 2], "alpha")
+        .with_settings(NewtonSettings {
+            max_iterations: 1,
+            ..NewtonSettings::default()
+        })
+        .expect("valid settings");
+    let zero = NewtonSettings {
+        tolerance: 0.0,
         ..NewtonSettings::default()
-    });
+    };
+    assert!(matches!(
+        tank_set([0, 2], "alpha").with_settings(zero),
+        Err(AnalysisError::BadSetting { value: 0.0, .. })
+    ));
     let jet = tank_jets([0.35, 0.30], [0.45, 0.40])[0];
     match set.solve(&jet, None) {
         Err(FlatError::NotConverged {

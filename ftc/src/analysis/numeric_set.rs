@@ -265,10 +265,37 @@ where
         Ok(self)
     }
 
-    /// Replaces the Newton settings.
-    pub fn with_settings(mut self, settings: NewtonSettings) -> Self {
+    /// Replaces the Newton settings: tolerances in (0, 1), at least one iteration, a
+    /// non-negative Jacobian reuse threshold.
+    pub fn with_settings(mut self, settings: NewtonSettings) -> Result<Self, AnalysisError> {
+        let unit = [
+            ("Newton tolerance", settings.tolerance),
+            ("rank tolerance", settings.rank_tolerance),
+            ("determined tolerance", settings.determined_tolerance),
+        ];
+        if let Some(&(name, value)) = unit.iter().find(|(_, v)| !(*v > 0.0 && *v < 1.0)) {
+            return Err(AnalysisError::BadSetting {
+                name,
+                value,
+                why: "in (0, 1)",
+            });
+        }
+        if settings.max_iterations == 0 {
+            return Err(AnalysisError::BadSetting {
+                name: "maximum Newton iterations",
+                value: 0.0,
+                why: "at least 1",
+            });
+        }
+        if settings.jacobian_reuse.is_nan() || settings.jacobian_reuse < 0.0 {
+            return Err(AnalysisError::BadSetting {
+                name: "Jacobian reuse threshold",
+                value: settings.jacobian_reuse,
+                why: "non-negative",
+            });
+        }
         self.settings = settings;
-        self
+        Ok(self)
     }
 
     /// Solves the jet equations for `jet`, starting at `guess` (its states and inputs, zero
