@@ -2,8 +2,9 @@
 //!
 //! What runs on the vehicle's computer in flatbed: flat systems and their flat-output sets,
 //! polynomial trajectories, derivative estimation (high-gain observer + low-pass filter), LQR,
-//! residuals (parity equations), thresholds, isolation against a signature table, fault-size
-//! estimation and reconfiguration (fault hiding). It depends on no simulator, renderer or logger.
+//! residuals (parity equations), thresholds and decision rules, isolation against a signature
+//! table, fault-size estimation and reconfiguration (fault hiding). It depends on no simulator,
+//! renderer or logger.
 //!
 //! Units are SI throughout: levels in m, flows in m³/s, time in s, angles in rad.
 //!
@@ -18,6 +19,7 @@
 //! ```
 
 pub mod controller;
+pub mod decision;
 pub mod error;
 pub mod estimator;
 pub mod flat;
@@ -31,6 +33,7 @@ pub mod thresholds;
 pub mod trajectory;
 
 pub use controller::{LqrController, LqrWeights};
+pub use decision::{DecisionParams, DecisionRule, Detector, FalseAlarmTarget, FalseAlarms};
 pub use error::{DesignError, FlatError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
