@@ -385,6 +385,7 @@ impl FtcSection {
             reconfiguration: self.reconfiguration,
             blend_s: self.blend_s,
             isolation_rule: self.isolation_rule,
+            decision: Default::default(),
         }
     }
 }

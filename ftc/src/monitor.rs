@@ -10,14 +10,17 @@
 //!    states and inputs;
 //! 3. each residual = filtered measurement − flat estimate (both sides through identical
 //!    filters, so their delays match), normalised by its threshold;
-//! 4. after the start-up transient, a residual with |r/threshold| > 1 fires; fired residuals are
-//!    latched; the first firing is the detection;
+//! 4. after the start-up transient, each residual's decision rule ([`crate::decision`]; the
+//!    thesis' |r/threshold| > 1 by default) turns it into an evidence e, and a residual with
+//!    e > 1 fires; fired residuals are latched; the first firing is the detection (which freezes
+//!    adaptive bands);
 //! 5. an isolation window after detection, the latched pattern is matched against the signature
 //!    table;
 //! 6. if a single sensor fault is isolated and a flat-output set that does not read that sensor
 //!    exists, the controller is handed a fault-free version of that state (the flat estimate,
 //!    or the measurement minus the estimated fault), blended in over `blend_s`.
 
+use crate::decision::{DecisionParams, DecisionRule, Detector};
 use crate::error::DesignError;
 use crate::estimator::{DerivativeEstimator, EstimatorTuning};
 use crate::flat::{FlatPoint, FlatSet, output_reads, plain_state_outputs};
@@ -71,6 +74,10 @@ pub struct FtcSettings {
     /// Isolation rule. Default graded.
     #[serde(default)]
     pub isolation_rule: IsolationRule,
+    /// Decision rule. Default `fixed` (the thesis' threshold); the others need parameters
+    /// ([`FtcLayer::set_decision_params`]) and fire nothing until they have them.
+    #[serde(default)]
+    pub decision: DecisionRule,
 }
 
 /// What to do about an isolated sensor fault, chosen from its estimated amplitude (thesis Table
@@ -149,6 +156,10 @@ pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: u
     fired_now: u64,
     fired_latched: u64,
     peaks_since_detection: Vec<f64>,
+    /// Per residual: the decision rule in operation, and its latest evidence.
+    detectors: Vec<Detector>,
+    evidence: Vec<f64>,
+    dt_s: f64,
     detection_t_s: Option<f64>,
     isolation_t_s: Option<f64>,
     isolated: u64,
@@ -193,6 +204,13 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             });
         }
         let est = DerivativeEstimator::<K, N>::new(settings.estimator, dt_s)?;
+        let detectors = match settings.decision {
+            DecisionRule::Fixed => thresholds.iter().map(|&t| Detector::fixed(t)).collect(),
+            rule => {
+                let untuned = Detector::new(&DecisionParams::untuned(&rule), dt_s)?;
+                vec![untuned; specs.len()]
+            }
+        };
         let plain_outputs: Vec<[Option<usize>; NU]> =
             sets.iter().map(|s| plain_state_outputs(s.as_ref())).collect();
         let set_reads: Vec<[bool; NX]> = sets
@@ -248,6 +266,9 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             fired_now: 0,
             fired_latched: 0,
             peaks_since_detection: vec![0.0; n_res],
+            detectors,
+            evidence: vec![0.0; n_res],
+            dt_s,
             detection_t_s: None,
             isolation_t_s: None,
             isolated: 0,
@@ -283,9 +304,48 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         self.bands = bands;
     }
 
-    /// Replaces the thresholds (e.g. after calibration).
+    /// Replaces the thresholds (e.g. after calibration). With the `fixed` rule they are also
+    /// the decision's thresholds; with the others they only scale [`FtcLayer::normalised`].
     pub fn set_thresholds(&mut self, thresholds: &[f64]) {
         self.thresholds.copy_from_slice(thresholds);
+        if self.settings.decision == DecisionRule::Fixed {
+            for (d, &t) in self.detectors.iter_mut().zip(thresholds) {
+                *d = Detector::fixed(t);
+            }
+        }
+    }
+
+    /// Installs tuned decision parameters, one per residual (e.g. from
+    /// [`crate::decision::tune`]); each must be for the settings' rule and design. For `fixed`
+    /// the parameters' thresholds become the layer's thresholds. Restarts every rule's state.
+    pub fn set_decision_params(&mut self, params: &[DecisionParams]) -> Result<(), DesignError> {
+        if params.len() != self.specs.len() {
+            return Err(DesignError::InvalidParameter {
+                name: "decision parameters",
+                value: params.len() as f64,
+                why: "need one per residual",
+            });
+        }
+        if let Some(i) = params
+            .iter()
+            .position(|p| p.rule() != self.settings.decision)
+        {
+            return Err(DesignError::InvalidParameter {
+                name: "decision parameters of residual",
+                value: i as f64,
+                why: "tuned for another rule or design than the settings' decision",
+            });
+        }
+        self.detectors = params
+            .iter()
+            .map(|p| Detector::new(p, self.dt_s))
+            .collect::<Result<_, _>>()?;
+        for (t, p) in self.thresholds.iter_mut().zip(params) {
+            if let DecisionParams::Fixed { threshold } = p {
+                *t = *threshold;
+            }
+        }
+        Ok(())
     }
 
     /// One tick at time `t_s` with measured states `y` and the measured (commanded) inputs `u_m`
@@ -352,18 +412,22 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             };
             self.residuals[i] = r;
             self.normalised[i] = r / self.thresholds[i];
-            if deciding && self.normalised[i].abs() > 1.0 {
-                self.fired_now |= 1 << i;
+            if deciding {
+                self.evidence[i] = self.detectors[i].update(r);
+                if self.evidence[i] > 1.0 {
+                    self.fired_now |= 1 << i;
+                }
             }
         }
         self.fired_latched |= self.fired_now;
         if self.detection_t_s.is_none() && self.fired_now != 0 {
             self.detection_t_s = Some(t_s);
+            self.detectors.iter_mut().for_each(Detector::freeze);
         }
         // 5. Isolation.
         if let (Some(td), None) = (self.detection_t_s, self.isolation_t_s) {
-            for (p, r) in self.peaks_since_detection.iter_mut().zip(&self.normalised) {
-                *p = p.max(r.abs());
+            for (p, e) in self.peaks_since_detection.iter_mut().zip(&self.evidence) {
+                *p = p.max(*e);
             }
             if t_s >= td + self.settings.isolation_window_s {
                 self.isolation_t_s = Some(t_s);
@@ -494,6 +558,11 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     pub fn normalised(&self) -> &[f64] {
         &self.normalised
     }
+    /// The latest decision evidence of each residual (e > 1: firing; for `fixed`, |r/T|; 0
+    /// before `decision_start_s`).
+    pub fn evidence(&self) -> &[f64] {
+        &self.evidence
+    }
     /// Thresholds, one per residual.
     pub fn thresholds(&self) -> &[f64] {
         &self.thresholds
@@ -514,7 +583,8 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     pub fn isolation_t_s(&self) -> Option<f64> {
         self.isolation_t_s
     }
-    /// Largest |r|/threshold of each residual between the detection and the isolation decision.
+    /// Largest evidence (for `fixed`, |r|/threshold) of each residual between the detection and
+    /// the isolation decision.
     pub fn peaks_since_detection(&self) -> &[f64] {
         &self.peaks_since_detection
     }

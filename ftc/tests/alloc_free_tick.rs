@@ -1,10 +1,13 @@
 //! Invariant: one FTC tick (estimators, both flat-output sets, residuals, decision, isolation,
-//! reconfiguration) performs no heap allocation.
+//! reconfiguration) performs no heap allocation, whatever the decision rule.
 
+use flatbed_ftc::decision::{
+    AdaptiveDesign, AdaptiveParams, CusumDesign, CusumParams, GlrDesign, GlrParams,
+};
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTankParams};
 use flatbed_ftc::{
-    EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatSet, FtcLayer, FtcSettings,
-    IsolationRule, Measured, ReconfigMethod, ResidualSpec, SignatureTable,
+    DecisionParams, DecisionRule, EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatSet,
+    FtcLayer, FtcSettings, IsolationRule, Measured, ReconfigMethod, ResidualSpec, SignatureTable,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -36,11 +39,67 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+const THRESHOLDS: [f64; 3] = [1e-3, 1e-6, 1e-3];
+
+/// Every rule, with parameters of the size of the thresholds (none for `fixed`).
+fn rules() -> Vec<(DecisionRule, Option<Vec<DecisionParams>>)> {
+    let per_residual = |f: &dyn Fn(f64) -> DecisionParams| Some(THRESHOLDS.map(f).to_vec());
+    let cusum = CusumDesign::default();
+    let glr = GlrDesign { window_s: 10.0 };
+    let adaptive = AdaptiveDesign { tau_s: 50.0 };
+    vec![
+        (DecisionRule::Fixed, None),
+        (
+            DecisionRule::Cusum(cusum),
+            per_residual(&|t| {
+                DecisionParams::Cusum(CusumParams {
+                    mean: 0.0,
+                    sigma: t / 3.0,
+                    drift_sigma: cusum.drift_sigma,
+                    h: 20.0,
+                })
+            }),
+        ),
+        (
+            DecisionRule::Glr(glr),
+            per_residual(&|t| {
+                DecisionParams::Glr(GlrParams {
+                    mean: 0.0,
+                    sigma: t / 3.0,
+                    window_s: glr.window_s,
+                    h: 20.0,
+                })
+            }),
+        ),
+        (
+            DecisionRule::Adaptive(adaptive),
+            per_residual(&|t| {
+                DecisionParams::Adaptive(AdaptiveParams {
+                    tau_s: adaptive.tau_s,
+                    scale: t / 3.0,
+                    c: 3.0,
+                })
+            }),
+        ),
+    ]
+}
+
 #[test]
 fn a_tick_does_not_allocate() {
+    for (rule, params) in rules() {
+        let allocations = count_allocations(rule, params.as_deref());
+        assert_eq!(
+            allocations, 0,
+            "{rule:?}: heap allocations during 2000 ticks"
+        );
+    }
+}
+
+/// Allocations during 2000 ticks with the rule, through detection, isolation and
+/// reconfiguration.
+fn count_allocations(rule: DecisionRule, params: Option<&[DecisionParams]>) -> usize {
     let p = ThreeTankParams::default();
-    let sets: Vec<Box<dyn FlatSet<3, 2, 3>>> =
-        vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
+    let sets: Vec<Box<dyn FlatSet<3, 2, 3>>> = vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
     let spec = |n: &str, set, m| ResidualSpec {
         name: n.into(),
         set,
@@ -79,10 +138,15 @@ fn a_tick_does_not_allocate() {
         reconfiguration: ReconfigMethod::FlatEstimate,
         blend_s: 1.0,
         isolation_rule: IsolationRule::Graded,
+        decision: rule,
     };
     let mut ftc =
-        FtcLayer::<3, 2, 3, 5>::new(sets, specs, table, vec![1e-3, 1e-6, 1e-3], settings, 0.1)
+        FtcLayer::<3, 2, 3, 5>::new(sets, specs, table, THRESHOLDS.to_vec(), settings, 0.1)
             .expect("layer");
+    if let Some(params) = params {
+        ftc.set_decision_params(params)
+            .expect("parameters for the rule");
+    }
     let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");
     ftc.reset(&ss.x, &ss.u);
     // Warm up, then inject a sensor fault so that detection, isolation and reconfiguration all
@@ -103,8 +167,8 @@ fn a_tick_does_not_allocate() {
     let after = ALLOCATIONS.load(Ordering::Relaxed);
     COUNTING.with(|c| c.set(false));
     assert!(
-        ftc.detection_t_s().is_some() && ftc.reconfiguration().is_some(),
-        "the window must exercise every stage"
+        ftc.detection_t_s().is_some_and(|t| t > 50.0) && ftc.reconfiguration().is_some(),
+        "{rule:?}: the window must exercise every stage after the fault"
     );
-    assert_eq!(after - before, 0, "heap allocations during 2000 ticks");
+    after - before
 }
