@@ -10,7 +10,7 @@
 //!
 //! The window is a ring buffer allocated once; each update sums the window backwards from the
 //! newest sample (O(W) per sample, no running prefix sums that would lose digits over a long
-//! run).
+//! run). At W = 600 (60 s at 0.1 s) that is the costliest rule by far; see the tick benchmark.
 
 use crate::error::DesignError;
 use serde::{Deserialize, Serialize};
@@ -71,16 +71,20 @@ pub(super) struct Glr {
     window: Vec<f64>,
     head: usize,
     filled: usize,
+    /// 1/(2n) for n = 1 … W (a multiplication per change time instead of a division).
+    inv_two_n: Vec<f64>,
 }
 
 impl Glr {
     pub(super) fn new(p: &GlrParams, dt_s: f64) -> Self {
+        let w = window_samples(p.window_s, dt_s);
         Self {
             mean: p.mean,
             inv_sigma: 1.0 / p.sigma,
-            window: vec![0.0; window_samples(p.window_s, dt_s)],
+            window: vec![0.0; w],
             head: 0,
             filled: 0,
+            inv_two_n: (1..=w).map(|n| 1.0 / (2.0 * n as f64)).collect(),
         }
     }
 
@@ -91,19 +95,19 @@ impl Glr {
         self.head = (self.head + 1) % w;
         self.filled = (self.filled + 1).min(w);
         // Newest first: slots head−1 … 0, then w−1 … head; before the window is full the
-        // first part holds exactly the samples taken so far.
+        // first part holds exactly the samples taken so far and the second is unused.
         let (recent, earlier) = self.window.split_at(self.head);
+        let earlier = &earlier[earlier.len() - (self.filled - recent.len())..];
         let mut sum = 0.0;
         let mut best = 0.0f64;
-        for (n, s) in recent
+        for (s, inv) in recent
             .iter()
             .rev()
             .chain(earlier.iter().rev())
-            .take(self.filled)
-            .enumerate()
+            .zip(&self.inv_two_n)
         {
             sum += s;
-            best = best.max(sum * sum / (2.0 * (n + 1) as f64));
+            best = best.max(sum * sum * inv);
         }
         best
     }
