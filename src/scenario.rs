@@ -23,7 +23,7 @@
 
 use crate::systems::{self, System};
 use crate::toml_path::{KeyPath, line_of};
-use flatbed_ftc::{EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod};
+use flatbed_ftc::{DecisionRule, EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod};
 use flatbed_physics::FaultKind;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -239,6 +239,11 @@ pub struct FtcSection {
     /// Isolation rule: `graded` (default) or `binary` (the thesis' fixed-threshold pattern).
     #[serde(default)]
     pub isolation_rule: IsolationRule,
+    /// Decision rule of every residual: `{ rule = "fixed" }` (default: the thesis' fixed
+    /// threshold), `{ rule = "cusum", drift_sigma = 0.5 }`, `{ rule = "glr", window_s = 60 }` or
+    /// `{ rule = "adaptive", tau_s = 100 }`; the statistical rules are tuned by the design.
+    #[serde(default, skip_serializing_if = "DecisionRule::is_fixed")]
+    pub decision: DecisionRule,
     /// Threshold margin factor (threshold = margin × worst fault-free peak). Default 1.25.
     #[serde(default = "default_margin")]
     pub margin: f64,
@@ -263,6 +268,7 @@ impl FtcSection {
             reconfiguration: self.reconfiguration,
             blend_s: self.blend_s,
             isolation_rule: self.isolation_rule,
+            decision: self.decision,
         }
     }
 

@@ -105,6 +105,7 @@ impl From<FlatError> for FlatErrorRecord {
             FlatError::NegativeRoot { quantity, value } => ("negative_root", quantity, Some(value)),
             FlatError::Singular { quantity, value } => ("singular", quantity, Some(value)),
             FlatError::NonFinite { quantity } => ("non_finite", quantity, None),
+            FlatError::NotConverged { residual, .. } => ("not_converged", "", Some(residual)),
         };
         Self {
             kind,
