@@ -157,12 +157,7 @@ pub fn inject_faults<const NX: usize, const NU: usize>(
         .enumerate()
         .filter(|(_, f)| f.target.rotor().is_none())
     {
-        let prof = FaultProfile {
-            kind: f.kind,
-            amplitude: f.amplitude,
-            onset_s: f.onset_s,
-            ramp_s: f.ramp_s,
-        };
+        let prof = FaultProfile::step_or_ramp(f.kind, f.amplitude, f.onset_s, f.ramp_s);
         match f.target.site(plant) {
             Some(FaultSite::Sensor(k)) if k < NX => sensors.faults[k] = Some(prof),
             Some(FaultSite::Actuator(l)) if l < NU => actuators.faults[l] = Some(prof),

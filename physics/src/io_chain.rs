@@ -34,8 +34,45 @@ impl WhiteNoise {
     }
 }
 
+/// What a chain remembers per channel for its faults: the last value it output (what a
+/// stuck-at fault holds) and the deviation its fault caused at the last call.
+#[derive(Debug, Clone)]
+struct FaultMemory<const N: usize> {
+    last: [Option<f64>; N],
+    effect: [f64; N],
+}
+
+impl<const N: usize> FaultMemory<N> {
+    fn new() -> Self {
+        Self {
+            last: [None; N],
+            effect: [0.0; N],
+        }
+    }
+
+    /// Channel `i`'s output for its fault-free value `nominal` at `t_s`.
+    fn pass(&mut self, fault: Option<&FaultProfile>, i: usize, nominal: f64, t_s: f64) -> f64 {
+        let (out, effect) = match fault {
+            None => (nominal, 0.0),
+            Some(f) => {
+                let v = f.value_at(t_s);
+                // Nothing output yet: a fault stuck from the first call holds this value.
+                let held = self.last[i].unwrap_or(nominal);
+                (v.apply(nominal, held), v.effect(nominal, held))
+            }
+        };
+        self.last[i] = Some(out);
+        self.effect[i] = effect;
+        out
+    }
+}
+
 /// Measures an `N`-vector: adds white noise of standard deviation `sigma[i]` to channel i, then
 /// applies at most one fault per channel.
+///
+/// Every call draws one noise sample per channel in channel order, whatever the faults do (a
+/// stuck channel too), so faults never shift the noise realisation. A stuck-at fault holds the
+/// channel's last output before its onset, noise included.
 #[derive(Debug, Clone)]
 pub struct SensorChain<const N: usize> {
     /// Noise standard deviation per channel, in the channel's units.
@@ -43,6 +80,7 @@ pub struct SensorChain<const N: usize> {
     /// Injected fault per channel.
     pub faults: [Option<FaultProfile>; N],
     noise: WhiteNoise,
+    memory: FaultMemory<N>,
 }
 
 impl<const N: usize> SensorChain<N> {
@@ -52,32 +90,38 @@ impl<const N: usize> SensorChain<N> {
             sigma,
             faults: [None; N],
             noise: WhiteNoise::new(seed, stream),
+            memory: FaultMemory::new(),
         }
     }
 
-    /// The measurement of `truth` at time `t_s`.
+    /// The measurement of `truth` at time `t_s` (s). Does not allocate.
     pub fn measure(&mut self, truth: &SVector<f64, N>, t_s: f64) -> SVector<f64, N> {
         SVector::from_fn(|i, _| {
             let noisy = truth[i] + self.noise.sample(self.sigma[i]);
-            match &self.faults[i] {
-                Some(f) => f.apply(noisy, t_s),
-                None => noisy,
-            }
+            self.memory.pass(self.faults[i].as_ref(), i, noisy, t_s)
         })
+    }
+
+    /// Per channel, the deviation the fault caused at the last [`measure`](Self::measure):
+    /// measurement − (truth + noise), in the channel's units; 0 without a fault. The fault truth
+    /// of any profile, a stuck-at's held value included.
+    pub fn fault_effect(&self) -> &[f64; N] {
+        &self.memory.effect
     }
 }
 
 /// Turns commands into actuator values: saturates each channel to `[min[i], max[i]]`, then
 /// applies at most one fault per channel (a faulty pump delivers what it delivers, even beyond
-/// its nominal range).
+/// its nominal range). A stuck-at fault holds the value last applied before its onset.
 #[derive(Debug, Clone)]
 pub struct ActuatorChain<const N: usize> {
-    /// Lower limit per channel.
+    /// Lower limit per channel, in the channel's units.
     pub min: [f64; N],
-    /// Upper limit per channel.
+    /// Upper limit per channel, in the channel's units.
     pub max: [f64; N],
     /// Injected fault per channel.
     pub faults: [Option<FaultProfile>; N],
+    memory: FaultMemory<N>,
 }
 
 impl<const N: usize> ActuatorChain<N> {
@@ -87,6 +131,7 @@ impl<const N: usize> ActuatorChain<N> {
             min,
             max,
             faults: [None; N],
+            memory: FaultMemory::new(),
         }
     }
 
@@ -95,13 +140,17 @@ impl<const N: usize> ActuatorChain<N> {
         SVector::from_fn(|i, _| u[i].clamp(self.min[i], self.max[i]))
     }
 
-    /// The value the plant receives for command `u` at `t_s`.
-    pub fn apply(&self, u: &SVector<f64, N>, t_s: f64) -> SVector<f64, N> {
+    /// The value the plant receives for command `u` at `t_s` (s). Mutable because a stuck-at
+    /// fault remembers the last applied value. Does not allocate.
+    pub fn apply(&mut self, u: &SVector<f64, N>, t_s: f64) -> SVector<f64, N> {
         let s = self.saturate(u);
-        SVector::from_fn(|i, _| match &self.faults[i] {
-            Some(f) => f.apply(s[i], t_s),
-            None => s[i],
-        })
+        SVector::from_fn(|i, _| self.memory.pass(self.faults[i].as_ref(), i, s[i], t_s))
+    }
+
+    /// Per channel, the deviation the fault caused at the last [`apply`](Self::apply): applied −
+    /// saturated command, in the channel's units; 0 without a fault.
+    pub fn fault_effect(&self) -> &[f64; N] {
+        &self.memory.effect
     }
 }
 
@@ -134,12 +183,12 @@ mod tests {
         let mut a = ActuatorChain::<2>::new([0.0, 0.0], [1.0, 1.0]);
         let u = SVector::<f64, 2>::new(1.5, -0.2);
         assert_eq!(a.apply(&u, 0.0), SVector::<f64, 2>::new(1.0, 0.0));
-        a.faults[0] = Some(crate::faults::FaultProfile {
-            kind: crate::faults::FaultKind::Multiplicative,
-            amplitude: -0.2,
-            onset_s: 0.0,
-            ramp_s: 0.0,
-        });
+        a.faults[0] = Some(crate::faults::FaultProfile::step_or_ramp(
+            crate::faults::FaultKind::Multiplicative,
+            -0.2,
+            0.0,
+            0.0,
+        ));
         assert!((a.apply(&u, 1.0)[0] - 0.8).abs() < 1e-15);
     }
 }

@@ -2,8 +2,9 @@
 //!
 //! The simulated world of flatbed: plants at two fidelities (the analytical models of
 //! `flatbed-ftc`, integrated with RK4, and higher-fidelity plants beneath them), sensor and
-//! actuator chains with seeded white noise, saturation and injected faults, and the typed ways a
-//! simulation can fail. Every plant exposes its state in the analytical model's coordinates.
+//! actuator chains with seeded white noise, saturation and injected faults (step, ramp, drift,
+//! stuck-at, intermittent; see [`faults`]), and the typed ways a simulation can fail. Every plant
+//! exposes its state in the analytical model's coordinates.
 //!
 //! Frames and units: SI; the world frame has z up.
 //!
@@ -32,7 +33,7 @@ pub mod rapier_quad;
 
 pub use analytical::AnalyticalPlant;
 pub use failure::PlantFailure;
-pub use faults::{FaultKind, FaultProfile};
+pub use faults::{FaultKind, FaultProfile, FaultProfileError, FaultShape, FaultValue};
 pub use fluid_tanks::{FluidColumnTanks, FluidTanksParams};
 pub use invalid_param::InvalidParam;
 pub use io_chain::{ActuatorChain, SensorChain, WhiteNoise};

@@ -307,12 +307,7 @@ pub fn write_run_mcap(
         ]);
         faults.push((
             target,
-            FaultProfile {
-                kind: f.kind,
-                amplitude: f.amplitude,
-                onset_s: f.onset_s,
-                ramp_s: f.ramp_s,
-            },
+            FaultProfile::step_or_ramp(f.kind, f.amplitude, f.onset_s, f.ramp_s),
         ));
     }
     let truth_ch =
@@ -422,7 +417,7 @@ pub fn write_run_mcap(
             truth_msg.vals.extend([
                 Flat::S(target.clone()),
                 Flat::B(p.active_at(t)),
-                Flat::F(p.size_at(t)),
+                Flat::F(p.value_at(t).size().unwrap_or(f64::NAN)),
             ]);
         }
         log.log(truth_ch, t_ns, &truth_msg)?;
