@@ -567,7 +567,7 @@ pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> R
             );
             for fault in &exp.rows {
                 let (out, _) = run(fault, ReconfigMethod::Off, false)?;
-                e.push_run(&out, fault.onset_s, exp.relative_size);
+                e.push_run(&out, fault.onset_s(), exp.relative_size);
             }
             rep.experiments.push(e);
         }
@@ -594,7 +594,7 @@ pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> R
                 &exp.compared,
                 &runs[0].3,
                 &runs[chosen].3,
-                exp.fault.onset_s,
+                exp.fault.onset_s(),
                 switch(chosen),
                 exp.as_error,
             ));

@@ -24,7 +24,7 @@
 use crate::systems::{self, System};
 use crate::toml_path::{KeyPath, line_of};
 use flatbed_ftc::{DecisionRule, EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod};
-use flatbed_physics::FaultKind;
+use flatbed_physics::{FaultKind, FaultProfile, FaultShape};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -317,22 +317,70 @@ impl FtcSection {
     }
 }
 
-/// One injected fault.
+/// One injected fault: the signal it acts on and its time profile (step, ramp, drift, stuck-at,
+/// intermittent; keys as in [`FaultProfile`]):
+///
+/// ```toml
+/// [[faults]]
+/// target = "x2"          # a state (sensor), an input (actuator) or a plant target (`rotor1`)
+/// kind = "additive"      # or "multiplicative" (not for stuck-at)
+/// amplitude = 0.08       # signal units, or a fraction (−0.2: a 20 % loss)
+/// onset_s = 250.0
+/// ramp_s = 0.0           # optional: a ramp; or `profile = "drift" | "stuck-at" | "intermittent"`
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct FaultSection {
     /// The faulty signal: a state name (its sensor, e.g. `"x2"`), an input name (its actuator,
     /// `"u1"`), or a plant-level target of a higher-fidelity plant (`"rotor1"`).
     pub target: String,
-    /// Additive or multiplicative.
-    pub kind: FaultKind,
-    /// Size: signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss).
-    pub amplitude: f64,
-    /// Onset time, s.
-    pub onset_s: f64,
-    /// Ramp duration, s. Default 0 (a step).
-    #[serde(default)]
-    pub ramp_s: f64,
+    /// Onset and time profile.
+    #[serde(flatten)]
+    pub profile: FaultProfile,
+}
+
+impl FaultSection {
+    /// A step of `amplitude` (signal units, or a fraction if multiplicative) on `target` at
+    /// `onset_s` (s).
+    pub fn step(target: &str, kind: FaultKind, amplitude: f64, onset_s: f64) -> Self {
+        Self {
+            target: target.to_string(),
+            profile: FaultProfile::step_or_ramp(kind, amplitude, onset_s, 0.0),
+        }
+    }
+
+    /// Onset, s.
+    pub fn onset_s(&self) -> f64 {
+        self.profile.onset_s
+    }
+
+    /// Additive or multiplicative (`None` for stuck-at).
+    pub fn kind(&self) -> Option<FaultKind> {
+        self.profile.kind()
+    }
+
+    /// The size the fault reaches: a step's, ramp's or intermittent fault's amplitude, a
+    /// drift's cap; `None` for an uncapped drift or stuck-at.
+    pub fn amplitude(&self) -> Option<f64> {
+        match self.profile.shape {
+            FaultShape::Step { amplitude, .. }
+            | FaultShape::Ramp { amplitude, .. }
+            | FaultShape::Intermittent { amplitude, .. } => Some(amplitude),
+            FaultShape::Drift { cap, .. } => cap,
+            FaultShape::StuckAt => None,
+        }
+    }
+
+    /// The profile's name as written in files (`step`, `ramp`, `drift`, `stuck-at`,
+    /// `intermittent`).
+    pub fn profile_name(&self) -> &'static str {
+        match self.profile.shape {
+            FaultShape::Step { .. } => "step",
+            FaultShape::Ramp { .. } => "ramp",
+            FaultShape::Drift { .. } => "drift",
+            FaultShape::StuckAt => "stuck-at",
+            FaultShape::Intermittent { .. } => "intermittent",
+        }
+    }
 }
 
 /// The generic top-level keys of a scenario file (everything but the system's section).
@@ -359,7 +407,7 @@ pub fn section_key(system_id: &str) -> String {
 impl Scenario {
     /// The earliest fault onset, s, if any fault is injected.
     pub fn first_fault_onset_s(&self) -> Option<f64> {
-        self.faults.iter().map(|f| f.onset_s).reduce(f64::min)
+        self.faults.iter().map(FaultSection::onset_s).reduce(f64::min)
     }
 
     /// The scenario's system.
@@ -547,24 +595,22 @@ impl Scenario {
         check_range("ftc.margin", f.margin, 1.0..=1e6, "")?;
         for (i, fault) in self.faults.iter().enumerate() {
             let key = |k: &str| format!("faults[{i}].{k}");
-            if !fault.amplitude.is_finite() || fault.amplitude.abs() > 1e12 {
+            if let Some(a) = fault.amplitude()
+                && a.abs() > 1e12
+            {
                 return Err(FieldError::new(
                     &key("amplitude"),
-                    format!("must be a finite number of magnitude at most 1e12, got {}", fault.amplitude),
+                    format!("must be of magnitude at most 1e12, got {a}"),
                 ));
             }
-            if fault.kind == FaultKind::Multiplicative && fault.amplitude < -1.0 {
-                return Err(FieldError::new(
-                    &key("amplitude"),
-                    format!(
-                        "a multiplicative fault below −1 reverses the signal's sign (gain 1 + \
-                         amplitude = {}); the largest loss is −1",
-                        1.0 + fault.amplitude
-                    ),
-                ));
+            check_range(&key("onset_s"), fault.onset_s(), 0.0..=1e7, "s")?;
+            if let FaultShape::Ramp { ramp_s, .. } = fault.profile.shape {
+                check_range(&key("ramp_s"), ramp_s, 0.0..=1e7, "s")?;
             }
-            check_range(&key("onset_s"), fault.onset_s, 0.0..=1e7, "s")?;
-            check_range(&key("ramp_s"), fault.ramp_s, 0.0..=1e7, "s")?;
+            if let FaultShape::Intermittent { period_s, .. } = fault.profile.shape {
+                check_range(&key("period_s"), period_s, 1e-6..=1e7, "s")?;
+            }
+
         }
         Ok(())
     }

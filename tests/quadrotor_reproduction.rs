@@ -157,13 +157,12 @@ fn the_range_sensor_can_measure_the_height() {
 #[test]
 fn a_rotor_losing_30_percent_is_detected_on_the_rigid_body() {
     let s = rapier_scenario(|mut sc| {
-        sc.faults = vec![flatbed::scenario::FaultSection {
-            target: "rotor2".into(),
-            kind: flatbed_physics::FaultKind::Multiplicative,
-            amplitude: -0.3,
-            onset_s: 50.0,
-            ramp_s: 0.0,
-        }];
+        sc.faults = vec![flatbed::scenario::FaultSection::step(
+            "rotor2",
+            flatbed_physics::FaultKind::Multiplicative,
+            -0.3,
+            50.0,
+        )];
         sc
     });
     assert!(s.exit.is_completed(), "{}", s.exit);

@@ -283,7 +283,7 @@ pub fn write_run_mcap(
             key = format!("{target}_{i}");
         }
         used_keys.push(key.clone());
-        let kind = json_name(&f.kind);
+        let kind = f.kind().map_or_else(|| "stuck-at".to_string(), |k| json_name(&k));
         fault_fields.extend([
             FlatField::string(format!("{key}_target"), "faulty signal (state or input)"),
             FlatField::bool(format!("{key}_active"), "fault present (t ≥ onset)"),
@@ -294,15 +294,7 @@ pub fn write_run_mcap(
                 ),
             ),
         ]);
-        faults.push((
-            target,
-            FaultProfile {
-                kind: f.kind,
-                amplitude: f.amplitude,
-                onset_s: f.onset_s,
-                ramp_s: f.ramp_s,
-            },
-        ));
+        faults.push((target, f.profile));
     }
     let truth_ch =
         log.add_flat_record_channel(TOPIC_FAULT_TRUTH, "flatbed.FaultTruth", &fault_fields)?;
@@ -411,7 +403,7 @@ pub fn write_run_mcap(
             truth_msg.vals.extend([
                 Flat::S(target.clone()),
                 Flat::B(p.active_at(t)),
-                Flat::F(p.size_at(t)),
+                Flat::F(p.value_at(t).size().unwrap_or(f64::NAN)),
             ]);
         }
         log.log(truth_ch, t_ns, &truth_msg)?;
@@ -426,14 +418,11 @@ pub fn write_run_mcap(
                     seconds_to_nanos(p.onset_s),
                     LogLevel::Warning,
                     &format!(
-                        "fault injected: {} ({label}) fault on {target}, amplitude {}{}",
-                        json_name(&f.kind),
-                        f.amplitude,
-                        if f.ramp_s > 0.0 {
-                            format!(", ramp {} s", f.ramp_s)
-                        } else {
-                            String::new()
-                        }
+                        "fault injected: {} {} ({label}) fault on {target}{}",
+                        f.profile_name(),
+                        f.kind().map_or_else(String::new, |k| json_name(&k)),
+                        f.amplitude()
+                            .map_or_else(String::new, |a| format!(", amplitude {a}")),
                     ),
                 )?;
             }

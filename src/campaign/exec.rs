@@ -306,8 +306,8 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
                     row.detection_delay_s = s.detection_delay_s.filter(|d| *d >= 0.0);
                     row.correct = s.isolated == f.label;
                     row.estimated_size = s.fault_estimate.map(|e| match f.kind {
-                        FaultKind::Additive => e.additive,
-                        FaultKind::Multiplicative => e.relative,
+                        Some(FaultKind::Multiplicative) => e.relative,
+                        _ => e.additive,
                     });
                 }
                 None => {

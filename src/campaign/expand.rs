@@ -39,14 +39,21 @@ pub struct FaultTruth {
     pub target: String,
     /// The thesis' label of the fault (`"Fx1"`): what a correct isolation names.
     pub label: String,
-    /// `additive` or `multiplicative`.
-    pub kind: flatbed_physics::FaultKind,
-    /// Size (signal units, or fraction for multiplicative faults).
-    pub amplitude: f64,
+    /// Time profile (`step`, `ramp`, `drift`, `stuck-at`, `intermittent`).
+    #[serde(default = "step_name")]
+    pub profile: String,
+    /// `additive` or `multiplicative` (none for stuck-at).
+    pub kind: Option<flatbed_physics::FaultKind>,
+    /// Size (signal units, or fraction for multiplicative faults; a drift's cap).
+    pub amplitude: Option<f64>,
     /// Onset, s.
     pub onset_s: f64,
     /// Ramp, s.
     pub ramp_s: f64,
+}
+
+fn step_name() -> String {
+    "step".into()
 }
 
 /// One run of the grid.
@@ -269,7 +276,7 @@ impl Campaign {
                 .chain(p.sweep.values())
                 .fold(1u64, |n, v| n.saturating_mul(v.len() as u64));
             let cases = p.faults.iter().fold(u64::from(p.fault_free), |n, f| {
-                n.saturating_add((f.onset_s.0.len() as u64).saturating_mul(f.amplitude.0.len() as u64))
+                n.saturating_add((f.onset_s.0.len() as u64).saturating_mul(f.amplitudes().len() as u64))
             });
             total = total.saturating_add(
                 (self.fidelities(b).len() as u64)
@@ -334,14 +341,11 @@ impl Campaign {
             }
             for f in &p.faults {
                 for &onset_s in &f.onset_s.0 {
-                    for &amplitude in &f.amplitude.0 {
-                        cases.push(Some(FaultSection {
-                            target: f.target.clone(),
-                            kind: f.kind,
-                            amplitude,
-                            onset_s,
-                            ramp_s: f.ramp_s,
-                        }));
+                    for amplitude in f.amplitudes() {
+                        // Checked when the file was read: every axis value makes a fault.
+                        if let Ok(fault) = f.fault(onset_s, amplitude) {
+                            cases.push(Some(fault));
+                        }
                     }
                 }
             }
@@ -414,10 +418,14 @@ impl FaultTruth {
         Self {
             target: f.target.clone(),
             label,
-            kind: f.kind,
-            amplitude: f.amplitude,
-            onset_s: f.onset_s,
-            ramp_s: f.ramp_s,
+            profile: f.profile_name().to_string(),
+            kind: f.kind(),
+            amplitude: f.amplitude(),
+            onset_s: f.onset_s(),
+            ramp_s: match f.profile.shape {
+                flatbed_physics::FaultShape::Ramp { ramp_s, .. } => ramp_s,
+                _ => 0.0,
+            },
         }
     }
 }

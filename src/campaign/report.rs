@@ -85,8 +85,8 @@ pub fn summary_csv(rows: &[RunRow]) -> String {
             Some(ft) => f.extend([
                 ft.target.clone(),
                 ft.label.clone(),
-                kind_name(ft.kind).to_string(),
-                ft.amplitude.to_string(),
+                ft.kind.map_or("", kind_name).to_string(),
+                ft.amplitude.map_or_else(String::new, |a| a.to_string()),
                 ft.onset_s.to_string(),
             ]),
             None => f.extend(["none", "none", "", "", ""].map(String::from)),
@@ -158,11 +158,16 @@ fn fault_group(r: &RunRow) -> String {
     r.fault.as_ref().map_or_else(
         || "none".to_string(),
         |f| {
+            let profile = if f.profile == "step" || f.profile == "ramp" {
+                String::new()
+            } else {
+                format!(" {}", f.profile)
+            };
             format!(
-                "{} {} {} @ {} s",
+                "{} {}{profile} {} @ {} s",
                 f.label,
-                kind_name(f.kind),
-                f.amplitude,
+                f.kind.map_or("", kind_name),
+                f.amplitude.map_or_else(|| "—".to_string(), |a| a.to_string()),
                 f.onset_s
             )
         },

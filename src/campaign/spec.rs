@@ -158,15 +158,77 @@ impl Default for PlantGrid {
 pub struct FaultAxis {
     /// Faulty signal: a state (sensor, `"x2"`), an input (actuator, `"u1"`) or a plant target.
     pub target: String,
-    /// `additive` or `multiplicative`.
-    pub kind: FaultKind,
-    /// Size(s): signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss).
-    pub amplitude: OneOrMany,
+    /// `additive` or `multiplicative` (not for `stuck-at`).
+    #[serde(default)]
+    pub kind: Option<FaultKind>,
+    /// Size(s): signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss); a
+    /// drift's cap; none for `stuck-at`.
+    #[serde(default)]
+    pub amplitude: Option<OneOrMany>,
     /// Onset time(s), s.
     pub onset_s: OneOrMany,
-    /// Ramp duration, s. Default 0 (a step).
+    /// Time profile: `step`, `ramp`, `drift`, `stuck-at`, `intermittent` (keys as in a
+    /// scenario's `[[faults]]`). Default: a ramp if `ramp_s` ≠ 0, else a step.
     #[serde(default)]
-    pub ramp_s: f64,
+    pub profile: Option<String>,
+    /// Ramp duration, s.
+    #[serde(default)]
+    pub ramp_s: Option<f64>,
+    /// Drift rate (signal units or fraction per second).
+    #[serde(default)]
+    pub rate_per_s: Option<f64>,
+    /// Intermittent fault: period, s.
+    #[serde(default)]
+    pub period_s: Option<f64>,
+    /// Intermittent fault: fraction of each period it is on.
+    #[serde(default)]
+    pub duty: Option<f64>,
+    /// Intermittent fault: seed of the on/off pattern.
+    #[serde(default)]
+    pub pattern_seed: Option<u64>,
+}
+
+impl FaultAxis {
+    /// The scenario fault of one onset and amplitude of this axis (checked like a scenario's).
+    pub fn fault(&self, onset_s: f64, amplitude: Option<f64>) -> Result<crate::scenario::FaultSection> {
+        let mut t = toml::Table::new();
+        t.insert("target".into(), self.target.clone().into());
+        t.insert("onset_s".into(), onset_s.into());
+        if let Some(k) = self.kind {
+            t.insert("kind".into(), toml::Value::try_from(k)?);
+        }
+        if let Some(a) = amplitude {
+            t.insert("amplitude".into(), a.into());
+        }
+        if let Some(p) = &self.profile {
+            t.insert("profile".into(), p.clone().into());
+        }
+        for (k, v) in [
+            ("ramp_s", self.ramp_s),
+            ("rate_per_s", self.rate_per_s),
+            ("period_s", self.period_s),
+            ("duty", self.duty),
+        ] {
+            if let Some(v) = v {
+                t.insert(k.into(), v.into());
+            }
+        }
+        if let Some(s) = self.pattern_seed {
+            t.insert(
+                "pattern_seed".into(),
+                toml::Value::Integer(i64::try_from(s).map_err(|_| anyhow!("pattern_seed too large"))?),
+            );
+        }
+        crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{}", e.message))
+    }
+
+    /// The amplitude axis (one `None` entry when the fault has no amplitude).
+    pub fn amplitudes(&self) -> Vec<Option<f64>> {
+        match &self.amplitude {
+            Some(a) => a.0.iter().copied().map(Some).collect(),
+            None => vec![None],
+        }
+    }
 }
 
 /// Noise seeds of a plant block.
@@ -347,14 +409,27 @@ impl CampaignFile {
             }
             for (j, f) in p.faults.iter().enumerate() {
                 let fk = format!("{at}.faults[{j}]");
-                if f.amplitude.0.is_empty() || f.amplitude.0.iter().any(|a| !a.is_finite()) {
+                if f
+                    .amplitude
+                    .as_ref()
+                    .is_some_and(|a| a.0.is_empty() || a.0.iter().any(|a| !a.is_finite()))
+                {
                     bail!("key `{fk}.amplitude` needs finite values");
                 }
-                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| o.is_nan() || *o < 0.0) {
-                    bail!("key `{fk}.onset_s` needs non-negative times in seconds");
+                if f.onset_s.0.is_empty()
+                    || f.onset_s.0.iter().any(|o| !o.is_finite() || *o < 0.0)
+                {
+                    bail!("key `{fk}.onset_s` needs finite, non-negative times in seconds");
                 }
-                if f.ramp_s.is_nan() || f.ramp_s < 0.0 {
-                    bail!("key `{fk}.ramp_s` must not be negative");
+                for o in &f.onset_s.0 {
+                    for a in f.amplitudes() {
+                        if let Err(e) = f.fault(*o, a) {
+                            let line = crate::toml_path::KeyPath::parse(&fk)
+                                .and_then(|k| crate::toml_path::line_of(text, &k))
+                                .map_or_else(String::new, |l| format!(" (line {l})"));
+                            bail!("key `{fk}`{line}: {e:#}");
+                        }
+                    }
                 }
             }
         }

@@ -163,13 +163,7 @@ fn thesis_fault_at(
         "u1" => 0.2 * max_reference_thrust(q, sc.duration_s)?,
         other => bail!("no thesis fault on `{other}`"),
     };
-    Ok(FaultSection {
-        target: target.to_string(),
-        kind: FaultKind::Additive,
-        amplitude,
-        onset_s,
-        ramp_s: 0.0,
-    })
+    Ok(FaultSection::step(target, FaultKind::Additive, amplitude, onset_s))
 }
 
 impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
@@ -370,7 +364,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
                 let inner = RapierQuadrotor::new(params, &start.x)?;
                 let faults = plant_faults
                     .iter()
-                    .map(|(i, f)| (*i, f.onset_s, 1.0 + f.amplitude))
+                    .map(|(i, f)| (*i, f.onset_s(), 1.0 + f.amplitude().unwrap_or(0.0)))
                     .collect();
                 Ok(Box::new(RotorFaults { inner, faults }))
             }

@@ -115,13 +115,7 @@ fn thesis_size(target: &str, kind: FaultKind) -> f64 {
 }
 
 fn fault(target: &str, kind: FaultKind, onset_s: f64) -> FaultSection {
-    FaultSection {
-        target: target.to_string(),
-        kind,
-        amplitude: thesis_size(target, kind),
-        onset_s,
-        ramp_s: 0.0,
-    }
+    FaultSection::step(target, kind, thesis_size(target, kind), onset_s)
 }
 
 impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {

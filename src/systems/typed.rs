@@ -20,7 +20,7 @@ use flatbed_ftc::{
     FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
     ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
 };
-use flatbed_physics::{ActuatorChain, FaultProfile, Plant, SensorChain};
+use flatbed_physics::{ActuatorChain, Plant, SensorChain};
 use nalgebra::SVector;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -452,12 +452,7 @@ where
         let mut actuators = ActuatorChain::<NU>::new(u_min, u_max);
         let mut plant_faults = Vec::new();
         for f in &header.faults {
-            let profile = FaultProfile {
-                kind: f.fault.kind,
-                amplitude: f.fault.amplitude,
-                onset_s: f.fault.onset_s,
-                ramp_s: f.fault.ramp_s,
-            };
+            let profile = f.fault.profile;
             match f.site {
                 TargetSite::Sensor(k) => sensors.faults[k] = Some(profile),
                 TargetSite::Actuator(l) => actuators.faults[l] = Some(profile),
@@ -560,12 +555,19 @@ where
             if let TargetSite::Plant(p) = site {
                 let t = &self.info.plant_targets[p];
                 let (lo, hi) = t.amplitude;
-                if f.kind != t.kind || !(lo..=hi).contains(&f.amplitude) {
+                let step = matches!(f.profile.shape, flatbed_physics::FaultShape::Step { .. });
+                let amplitude = f.amplitude().unwrap_or(f64::NAN);
+                if !step || f.kind() != Some(t.kind) || !(lo..=hi).contains(&amplitude) {
                     return Err(FieldError::new(
                         &format!("faults[{i}]"),
                         format!(
-                            "`{}` takes {:?} faults with amplitude in [{lo}, {hi}] ({}); got {:?} {}",
-                            t.name, t.kind, t.about, f.kind, f.amplitude
+                            "`{}` takes {:?} steps with amplitude in [{lo}, {hi}] ({}); got a {} \
+                             {:?} fault of amplitude {amplitude}",
+                            t.name,
+                            t.kind,
+                            t.about,
+                            f.profile_name(),
+                            f.kind()
                         ),
                     ));
                 }
