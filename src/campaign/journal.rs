@@ -164,3 +164,67 @@ pub fn dedup(rows: Vec<RunRow>, hash: &str, origin: &Path) -> Result<Vec<RunRow>
 pub fn path(dir: &Path) -> PathBuf {
     dir.join(JOURNAL)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(x: f64) -> RunRow {
+        RunRow {
+            campaign: "h".into(),
+            index: 3,
+            seed: u64::MAX,
+            plant: "three-tank".into(),
+            fidelity: "analytical".into(),
+            mismatch: [("az1".to_string(), x)].into(),
+            fault: None,
+            exit: "completed".into(),
+            exit_detail: String::new(),
+            detected: true,
+            detection_t_s: Some(x * 1e3),
+            detection_delay_s: Some(x / 7.0),
+            isolated: "Fx1".into(),
+            correct: true,
+            false_alarm: false,
+            reconfiguration_t_s: None,
+            estimated_size: Some(-x),
+            executions: "with".into(),
+            rms_with: Some(x * 1e-9),
+            rms_without: Some(x),
+            exit_without: None,
+        }
+    }
+
+    /// Without serde_json's `float_roundtrip` these come back one ulp off (measured: ~15 % of
+    /// random doubles do), and a merged journal would differ from its shards.
+    #[test]
+    fn journal_rows_round_trip_floats_bit_for_bit() {
+        let mut xs = vec![
+            204.708_820_493_698_74,
+            1.134_503_420_571_545_5e-6,
+            0.1 + 0.2,
+        ];
+        let mut z = 1u64;
+        for _ in 0..2000 {
+            z = super::super::expand::splitmix64(z);
+            // Any double whose multiples in `row` stay finite.
+            let x = f64::from_bits(z);
+            if x.is_finite() && x.abs() < 1e300 {
+                xs.push(x);
+            }
+            xs.push((z >> 11) as f64 / (1u64 << 53) as f64 * 300.0);
+        }
+        for x in xs {
+            let r = row(x);
+            let line = serde_json::to_string(&r).expect("serialise");
+            let back: RunRow = serde_json::from_str(&line).expect("parse");
+            assert_eq!(
+                back.rms_without.map(f64::to_bits),
+                Some(x.to_bits()),
+                "{line}"
+            );
+            assert_eq!(back, r, "{line}");
+            assert_eq!(serde_json::to_string(&back).expect("again"), line);
+        }
+    }
+}
