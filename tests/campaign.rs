@@ -1,6 +1,7 @@
 //! Campaigns end to end: a grid runs to one row per run; a resumed or sharded campaign gives the
-//! same rows as an uninterrupted one, row for row; the same campaign gives the same bits; a bad
-//! campaign file is an error naming its key and line.
+//! same rows as an uninterrupted one, row for row, also when the shards share one directory
+//! concurrently; a merge never passes off an incomplete set as complete; the same campaign gives
+//! the same bits; a bad campaign file is an error naming its key and line.
 
 use flatbed::campaign::{self, Campaign, ExecOptions, Shard};
 use std::path::{Path, PathBuf};
@@ -35,12 +36,40 @@ fn write_campaign(dir: &Path, text: &str) -> PathBuf {
 }
 
 fn flatbed(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(BIN).args(args).output().expect("run flatbed");
+    flatbed_env(args, &[])
+}
+
+/// Runs flatbed with these scheduler variables set and every other one cleared (the test may
+/// itself run inside a Slurm job).
+fn flatbed_env(args: &[&str], vars: &[(&str, &str)]) -> (bool, String, String) {
+    let out = scheduler_env(Command::new(BIN).args(args), vars)
+        .output()
+        .expect("run flatbed");
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+fn scheduler_env<'a>(cmd: &'a mut Command, vars: &[(&str, &str)]) -> &'a mut Command {
+    for (k, _) in std::env::vars() {
+        if k.starts_with("SLURM_") || k == "JOB_COMPLETION_INDEX" {
+            cmd.env_remove(k);
+        }
+    }
+    cmd.envs(vars.iter().copied())
+}
+
+/// Journal lines, sorted (a parallel run appends in completion order).
+fn sorted_lines(p: &Path) -> Vec<String> {
+    let mut v: Vec<String> = read(p).lines().map(str::to_string).collect();
+    v.sort();
+    v
+}
+
+fn utf8(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
 }
 
 fn run_cli(file: &Path, out: &Path, extra: &[&str]) -> String {
@@ -139,7 +168,9 @@ fn two_shards_merged_equal_the_unsharded_campaign() {
     let o0 = run_cli(&f, &s0, &["--shard", "0/2"]);
     run_cli(&f, &s1, &["--shard", "1/2"]);
     assert!(o0.contains("has 4"), "{o0}");
-    assert_eq!(read(&s0.join("runs.jsonl")).lines().count(), 4);
+    // A shard writes only its own journal, named by its tag, and no reports.
+    assert_eq!(read(&s0.join("shards/000-of-002.jsonl")).lines().count(), 4);
+    assert!(!s0.join("runs.jsonl").exists() && !s0.join("summary.csv").exists());
     let (ok, stdout, stderr) = flatbed(&[
         "merge",
         s0.to_str().expect("utf-8"),
@@ -310,4 +341,223 @@ fn a_base_scenario_file_and_training_thresholds_work() {
     for l in csv.lines().skip(1) {
         assert_eq!(l.split(',').nth(fa), Some("false"), "{l}");
     }
+}
+
+#[test]
+fn shards_sharing_one_directory_concurrently_merge_to_the_unsharded_campaign() {
+    let d = scratch("shared");
+    let f = write_campaign(&d, TINY);
+    let full = d.join("full");
+    run_cli(&f, &full, &["--jobs", "2"]);
+    // Three Slurm array tasks at once, one --out.
+    let shared = d.join("shared");
+    let tasks: Vec<_> = (0..3)
+        .map(|i| {
+            let id = i.to_string();
+            scheduler_env(
+                Command::new(BIN).args([
+                    "campaign",
+                    utf8(&f),
+                    "--out",
+                    utf8(&shared),
+                    "--jobs",
+                    "1",
+                ]),
+                &[
+                    ("SLURM_ARRAY_TASK_ID", id.as_str()),
+                    ("SLURM_ARRAY_TASK_COUNT", "3"),
+                    ("SLURM_ARRAY_TASK_MIN", "0"),
+                    ("SLURM_ARRAY_TASK_MAX", "2"),
+                ],
+            )
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn shard")
+        })
+        .collect();
+    for (i, t) in tasks.into_iter().enumerate() {
+        let o = t.wait_with_output().expect("shard");
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "shard {i}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            stdout.contains(&format!(
+                "shard {i}/3 from Slurm array (SLURM_ARRAY_TASK_ID={i}"
+            )),
+            "{stdout}"
+        );
+    }
+    // Only shard-tagged journals besides the shared manifest and thresholds; no temporary files.
+    let mut names: Vec<String> = std::fs::read_dir(&shared)
+        .expect("dir")
+        .chain(std::fs::read_dir(shared.join("shards")).expect("shards"))
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "000-of-003.jsonl",
+            "001-of-003.jsonl",
+            "002-of-003.jsonl",
+            "campaign.json",
+            "shards",
+            "thresholds.json"
+        ]
+    );
+    assert_eq!(
+        read(&shared.join("thresholds.json")),
+        read(&full.join("thresholds.json"))
+    );
+
+    // A rerun of a shard skips its finished runs.
+    let (ok, stdout, stderr) = flatbed(&[
+        "campaign",
+        utf8(&f),
+        "--out",
+        utf8(&shared),
+        "--shard",
+        "1/3",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("has 3: 3 already done, 0 run now"),
+        "{stdout}"
+    );
+
+    // Merged into the shared directory itself, and elsewhere: the unsharded reports, byte for
+    // byte, and the unsharded journal's rows, bit for bit (floats round-trip).
+    for out in [shared.clone(), d.join("merged")] {
+        let (ok, stdout, stderr) = flatbed(&["merge", utf8(&shared), "--out", utf8(&out)]);
+        assert!(ok, "merge failed: {stderr}");
+        assert!(stdout.contains("8 of 8 runs"), "{stdout}");
+        for file in ["summary.csv", "report.md", "thresholds.json"] {
+            assert_eq!(read(&out.join(file)), read(&full.join(file)), "{file}");
+        }
+        assert_eq!(
+            sorted_lines(&out.join("runs.jsonl")),
+            sorted_lines(&full.join("runs.jsonl"))
+        );
+    }
+}
+
+#[test]
+fn merge_refuses_an_incomplete_shard_set_and_names_the_missing_runs() {
+    let d = scratch("incomplete");
+    let f = write_campaign(&d, TINY);
+    let shared = d.join("shared");
+    run_cli(&f, &shared, &["--shard", "0/3"]);
+    run_cli(&f, &shared, &["--shard", "2/3"]);
+    // Shard 1 of 3 (runs 1, 4, 7) never ran; shard 2 (runs 2, 5) lost run 5.
+    let j2 = shared.join("shards/002-of-003.jsonl");
+    let kept: String = read(&j2)
+        .lines()
+        .filter(|l| l.contains("\"index\":2,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_eq!(kept.lines().count(), 1);
+    std::fs::write(&j2, kept).expect("truncate");
+    let merged = d.join("merged");
+    let (ok, _, stderr) = flatbed(&["merge", utf8(&shared), "--out", utf8(&merged)]);
+    assert!(!ok, "an incomplete merge must fail");
+    for needle in [
+        "4 of 8 runs have no row",
+        "1 of 3 shard journals absent: 001-of-003",
+        "missing run indices: 1, 4-5, 7",
+        "tiny#1: three-tank analytical",
+        "(shard 001-of-003)",
+        "tiny#5: three-tank analytical, az1=+0.100, fault-free, seed",
+        "tiny#7: three-tank analytical, az1=+0.100, Fx1 additive 0.08 at 250 s, seed",
+        "--array=1-2",
+        "--allow-incomplete",
+    ] {
+        assert!(stderr.contains(needle), "`{needle}` missing from {stderr}");
+    }
+    assert!(!merged.join("summary.csv").exists(), "nothing written");
+
+    let (ok, _, stderr) = flatbed(&[
+        "merge",
+        utf8(&shared),
+        "--out",
+        utf8(&merged),
+        "--allow-incomplete",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("4 runs missing"), "{stderr}");
+    assert!(read(&merged.join("report.md")).contains("Runs in this report: 4 of 8 (partial"));
+
+    // Rerunning the missing shards completes the set.
+    run_cli(&f, &shared, &["--shard", "1/3"]);
+    let o = run_cli(&f, &shared, &["--shard", "2/3"]);
+    assert!(o.contains("1 already done, 1 run now"), "{o}");
+    let (ok, stdout, stderr) = flatbed(&["merge", utf8(&shared), "--out", utf8(&merged)]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("8 of 8 runs"), "{stdout}");
+}
+
+#[test]
+fn the_shard_comes_from_the_scheduler_environment_or_a_clear_error() {
+    let d = scratch("env");
+    let f = write_campaign(&d, TINY);
+    let out = d.join("out");
+    let args = ["campaign", utf8(&f), "--out", utf8(&out)];
+    let (ok, _, stderr) = flatbed_env(&args, &[("JOB_COMPLETION_INDEX", "1")]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("JOB_COMPLETION_INDEX=1") && stderr.contains("--shard-count"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = flatbed_env(
+        &args,
+        &[
+            ("SLURM_ARRAY_TASK_ID", "7"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ],
+    );
+    assert!(!ok);
+    assert!(
+        stderr.contains("index 7") && stderr.contains("SLURM_ARRAY_TASK_COUNT=4"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = flatbed_env(&args, &[("SLURM_ARRAY_TASK_ID", "one")]);
+    assert!(!ok);
+    assert!(stderr.contains("SLURM_ARRAY_TASK_ID=`one`"), "{stderr}");
+    // Kubernetes Indexed Job: pod 3 of 4 runs indices 3 and 7.
+    let mut k8s = args.to_vec();
+    k8s.extend(["--shard-count", "4"]);
+    let (ok, stdout, stderr) = flatbed_env(&k8s, &[("JOB_COMPLETION_INDEX", "3")]);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("shard 3/4 from Kubernetes Indexed Job (JOB_COMPLETION_INDEX=3"),
+        "{stdout}"
+    );
+    let rows = read(&out.join("shards/003-of-004.jsonl"));
+    let idx: Vec<&str> = rows
+        .lines()
+        .map(|l| {
+            l.split("\"index\":")
+                .nth(1)
+                .and_then(|t| t.split(',').next())
+                .expect("index")
+        })
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    assert_eq!(idx, ["3", "7"]);
+    // An explicit --shard wins over the environment.
+    let mut explicit = args.to_vec();
+    explicit.extend(["--shard", "0/4"]);
+    let (ok, stdout, _) = flatbed_env(
+        &explicit,
+        &[
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ],
+    );
+    assert!(ok);
+    assert!(stdout.contains("shard 0/4 from --shard"), "{stdout}");
 }

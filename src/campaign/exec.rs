@@ -4,7 +4,6 @@ use super::expand::{Campaign, FaultTruth, RunSpec, splitmix64};
 use super::journal::{self, Manifest, RunRow};
 use super::spec::Calibration;
 use crate::closed_loop::ExitStatus;
-use crate::output::write_atomic;
 use crate::runner;
 use crate::scenario::{Fidelity, Scenario};
 use crate::summary::RunSummary;
@@ -16,7 +15,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::str::FromStr;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -399,8 +398,8 @@ pub struct ExecReport {
     pub rows: usize,
 }
 
-/// `flatbed campaign`: runs this shard's runs that are not yet in `DIR/runs.jsonl`, appending
-/// each finished row, then writes the reports of all rows in the journal.
+/// `flatbed campaign`: runs this shard's runs that are not yet in its journal, appending each
+/// finished row, then (whole campaign only) writes the reports of all rows in the journal.
 pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
     let dir = &opts.out;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -410,20 +409,10 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         source: opts.source.clone(),
         total_runs: c.runs.len(),
     };
-    if dir.join(journal::MANIFEST).exists() {
-        let old = Manifest::read(dir)?;
-        if old.hash != c.hash {
-            bail!(
-                "{} holds campaign `{}` (hash {}), not this one (hash {}); use another --out",
-                dir.display(),
-                old.name,
-                old.hash,
-                c.hash
-            );
-        }
-    }
-    manifest.write(dir)?;
-    let jpath = journal::path(dir);
+    // DIR may be shared by every shard (see the journal module for the layout).
+    let writer = opts.shard.tag();
+    manifest.claim(dir, &writer)?;
+    let jpath = journal::shard_path(dir, opts.shard)?;
     journal::repair(&jpath)?;
     let done: BTreeSet<usize> = journal::dedup(journal::read(&jpath)?, &c.hash, &jpath)?
         .iter()
@@ -441,9 +430,10 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         .cloned()
         .collect();
     let ths = thresholds(c)?;
-    write_atomic(
+    journal::write_shared(
         &dir.join(journal::THRESHOLDS),
         serde_json::to_string_pretty(&ths)?.as_bytes(),
+        &writer,
     )?;
 
     let file = std::fs::OpenOptions::new()
@@ -489,7 +479,10 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         bail!("{e}");
     }
     let rows = journal::dedup(journal::read(&jpath)?, &c.hash, &jpath)?;
-    super::report::write(dir, &manifest, &ths, &rows)?;
+    // A shard writes no reports: they would clash in a shared DIR; `flatbed merge` writes them.
+    if opts.shard.count == 1 {
+        super::report::write(dir, &manifest, &ths, &rows)?;
+    }
     Ok(ExecReport {
         total: c.runs.len(),
         in_shard: mine.len(),
@@ -504,65 +497,4 @@ fn record_error(slot: &Mutex<Option<String>>, msg: String) {
     if let Ok(mut g) = slot.lock() {
         g.get_or_insert(msg);
     }
-}
-
-/// What `flatbed merge` did.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct MergeReport {
-    /// Runs in the campaign.
-    pub total: usize,
-    /// Distinct runs found across the directories.
-    pub rows: usize,
-    /// Rows seen more than once (deduplicated).
-    pub duplicates: usize,
-}
-
-/// `flatbed merge`: joins the journals of shard directories of one campaign (same hash) into
-/// `out` (journal, manifest, thresholds, reports).
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
-    let Some(first) = dirs.first() else {
-        bail!("merge needs at least one campaign directory");
-    };
-    let manifest = Manifest::read(first)?;
-    let mut all = Vec::new();
-    for d in dirs {
-        let m = Manifest::read(d)?;
-        if m.hash != manifest.hash {
-            bail!(
-                "{} is campaign `{}` (hash {}), {} is `{}` (hash {}): not shards of one campaign",
-                d.display(),
-                m.name,
-                m.hash,
-                first.display(),
-                manifest.name,
-                manifest.hash
-            );
-        }
-        all.extend(journal::read(&journal::path(d))?);
-    }
-    let seen = all.len();
-    let rows = journal::dedup(all, &manifest.hash, out)?;
-    let ths: Vec<ThresholdEntry> = match std::fs::read_to_string(first.join(journal::THRESHOLDS)) {
-        Ok(t) => serde_json::from_str(&t)
-            .with_context(|| format!("parsing {}", first.join(journal::THRESHOLDS).display()))?,
-        Err(_) => Vec::new(),
-    };
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut text = String::new();
-    for r in &rows {
-        text.push_str(&serde_json::to_string(r)?);
-        text.push('\n');
-    }
-    write_atomic(&journal::path(out), text.as_bytes())?;
-    manifest.write(out)?;
-    write_atomic(
-        &out.join(journal::THRESHOLDS),
-        serde_json::to_string_pretty(&ths)?.as_bytes(),
-    )?;
-    super::report::write(out, &manifest, &ths, &rows)?;
-    Ok(MergeReport {
-        total: manifest.total_runs,
-        rows: rows.len(),
-        duplicates: seen - rows.len(),
-    })
 }

@@ -1,9 +1,12 @@
-//! The run journal (`DIR/runs.jsonl`, one JSON row per finished run, appended as runs finish)
-//! and the campaign manifest (`DIR/campaign.json`) that ties a directory to one campaign.
+//! The run journal (one JSON row per finished run, appended as runs finish) and the campaign
+//! manifest (`DIR/campaign.json`) that ties a directory to one campaign.
+//!
+//! Layout and concurrency rules: the campaign module's doc.
 
+use super::exec::Shard;
 use super::expand::FaultTruth;
 use crate::output::write_atomic;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -14,6 +17,8 @@ pub const JOURNAL: &str = "runs.jsonl";
 pub const MANIFEST: &str = "campaign.json";
 /// File name of the thresholds used, in a campaign directory.
 pub const THRESHOLDS: &str = "thresholds.json";
+/// Directory of the shard journals in a campaign directory.
+pub const SHARDS: &str = "shards";
 
 /// What a campaign directory holds.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -45,6 +50,65 @@ impl Manifest {
             serde_json::to_string_pretty(self)?.as_bytes(),
         )
     }
+
+    /// Ties `dir` to this campaign for `writer` (a shard tag): writes the manifest if there is
+    /// none (under its own temporary name, then a rename), then checks the one there is this
+    /// campaign's (same hash).
+    /// The first writer's manifest stays (shards may name the campaign file differently).
+    pub fn claim(&self, dir: &Path, writer: &str) -> Result<()> {
+        let bytes = serde_json::to_string_pretty(self)?;
+        write_new(&dir.join(MANIFEST), bytes.as_bytes(), writer)?;
+        let old = Self::read(dir)?;
+        if old.hash != self.hash {
+            bail!(
+                "{} holds campaign `{}` (hash {}), not this one (hash {}); use another --out",
+                dir.display(),
+                old.name,
+                old.hash,
+                self.hash
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The temporary name `writer` writes `path` under: `.NAME.WRITER.PID.tmp` in the same
+/// directory, so concurrent writers (shards on several machines) never share one.
+fn private_temp(path: &Path, writer: &str) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.{writer}.{}.tmp", std::process::id()))
+}
+
+/// Writes `bytes` to `path` through `writer`'s own temporary file and a rename, unless `path`
+/// exists. Two writers racing both rename; the file is whole at every moment either way, and
+/// callers check what is there afterwards.
+fn write_new(path: &Path, bytes: &[u8], writer: &str) -> Result<()> {
+    if path.exists() {
+        return Ok(());
+    }
+    let tmp = private_temp(path, writer);
+    write_atomic(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+}
+
+/// Writes a file every shard of a campaign writes with the same content (the thresholds): if
+/// absent, atomically under `writer`'s own temporary name; then checks it holds exactly `bytes`
+/// (anything else is an error: another binary or other inputs made it).
+pub fn write_shared(path: &Path, bytes: &[u8], writer: &str) -> Result<()> {
+    write_new(path, bytes, writer)?;
+    let old = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    if old != bytes {
+        bail!(
+            "{} differs from what this process computes for the same campaign (written by \
+             another version of flatbed, or the campaign's inputs changed); use another --out",
+            path.display()
+        );
+    }
+    Ok(())
 }
 
 /// One finished run: a row of `summary.csv`. A run that failed is a row too (see `exit`).
@@ -160,9 +224,58 @@ pub fn dedup(rows: Vec<RunRow>, hash: &str, origin: &Path) -> Result<Vec<RunRow>
     Ok(by_index.into_values().collect())
 }
 
-/// The journal path of a campaign directory.
+/// The journal path of a campaign directory (of an unsharded run, or merged).
 pub fn path(dir: &Path) -> PathBuf {
     dir.join(JOURNAL)
+}
+
+/// The journal `shard` appends to in `dir`: [`path`] for the whole campaign (shard 0/1),
+/// `DIR/shards/<tag>.jsonl` otherwise. Creates its directory.
+pub fn shard_path(dir: &Path, shard: Shard) -> Result<PathBuf> {
+    if shard.count == 1 {
+        return Ok(path(dir));
+    }
+    let d = dir.join(SHARDS);
+    std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+    Ok(d.join(format!("{}.jsonl", shard.tag())))
+}
+
+/// Every journal in a campaign directory: `DIR/runs.jsonl` (shard `None`) if present, then
+/// `DIR/shards/*.jsonl` by name. Another `.jsonl` file in `DIR/shards/` is an error naming it.
+pub fn journals(dir: &Path) -> Result<Vec<(PathBuf, Option<Shard>)>> {
+    let mut out = Vec::new();
+    if path(dir).exists() {
+        out.push((path(dir), None));
+    }
+    let d = dir.join(SHARDS);
+    let entries = match std::fs::read_dir(&d) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(out),
+        Err(e) => return Err(e).with_context(|| format!("listing {}", d.display())),
+    };
+    let mut shards = Vec::new();
+    for e in entries {
+        let p = e
+            .with_context(|| format!("listing {}", d.display()))?
+            .path();
+        let Some(stem) = p
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_suffix(".jsonl"))
+        else {
+            continue;
+        };
+        let shard = Shard::from_tag(stem).ok_or_else(|| {
+            anyhow!(
+                "{}: not a shard journal (expected a name like 003-of-010.jsonl)",
+                p.display()
+            )
+        })?;
+        shards.push((p, Some(shard)));
+    }
+    shards.sort_by(|a, b| a.0.cmp(&b.0));
+    out.extend(shards);
+    Ok(out)
 }
 
 #[cfg(test)]

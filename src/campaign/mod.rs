@@ -18,45 +18,91 @@
 //! # Ok::<(), anyhow::Error>(())
 //! ```
 //!
-//! Files in the output directory: `campaign.json` (manifest: name, hash, total runs),
-//! `runs.jsonl` (journal, one row per finished run), `thresholds.json`, `summary.csv`,
-//! `report.md`, `charts/*.png`.
+//! # The campaign directory (one for the whole campaign, shared by every shard)
+//!
+//! ```text
+//! DIR/campaign.json                 manifest: name, hash, source, total runs
+//! DIR/thresholds.json               the thresholds every run used
+//! DIR/runs.jsonl                    journal of an unsharded run (shard 0/1), or the merged one
+//! DIR/shards/003-of-010.jsonl       journal of shard 3 of 10: written by that shard only
+//! DIR/summary.csv, report.md, charts/   reports (an unsharded run, or `flatbed merge`)
+//! ```
+//!
+//! Shards of one campaign may run concurrently on many machines with the same `DIR` on a
+//! shared file system. Each shard appends to its own journal only, named by its
+//! [`Shard::tag`], and writes no reports (`flatbed merge DIR --out DIR` does). The manifest and
+//! the thresholds are the same for every shard (deterministic): a shard writes each under a
+//! temporary name of its own and renames it into place when absent, then checks what is there
+//! (the manifest's campaign hash; the thresholds byte for byte), so no shard reads a
+//! half-written file and no directory mixes thresholds. A rerun of a shard skips the runs in
+//! its journal. Rows are keyed by run index, so `flatbed merge` takes any mix of shard
+//! directories and shared directories of one campaign, and refuses an incomplete set.
+//!
+//! The shard comes from `--shard`, a Slurm array or a Kubernetes Indexed Job
+//! ([`resolve_shard`]).
 
 mod exec;
 mod expand;
 mod journal;
+mod merge;
 mod report;
+mod shard;
 mod spec;
 
 pub use exec::{
-    ExecOptions, ExecReport, MergeReport, Shard, ThresholdEntry, execute, execute_one, fmt_point,
-    merge, run, thresholds,
+    ExecOptions, ExecReport, Shard, ThresholdEntry, execute, execute_one, fmt_point, run,
+    thresholds,
 };
 pub use expand::{
     Campaign, FaultTruth, RunSpec, apply_mismatch, fnv1a64, mismatch_keys, run_seed, splitmix64,
 };
-pub use journal::{JOURNAL, MANIFEST, Manifest, RunRow, THRESHOLDS};
+pub use journal::{JOURNAL, MANIFEST, Manifest, RunRow, SHARDS, THRESHOLDS};
+pub use merge::{MergeReport, merge};
 pub use report::{amount, percentile, report_md, summary_csv};
+pub use shard::{ShardError, ShardSource, resolve as resolve_shard};
 pub use spec::{
     Builtin, Calibration, CampaignFile, FaultAxis, NoiseSeeds, OneOrMany, PlantGrid, RunOptions,
     ThresholdPolicy,
 };
 
-/// `flatbed campaign FILE --out DIR [--jobs N] [--shard I/N]`: runs and prints what was done.
-/// Runs that did not complete are rows of the report, not errors.
-pub fn cli_campaign(
-    file: &std::path::Path,
-    out: std::path::PathBuf,
-    jobs: Option<usize>,
-    shard: Shard,
-) -> anyhow::Result<bool> {
-    let c = Campaign::load(file)?;
+use std::path::PathBuf;
+
+/// The arguments of `flatbed campaign`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CampaignArgs {
+    /// Campaign file (TOML), e.g. assets/campaigns/thresholds-under-mismatch.toml.
+    pub file: PathBuf,
+    /// Output directory (journal, summary.csv, report.md, charts). Shards of one campaign may
+    /// share it, also concurrently over a shared file system.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Worker threads. Default: one per core.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run only the indices ≡ I (mod N), e.g. `--shard 0/4`. Default: from SLURM_ARRAY_TASK_ID
+    /// (a Slurm array) or JOB_COMPLETION_INDEX (a Kubernetes Indexed Job), else the whole
+    /// campaign.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<Shard>,
+    /// The shard count N when the index comes from the environment: required with
+    /// JOB_COMPLETION_INDEX (the Job's completions); with SLURM_ARRAY_TASK_ID it makes the task
+    /// id the shard index.
+    #[arg(long, value_name = "N")]
+    pub shard_count: Option<usize>,
+}
+
+/// `flatbed campaign`: runs (this shard of) a campaign and prints what was done. Runs that did
+/// not complete are rows of the report, not errors.
+pub fn cli_campaign(args: CampaignArgs) -> anyhow::Result<bool> {
+    let c = Campaign::load(&args.file)?;
+    let (shard, source) = resolve_shard(args.shard, args.shard_count, &shard::process_env())?;
+    println!("shard {}/{} from {source}", shard.index, shard.count);
     let opts = ExecOptions {
-        out,
-        jobs,
+        out: args.out,
+        jobs: args.jobs,
         shard,
         progress: true,
-        source: file.display().to_string(),
+        source: args.file.display().to_string(),
     };
     let t0 = std::time::Instant::now();
     let r = run(&c, &opts)?;
@@ -73,25 +119,50 @@ pub fn cli_campaign(
         r.skipped,
         r.executed,
         r.rows,
-        opts.out.display(),
+        journal::shard_path(&opts.out, shard)?.display(),
         r.failed
     );
+    if shard.count > 1 {
+        println!(
+            "reports: `flatbed merge {} --out DIR` once every shard has finished",
+            opts.out.display()
+        );
+    }
     Ok(true)
 }
 
-/// `flatbed merge DIR... --out DIR`.
-pub fn cli_merge(dirs: &[std::path::PathBuf], out: &std::path::Path) -> anyhow::Result<bool> {
-    let r = merge(dirs, out)?;
+/// The arguments of `flatbed merge`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MergeArgs {
+    /// Campaign directories of one campaign: shards' own directories, or one directory the
+    /// shards shared.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output directory (may be an input directory).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Merge even when runs are missing (a warning then, and a partial report).
+    #[arg(long)]
+    pub allow_incomplete: bool,
+}
+
+/// `flatbed merge DIR... --out DIR [--allow-incomplete]`.
+pub fn cli_merge(args: &MergeArgs) -> anyhow::Result<bool> {
+    let r = merge(&args.dirs, &args.out, args.allow_incomplete)?;
     println!(
-        "merged {} directories: {} of {} runs ({} duplicates dropped) into {}",
-        dirs.len(),
+        "merged {} journals in {} directories: {} of {} runs ({} duplicates dropped) into {}",
+        r.journals,
+        args.dirs.len(),
         r.rows,
         r.total,
         r.duplicates,
-        out.display()
+        args.out.display()
     );
-    if r.rows < r.total {
-        eprintln!("warning: {} runs missing", r.total - r.rows);
+    if !r.missing.is_empty() {
+        eprintln!(
+            "warning: {} runs missing (--allow-incomplete): the report is partial",
+            r.missing.len()
+        );
     }
     Ok(true)
 }
