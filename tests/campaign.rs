@@ -1,7 +1,8 @@
 //! Campaigns end to end: a grid runs to one row per run; a resumed or sharded campaign gives the
 //! same rows as an uninterrupted one, row for row, also when the shards share one directory
-//! concurrently; a merge never passes off an incomplete set as complete; the same campaign gives
-//! the same bits; a bad campaign file is an error naming its key and line.
+//! concurrently or run from the generated sbatch scripts; a merge never passes off an
+//! incomplete set as complete; the same campaign gives the same bits; a bad campaign file is an
+//! error naming its key and line.
 
 use flatbed::campaign::{self, Campaign, ExecOptions, Shard};
 use std::path::{Path, PathBuf};
@@ -560,4 +561,73 @@ fn the_shard_comes_from_the_scheduler_environment_or_a_clear_error() {
     );
     assert!(ok);
     assert!(stdout.contains("shard 0/4 from --shard"), "{stdout}");
+}
+
+/// The generated scripts run as they are (bash reads `#SBATCH` lines as comments), so without
+/// Slurm they are exercised by setting the array variables by hand: the merged reports equal
+/// the unsharded ones. (`tests/slurm.rs` submits them to a real Slurm.)
+#[test]
+fn sbatch_scripts_run_by_hand_merge_to_the_unsharded_campaign() {
+    let d = scratch("sbatch");
+    let f = write_campaign(&d, TINY);
+    let full = d.join("full");
+    run_cli(&f, &full, &[]);
+    let out = d.join("cluster");
+    let stdout = run_cli(&f, &out, &["--sbatch", "3"]);
+    let submit = format!(
+        "jid=$(sbatch --parsable {0}/campaign.sbatch) && sbatch --dependency=afterok:${{jid%%;*}} {0}/merge.sbatch",
+        out.display()
+    );
+    assert!(stdout.contains(&submit), "{stdout}");
+    let script = read(&out.join("campaign.sbatch"));
+    assert!(script.contains("#SBATCH --array=0-2"), "{script}");
+    assert!(
+        script.contains("#SBATCH --job-name=flatbed-tiny"),
+        "{script}"
+    );
+    assert!(
+        script.contains(&format!(
+            "{BIN} campaign {} --out {} --shard-count 3",
+            f.display(),
+            out.display()
+        )),
+        "{script}"
+    );
+    assert!(
+        out.join("slurm").is_dir(),
+        "the log directory exists before the jobs start"
+    );
+    assert!(!out.join("campaign.json").exists(), "--sbatch runs nothing");
+    for i in 0..3 {
+        let id = i.to_string();
+        let o = scheduler_env(
+            Command::new("bash").arg(out.join("campaign.sbatch")),
+            &[
+                ("SLURM_ARRAY_TASK_ID", id.as_str()),
+                ("SLURM_CPUS_PER_TASK", "1"),
+            ],
+        )
+        .output()
+        .expect("bash");
+        assert!(
+            o.status.success(),
+            "task {i}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let o = Command::new("bash")
+        .arg(out.join("merge.sbatch"))
+        .output()
+        .expect("bash");
+    assert!(
+        o.status.success(),
+        "merge: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for file in ["summary.csv", "report.md"] {
+        assert_eq!(read(&out.join(file)), read(&full.join(file)), "{file}");
+    }
+    // More tasks than runs is refused.
+    let (ok, _, stderr) = flatbed(&["campaign", utf8(&f), "--out", utf8(&out), "--sbatch", "9"]);
+    assert!(!ok && stderr.contains("only 8 runs"), "{stderr}");
 }

@@ -26,6 +26,7 @@
 //! DIR/runs.jsonl                    journal of an unsharded run (shard 0/1), or the merged one
 //! DIR/shards/003-of-010.jsonl       journal of shard 3 of 10: written by that shard only
 //! DIR/summary.csv, report.md, charts/   reports (an unsharded run, or `flatbed merge`)
+//! DIR/campaign.sbatch, merge.sbatch, slurm/   with `--sbatch N`: the scripts and job logs
 //! ```
 //!
 //! Shards of one campaign may run concurrently on many machines with the same `DIR` on a
@@ -39,13 +40,14 @@
 //! directories and shared directories of one campaign, and refuses an incomplete set.
 //!
 //! The shard comes from `--shard`, a Slurm array or a Kubernetes Indexed Job
-//! ([`resolve_shard`]).
+//! ([`resolve_shard`]); `--sbatch N` writes the Slurm scripts ([`sbatch`]).
 
 mod exec;
 mod expand;
 mod journal;
 mod merge;
 mod report;
+pub mod sbatch;
 mod shard;
 mod spec;
 
@@ -89,12 +91,38 @@ pub struct CampaignArgs {
     /// id the shard index.
     #[arg(long, value_name = "N")]
     pub shard_count: Option<usize>,
+    /// Write Slurm scripts for an N-task array into DIR (campaign.sbatch, merge.sbatch) and
+    /// print how to submit them, instead of running. Each task gets --jobs CPUs (default 1).
+    /// Measures the calibration and a few runs here for the time and memory requests.
+    #[arg(long, value_name = "N", conflicts_with_all = ["shard", "shard_count"])]
+    pub sbatch: Option<usize>,
 }
 
-/// `flatbed campaign`: runs (this shard of) a campaign and prints what was done. Runs that did
-/// not complete are rows of the report, not errors.
+/// `flatbed campaign`: runs (this shard of) a campaign and prints what was done, or with
+/// `--sbatch` writes the Slurm scripts. Runs that did not complete are rows of the report, not
+/// errors.
 pub fn cli_campaign(args: CampaignArgs) -> anyhow::Result<bool> {
     let c = Campaign::load(&args.file)?;
+    if let Some(tasks) = args.sbatch {
+        eprintln!("measuring the calibration and a probe run per group of the grid…");
+        let w = sbatch::write(&c, &args.file, &args.out, tasks, args.jobs.unwrap_or(1))?;
+        let p = &w.plan;
+        println!(
+            "wrote {} ({} tasks of at most {} runs, {} CPU(s), {} MB, time limit {} min for an \
+             estimated {:.1} min) and {}",
+            w.campaign_script.display(),
+            p.tasks,
+            p.runs_per_task,
+            p.cpus_per_task,
+            p.mem_mb,
+            p.time_limit_s / 60,
+            p.task_estimate_s / 60.0,
+            w.merge_script.display()
+        );
+        println!("submit both (the merge runs once every task succeeded):");
+        println!("  {}", w.submit);
+        return Ok(true);
+    }
     let (shard, source) = resolve_shard(args.shard, args.shard_count, &shard::process_env())?;
     println!("shard {}/{} from {source}", shard.index, shard.count);
     let opts = ExecOptions {
