@@ -77,29 +77,12 @@ enum Command {
     },
     /// Lists the built-in systems with their flat-output sets, residuals and fault hypotheses.
     Systems,
-    /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped).
-    Campaign {
-        /// Campaign file (TOML), e.g. assets/campaigns/thresholds-under-mismatch.toml.
-        file: PathBuf,
-        /// Output directory (journal, summary.csv, report.md, charts).
-        #[arg(long)]
-        out: PathBuf,
-        /// Worker threads. Default: one per core.
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
-        jobs: Option<u64>,
-        /// Run only the indices ≡ I (mod N), e.g. `--shard 0/4`.
-        #[arg(long, default_value = "0/1")]
-        shard: flatbed::campaign::Shard,
-    },
-    /// Joins the journals of campaign shards into one directory and writes its reports.
-    Merge {
-        /// Shard output directories of one campaign.
-        #[arg(required = true)]
-        dirs: Vec<PathBuf>,
-        /// Output directory.
-        #[arg(long)]
-        out: PathBuf,
-    },
+    /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped); the
+    /// shard from --shard, a Slurm array or a Kubernetes Indexed Job; or writes Slurm scripts.
+    Campaign(flatbed::campaign::CampaignArgs),
+    /// Joins the journals of campaign shards into one directory and writes its reports;
+    /// refuses an incomplete set unless --allow-incomplete.
+    Merge(flatbed::campaign::MergeArgs),
 }
 
 fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
@@ -251,18 +234,8 @@ fn main() -> ExitCode {
             charts,
         } => reproduce(&system, json, &fidelity, charts.as_deref()),
         Command::Systems => list_systems(),
-        Command::Campaign {
-            file,
-            out,
-            jobs,
-            shard,
-        } => flatbed::campaign::cli_campaign(
-            &file,
-            out,
-            jobs.map(|j| usize::try_from(j).unwrap_or(1)),
-            shard,
-        ),
-        Command::Merge { dirs, out } => flatbed::campaign::cli_merge(&dirs, &out),
+        Command::Campaign(args) => flatbed::campaign::cli_campaign(args),
+        Command::Merge(args) => flatbed::campaign::cli_merge(&args),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
