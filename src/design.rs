@@ -1,16 +1,15 @@
 //! The FTC design of a scenario as one value ([`FtcDesign`]): residual specifications,
-//! thresholds and the signature table, made once by [`System::design`] on the nominal
-//! analytical model (no plant mismatch, no faults), saved and loaded as one JSON file, and checked
-//! by system and residual names when loaded. Also the one threshold protocol (thesis 2.5.4) every
-//! system uses: fault-free runs with named parameter variations, several noise seeds each; threshold
-//! = margin × worst peak after the start-up transient.
+//! thresholds, the tuned decision rule and the signature table, made once by
+//! [`System::design`] on the nominal analytical model (no plant mismatch, no faults), saved and loaded as one JSON file, and checked
+//! by system, residual names and decision rule when loaded. The calibration protocols (the
+//! thesis' 2.5.4, threshold = margin × worst fault-free peak; and the whole mismatch box) are in
+//! [`crate::calibration`].
 //!
 //! [`System::design`]: crate::systems::System::design
 
-use crate::scenario::Scenario;
-use crate::summary::ExitStatus;
-use crate::systems::Variation;
+pub use crate::calibration::{CalibrationReport, DecisionDesign};
 use anyhow::{Context, Result, anyhow, bail};
+use flatbed_ftc::decision::{DecisionParams, DecisionRule};
 use flatbed_ftc::{ResidualSpec, SignatureTable, ThresholdSet};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -59,6 +58,20 @@ pub struct FtcDesign {
     pub table: SignatureTable,
     /// How the table was obtained.
     pub table_kind: TableKind,
+    /// For a learned table: per row and residual, the mean over the training runs of
+    /// ln(max(peak evidence between detection and isolation, 1)), for
+    /// `ftc.isolation_rule = "profile"`. Absent for structural tables.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profiles: Option<Vec<Vec<f64>>>,
+    /// The decision rule and its tuned per-residual parameters, for a rule other than the
+    /// thesis' `fixed` (whose parameters are the thresholds). Absent for `fixed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decision: Option<DecisionDesign>,
+    /// How the thresholds or decision parameters were calibrated, with the false-alarm rates
+    /// on the training runs and, for the box protocol, on held-out runs. Absent in files of
+    /// older versions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationReport>,
 }
 
 impl FtcDesign {
@@ -93,7 +106,60 @@ impl FtcDesign {
                 self.table.residuals
             );
         }
+        if let Some(p) = &self.profiles
+            && (p.len() != self.table.faults.len() || p.iter().any(|row| row.len() != want.len()))
+        {
+            bail!(
+                "the isolation profiles have {} rows, the signature table {}, each needs {} values",
+                p.len(),
+                self.table.faults.len(),
+                want.len()
+            );
+        }
         Ok(())
+    }
+
+    /// [`check`](Self::check), and that the design's decision stage is for `rule` (the
+    /// scenario's `ftc.decision`): tuned parameters for every residual, for this rule and its
+    /// design choices, or none for `fixed`.
+    pub fn check_for(&self, system: &str, specs: &[ResidualSpec], rule: &DecisionRule) -> Result<()> {
+        self.check(system, specs)?;
+        match (&self.decision, rule) {
+            (None, DecisionRule::Fixed) => Ok(()),
+            (None, rule) => bail!(
+                "the design has no tuned parameters for the decision rule {rule:?} the scenario \
+                 uses (it is a `fixed`-threshold design): make the design again (`flatbed \
+                 thresholds`)"
+            ),
+            (Some(d), rule) if &d.rule != rule => bail!(
+                "the design's decision parameters are for rule {:?}, the scenario uses {rule:?}: \
+                 make the design again (`flatbed thresholds`)",
+                d.rule
+            ),
+            (Some(d), _) => {
+                if d.params.len() != specs.len() {
+                    bail!(
+                        "the design has decision parameters for {} residuals, the scenario has {}",
+                        d.params.len(),
+                        specs.len()
+                    );
+                }
+                if let Some(i) = d.params.iter().position(|p| &p.rule() != rule) {
+                    bail!(
+                        "the decision parameters of `{}` are for rule {:?}, the design's rule is \
+                         {rule:?}",
+                        specs[i].name,
+                        d.params[i].rule()
+                    );
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The tuned decision parameters, if the rule is not `fixed`.
+    pub fn decision_params(&self) -> Option<&[DecisionParams]> {
+        self.decision.as_ref().map(|d| d.params.as_slice())
     }
 
     /// Saves the design as pretty JSON (through a temporary file).
@@ -134,47 +200,4 @@ impl DesignFile {
             Ok(Self::Thresholds(t))
         }
     }
-}
-
-/// The threshold protocol: for every variation and seed (seeds `base + 1000 + i`, apart from the
-/// experiments' seeds), a fault-free copy of `nominal` with the variation applied is run by `run`,
-/// which returns how it ended and each residual's largest |raw value| after the start-up
-/// transient. Thresholds = margin × worst peak. A calibration run that does not complete is an
-/// error naming the variation, its seed and how it ended.
-pub fn calibrate(
-    system: &dyn crate::systems::System,
-    nominal: &Scenario,
-    seeds: u64,
-    variations: &[Variation],
-    residuals: Vec<String>,
-    run: impl Fn(&Scenario) -> Result<(ExitStatus, Vec<f64>)>,
-) -> Result<ThresholdSet> {
-    if seeds == 0 {
-        bail!("the threshold protocol needs at least one noise seed per variation");
-    }
-    let mut runs = Vec::new();
-    let mut peaks = Vec::new();
-    for v in variations {
-        for i in 0..seeds {
-            let mut s = v.apply(system, nominal)?;
-            s.faults.clear();
-            s.seed = nominal.seed + 1000 + i;
-            let (exit, peak) = run(&s)?;
-            if !exit.is_completed() {
-                bail!(
-                    "calibration run {} (seed {}) did not complete: {exit}",
-                    v.name,
-                    s.seed
-                );
-            }
-            runs.push(format!("{} seed {}", v.name, s.seed));
-            peaks.push(peak);
-        }
-    }
-    Ok(ThresholdSet::from_peaks(
-        residuals,
-        runs,
-        &peaks,
-        nominal.ftc.margin,
-    ))
 }

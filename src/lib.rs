@@ -22,6 +22,7 @@
 //! ```
 
 pub mod artifacts;
+pub mod calibration;
 pub mod campaign;
 pub mod closed_loop;
 pub mod design;

@@ -150,8 +150,40 @@ fn thresholds(scenario: &Path, out: Option<PathBuf>, seeds: u64) -> Result<bool>
     let design = sc.system()?.design(&sc, &options)?;
     let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
     design.save(&path)?;
-    for (n, v) in design.thresholds.residuals.iter().zip(&design.thresholds.values) {
-        println!("{n:<12} {v:.4e}");
+    let params = design.decision_params();
+    for (i, (n, v)) in design
+        .thresholds
+        .residuals
+        .iter()
+        .zip(&design.thresholds.values)
+        .enumerate()
+    {
+        match params.and_then(|p| p.get(i)) {
+            Some(p) => println!("{n:<12} {v:.4e}  {}", serde_json::to_string(p)?),
+            None => println!("{n:<12} {v:.4e}"),
+        }
+    }
+    if let Some(c) = &design.calibration {
+        println!(
+            "rule {}, protocol {}, target {} per run (margin {})",
+            serde_json::to_string(&c.rule)?,
+            serde_json::to_string(&c.protocol)?,
+            c.target.per_run,
+            c.target.margin
+        );
+        println!("false alarms on the training runs: {}", c.training);
+        for r in &c.training.alarmed_runs {
+            println!("  alarmed: {r}");
+        }
+        match &c.held_out {
+            Some(h) => {
+                println!("false alarms on held-out runs:    {h}");
+                for r in &h.alarmed_runs {
+                    println!("  alarmed: {r}");
+                }
+            }
+            None => println!("no held-out runs (the thesis protocol)"),
+        }
     }
     println!("saved {}", path.display());
     Ok(true)

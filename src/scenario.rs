@@ -21,6 +21,7 @@
 //! onset_s = 250.0
 //! ```
 
+use crate::calibration::CalibrationProtocol;
 use crate::systems::{self, System};
 use crate::toml_path::{KeyPath, line_of};
 use flatbed_ftc::{DecisionRule, EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod};
@@ -244,9 +245,24 @@ pub struct FtcSection {
     /// `{ rule = "adaptive", tau_s = 100 }`; the statistical rules are tuned by the design.
     #[serde(default, skip_serializing_if = "DecisionRule::is_fixed")]
     pub decision: DecisionRule,
-    /// Threshold margin factor (threshold = margin × worst fault-free peak). Default 1.25.
+    /// Threshold margin factor (threshold = margin × worst fault-free peak; for the statistical
+    /// rules, alarm level = margin × the tuned quantile). Default 1.25.
     #[serde(default = "default_margin")]
     pub margin: f64,
+    /// Calibration protocol of the design: `{ protocol = "thesis" }` (default: thesis 2.5.4)
+    /// or `{ protocol = "box", range = 0.2, corners = true, samples = 24, held_out = 24,
+    /// seeds = 1 }` (the whole mismatch box; see [`crate::calibration`]).
+    #[serde(default, skip_serializing_if = "CalibrationProtocol::is_thesis")]
+    pub calibration: CalibrationProtocol,
+    /// Per-run false-alarm probability the design's alarm levels aim at, in [0, 1). Default
+    /// 0.01. Below 1/(training runs) it means "no training run alarms".
+    #[serde(default = "default_target_far", skip_serializing_if = "is_default_target_far")]
+    pub target_far: f64,
+    /// Fault hypotheses beyond the system's (signature table rows): inputs that are not
+    /// monitored (`"u2"` → `Fu2`) or plant targets (`"rotor2"` → `Fr2`, learned rows only).
+    /// Default none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_hypotheses: Vec<String>,
     /// FTC design file (JSON written by `flatbed thresholds`; a bare thresholds file of older
     /// versions is accepted too), relative to the scenario file. Without it, the design is made
     /// before the run.
@@ -256,6 +272,15 @@ pub struct FtcSection {
 
 fn default_margin() -> f64 {
     1.25
+}
+
+fn default_target_far() -> f64 {
+    0.01
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+fn is_default_target_far(v: &f64) -> bool {
+    *v == default_target_far()
 }
 
 impl FtcSection {
@@ -593,6 +618,8 @@ impl Scenario {
         check_range("ftc.isolation_window_s", f.isolation_window_s, 0.0..=1e7, "s")?;
         check_range("ftc.blend_s", f.blend_s, 0.0..=1e7, "s")?;
         check_range("ftc.margin", f.margin, 1.0..=1e6, "")?;
+        check_range("ftc.target_far", f.target_far, 0.0..=0.999_999, "(probability per run)")?;
+        crate::calibration::check_protocol(&f.calibration).map_err(|e| e.under("ftc.calibration"))?;
         for (i, fault) in self.faults.iter().enumerate() {
             let key = |k: &str| format!("faults[{i}].{k}");
             if let Some(a) = fault.amplitude()

@@ -55,6 +55,12 @@ pub enum IsolationRule {
     /// detection ([`SignatureTable::isolate_graded`]).
     #[default]
     Graded,
+    /// Graded, and among the hypotheses it cannot tell apart, the one whose learned evidence
+    /// profile is nearest ([`SignatureTable::isolate_profile`], profiles from
+    /// [`FtcLayer::set_isolation_profiles`]; without profiles this is `Graded`). For faults whose
+    /// rows fire the same residuals but in other proportions (the quadrotor's x and y sensors
+    /// at a yaw ≠ 0, where both tilt angles carry either position).
+    Profile,
 }
 
 /// Settings of the FTC layer's decision and reconfiguration stages.
@@ -159,6 +165,8 @@ pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: u
     /// Per residual: the decision rule in operation, and its latest evidence.
     detectors: Vec<Detector>,
     evidence: Vec<f64>,
+    /// Learned ln-evidence profiles, `[hypothesis × residual]` row-major (empty: none).
+    profiles: Vec<f64>,
     dt_s: f64,
     detection_t_s: Option<f64>,
     isolation_t_s: Option<f64>,
@@ -268,6 +276,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             peaks_since_detection: vec![0.0; n_res],
             detectors,
             evidence: vec![0.0; n_res],
+            profiles: Vec::new(),
             dt_s,
             detection_t_s: None,
             isolation_t_s: None,
@@ -345,6 +354,27 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 *t = *threshold;
             }
         }
+        Ok(())
+    }
+
+    /// Installs learned evidence profiles for [`IsolationRule::Profile`]: `profiles[f][r]` is
+    /// the typical ln(max(peak evidence, 1)) of residual r between detection and isolation
+    /// under hypothesis f (e.g. the mean over training runs). One row per table row, one value
+    /// per residual, all finite.
+    pub fn set_isolation_profiles(&mut self, profiles: &[Vec<f64>]) -> Result<(), DesignError> {
+        let n_res = self.specs.len();
+        if profiles.len() != self.table.faults.len()
+            || profiles
+                .iter()
+                .any(|row| row.len() != n_res || row.iter().any(|v| !v.is_finite()))
+        {
+            return Err(DesignError::InvalidParameter {
+                name: "isolation profiles",
+                value: profiles.len() as f64,
+                why: "need one row of finite values per hypothesis, one value per residual",
+            });
+        }
+        self.profiles = profiles.iter().flatten().copied().collect();
         Ok(())
     }
 
@@ -434,6 +464,9 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 self.isolated = match self.settings.isolation_rule {
                     IsolationRule::Binary => self.table.isolate(self.fired_latched),
                     IsolationRule::Graded => self.table.isolate_graded(&self.peaks_since_detection),
+                    IsolationRule::Profile => self
+                        .table
+                        .isolate_profile(&self.peaks_since_detection, &self.profiles),
                 };
             }
         }
@@ -522,6 +555,8 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 .iter()
                 .position(|v| *v)
                 .map(|s| (self.flat[s].u[l], self.input_est[l].derivative(0))),
+            // No model signal carries a plant fault: there is nothing to compare.
+            FaultSite::Plant(_) => None,
         };
         if let Some((faulty, free)) = pair {
             let additive = faulty - free;

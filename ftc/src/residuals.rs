@@ -32,6 +32,11 @@ pub enum FaultSite {
     Sensor(usize),
     /// The actuator of input `l`.
     Actuator(usize),
+    /// Something inside the plant that is neither a sensor nor an actuator of the model (e.g.
+    /// rotor `i` of a rigid-body quadrotor whose model's inputs are thrust and torques), numbered
+    /// by the system. No flat map reads it, so its signature can only be learned; no fault size
+    /// is estimated and nothing is reconfigured for it.
+    Plant(usize),
 }
 
 /// A named fault hypothesis (`"Fx2"` for the sensor of state 2).

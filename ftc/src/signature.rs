@@ -61,6 +61,8 @@ impl SignatureTable {
                 let reads = match (hyp.site, spec.measured) {
                     (FaultSite::Actuator(l), Measured::Input(q)) => l == q,
                     (FaultSite::Actuator(_), Measured::State(_)) => false,
+                    // No flat map reads a plant fault: only an empirical table can say.
+                    (FaultSite::Plant(_), _) => false,
                     (FaultSite::Sensor(k), measured) => {
                         measured == Measured::State(k)
                             || output_reads
@@ -170,6 +172,35 @@ impl SignatureTable {
             .enumerate()
             .filter(|(_, row)| cost(row) <= best + 1e-9)
             .fold(0u64, |m, (i, _)| m | (1 << i))
+    }
+
+    /// [`isolate_graded`](Self::isolate_graded), then among the hypotheses of equal cost the
+    /// one nearest to its learned profile: `profiles[f·R + r]` (R residuals, row-major) is the
+    /// typical ln(max(peak, 1)) of residual r under hypothesis f, and the distance is
+    /// Σ_r (ln max(peaks[r], 1) − profiles[f·R + r])² (peaks inside their band all count as
+    /// 1, so noise below the band does not weigh). Equal distances (within 1e-9) give an
+    /// ambiguity. With `profiles` empty this is `isolate_graded`. Allocation-free.
+    pub fn isolate_profile(&self, peaks: &[f64], profiles: &[f64]) -> u64 {
+        let graded = self.isolate_graded(peaks);
+        let n_res = self.residuals.len();
+        if graded.count_ones() < 2 || profiles.len() != self.faults.len() * n_res {
+            return graded;
+        }
+        let distance = |f: usize| -> f64 {
+            peaks
+                .iter()
+                .zip(&profiles[f * n_res..(f + 1) * n_res])
+                .map(|(p, mu)| {
+                    let d = p.max(1.0).ln() - mu;
+                    d * d
+                })
+                .sum()
+        };
+        let candidates = || (0..self.faults.len()).filter(|f| graded & (1 << f) != 0);
+        let best = candidates().map(distance).fold(f64::INFINITY, f64::min);
+        candidates()
+            .filter(|&f| distance(f) <= best + 1e-9)
+            .fold(0u64, |m, f| m | (1 << f))
     }
 
     /// The label of an isolation result: `"Fx2"`, `"Fx1|Fx3"`, or `"none"`.

@@ -877,6 +877,7 @@ pub(crate) fn highlight_tanks(header: &crate::record::RunHeader, mask: u64) -> V
         .filter_map(|(_, h)| match h.site {
             flatbed_ftc::FaultSite::Sensor(k) => levels.iter().position(|&l| l == k).map(tank),
             flatbed_ftc::FaultSite::Actuator(l) => pumps.iter().position(|&p| p == l).map(tank),
+            flatbed_ftc::FaultSite::Plant(_) => None,
         })
         .collect()
 }

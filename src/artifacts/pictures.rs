@@ -300,6 +300,7 @@ fn highlight_components(header: &crate::record::RunHeader, mask: u64) -> Vec<Tan
                 .iter()
                 .position(|&p| p == l)
                 .map(|i| TankComponent::Pump(pump(i))),
+            flatbed_ftc::FaultSite::Plant(_) => None,
         })
         .collect()
 }

@@ -179,6 +179,7 @@ impl Campaign {
                 }
                 (None, None) => bail!("{origin}: `plant[{i}]` names no base scenario"),
             };
+            let sc = p.apply_set(sc, i, origin, text)?;
             let system = sc.system()?;
             let supported: Vec<&str> = system.info().mismatch.iter().map(|m| m.name).collect();
             for k in p.mismatch.keys() {

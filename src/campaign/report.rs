@@ -258,6 +258,8 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
         .map(|r| (r.plant.clone(), r.fidelity.clone()))
         .collect();
 
+    comparison_md(&mut s, &comparison(ths, rows));
+
     // False alarms.
     let _ = writeln!(s, "\n## False alarms on fault-free runs\n");
     let _ = writeln!(s, "### Against the amount of mismatch\n");
@@ -484,6 +486,137 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
          marginal over the other parameters)."
     );
     s
+}
+
+/// One line of the comparison of the blocks: a base scenario (blocks of one name) at one
+/// fidelity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// Base scenario name (distinct per block when the campaign names them).
+    pub plant: String,
+    /// Fidelity.
+    pub fidelity: String,
+    /// The design's decision rule, as written in scenarios.
+    pub rule: String,
+    /// The design's calibration protocol.
+    pub protocol: String,
+    /// The design's own false-alarm rate on its held-out calibration runs (box protocol).
+    pub design_held_out: Option<crate::calibration::FalseAlarmRate>,
+    /// Fault-free runs and those that alarmed.
+    pub fault_free: (usize, usize),
+    /// Faulty runs, those detected, those isolated as the injected fault.
+    pub faulty: (usize, usize, usize),
+    /// Median detection delay of the detected faulty runs, s.
+    pub median_delay_s: Option<f64>,
+}
+
+/// The comparison lines of a campaign, in block order then fidelity order of the designs.
+pub fn comparison(ths: &[ThresholdEntry], rows: &[RunRow]) -> Vec<Comparison> {
+    let mut seen = BTreeSet::new();
+    ths.iter()
+        // Blocks that share a base name (e.g. fault-free and faulty grids of one design) are
+        // one line.
+        .filter(|t| seen.insert((t.plant.clone(), t.fidelity.to_string())))
+        .map(|t| {
+            let f = t.fidelity.to_string();
+            let sel: Vec<&RunRow> = rows
+                .iter()
+                .filter(|r| r.plant == t.plant && r.fidelity == f)
+                .collect();
+            let free: Vec<&&RunRow> = sel.iter().filter(|r| r.fault.is_none()).collect();
+            let faulty: Vec<&&RunRow> = sel.iter().filter(|r| r.fault.is_some()).collect();
+            let mut d: Vec<f64> = faulty
+                .iter()
+                .filter(|r| r.detected)
+                .filter_map(|r| r.detection_delay_s)
+                .collect();
+            d.sort_by(f64::total_cmp);
+            let cal = t.design.calibration.as_ref();
+            let rule = cal.map_or(flatbed_ftc::DecisionRule::Fixed, |c| c.rule);
+            Comparison {
+                plant: t.plant.clone(),
+                fidelity: f,
+                rule: rule_name(&rule),
+                protocol: cal.map_or_else(|| "thesis".into(), |c| protocol_name(&c.protocol)),
+                design_held_out: cal.and_then(|c| c.held_out.clone()),
+                fault_free: (free.len(), free.iter().filter(|r| r.false_alarm).count()),
+                faulty: (
+                    faulty.len(),
+                    faulty.iter().filter(|r| r.detected).count(),
+                    faulty.iter().filter(|r| r.correct).count(),
+                ),
+                median_delay_s: percentile(&d, 50.0),
+            }
+        })
+        .collect()
+}
+
+fn rule_name(r: &flatbed_ftc::DecisionRule) -> String {
+    use flatbed_ftc::DecisionRule as R;
+    match r {
+        R::Fixed => "fixed".into(),
+        R::Cusum(d) => format!("cusum κ={}σ", d.drift_sigma),
+        R::Glr(d) => format!("glr W={} s", d.window_s),
+        R::Adaptive(d) => format!("adaptive τ={} s", d.tau_s),
+    }
+}
+
+fn protocol_name(p: &crate::calibration::CalibrationProtocol) -> String {
+    match p {
+        crate::calibration::CalibrationProtocol::Thesis => "thesis".into(),
+        crate::calibration::CalibrationProtocol::Box(b) => format!(
+            "box ±{}{} + {} LHS ×{}",
+            b.range,
+            if b.corners { " corners" } else { "" },
+            b.samples,
+            b.seeds
+        ),
+    }
+}
+
+/// Clopper–Pearson upper bound at [`crate::calibration::CONFIDENCE`], as a percentage.
+fn bound(k: usize, n: usize) -> String {
+    flatbed_ftc::decision::clopper_pearson_upper(k, n, crate::calibration::CONFIDENCE)
+        .map_or_else(|_| "–".into(), |b| format!("{:.1} %", 100.0 * b))
+}
+
+/// Writes the comparison table.
+fn comparison_md(s: &mut String, lines: &[Comparison]) {
+    let _ = writeln!(s, "\n## Comparison of the designs\n");
+    let _ = writeln!(
+        s,
+        "Per block (base scenario) and fidelity, every run of its grid: false alarms on \
+         fault-free runs with the one-sided {:.0} % Clopper–Pearson upper bound; detection and \
+         correct isolation over the faulty runs; the design's own rate on its held-out \
+         calibration runs (box protocol).\n",
+        100.0 * crate::calibration::CONFIDENCE
+    );
+    let _ = writeln!(
+        s,
+        "| plant | fidelity | rule | protocol | held-out (design) | fault-free runs | false \
+         alarms | rate | upper bound | faulty runs | detected | isolated correctly | median \
+         delay |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for c in lines {
+        let (n, fa) = c.fault_free;
+        let (m, det, iso) = c.faulty;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {n} | {fa} | {} | {} | {m} | {} | {} | {} |",
+            c.plant,
+            c.fidelity,
+            c.rule,
+            c.protocol,
+            c.design_held_out.as_ref()
+                .map_or_else(|| "–".into(), |h| format!("{}/{} (≤ {:.1} %)", h.alarmed, h.runs, 100.0 * h.upper_bound)),
+            rate(fa, n),
+            if n == 0 { "–".into() } else { bound(fa, n) },
+            rate(det, m),
+            rate(iso, m),
+            secs(c.median_delay_s),
+        );
+    }
 }
 
 /// One chart: a panel per (plant, fidelity) or per mismatch key, x = signed mismatch value.

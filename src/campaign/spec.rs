@@ -14,6 +14,9 @@
 //!
 //! [[plant]]                             # one grid per base scenario (plant)
 //! builtin = "three-tank"                # or: scenario = "../scenarios/three-tank.toml"
+//! # Values set on the base scenario by key path before anything else (the design included),
+//! # any TOML type: e.g. a block per decision rule or calibration protocol on the same runs.
+//! set = { name = "tt-adaptive-box", "ftc.decision" = { rule = "adaptive", tau_s = 100.0 } }
 //! fidelity = ["analytical"]
 //! mismatch = { az1 = [-0.1, 0.0, 0.1], az3 = [-0.1, 0.0, 0.1] }
 //! noise_seeds = 3                       # or an explicit list: [1, 2, 3]
@@ -119,6 +122,12 @@ pub struct PlantGrid {
     pub builtin: Option<String>,
     /// Base scenario file, relative to the campaign file (exclusive with `builtin`).
     pub scenario: Option<PathBuf>,
+    /// Values of any TOML type put at key paths of the base scenario before the design is made
+    /// and the grid expanded (`"ftc.decision" = { rule = "cusum" }`, `"quadrotor.flat_map" =
+    /// "full-rotation"`, `name = "…"`): blocks that differ only here run the same grid (same
+    /// seeds when `noise_seeds` is a list) with different FTC designs. Give blocks of one
+    /// system different `name`s, so that the reports keep them apart. Default: none.
+    pub set: BTreeMap<toml::Spanned<String>, toml::Value>,
     /// Fidelity axis. Default: the base scenario's fidelity.
     pub fidelity: Vec<Fidelity>,
     /// Mismatch axes: plant parameter → relative deviations of the plant from the model
@@ -142,6 +151,7 @@ impl Default for PlantGrid {
         Self {
             builtin: None,
             scenario: None,
+            set: BTreeMap::new(),
             fidelity: Vec::new(),
             mismatch: BTreeMap::new(),
             sweep: BTreeMap::new(),
@@ -186,6 +196,31 @@ pub struct FaultAxis {
     /// Intermittent fault: seed of the on/off pattern.
     #[serde(default)]
     pub pattern_seed: Option<u64>,
+}
+
+impl PlantGrid {
+    /// The base scenario with this block's `set` values (validated again); errors name the
+    /// key and its line in the campaign text.
+    pub fn apply_set(
+        &self,
+        sc: crate::scenario::Scenario,
+        block: usize,
+        origin: &str,
+        text: &str,
+    ) -> Result<crate::scenario::Scenario> {
+        let mut sc = sc;
+        for (k, v) in &self.set {
+            let (line, _) = line_col(text, k.span().start);
+            let at = || format!("{origin}: line {line}: key `plant[{block}].set.\"{}\"`", k.get_ref());
+            let path = crate::toml_path::KeyPath::parse(k.get_ref())
+                .ok_or_else(|| anyhow!("{}: not a key path", at()))?;
+            let system = sc.system().map_err(|e| anyhow!("{}: {e}", at()))?;
+            sc = sc
+                .with_value(system, &path, v.clone())
+                .map_err(|e| anyhow!("{}: {}", at(), e.message))?;
+        }
+        Ok(sc)
+    }
 }
 
 impl FaultAxis {
@@ -387,6 +422,16 @@ impl CampaignFile {
                     bail!(
                         "key `{at}.sweep.\"{}\"` (line {line}) is not a key path such as \
                          `quadrotor.rapier.drag.quadratic_n_s2_m2`",
+                        k.get_ref()
+                    );
+                }
+            }
+            for k in p.set.keys() {
+                if crate::toml_path::KeyPath::parse(k.get_ref()).is_none() {
+                    let (line, _) = line_col(text, k.span().start);
+                    bail!(
+                        "key `{at}.set.\"{}\"` (line {line}) is not a key path such as \
+                         `ftc.decision`",
                         k.get_ref()
                     );
                 }

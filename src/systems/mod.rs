@@ -252,6 +252,63 @@ pub fn derive_hypotheses(info: &SystemInfo) -> Vec<FaultHypothesis> {
     sensors.chain(actuators).collect()
 }
 
+/// The fault hypotheses of a scenario: the system's ([`derive_hypotheses`]) followed by the
+/// scenario's `ftc.extra_hypotheses`, in the order written: an input that is not monitored
+/// (`Fu<l>`, e.g. the quadrotor's `u2`) or a plant target (its label, e.g. `Fr2`). The error
+/// says which name cannot be a further row and why.
+pub fn scenario_hypotheses(
+    info: &SystemInfo,
+    extra: &[String],
+) -> Result<Vec<FaultHypothesis>, String> {
+    let mut hyps = derive_hypotheses(info);
+    for name in extra {
+        let h = if let Some(l) = info.inputs.iter().position(|s| &s.name == name) {
+            FaultHypothesis {
+                label: format!("Fu{}", l + 1),
+                site: FaultSite::Actuator(l),
+            }
+        } else if let Some(i) = info.plant_targets.iter().position(|p| p.name == name) {
+            if info.table != TableKind::Empirical {
+                return Err(format!(
+                    "`{name}` is a plant target: no flat map reads it, so its row must be                      learned, and system `{}` has a structural signature table",
+                    info.id
+                ));
+            }
+            FaultHypothesis {
+                label: info.plant_targets[i].label.to_string(),
+                site: FaultSite::Plant(i),
+            }
+        } else if info.states.iter().any(|s| &s.name == name) {
+            return Err(format!(
+                "`{name}` is a state: every monitored sensor is a hypothesis already, others                  have no residual of their own"
+            ));
+        } else {
+            let mut names: Vec<&str> = info.inputs.iter().map(|s| s.name.as_str()).collect();
+            names.extend(info.plant_targets.iter().map(|p| p.name));
+            return Err(format!(
+                "`{name}` is neither an input nor a plant target of system `{}` (candidates: {})",
+                info.id,
+                names.join(", ")
+            ));
+        };
+        if hyps.iter().any(|x| x.site == h.site) {
+            return Err(format!("`{name}` ({}) is a hypothesis already", h.label));
+        }
+        hyps.push(h);
+    }
+    Ok(hyps)
+}
+
+/// The fault target (scenario name) a hypothesis stands for: the state's or input's name, or
+/// the plant target's.
+pub fn hypothesis_target(info: &SystemInfo, h: &FaultHypothesis) -> String {
+    match h.site {
+        FaultSite::Sensor(k) => info.states[k].name.clone(),
+        FaultSite::Actuator(l) => info.inputs[l].name.clone(),
+        FaultSite::Plant(i) => info.plant_targets[i].name.to_string(),
+    }
+}
+
 /// A flat system as the rest of the testbed sees it (object-safe; implemented for every
 /// [`FlatSystem`] by [`Typed`]).
 pub trait System: Send + Sync {
@@ -357,6 +414,7 @@ pub fn describe(system: &dyn System) -> Result<String> {
         .map(|h| match h.site {
             FaultSite::Sensor(k) => format!("{} = sensor {}", h.label, info.states[k].name),
             FaultSite::Actuator(l) => format!("{} = actuator {}", h.label, info.inputs[l].name),
+            FaultSite::Plant(i) => format!("{} = plant {}", h.label, info.plant_targets[i].name),
         })
         .collect();
     let _ = writeln!(s, "  fault hypotheses ({:?} table): {}", info.table, hyps.join(", "));

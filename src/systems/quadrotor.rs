@@ -21,7 +21,8 @@ use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
 use flatbed_ftc::models::quadrotor_flat::{QuadrotorFlatSet, jet_from_polynomials};
-use flatbed_ftc::{FlatOutputSet, FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod, StrategyBand};
+use flatbed_ftc::models::quadrotor_full::{QuadrotorFull, QuadrotorFullFlatSet};
+use flatbed_ftc::{FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod, StrategyBand};
 use flatbed_physics::{
     AnalyticalPlant, FaultKind, Plant, PlantFailure, PlantReport, RapierQuadParams, RapierQuadrotor,
 };
@@ -35,6 +36,12 @@ pub struct QuadrotorConfig {
     /// Model parameters the FTC layer and controller are designed with.
     #[serde(default)]
     pub model: QuadrotorParams,
+    /// The design model and its flat map: `"thesis"` (default; eq. 3.29, ψ neglected in the
+    /// translation) or `"full-rotation"` (the thrust turned by the whole rotation, as in the
+    /// Rapier plant; equal to the thesis' at ψ = 0). Used for the reference and the controller's
+    /// feedforward, the FTC layer's flat-output set and the analytical plant.
+    #[serde(default)]
+    pub flat_map: QuadFlatMap,
     /// Relative deviation of the simulated vehicle's mass from the model's (0.1 = +10 %).
     #[serde(default)]
     pub mass_mismatch: f64,
@@ -59,6 +66,27 @@ pub struct QuadrotorConfig {
 
 fn default_quad_step() -> f64 {
     0.001
+}
+
+/// Which quadrotor model (and flat map) a scenario designs with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum QuadFlatMap {
+    /// The thesis' model (eq. 3.29): the thrust direction (−sin θ, cos θ·sin φ, cos θ·cos φ),
+    /// right only at ψ = 0 ([`QuadrotorFlatSet`]).
+    #[default]
+    Thesis,
+    /// The full rotation world_from_body = Rz(ψ)·Rx(−φ)·Ry(−θ) in the translation
+    /// ([`QuadrotorFullFlatSet`]).
+    FullRotation,
+}
+
+/// The chosen model's flat-output set z = (x, y, z, ψ).
+fn flat_set(q: &QuadrotorConfig) -> Box<dyn FlatSet<12, 4, 5>> {
+    match q.flat_map {
+        QuadFlatMap::Thesis => Box::new(QuadrotorFlatSet(q.model)),
+        QuadFlatMap::FullRotation => Box::new(QuadrotorFullFlatSet(q.model)),
+    }
 }
 
 /// Rest-to-rest polynomial manoeuvre of x, y, z, ψ.
@@ -131,24 +159,75 @@ fn reference_polynomials(q: &QuadrotorConfig) -> Result<[Polynomial; 4]> {
     Ok([plan(t.x_m)?, plan(t.y_m)?, plan(t.z_m)?, plan(t.psi_rad)?])
 }
 
-/// The largest thrust of the nominal (fault-free) reference over `duration_s`, N: the thesis
-/// sizes the thrust fault as 20 % of it.
-pub fn max_reference_thrust(q: &QuadrotorConfig, duration_s: f64) -> Result<f64> {
+/// The largest |u_l| of the nominal (fault-free) reference over `duration_s` (N for the thrust
+/// u1, rad/s² for u2..u4): the thesis sizes input faults as 20 % of it.
+pub fn max_reference_input(q: &QuadrotorConfig, duration_s: f64, l: usize) -> Result<f64> {
     let polys = reference_polynomials(q)?;
-    let set = QuadrotorFlatSet(q.model);
+    let set = flat_set(q);
     let n = 2000;
     let mut max: f64 = 0.0;
     for i in 0..=n {
         let t = duration_s * f64::from(i) / f64::from(n);
-        let p = FlatOutputSet::reverse(&set, &jet_from_polynomials(&polys, t))
+        let p = set
+            .reverse(&jet_from_polynomials(&polys, t))
             .map_err(|e| anyhow!("reference infeasible at {t} s: {e}"))?;
-        max = max.max(p.u[0]);
+        max = max.max(p.u[l].abs());
     }
     Ok(max)
 }
 
+/// The largest thrust of the nominal (fault-free) reference over `duration_s`, N: the thesis
+/// sizes the thrust fault as 20 % of it. (The thrust m·‖p̈ + g·e_z‖ is the same for both flat
+/// maps.)
+pub fn max_reference_thrust(q: &QuadrotorConfig, duration_s: f64) -> Result<f64> {
+    max_reference_input(q, duration_s, 0)
+}
+
+/// The rotor loss that trains a rotor's signature row ([`rotor_loss_equivalent`]): 20 %, the
+/// thesis' size of multiplicative actuator faults (the shipped check uses 30 %).
+pub const TRAINING_ROTOR_LOSS: f64 = -0.2;
+
+/// A loss `loss` (−0.2: 20 %) of rotor `rotor` (0-based) of the rigid body, as additive steps on
+/// the model's virtual inputs at hover (where the thesis' faults start): each rotor then makes
+/// f = m·g/4 (the nominal mixer at zero torque), so the loss removes Δf = loss·m·g/4 along
+/// that rotor's column of the mixer geometry: (Δu1, Δτ) = wrench(Δf·e_i), and the angular
+/// accelerations change by Δη̈ = (I·Wη)⁻¹·Δτ (the torque enters η̈ only through I⁻¹ and Wη⁻¹;
+/// gyroscopic and Ẇη terms do not depend on it), with Wη at θ = φ = 0. Returns Δu = (Δu1 N,
+/// Δψ̈, Δθ̈, Δφ̈ rad/s²).
+pub fn rotor_loss_equivalent(q: &QuadrotorConfig, rotor: usize, loss: f64) -> Result<[f64; 4]> {
+    use nalgebra::{Matrix3, Vector3, Vector4};
+    if rotor >= 4 {
+        bail!("rotor index {rotor}: the quadrotor has rotors 0 to 3");
+    }
+    let params = RapierQuadParams {
+        mass_kg: q.model.mass_kg,
+        g_m_s2: q.model.g_m_s2,
+        ..q.rapier.clone()
+    };
+    let mixer = flatbed_physics::rapier_quad::Mixer::new(&params);
+    let hover = mixer.rotor_thrusts(q.model.mass_kg * q.model.g_m_s2, &Vector3::zeros());
+    let mut df = Vector4::zeros();
+    df[rotor] = loss * hover[rotor];
+    let (du1, dtau) = mixer.wrench(&df);
+    // Columns: body torque of a unit ψ̈, θ̈, φ̈ at rest, level (I·Wη at θ = φ = 0).
+    let cols: Vec<Vector3<f64>> = (0..3)
+        .map(|j| {
+            let mut e = Vector3::zeros();
+            e[j] = 1.0;
+            mixer.body_torque(0.0, 0.0, &Vector3::zeros(), &e)
+        })
+        .collect();
+    let m = Matrix3::from_columns(&cols);
+    let deta = m
+        .lu()
+        .solve(&dtau)
+        .ok_or_else(|| anyhow!("the inertia matrix is singular"))?;
+    Ok([du1, deta[0], deta[1], deta[2]])
+}
+
 /// The thesis' fault of each row (section 3.2.3): +1 m on x, y, z; +1° on ψ; `angle_deg` on θ
-/// and φ; +20 % of the nominal maximum thrust on u1; onset `onset_s`.
+/// and φ; +20 % of the nominal reference's maximum on u1 (and, the faults the thesis leaves out
+/// as hidden by the noise, on u2..u4); onset `onset_s`.
 fn thesis_fault_at(
     q: &QuadrotorConfig,
     sc: &Scenario,
@@ -161,6 +240,14 @@ fn thesis_fault_at(
         "psi" => 1f64.to_radians(),
         "theta" | "phi" => angle_deg.to_radians(),
         "u1" => 0.2 * max_reference_thrust(q, sc.duration_s)?,
+        "u2" | "u3" | "u4" => {
+            let l = usize::from(target.as_bytes()[1] - b'1');
+            let max = max_reference_input(q, sc.duration_s, l)?;
+            if max <= 0.0 {
+                bail!("the reference never moves `{target}`: 20 % of its maximum is no fault");
+            }
+            0.2 * max
+        }
         other => bail!("no thesis fault on `{other}`"),
     };
     Ok(FaultSection::step(target, FaultKind::Additive, amplitude, onset_s))
@@ -267,7 +354,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
     }
 
     fn flat_sets(&self, cfg: &QuadrotorConfig) -> Vec<Box<dyn FlatSet<12, 4, 5>>> {
-        vec![Box::new(QuadrotorFlatSet(cfg.model))]
+        vec![flat_set(cfg)]
     }
 
     fn reference_polynomials(&self, cfg: &QuadrotorConfig) -> Result<[Polynomial; 4]> {
@@ -281,7 +368,8 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             .collect()
     }
 
-    /// LQR at hover at the final height, integral action on the position.
+    /// LQR at hover at the final height, integral action on the position. (Linearised at ψ = 0,
+    /// where both models and their Jacobians agree.)
     fn controller(&self, cfg: &QuadrotorConfig, dt_s: f64) -> Result<LqrController<12, 4, 3>> {
         let model = cfg.model;
         let mut hover = SVector::<f64, 12>::zeros();
@@ -325,7 +413,8 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
         vec![
             FidelityInfo {
                 name: "analytical",
-                about: "the thesis model (ψ neglected in the translation), RK4",
+                about: "the design model (`flat_map`: the thesis', ψ neglected in the \
+                        translation, or the full rotation), RK4",
             },
             FidelityInfo {
                 name: "rapier",
@@ -350,13 +439,18 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             mass_kg: cfg.model.mass_kg * (1.0 + cfg.mass_mismatch),
             ..cfg.model
         };
-        match fidelity {
-            "analytical" => Ok(Box::new(AnalyticalPlant::new(
+        match (fidelity, cfg.flat_map) {
+            ("analytical", QuadFlatMap::Thesis) => Ok(Box::new(AnalyticalPlant::new(
                 Quadrotor(plant_model),
                 start.x,
                 cfg.plant_step_s,
             ))),
-            "rapier" => {
+            ("analytical", QuadFlatMap::FullRotation) => Ok(Box::new(AnalyticalPlant::new(
+                QuadrotorFull(plant_model),
+                start.x,
+                cfg.plant_step_s,
+            ))),
+            ("rapier", _) => {
                 let params = RapierQuadParams {
                     mass_kg: plant_model.mass_kg,
                     ..cfg.rapier.clone()
@@ -368,7 +462,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
                     .collect();
                 Ok(Box::new(RotorFaults { inner, faults }))
             }
-            other => bail!("quadrotor has no `{other}` plant"),
+            (other, _) => bail!("quadrotor has no `{other}` plant"),
         }
     }
 
@@ -474,6 +568,30 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
         onset_s: f64,
     ) -> Result<FaultSection> {
         thesis_fault_at(cfg, sc, target, 3.0, onset_s)
+    }
+
+    /// A rotor target trains its row with [`TRAINING_ROTOR_LOSS`] as its equivalent steps on
+    /// the virtual inputs ([`rotor_loss_equivalent`]): the design model has no rotors.
+    fn training_faults(
+        &self,
+        cfg: &QuadrotorConfig,
+        sc: &Scenario,
+        target: &str,
+        onset_s: f64,
+    ) -> Result<Vec<FaultSection>> {
+        let Some(rotor) = ["rotor1", "rotor2", "rotor3", "rotor4"]
+            .iter()
+            .position(|r| *r == target)
+        else {
+            return Ok(vec![thesis_fault_at(cfg, sc, target, 3.0, onset_s)?]);
+        };
+        let du = rotor_loss_equivalent(cfg, rotor, TRAINING_ROTOR_LOSS)?;
+        Ok(["u1", "u2", "u3", "u4"]
+            .iter()
+            .zip(du)
+            .filter(|(_, d)| d.abs() > 1e-12)
+            .map(|(u, d)| FaultSection::step(u, FaultKind::Additive, d, onset_s))
+            .collect())
     }
 
     /// Table 3.3 (every thesis fault, onset 50 s), the reconfiguration after θ and φ faults

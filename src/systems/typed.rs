@@ -5,10 +5,11 @@
 
 use super::{
     FidelityInfo, MismatchKey, PlantTarget, SetInfo, System, SystemInfo, Variation,
-    derive_hypotheses, derive_residuals,
+    derive_residuals, hypothesis_target, scenario_hypotheses,
 };
+use crate::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
-use crate::design::{self, DesignOptions, FtcDesign, TableKind};
+use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::experiments::ThesisPlan;
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
 use crate::scenario::{FaultSection, FieldError, Scenario, section_key, typed};
@@ -16,6 +17,7 @@ use crate::scene::SceneSpec;
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
+use flatbed_ftc::decision::DecisionParams;
 use flatbed_ftc::{
     FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
     ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
@@ -125,6 +127,20 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
         target: &str,
         onset_s: f64,
     ) -> Result<FaultSection>;
+    /// The faults a training run of the learned signature table injects for the hypothesis of
+    /// `target` at `onset_s`. Default: the thesis' fault ([`thesis_fault`](Self::thesis_fault)).
+    /// A system overrides it for a plant target the design model has no signal for, with the
+    /// target's equivalent effect on the model's signals (e.g. a rotor's loss as steps on the
+    /// thrust and the angular accelerations).
+    fn training_faults(
+        &self,
+        cfg: &Self::Config,
+        sc: &Scenario,
+        target: &str,
+        onset_s: f64,
+    ) -> Result<Vec<FaultSection>> {
+        Ok(vec![self.thesis_fault(cfg, sc, target, onset_s)?])
+    }
     /// Fault onset of training runs when the scenario has no fault, s.
     fn training_onset_s(&self) -> f64 {
         50.0
@@ -319,36 +335,46 @@ where
                 jets.push(j);
             }
         }
-        SignatureTable::structural(&sets, specs, &derive_hypotheses(&self.info), &jets)
+        let hyps = scenario_hypotheses(&self.info, &sc.ftc.extra_hypotheses)
+            .map_err(|m| anyhow!("{}: key `ftc.extra_hypotheses`: {m}", sc.name))?;
+        SignatureTable::structural(&sets, specs, &hyps, &jets)
             .map_err(|e| anyhow!("probing the flat maps along the reference: {e}"))
     }
 
-    /// The empirical table: each hypothesis' thesis fault injected in training runs (seeds
-    /// `base + 2000 + i`) with reconfiguration off; a cell is `1`/`0` when the residual fired in
-    /// all/none of the runs, `·` otherwise.
+    /// The empirical table: each hypothesis' training fault ([`FlatSystem::training_faults`];
+    /// the thesis' fault of a sensor or actuator) injected in training runs (seeds
+    /// `base + 2000 + i`) with reconfiguration off and the design's decision rule in force
+    /// (`decision`: tuned parameters of a statistical rule; `None`: the thresholds); a cell is
+    /// `1`/`0` when the residual fired in all/none of the runs, `·` otherwise.
     fn empirical_table(
         &self,
         nominal: &Scenario,
         onset_s: f64,
         thresholds: &ThresholdSet,
+        decision: Option<&[DecisionParams]>,
         structural: &SignatureTable,
         seeds: u64,
-    ) -> Result<SignatureTable> {
+    ) -> Result<(SignatureTable, Vec<Vec<f64>>)> {
         let cfg = self.config(nominal)?;
-        let hyps = derive_hypotheses(&self.info);
+        let hyps = structural.faults.clone();
         let mut fired = Vec::new();
+        let mut profiles = Vec::new();
         for h in &hyps {
-            let target = match h.site {
-                flatbed_ftc::FaultSite::Sensor(k) => self.info.states[k].name.clone(),
-                flatbed_ftc::FaultSite::Actuator(l) => self.info.inputs[l].name.clone(),
-            };
+            let target = hypothesis_target(&self.info, h);
+            let faults = self.sys.training_faults(&cfg, nominal, &target, onset_s)?;
             let mut row = vec![0.0; thresholds.values.len()];
+            let mut profile = vec![0.0; thresholds.values.len()];
             for i in 0..seeds {
                 let mut s = nominal.clone();
                 s.seed = nominal.seed + 2000 + i;
                 s.ftc.reconfiguration = ReconfigMethod::Off;
-                s.faults = vec![self.sys.thesis_fault(&cfg, nominal, &target, onset_s)?];
-                let out = self.simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?.0;
+                s.faults.clone_from(&faults);
+                let out = self
+                    .simulate(&s, Some(&thresholds.values), decision, structural, None, &mut NoRecorder)?
+                    .0;
+                for (v, p) in profile.iter_mut().zip(out.ftc.peaks_since_detection()) {
+                    *v += p.max(1.0).ln() / seeds as f64;
+                }
                 for (r, v) in row.iter_mut().enumerate() {
                     if out.fired_after_onset & (1 << r) != 0 {
                         *v += 1.0 / seeds as f64;
@@ -356,13 +382,10 @@ where
                 }
             }
             fired.push(row);
+            profiles.push(profile);
         }
-        Ok(SignatureTable::empirical(
-            hyps,
-            thresholds.residuals.clone(),
-            &fired,
-            0.0,
-        ))
+        let table = SignatureTable::empirical(hyps, thresholds.residuals.clone(), &fired, 0.0);
+        Ok((table, profiles))
     }
 
     fn header(&self, sc: &Scenario, cfg: &S::Config, specs: &[ResidualSpec], table: &SignatureTable, thresholds: &[f64]) -> Result<RunHeader> {
@@ -411,13 +434,16 @@ where
         })
     }
 
-    /// Builds and runs one scenario with the given thresholds (`None`: infinite, nothing fires)
-    /// and table.
+    /// Builds and runs one scenario with the given thresholds (`None`: infinite, nothing fires),
+    /// tuned decision parameters of a statistical rule (`None`: the rule fires nothing, or for
+    /// `fixed` the thresholds decide) and table.
     fn simulate(
         &self,
         sc: &Scenario,
         thresholds: Option<&[f64]>,
+        decision: Option<&[DecisionParams]>,
         table: &SignatureTable,
+        profiles: Option<&[Vec<f64>]>,
         recorder: &mut dyn Recorder,
     ) -> Result<(LoopOutcome<NX, NU, K, N>, RunHeader)> {
         let cfg = self.config(sc)?;
@@ -444,6 +470,14 @@ where
             sc.dt_s,
         )
         .context("building the FTC layer")?;
+        if let Some(params) = decision {
+            ftc.set_decision_params(params)
+                .context("installing the design's decision parameters")?;
+        }
+        if let Some(p) = profiles {
+            ftc.set_isolation_profiles(p)
+                .context("installing the design's isolation profiles")?;
+        }
         ftc.set_strategy_bands(self.sys.strategy_bands(&cfg));
 
         let mut sensors = SensorChain::<NX>::new(self.sys.sensor_noise(&cfg), sc.seed, 0);
@@ -574,6 +608,8 @@ where
             }
         }
         sc.ftc.set_names(&self.info.set_names())?;
+        scenario_hypotheses(&self.info, &sc.ftc.extra_hypotheses)
+            .map_err(|m| FieldError::new("ftc.extra_hypotheses", m))?;
         Ok(())
     }
 
@@ -587,18 +623,26 @@ where
         let specs = self.specs(&nominal)?;
         let structural = self.structural_table(&cfg, &nominal, &specs)?;
         let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
-        let thresholds = design::calibrate(
-            self,
+        let calibrated = calibration::calibrate(self, &nominal, options, names, |s| {
+            let mut columns = ResidualColumns::default();
+            let out = self.simulate(s, None, None, &structural, None, &mut columns)?.0;
+            Ok(FaultFreeRun {
+                exit: out.exit,
+                peak_raw: out.peak_raw,
+                columns: columns.columns,
+            })
+        })?;
+        let mut d = self.finish_design(
+            sc,
             &nominal,
-            options.calibration_seeds,
-            &self.info.calibration,
-            names,
-            |s| {
-                let out = self.simulate(s, None, &structural, &mut NoRecorder)?.0;
-                Ok((out.exit, out.peak_raw))
-            },
+            specs,
+            structural,
+            calibrated.thresholds,
+            calibrated.decision,
+            options,
         )?;
-        self.finish_design(sc, &nominal, specs, structural, thresholds, options)
+        d.calibration = Some(calibrated.report);
+        Ok(d)
     }
 
     fn design_with_thresholds(
@@ -619,15 +663,28 @@ where
                 self.info.id
             );
         }
+        if !sc.ftc.decision.is_fixed() {
+            bail!(
+                "a thresholds-only file has no parameters for the decision rule {:?}: make the \
+                 whole design (`flatbed thresholds`)",
+                sc.ftc.decision
+            );
+        }
         let structural = self.structural_table(&cfg, &nominal, &specs)?;
-        self.finish_design(sc, &nominal, specs, structural, thresholds, options)
+        self.finish_design(sc, &nominal, specs, structural, thresholds, None, options)
     }
 
     fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
         let specs = self.specs(sc)?;
-        design.check(self.info.id, &specs)?;
-        let (out, header) =
-            self.simulate(sc, Some(&design.thresholds.values), &design.table, recorder)?;
+        design.check_for(self.info.id, &specs, &sc.ftc.decision)?;
+        let (out, header) = self.simulate(
+            sc,
+            Some(&design.thresholds.values),
+            design.decision_params(),
+            &design.table,
+            design.profiles.as_deref(),
+            recorder,
+        )?;
         let summary = Self::summarize(&out, header);
         recorder.finish(&summary)?;
         Ok(summary)
@@ -656,15 +713,25 @@ where
         specs: Vec<ResidualSpec>,
         structural: SignatureTable,
         thresholds: ThresholdSet,
+        decision: Option<DecisionDesign>,
         options: &DesignOptions,
     ) -> Result<FtcDesign> {
-        let table = match self.info.table {
-            TableKind::Structural => structural,
+        let (table, profiles) = match self.info.table {
+            TableKind::Structural => (structural, None),
             TableKind::Empirical => {
                 let onset = sc
                     .first_fault_onset_s()
                     .unwrap_or_else(|| self.sys.training_onset_s());
-                self.empirical_table(nominal, onset, &thresholds, &structural, options.training_seeds)?
+                let params = decision.as_ref().map(|d| d.params.as_slice());
+                let (table, profiles) = self.empirical_table(
+                    nominal,
+                    onset,
+                    &thresholds,
+                    params,
+                    &structural,
+                    options.training_seeds,
+                )?;
+                (table, Some(profiles))
             }
         };
         Ok(FtcDesign {
@@ -677,6 +744,9 @@ where
             thresholds,
             table,
             table_kind: self.info.table,
+            profiles,
+            decision,
+            calibration: None,
         })
     }
 }
