@@ -39,10 +39,10 @@ use crate::scenario::Scenario;
 use crate::summary::{ExitStatus, RunSummary};
 use crate::systems::{System, Variation};
 use anyhow::{Result, anyhow, bail};
+use flatbed_ftc::ThresholdSet;
 use flatbed_ftc::decision::{
     DecisionParams, DecisionRule, FalseAlarmTarget, FalseAlarms, evaluate, tune,
 };
-use flatbed_ftc::ThresholdSet;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -128,7 +128,11 @@ pub fn check_protocol(p: &CalibrationProtocol) -> Result<(), crate::scenario::Fi
     let max = MAX_CALIBRATION_RUNS;
     if b.samples > max || b.held_out > max {
         return Err(FieldError::new(
-            if b.samples > max { "samples" } else { "held_out" },
+            if b.samples > max {
+                "samples"
+            } else {
+                "held_out"
+            },
             format!("at most {max} points"),
         ));
     }
@@ -543,11 +547,13 @@ mod tests {
         );
         assert!(toml::from_str::<W>("c = { protocol = \"thesis\", range = 0.1 }").is_err());
         assert!(toml::from_str::<W>("c = { protocol = \"box\", rnage = 0.1 }").is_err());
-        assert!(check_protocol(&CalibrationProtocol::Box(BoxProtocol {
-            corners: false,
-            samples: 0,
-            ..BoxProtocol::default()
-        }))
-        .is_err());
+        assert!(
+            check_protocol(&CalibrationProtocol::Box(BoxProtocol {
+                corners: false,
+                samples: 0,
+                ..BoxProtocol::default()
+            }))
+            .is_err()
+        );
     }
 }

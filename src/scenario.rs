@@ -256,7 +256,10 @@ pub struct FtcSection {
     pub calibration: CalibrationProtocol,
     /// Per-run false-alarm probability the design's alarm levels aim at, in [0, 1). Default
     /// 0.01. Below 1/(training runs) it means "no training run alarms".
-    #[serde(default = "default_target_far", skip_serializing_if = "is_default_target_far")]
+    #[serde(
+        default = "default_target_far",
+        skip_serializing_if = "is_default_target_far"
+    )]
     pub target_far: f64,
     /// Fault hypotheses beyond the system's (signature table rows): inputs that are not
     /// monitored (`"u2"` → `Fu2`) or plant targets (`"rotor2"` → `Fr2`, learned rows only).
@@ -432,7 +435,10 @@ pub fn section_key(system_id: &str) -> String {
 impl Scenario {
     /// The earliest fault onset, s, if any fault is injected.
     pub fn first_fault_onset_s(&self) -> Option<f64> {
-        self.faults.iter().map(FaultSection::onset_s).reduce(f64::min)
+        self.faults
+            .iter()
+            .map(FaultSection::onset_s)
+            .reduce(f64::min)
     }
 
     /// The scenario's system.
@@ -461,7 +467,9 @@ impl Scenario {
         let table: toml::Table = toml::from_str(text).map_err(|e| ScenarioError {
             file: origin.to_string(),
             key: None,
-            line: e.span().map(|s| crate::toml_path::line_of_offset(text, s.start)),
+            line: e
+                .span()
+                .map(|s| crate::toml_path::line_of_offset(text, s.start)),
             message: e.message().to_string(),
         })?;
         Self::from_table(table, origin, Some(text), system)
@@ -612,14 +620,30 @@ impl Scenario {
             ));
         }
         let f = &self.ftc;
-        check_positive("ftc.estimator.cutoff_rad_s", f.estimator.cutoff_rad_s, 1e6, "rad/s")?;
+        check_positive(
+            "ftc.estimator.cutoff_rad_s",
+            f.estimator.cutoff_rad_s,
+            1e6,
+            "rad/s",
+        )?;
         check_positive("ftc.estimator.epsilon_s", f.estimator.epsilon_s, 1e6, "s")?;
         check_range("ftc.decision_start_s", f.decision_start_s, 0.0..=1e7, "s")?;
-        check_range("ftc.isolation_window_s", f.isolation_window_s, 0.0..=1e7, "s")?;
+        check_range(
+            "ftc.isolation_window_s",
+            f.isolation_window_s,
+            0.0..=1e7,
+            "s",
+        )?;
         check_range("ftc.blend_s", f.blend_s, 0.0..=1e7, "s")?;
         check_range("ftc.margin", f.margin, 1.0..=1e6, "")?;
-        check_range("ftc.target_far", f.target_far, 0.0..=0.999_999, "(probability per run)")?;
-        crate::calibration::check_protocol(&f.calibration).map_err(|e| e.under("ftc.calibration"))?;
+        check_range(
+            "ftc.target_far",
+            f.target_far,
+            0.0..=0.999_999,
+            "(probability per run)",
+        )?;
+        crate::calibration::check_protocol(&f.calibration)
+            .map_err(|e| e.under("ftc.calibration"))?;
         for (i, fault) in self.faults.iter().enumerate() {
             let key = |k: &str| format!("faults[{i}].{k}");
             if let Some(a) = fault.amplitude()
@@ -637,7 +661,6 @@ impl Scenario {
             if let FaultShape::Intermittent { period_s, .. } = fault.profile.shape {
                 check_range(&key("period_s"), period_s, 1e-6..=1e7, "s")?;
             }
-
         }
         Ok(())
     }

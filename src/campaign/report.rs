@@ -167,7 +167,8 @@ fn fault_group(r: &RunRow) -> String {
                 "{} {}{profile} {} @ {} s",
                 f.label,
                 f.kind.map_or("", kind_name),
-                f.amplitude.map_or_else(|| "—".to_string(), |a| a.to_string()),
+                f.amplitude
+                    .map_or_else(|| "—".to_string(), |a| a.to_string()),
                 f.onset_s
             )
         },
@@ -597,7 +598,10 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
          alarms | rate | upper bound | faulty runs | detected | isolated correctly | median \
          delay |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
     for c in lines {
         let (n, fa) = c.fault_free;
         let (m, det, iso) = c.faulty;
@@ -608,8 +612,15 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
             c.fidelity,
             c.rule,
             c.protocol,
-            c.design_held_out.as_ref()
-                .map_or_else(|| "–".into(), |h| format!("{}/{} (≤ {:.1} %)", h.alarmed, h.runs, 100.0 * h.upper_bound)),
+            c.design_held_out.as_ref().map_or_else(
+                || "–".into(),
+                |h| format!(
+                    "{}/{} (≤ {:.1} %)",
+                    h.alarmed,
+                    h.runs,
+                    100.0 * h.upper_bound
+                )
+            ),
             rate(fa, n),
             if n == 0 { "–".into() } else { bound(fa, n) },
             rate(det, m),

@@ -19,8 +19,8 @@ use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::decision::DecisionParams;
 use flatbed_ftc::{
-    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
-    ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
+    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial, ReconfigMethod,
+    ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
 };
 use flatbed_physics::{ActuatorChain, Plant, SensorChain};
 use nalgebra::SVector;
@@ -30,8 +30,13 @@ use serde::de::DeserializeOwned;
 /// Everything that differs between systems, for a system with `NX` states, `NU` inputs, jets of
 /// `K` entries per flat output, derivative estimators with `N` states (`N − K` low-pass sections)
 /// and `NI` integrators in the controller. Written once per system, in one file.
-pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>:
-    Send + Sync + 'static
+pub trait FlatSystem<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>: Send + Sync + 'static
 {
     /// The system's section of a scenario file (`[three_tank]`), typed.
     type Config: Serialize + DeserializeOwned + Clone + Send + Sync;
@@ -64,7 +69,12 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
         let reference = reference_fn::<NX, NU, K>(self.flat_sets(cfg), polys.clone());
         let mut jets = vec![times.iter().map(|&t| polynomial_jet(&polys, t)).collect()];
         for set in sets.iter().skip(1) {
-            jets.push(jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?);
+            jets.push(jets_along_reference(
+                set.as_ref(),
+                &reference,
+                &times,
+                1e-2,
+            )?);
         }
         Ok(jets)
     }
@@ -155,7 +165,10 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
 pub type SystemBox = Box<dyn System>;
 
 /// The jet of the outputs planned by `polys` at time `t` (s): column c holds the c-th derivative.
-pub fn polynomial_jet<const NU: usize, const K: usize>(polys: &[Polynomial; NU], t: f64) -> Jet<NU, K> {
+pub fn polynomial_jet<const NU: usize, const K: usize>(
+    polys: &[Polynomial; NU],
+    t: f64,
+) -> Jet<NU, K> {
     Jet::<NU, K>::from_fn(|r, c| polys[r].eval(t, c))
 }
 
@@ -178,7 +191,10 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     h: f64,
 ) -> Result<Vec<Jet<NU, K>>> {
     if K > 5 {
-        bail!("jets along the reference need derivatives up to order 4, asked for {}", K - 1);
+        bail!(
+            "jets along the reference need derivatives up to order 4, asked for {}",
+            K - 1
+        );
     }
     let z = |t: f64| -> Result<SVector<f64, NU>> {
         let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
@@ -187,8 +203,9 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     times
         .iter()
         .map(|&t| {
-            let s: Vec<SVector<f64, NU>> =
-                (-2..=2).map(|i| z(t + f64::from(i) * h)).collect::<Result<_>>()?;
+            let s: Vec<SVector<f64, NU>> = (-2..=2)
+                .map(|i| z(t + f64::from(i) * h))
+                .collect::<Result<_>>()?;
             let d = [
                 s[2],
                 (s[3] - s[1]) / (2.0 * h),
@@ -202,8 +219,14 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
 }
 
 /// A [`FlatSystem`] seen as a [`System`].
-pub struct Typed<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
-{
+pub struct Typed<
+    S,
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+> {
     sys: S,
     info: SystemInfo,
 }
@@ -223,7 +246,12 @@ where
             .cloned()
             .ok_or_else(|| anyhow!("the built-in scenario of `{}` has no section", sys.id()))?;
         let cfg: S::Config = typed(section).map_err(|e| {
-            anyhow!("the built-in scenario of `{}`: key `{}`: {}", sys.id(), e.key, e.message)
+            anyhow!(
+                "the built-in scenario of `{}`: key `{}`: {}",
+                sys.id(),
+                e.key,
+                e.message
+            )
         })?;
         let model = sys.model(&cfg);
         let signals = |names: &[&str], units: &[&str]| -> Vec<Signal> {
@@ -283,7 +311,11 @@ where
         })
     }
 
-    fn chosen_sets(&self, cfg: &S::Config, sc: &Scenario) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
+    fn chosen_sets(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+    ) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
@@ -320,7 +352,12 @@ where
     }
 
     /// The structural signature table of a scenario's sets, probed along its reference.
-    fn structural_table(&self, cfg: &S::Config, sc: &Scenario, specs: &[ResidualSpec]) -> Result<SignatureTable> {
+    fn structural_table(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+        specs: &[ResidualSpec],
+    ) -> Result<SignatureTable> {
         let all = self.sys.flat_sets(cfg);
         let names = sc
             .ftc
@@ -370,7 +407,14 @@ where
                 s.ftc.reconfiguration = ReconfigMethod::Off;
                 s.faults.clone_from(&faults);
                 let out = self
-                    .simulate(&s, Some(&thresholds.values), decision, structural, None, &mut NoRecorder)?
+                    .simulate(
+                        &s,
+                        Some(&thresholds.values),
+                        decision,
+                        structural,
+                        None,
+                        &mut NoRecorder,
+                    )?
                     .0;
                 for (v, p) in profile.iter_mut().zip(out.ftc.peaks_since_detection()) {
                     *v += p.max(1.0).ln() / seeds as f64;
@@ -388,7 +432,14 @@ where
         Ok((table, profiles))
     }
 
-    fn header(&self, sc: &Scenario, cfg: &S::Config, specs: &[ResidualSpec], table: &SignatureTable, thresholds: &[f64]) -> Result<RunHeader> {
+    fn header(
+        &self,
+        sc: &Scenario,
+        cfg: &S::Config,
+        specs: &[ResidualSpec],
+        table: &SignatureTable,
+        thresholds: &[f64],
+    ) -> Result<RunHeader> {
         let info = &self.info;
         let faults = sc
             .faults
@@ -455,7 +506,8 @@ where
         }
         let polys = self.sys.reference_polynomials(&cfg)?;
         let reference = reference_fn(self.sys.flat_sets(&cfg), polys);
-        let start = reference(0.0).map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
+        let start = reference(0.0)
+            .map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
         let controller = self
             .sys
             .controller(&cfg, sc.dt_s)
@@ -625,7 +677,9 @@ where
         let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
         let calibrated = calibration::calibrate(self, &nominal, options, names, |s| {
             let mut columns = ResidualColumns::default();
-            let out = self.simulate(s, None, None, &structural, None, &mut columns)?.0;
+            let out = self
+                .simulate(s, None, None, &structural, None, &mut columns)?
+                .0;
             Ok(FaultFreeRun {
                 exit: out.exit,
                 peak_raw: out.peak_raw,
@@ -674,7 +728,12 @@ where
         self.finish_design(sc, &nominal, specs, structural, thresholds, None, options)
     }
 
-    fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
+    fn run(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary> {
         let specs = self.specs(sc)?;
         design.check_for(self.info.id, &specs, &sc.ftc.decision)?;
         let (out, header) = self.simulate(
