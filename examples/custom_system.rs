@@ -166,8 +166,18 @@ impl FlatSystem<2, 1, 3, 5, 1> for MassSpringSystem {
     }
     fn check(&self, cfg: &Config, _sc: &Scenario) -> Result<(), FieldError> {
         check_positive("model.mass_kg", cfg.model.mass_kg, 1e6, "kg")?;
-        check_range("model.stiffness_n_m", cfg.model.stiffness_n_m, 0.0..=1e9, "N/m")?;
-        check_range("model.damping_n_s_m", cfg.model.damping_n_s_m, 0.0..=1e9, "N s/m")?;
+        check_range(
+            "model.stiffness_n_m",
+            cfg.model.stiffness_n_m,
+            0.0..=1e9,
+            "N/m",
+        )?;
+        check_range(
+            "model.damping_n_s_m",
+            cfg.model.damping_n_s_m,
+            0.0..=1e9,
+            "N s/m",
+        )?;
         check_range("mass_mismatch", cfg.mass_mismatch, -0.9..=10.0, "")?;
         check_positive("move_s[1]", cfg.move_s[1], 1e6, "s")?;
         check_positive("force_max_n", cfg.force_max_n, 1e9, "N")?;
@@ -233,7 +243,11 @@ impl FlatSystem<2, 1, 3, 5, 1> for MassSpringSystem {
             mass_kg: cfg.model.mass_kg * (1.0 + cfg.mass_mismatch),
             ..cfg.model
         };
-        Ok(Box::new(AnalyticalPlant::new(MassSpring(plant), start.x, 1e-3)))
+        Ok(Box::new(AnalyticalPlant::new(
+            MassSpring(plant),
+            start.x,
+            1e-3,
+        )))
     }
     fn state_check(&self, _cfg: &Config) -> StateCheck<2> {
         Box::new(|x: &SVector<f64, 2>, t_s: f64| {
@@ -282,7 +296,12 @@ impl FlatSystem<2, 1, 3, 5, 1> for MassSpringSystem {
             "force" => 2.0,
             other => bail!("no fault on `{other}`"),
         };
-        Ok(FaultSection::step(target, FaultKind::Additive, amplitude, onset_s))
+        Ok(FaultSection::step(
+            target,
+            FaultKind::Additive,
+            amplitude,
+            onset_s,
+        ))
     }
     fn thesis(&self, _cfg: &Config, _base: &Scenario) -> Result<Option<ThesisPlan>> {
         Ok(None)

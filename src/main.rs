@@ -77,6 +77,29 @@ enum Command {
     },
     /// Lists the built-in systems with their flat-output sets, residuals and fault hypotheses.
     Systems,
+    /// Tests candidate flat outputs of a system numerically: every subset of as many states as
+    /// inputs, then the system's own sets (rank of the jet map at sampled operating points).
+    Flatness {
+        /// A system id (`flatbed systems` lists them).
+        system: String,
+        /// Sample points per order.
+        #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u64).range(1..=10000))]
+        samples: u64,
+        /// Highest jet order tried.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=6))]
+        max_order: u64,
+    },
+    /// Prints what combinations of flat-output sets can detect and isolate (structural
+    /// signature tables, ambiguity classes), how adding a set changes that, and the structural
+    /// (MSO) analysis of the model as a cross-check.
+    Isolability {
+        /// A system id.
+        system: String,
+        /// A combination of sets, comma-separated (`alpha,beta`); repeat for several. Default:
+        /// each set alone, then all of them.
+        #[arg(long)]
+        sets: Vec<String>,
+    },
     /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped); the
     /// shard from --shard, a Slurm array or a Kubernetes Indexed Job; or writes Slurm scripts.
     Campaign(flatbed::campaign::CampaignArgs),
@@ -150,7 +173,12 @@ fn thresholds(scenario: &Path, out: Option<PathBuf>, seeds: u64) -> Result<bool>
     let design = sc.system()?.design(&sc, &options)?;
     let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
     design.save(&path)?;
-    for (n, v) in design.thresholds.residuals.iter().zip(&design.thresholds.values) {
+    for (n, v) in design
+        .thresholds
+        .residuals
+        .iter()
+        .zip(&design.thresholds.values)
+    {
         println!("{n:<12} {v:.4e}");
     }
     println!("saved {}", path.display());
@@ -205,6 +233,133 @@ fn reproduce(system: &str, json: bool, fidelity: &str, charts: Option<&Path>) ->
     Ok(true)
 }
 
+fn system_by_id(id: &str) -> Result<&'static dyn systems::System> {
+    systems::find(id).ok_or_else(|| {
+        let ids: Vec<&str> = systems::all().iter().map(|s| s.info().id).collect();
+        anyhow::anyhow!("no system `{id}`; known: {}", ids.join(", "))
+    })
+}
+
+fn flatness(id: &str, samples: u64, max_order: u64) -> Result<bool> {
+    let system = system_by_id(id)?;
+    let sc = scenario::builtin(system)?;
+    let settings = flatbed_ftc::FlatnessSettings {
+        samples: usize::try_from(samples)?,
+        max_order: usize::try_from(max_order)?,
+        ..Default::default()
+    };
+    let t = std::time::Instant::now();
+    let table = system.flatness(&sc, &settings)?;
+    println!(
+        "{id}: candidate flat outputs ({} states, {} inputs; {} candidates in {:.2} s)",
+        system.info().states.len(),
+        system.info().inputs.len(),
+        table.rows.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let flat: Vec<&str> = table
+        .rows
+        .iter()
+        .filter(|r| r.flat)
+        .map(|r| r.label.as_str())
+        .collect();
+    let shown: Vec<&flatbed::systems::FlatnessRow> = if table.rows.len() > 40 {
+        // Large searches: the flat ones and a few rejected ones.
+        let mut v: Vec<_> = table.rows.iter().filter(|r| r.flat).collect();
+        v.extend(table.rows.iter().filter(|r| !r.flat).take(5));
+        v
+    } else {
+        table.rows.iter().collect()
+    };
+    println!(
+        "{:<40} {:<5} {:<5} {:>9} {:>9}",
+        "candidate", "flat", "order", "holds", "singular"
+    );
+    for r in &shown {
+        println!(
+            "{:<40} {:<5} {:<5} {:>8.0}% {:>4}/{:<4}",
+            r.label,
+            if r.flat { "yes" } else { "no" },
+            r.order.map_or("-".into(), |o| o.to_string()),
+            100.0 * r.fraction,
+            r.singular_samples,
+            r.samples
+        );
+    }
+    if shown.len() < table.rows.len() {
+        println!(
+            "… {} more candidates, none flat",
+            table.rows.len() - shown.len()
+        );
+    }
+    println!(
+        "flat: {}",
+        if flat.is_empty() {
+            "none".into()
+        } else {
+            flat.join(", ")
+        }
+    );
+    Ok(true)
+}
+
+fn isolability(id: &str, sets: &[String]) -> Result<bool> {
+    let system = system_by_id(id)?;
+    let sc = scenario::builtin(system)?;
+    let names = system.info().set_names();
+    let combos: Vec<Vec<String>> = if sets.is_empty() {
+        let mut c: Vec<Vec<String>> = names.iter().map(|n| vec![n.clone()]).collect();
+        if names.len() > 1 {
+            c.push(names.clone());
+        }
+        c
+    } else {
+        sets.iter()
+            .map(|s| s.split(',').map(|n| n.trim().to_string()).collect())
+            .collect()
+    };
+    let study = system.isolability(&sc, &combos)?;
+    for (i, case) in study.cases.iter().enumerate() {
+        println!("{id}, sets {}:", case.sets.join(" + "));
+        print!("{:<8}", "fault");
+        for r in &case.table.residuals {
+            print!("{r:>12}");
+        }
+        println!();
+        for (f, row) in case.table.cells.iter().enumerate() {
+            print!("{:<8}", case.table.faults[f].label);
+            for e in row {
+                print!("{:>12}", flatbed_ftc::SignatureTable::symbol(*e));
+            }
+            println!();
+        }
+        println!("{}", case.report);
+        if let Some(prev) = study.cases[..i]
+            .iter()
+            .find(|p| p.sets.iter().all(|s| case.sets.contains(s)))
+        {
+            println!(
+                "adding {} to {}: {}",
+                case.sets
+                    .iter()
+                    .filter(|s| !prev.sets.contains(s))
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(" + "),
+                prev.sets.join(" + "),
+                prev.report.diff(&case.report)
+            );
+        }
+        println!();
+    }
+    println!(
+        "structural analysis (every monitored sensor and actuator; {} MSO sets):\n{}",
+        study.mso.msos.len(),
+        study.mso
+    );
+    Ok(true)
+}
+
 fn list_systems() -> Result<bool> {
     for s in systems::all() {
         print!("{}", systems::describe(s.as_ref())?);
@@ -234,6 +389,12 @@ fn main() -> ExitCode {
             charts,
         } => reproduce(&system, json, &fidelity, charts.as_deref()),
         Command::Systems => list_systems(),
+        Command::Flatness {
+            system,
+            samples,
+            max_order,
+        } => flatness(&system, samples, max_order),
+        Command::Isolability { system, sets } => isolability(&system, &sets),
         Command::Campaign(args) => flatbed::campaign::cli_campaign(args),
         Command::Merge(args) => flatbed::campaign::cli_merge(&args),
     };

@@ -213,6 +213,24 @@ pub enum FlatCase {
     B,
 }
 
+/// How the FTC layer evaluates its sets' reverse maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReverseMap {
+    /// The maps written by hand in the system's models.
+    #[default]
+    HandWritten,
+    /// Solved numerically from ẋ = f(x, u) and z = h(x).
+    Numeric,
+}
+
+impl ReverseMap {
+    /// Whether this is the default.
+    pub fn is_hand_written(&self) -> bool {
+        *self == Self::HandWritten
+    }
+}
+
 /// FTC layer settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -247,6 +265,10 @@ pub struct FtcSection {
     /// Threshold margin factor (threshold = margin × worst fault-free peak). Default 1.25.
     #[serde(default = "default_margin")]
     pub margin: f64,
+    /// Reverse maps of the FTC layer's sets: `hand-written` (default) or `numeric` (solved from
+    /// f and h by Newton's method each tick, warm-started; where the system provides them).
+    #[serde(default, skip_serializing_if = "ReverseMap::is_hand_written")]
+    pub reverse_map: ReverseMap,
     /// FTC design file (JSON written by `flatbed thresholds`; a bare thresholds file of older
     /// versions is accepted too), relative to the scenario file. Without it, the design is made
     /// before the run.
@@ -407,7 +429,10 @@ pub fn section_key(system_id: &str) -> String {
 impl Scenario {
     /// The earliest fault onset, s, if any fault is injected.
     pub fn first_fault_onset_s(&self) -> Option<f64> {
-        self.faults.iter().map(FaultSection::onset_s).reduce(f64::min)
+        self.faults
+            .iter()
+            .map(FaultSection::onset_s)
+            .reduce(f64::min)
     }
 
     /// The scenario's system.
@@ -436,7 +461,9 @@ impl Scenario {
         let table: toml::Table = toml::from_str(text).map_err(|e| ScenarioError {
             file: origin.to_string(),
             key: None,
-            line: e.span().map(|s| crate::toml_path::line_of_offset(text, s.start)),
+            line: e
+                .span()
+                .map(|s| crate::toml_path::line_of_offset(text, s.start)),
             message: e.message().to_string(),
         })?;
         Self::from_table(table, origin, Some(text), system)
@@ -587,10 +614,20 @@ impl Scenario {
             ));
         }
         let f = &self.ftc;
-        check_positive("ftc.estimator.cutoff_rad_s", f.estimator.cutoff_rad_s, 1e6, "rad/s")?;
+        check_positive(
+            "ftc.estimator.cutoff_rad_s",
+            f.estimator.cutoff_rad_s,
+            1e6,
+            "rad/s",
+        )?;
         check_positive("ftc.estimator.epsilon_s", f.estimator.epsilon_s, 1e6, "s")?;
         check_range("ftc.decision_start_s", f.decision_start_s, 0.0..=1e7, "s")?;
-        check_range("ftc.isolation_window_s", f.isolation_window_s, 0.0..=1e7, "s")?;
+        check_range(
+            "ftc.isolation_window_s",
+            f.isolation_window_s,
+            0.0..=1e7,
+            "s",
+        )?;
         check_range("ftc.blend_s", f.blend_s, 0.0..=1e7, "s")?;
         check_range("ftc.margin", f.margin, 1.0..=1e6, "")?;
         for (i, fault) in self.faults.iter().enumerate() {
@@ -610,7 +647,6 @@ impl Scenario {
             if let FaultShape::Intermittent { period_s, .. } = fault.profile.shape {
                 check_range(&key("period_s"), period_s, 1e-6..=1e7, "s")?;
             }
-
         }
         Ok(())
     }

@@ -18,7 +18,10 @@ mod typed;
 pub mod quadrotor;
 pub mod three_tank;
 
-pub use typed::{FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn};
+pub use typed::{
+    FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn,
+    region_around_reference,
+};
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::{Recorder, Signal, TargetSite};
@@ -153,7 +156,11 @@ impl SystemInfo {
     /// Where a fault target acts and the label a correct isolation names, or why it is not a
     /// target of this system at `fidelity`.
     pub fn target(&self, name: &str, fidelity: &str) -> Result<(TargetSite, String), String> {
-        if let Some(i) = self.monitored_states.iter().position(|&k| self.states[k].name == name) {
+        if let Some(i) = self
+            .monitored_states
+            .iter()
+            .position(|&k| self.states[k].name == name)
+        {
             return Ok((
                 TargetSite::Sensor(self.monitored_states[i]),
                 format!("Fx{}", i + 1),
@@ -162,7 +169,11 @@ impl SystemInfo {
         if let Some(l) = self.inputs.iter().position(|s| s.name == name) {
             return Ok((TargetSite::Actuator(l), format!("Fu{}", l + 1)));
         }
-        if let Some((i, p)) = self.plant_targets.iter().enumerate().find(|(_, p)| p.name == name)
+        if let Some((i, p)) = self
+            .plant_targets
+            .iter()
+            .enumerate()
+            .find(|(_, p)| p.name == name)
         {
             if p.fidelity != fidelity {
                 return Err(format!(
@@ -252,6 +263,60 @@ pub fn derive_hypotheses(info: &SystemInfo) -> Vec<FaultHypothesis> {
     sensors.chain(actuators).collect()
 }
 
+/// One candidate of a flatness search, as a row for people and tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatnessRow {
+    /// The candidate (`(x1, x3)`, or a set's name).
+    pub label: String,
+    /// Whether it is flat (at some order up to the search's maximum).
+    pub flat: bool,
+    /// The smallest order r (outputs up to z⁽ʳ⁾) at which it is flat.
+    pub order: Option<usize>,
+    /// Fraction of the sampled points where the rank condition holds at the deciding order.
+    pub fraction: f64,
+    /// Sampled points where it fails at the deciding order (singular samples).
+    pub singular_samples: usize,
+    /// Sampled points at the deciding order.
+    pub samples: usize,
+}
+
+/// A system's flatness search: every subset of NU states, then its own candidates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatnessTable {
+    /// One row per candidate.
+    pub rows: Vec<FlatnessRow>,
+    /// The table as printed (with the conditioning of each decision).
+    pub text: String,
+}
+
+impl FlatnessTable {
+    /// The row of a candidate.
+    pub fn row(&self, label: &str) -> Option<&FlatnessRow> {
+        self.rows.iter().find(|r| r.label == label)
+    }
+}
+
+/// What one combination of flat-output sets can detect and isolate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IsolabilityCase {
+    /// The sets, in the system's order.
+    pub sets: Vec<String>,
+    /// Their structural signature table.
+    pub table: flatbed_ftc::SignatureTable,
+    /// Detectable, isolable, ambiguity classes.
+    pub report: flatbed_ftc::IsolabilityReport,
+}
+
+/// A system's isolability study: per combination of sets, and the structural (MSO) analysis of
+/// the model with every monitored sensor and actuator as a cross-check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IsolabilityStudy {
+    /// One case per requested combination, in order.
+    pub cases: Vec<IsolabilityCase>,
+    /// Minimal structurally overdetermined sets and the isolability they give.
+    pub mso: flatbed_ftc::analysis::StructuralAnalysis,
+}
+
 /// A flat system as the rest of the testbed sees it (object-safe; implemented for every
 /// [`FlatSystem`] by [`Typed`]).
 pub trait System: Send + Sync {
@@ -273,12 +338,26 @@ pub trait System: Send + Sync {
         options: &DesignOptions,
     ) -> Result<FtcDesign>;
     /// Runs a scenario with a design, handing its records to `recorder`.
-    fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder)
-    -> Result<RunSummary>;
+    fn run(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary>;
     /// The thesis' experiments on this system, if it has any.
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
     /// The fault the thesis injects on `target` (for a training run or an experiment).
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection>;
+    /// Tests every subset of NU states and the system's own candidates for flatness, sampling
+    /// its operating region.
+    fn flatness(
+        &self,
+        sc: &Scenario,
+        settings: &flatbed_ftc::FlatnessSettings,
+    ) -> Result<FlatnessTable>;
+    /// The structural signature table and isolability of each combination of sets, and the MSO
+    /// analysis of the model.
+    fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy>;
 }
 
 /// Every built-in system, in the order `flatbed systems` lists them.
@@ -359,9 +438,18 @@ pub fn describe(system: &dyn System) -> Result<String> {
             FaultSite::Actuator(l) => format!("{} = actuator {}", h.label, info.inputs[l].name),
         })
         .collect();
-    let _ = writeln!(s, "  fault hypotheses ({:?} table): {}", info.table, hyps.join(", "));
+    let _ = writeln!(
+        s,
+        "  fault hypotheses ({:?} table): {}",
+        info.table,
+        hyps.join(", ")
+    );
     for p in &info.plant_targets {
-        let _ = writeln!(s, "  plant target {} ({}, {}): {}", p.name, p.label, p.fidelity, p.about);
+        let _ = writeln!(
+            s,
+            "  plant target {} ({}, {}): {}",
+            p.name, p.label, p.fidelity, p.about
+        );
     }
     let mm: Vec<String> = info
         .mismatch

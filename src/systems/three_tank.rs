@@ -17,6 +17,9 @@ use crate::experiments::{
 use crate::scenario::{FaultSection, FieldError, FlatCase, Scenario, check_positive, check_range};
 use crate::scene::SceneSpec;
 use anyhow::{Result, anyhow, bail};
+use flatbed_ftc::analysis::{
+    Candidate, NumericFlatSet, Region, SetOutputs, StateSubset, jet_equations, jet_unknowns,
+};
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTank, ThreeTankParams};
 use flatbed_ftc::{FlatSet, Jet, LqrController, LqrWeights, Polynomial, ReconfigMethod};
 use flatbed_physics::{
@@ -176,9 +179,19 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         }
         let n = &cfg.noise;
         check_range("noise.level_sigma_m", n.level_sigma_m, 0.0..=1.0, "m")?;
-        check_range("noise.flow_sigma_m3_s", n.flow_sigma_m3_s, 0.0..=1.0, "m^3/s")?;
+        check_range(
+            "noise.flow_sigma_m3_s",
+            n.flow_sigma_m3_s,
+            0.0..=1.0,
+            "m^3/s",
+        )?;
         check_weights(&cfg.controller, [3, 2, 2])?;
-        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        check_positive(
+            "plant_step_s",
+            cfg.plant_step_s,
+            sc.dt_s,
+            "s (at most dt_s)",
+        )?;
         if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
             return Err(FieldError::new(
                 "plant_step_s",
@@ -450,6 +463,58 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         }
         Ok(Some(ThesisPlan { designs }))
     }
+
+    /// Levels ordered x1 > x3 > x2 > 0 around the manoeuvre (one regime of the signed roots),
+    /// pump flows inside their range, slow input derivatives.
+    fn operating_region(&self, cfg: &ThreeTankConfig) -> Result<Region<3, 2>> {
+        let tr = &cfg.trajectory;
+        let lo = |v: [f64; 2]| v[0].min(v[1]);
+        let hi = |v: [f64; 2]| v[0].max(v[1]);
+        let x3_hi = hi(tr.x3_m);
+        let x2_hi = cfg
+            .model
+            .steady_state_alpha(tr.x1_m[1], tr.x3_m[1])
+            .map_or(0.5 * x3_hi, |p| p.x[1]);
+        let q = cfg.model.pump_max_m3_s;
+        Ok(Region {
+            x_min: [hi(tr.x3_m) + 0.02, 0.25 * x2_hi, lo(tr.x3_m) - 0.02],
+            x_max: [hi(tr.x1_m) + 0.1, x2_hi * 1.5, x3_hi],
+            u_min: [0.1 * q; 2],
+            u_max: [q; 2],
+            u_rate_max: [0.01 * q; 2],
+        })
+    }
+
+    fn candidates(&self, cfg: &ThreeTankConfig) -> Vec<Box<dyn Candidate<ThreeTank, 3, 2>>> {
+        vec![
+            Box::new(SetOutputs::<_, 3>::new(AlphaSet(cfg.model))),
+            Box::new(SetOutputs::<_, 3>::new(BetaSet(cfg.model))),
+        ]
+    }
+
+    /// α and β with reverse maps solved from f and h (scales: levels 0.5 m, flows 1e-4 m³/s).
+    fn numeric_sets(&self, cfg: &ThreeTankConfig) -> Result<Vec<Box<dyn FlatSet<3, 2, 3>>>> {
+        const NW: usize = jet_unknowns(3, 2, 3);
+        const NJ: usize = jet_equations(2, 3);
+        let tr = &cfg.trajectory;
+        let nominal = cfg
+            .model
+            .steady_state_alpha(tr.x1_m[1], tr.x3_m[1])
+            .map_err(|e| anyhow!("final levels infeasible: {e}"))?;
+        let mut sets: Vec<Box<dyn FlatSet<3, 2, 3>>> = Vec::new();
+        for (name, outputs) in [("alpha", [0, 2]), ("beta", [1, 2])] {
+            let set = NumericFlatSet::<_, _, 3, 2, 3, NW, NJ>::new(
+                ThreeTank(cfg.model),
+                StateSubset::<3, 2>::new(outputs)?,
+                name,
+                ["m", "m"],
+                nominal,
+            )?
+            .with_scale([0.5; 3], [1e-4; 2])?;
+            sets.push(Box::new(set));
+        }
+        Ok(sets)
+    }
 }
 
 fn kind_name(k: FaultKind) -> &'static str {
@@ -477,13 +542,23 @@ pub(crate) fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), Fie
             ));
         }
         for (i, x) in v.iter().enumerate() {
-            let ok = x.is_finite() && *x <= 1e15 && if key.ends_with("r_input") { *x > 0.0 } else { *x >= 0.0 };
+            let ok = x.is_finite()
+                && *x <= 1e15
+                && if key.ends_with("r_input") {
+                    *x > 0.0
+                } else {
+                    *x >= 0.0
+                };
             if !ok {
                 return Err(FieldError::new(
                     &format!("{key}[{i}]"),
                     format!(
                         "must be a finite {} weight of at most 1e15, got {x}",
-                        if key.ends_with("r_input") { "positive" } else { "non-negative" }
+                        if key.ends_with("r_input") {
+                            "positive"
+                        } else {
+                            "non-negative"
+                        }
                     ),
                 ));
             }

@@ -4,8 +4,8 @@
 //! with its records, and the run summary.
 
 use super::{
-    FidelityInfo, MismatchKey, PlantTarget, SetInfo, System, SystemInfo, Variation,
-    derive_hypotheses, derive_residuals,
+    FidelityInfo, FlatnessRow, FlatnessTable, IsolabilityCase, IsolabilityStudy, MismatchKey,
+    PlantTarget, SetInfo, System, SystemInfo, Variation, derive_hypotheses, derive_residuals,
 };
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::{self, DesignOptions, FtcDesign, TableKind};
@@ -16,8 +16,11 @@ use crate::scene::SceneSpec;
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
+use flatbed_ftc::analysis::{
+    Candidate, FlatnessSettings, IsolabilityReport, Region, StructuralModel, candidate_table,
+};
 use flatbed_ftc::{
-    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
+    FaultSite, FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
     ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
 };
 use flatbed_physics::{ActuatorChain, Plant, SensorChain};
@@ -28,8 +31,13 @@ use serde::de::DeserializeOwned;
 /// Everything that differs between systems, for a system with `NX` states, `NU` inputs, jets of
 /// `K` entries per flat output, derivative estimators with `N` states (`N − K` low-pass sections)
 /// and `NI` integrators in the controller. Written once per system, in one file.
-pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>:
-    Send + Sync + 'static
+pub trait FlatSystem<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>: Send + Sync + 'static
 {
     /// The system's section of a scenario file (`[three_tank]`), typed.
     type Config: Serialize + DeserializeOwned + Clone + Send + Sync;
@@ -62,7 +70,12 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
         let reference = reference_fn::<NX, NU, K>(self.flat_sets(cfg), polys.clone());
         let mut jets = vec![times.iter().map(|&t| polynomial_jet(&polys, t)).collect()];
         for set in sets.iter().skip(1) {
-            jets.push(jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?);
+            jets.push(jets_along_reference(
+                set.as_ref(),
+                &reference,
+                &times,
+                1e-2,
+            )?);
         }
         Ok(jets)
     }
@@ -133,13 +146,106 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
     fn thesis(&self, _cfg: &Self::Config, _base: &Scenario) -> Result<Option<ThesisPlan>> {
         Ok(None)
     }
+    /// Where the flatness test samples states, inputs and input derivatives. Default: the box
+    /// around the reference's states and inputs ([`region_around_reference`]).
+    fn operating_region(&self, cfg: &Self::Config) -> Result<Region<NX, NU>> {
+        region_around_reference(self, cfg)
+    }
+    /// Candidate flat outputs the flatness search tries after every subset of NU states (the
+    /// system's own sets whose outputs are not plain states). Default: none.
+    fn candidates(&self, _cfg: &Self::Config) -> Vec<Box<dyn Candidate<Self::Model, NX, NU>>> {
+        Vec::new()
+    }
+    /// The flat-output sets with reverse maps solved numerically from f and h (Newton, warm
+    /// started; `ftc.reverse_map = "numeric"`), named like [`flat_sets`](Self::flat_sets).
+    /// Default: not available.
+    fn numeric_sets(&self, _cfg: &Self::Config) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
+        bail!("system `{}` has no numeric reverse maps", self.id())
+    }
+}
+
+/// The default operating region of a system: the box around the reference's states and inputs
+/// from just before to just after its probe times, widened by 10 % of each range (at least 1e-3
+/// in the quantity's unit), with input derivatives bounded by twice the reference's largest
+/// input rate (at least 1e-3).
+pub fn region_around_reference<
+    S,
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>(
+    sys: &S,
+    cfg: &S::Config,
+) -> Result<Region<NX, NU>>
+where
+    S: FlatSystem<NX, NU, K, N, NI> + ?Sized,
+{
+    let times = sys.probe_times(cfg);
+    let (t0, t1) = times
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
+            (a.min(t), b.max(t))
+        });
+    if !(t0.is_finite() && t1.is_finite()) {
+        bail!("system `{}` gives no probe times", sys.id());
+    }
+    let reference = reference_fn(sys.flat_sets(cfg), sys.reference_polynomials(cfg)?);
+    let n = 200;
+    let step = (t1 - t0) / f64::from(n);
+    let mut x_min = [f64::INFINITY; NX];
+    let mut x_max = [f64::NEG_INFINITY; NX];
+    let mut u_min = [f64::INFINITY; NU];
+    let mut u_max = [f64::NEG_INFINITY; NU];
+    let mut rate = [0.0f64; NU];
+    let mut last: Option<SVector<f64, NU>> = None;
+    for i in 0..=n {
+        let t = t0 + step * f64::from(i);
+        let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
+        for k in 0..NX {
+            x_min[k] = x_min[k].min(p.x[k]);
+            x_max[k] = x_max[k].max(p.x[k]);
+        }
+        for l in 0..NU {
+            u_min[l] = u_min[l].min(p.u[l]);
+            u_max[l] = u_max[l].max(p.u[l]);
+            if let Some(prev) = last
+                && step > 0.0
+            {
+                rate[l] = rate[l].max(((p.u[l] - prev[l]) / step).abs());
+            }
+        }
+        last = Some(p.u);
+    }
+    let widen = |lo: &mut f64, hi: &mut f64| {
+        let m = (0.1 * (*hi - *lo)).max(1e-3);
+        *lo -= m;
+        *hi += m;
+    };
+    for k in 0..NX {
+        widen(&mut x_min[k], &mut x_max[k]);
+    }
+    for l in 0..NU {
+        widen(&mut u_min[l], &mut u_max[l]);
+    }
+    Ok(Region {
+        x_min,
+        x_max,
+        u_min,
+        u_max,
+        u_rate_max: rate.map(|r| (2.0 * r).max(1e-3)),
+    })
 }
 
 /// A boxed, type-erased system.
 pub type SystemBox = Box<dyn System>;
 
 /// The jet of the outputs planned by `polys` at time `t` (s): column c holds the c-th derivative.
-pub fn polynomial_jet<const NU: usize, const K: usize>(polys: &[Polynomial; NU], t: f64) -> Jet<NU, K> {
+pub fn polynomial_jet<const NU: usize, const K: usize>(
+    polys: &[Polynomial; NU],
+    t: f64,
+) -> Jet<NU, K> {
     Jet::<NU, K>::from_fn(|r, c| polys[r].eval(t, c))
 }
 
@@ -162,7 +268,10 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     h: f64,
 ) -> Result<Vec<Jet<NU, K>>> {
     if K > 5 {
-        bail!("jets along the reference need derivatives up to order 4, asked for {}", K - 1);
+        bail!(
+            "jets along the reference need derivatives up to order 4, asked for {}",
+            K - 1
+        );
     }
     let z = |t: f64| -> Result<SVector<f64, NU>> {
         let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
@@ -171,8 +280,9 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     times
         .iter()
         .map(|&t| {
-            let s: Vec<SVector<f64, NU>> =
-                (-2..=2).map(|i| z(t + f64::from(i) * h)).collect::<Result<_>>()?;
+            let s: Vec<SVector<f64, NU>> = (-2..=2)
+                .map(|i| z(t + f64::from(i) * h))
+                .collect::<Result<_>>()?;
             let d = [
                 s[2],
                 (s[3] - s[1]) / (2.0 * h),
@@ -186,8 +296,14 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
 }
 
 /// A [`FlatSystem`] seen as a [`System`].
-pub struct Typed<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
-{
+pub struct Typed<
+    S,
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+> {
     sys: S,
     info: SystemInfo,
 }
@@ -207,7 +323,12 @@ where
             .cloned()
             .ok_or_else(|| anyhow!("the built-in scenario of `{}` has no section", sys.id()))?;
         let cfg: S::Config = typed(section).map_err(|e| {
-            anyhow!("the built-in scenario of `{}`: key `{}`: {}", sys.id(), e.key, e.message)
+            anyhow!(
+                "the built-in scenario of `{}`: key `{}`: {}",
+                sys.id(),
+                e.key,
+                e.message
+            )
         })?;
         let model = sys.model(&cfg);
         let signals = |names: &[&str], units: &[&str]| -> Vec<Signal> {
@@ -267,14 +388,20 @@ where
         })
     }
 
-    fn chosen_sets(&self, cfg: &S::Config, sc: &Scenario) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
+    fn chosen_sets(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+    ) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
             .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
-        Ok(self
-            .sys
-            .flat_sets(cfg)
+        let sets = match sc.ftc.reverse_map {
+            crate::scenario::ReverseMap::HandWritten => self.sys.flat_sets(cfg),
+            crate::scenario::ReverseMap::Numeric => self.sys.numeric_sets(cfg)?,
+        };
+        Ok(sets
             .into_iter()
             .filter(|s| names.iter().any(|n| n == s.name()))
             .collect())
@@ -304,7 +431,12 @@ where
     }
 
     /// The structural signature table of a scenario's sets, probed along its reference.
-    fn structural_table(&self, cfg: &S::Config, sc: &Scenario, specs: &[ResidualSpec]) -> Result<SignatureTable> {
+    fn structural_table(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+        specs: &[ResidualSpec],
+    ) -> Result<SignatureTable> {
         let all = self.sys.flat_sets(cfg);
         let names = sc
             .ftc
@@ -348,7 +480,9 @@ where
                 s.seed = nominal.seed + 2000 + i;
                 s.ftc.reconfiguration = ReconfigMethod::Off;
                 s.faults = vec![self.sys.thesis_fault(&cfg, nominal, &target, onset_s)?];
-                let out = self.simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?.0;
+                let out = self
+                    .simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?
+                    .0;
                 for (r, v) in row.iter_mut().enumerate() {
                     if out.fired_after_onset & (1 << r) != 0 {
                         *v += 1.0 / seeds as f64;
@@ -365,7 +499,14 @@ where
         ))
     }
 
-    fn header(&self, sc: &Scenario, cfg: &S::Config, specs: &[ResidualSpec], table: &SignatureTable, thresholds: &[f64]) -> Result<RunHeader> {
+    fn header(
+        &self,
+        sc: &Scenario,
+        cfg: &S::Config,
+        specs: &[ResidualSpec],
+        table: &SignatureTable,
+        thresholds: &[f64],
+    ) -> Result<RunHeader> {
         let info = &self.info;
         let faults = sc
             .faults
@@ -429,7 +570,8 @@ where
         }
         let polys = self.sys.reference_polynomials(&cfg)?;
         let reference = reference_fn(self.sys.flat_sets(&cfg), polys);
-        let start = reference(0.0).map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
+        let start = reference(0.0)
+            .map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
         let controller = self
             .sys
             .controller(&cfg, sc.dt_s)
@@ -623,7 +765,12 @@ where
         self.finish_design(sc, &nominal, specs, structural, thresholds, options)
     }
 
-    fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
+    fn run(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary> {
         let specs = self.specs(sc)?;
         design.check(self.info.id, &specs)?;
         let (out, header) =
@@ -641,6 +788,74 @@ where
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection> {
         let cfg = self.config(sc)?;
         self.sys.thesis_fault(&cfg, sc, target, onset_s)
+    }
+
+    fn flatness(&self, sc: &Scenario, settings: &FlatnessSettings) -> Result<FlatnessTable> {
+        let cfg = self.config(sc)?;
+        let model = self.sys.model(&cfg);
+        let region = self.sys.operating_region(&cfg)?;
+        let extra = self.sys.candidates(&cfg);
+        let refs: Vec<&dyn Candidate<S::Model, NX, NU>> = extra.iter().map(AsRef::as_ref).collect();
+        let table = candidate_table(&model, &region, settings, &refs)?;
+        let rows = table
+            .rows
+            .iter()
+            .map(|r| {
+                let d = r.decisive();
+                FlatnessRow {
+                    label: r.label.clone(),
+                    flat: r.is_flat(),
+                    order: r.order,
+                    fraction: r.fraction(),
+                    singular_samples: d.map_or(0, |d| d.failing.len()),
+                    samples: d.map_or(0, |d| d.holding + d.failing.len()),
+                }
+            })
+            .collect();
+        Ok(FlatnessTable {
+            rows,
+            text: table.to_string(),
+        })
+    }
+
+    fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy> {
+        let cfg = self.config(sc)?;
+        let mut cases = Vec::new();
+        for sets in combinations {
+            let mut s = sc.clone();
+            s.ftc.case = None;
+            s.ftc.sets = Some(sets.clone());
+            let specs = self.specs(&s)?;
+            let table = self.structural_table(&cfg, &s, &specs)?;
+            cases.push(IsolabilityCase {
+                sets: s
+                    .ftc
+                    .set_names(&self.info.set_names())
+                    .map_err(|e| anyhow!("{}", e.message))?,
+                report: IsolabilityReport::of(&table),
+                table,
+            });
+        }
+        let region = self.sys.operating_region(&cfg)?;
+        let hyps = derive_hypotheses(&self.info);
+        let sensors: Vec<usize> = hyps
+            .iter()
+            .filter_map(|h| match h.site {
+                FaultSite::Sensor(k) => Some(k),
+                FaultSite::Actuator(_) => None,
+            })
+            .collect();
+        let inputs: Vec<usize> = hyps
+            .iter()
+            .filter_map(|h| match h.site {
+                FaultSite::Actuator(l) => Some(l),
+                FaultSite::Sensor(_) => None,
+            })
+            .collect();
+        let mso =
+            StructuralModel::from_model(&self.sys.model(&cfg), &region, 8, 1, &sensors, &inputs)?
+                .analyse();
+        Ok(IsolabilityStudy { cases, mso })
     }
 }
 
@@ -664,7 +879,13 @@ where
                 let onset = sc
                     .first_fault_onset_s()
                     .unwrap_or_else(|| self.sys.training_onset_s());
-                self.empirical_table(nominal, onset, &thresholds, &structural, options.training_seeds)?
+                self.empirical_table(
+                    nominal,
+                    onset,
+                    &thresholds,
+                    &structural,
+                    options.training_seeds,
+                )?
             }
         };
         Ok(FtcDesign {
