@@ -631,3 +631,60 @@ fn sbatch_scripts_run_by_hand_merge_to_the_unsharded_campaign() {
     let (ok, _, stderr) = flatbed(&["campaign", utf8(&f), "--out", utf8(&out), "--sbatch", "9"]);
     assert!(!ok && stderr.contains("only 8 runs"), "{stderr}");
 }
+
+/// Two blocks that differ only in their decision rule and calibration protocol run the same
+/// grid: one line each in `metrics.json`, over the same runs, whose confusion matrix accounts
+/// for every faulty run; the box design carries its held-out false-alarm rate.
+#[test]
+fn blocks_differing_only_in_the_rule_compare_on_the_same_runs() {
+    let d = scratch("rules");
+    let f = write_campaign(
+        &d,
+        r#"
+name = "rules"
+seed = 3
+
+[[plant]]
+builtin = "three-tank"
+set = { name = "tt fixed" }
+mismatch = { az1 = [-0.2, 0.2] }
+noise_seeds = [1]
+faults = [{ target = "x1", kind = "additive", amplitude = 0.08, onset_s = 250.0 }]
+
+[[plant]]
+builtin = "three-tank"
+set = { name = "tt adaptive", "ftc.decision" = { rule = "adaptive", tau_s = 100.0 }, "ftc.calibration" = { protocol = "box", range = 0.2, samples = 4, held_out = 4 } }
+mismatch = { az1 = [-0.2, 0.2] }
+noise_seeds = [1]
+faults = [{ target = "x1", kind = "additive", amplitude = 0.08, onset_s = 250.0 }]
+"#,
+    );
+    let out = d.join("out");
+    run_cli(&f, &out, &["--jobs", "2"]);
+    let m: serde_json::Value =
+        serde_json::from_str(&read(&out.join("metrics.json"))).expect("metrics.json");
+    let lines = m.as_array().expect("an array of lines");
+    assert_eq!(lines.len(), 2, "{m:#}");
+    assert_eq!(lines[0]["plant"], "tt fixed");
+    assert_eq!(lines[1]["plant"], "tt adaptive");
+    for l in lines {
+        assert_eq!(l["fault_free"][0], 2, "{l:#}");
+        assert_eq!(l["faulty"][0], 2, "{l:#}");
+        let counted: u64 = l["confusion"]["Fx1"]
+            .as_object()
+            .expect("the Fx1 row")
+            .values()
+            .map(|v| v.as_u64().expect("a count"))
+            .sum();
+        assert_eq!(counted, 2, "{l:#}");
+        assert!(l["faulty"][1].as_u64() <= l["faulty"][0].as_u64());
+    }
+    assert!(lines[0]["design_held_out"].is_null());
+    assert_eq!(lines[1]["design_held_out"]["runs"], 4, "{:#}", lines[1]);
+    let md = read(&out.join("report.md"));
+    assert!(md.contains("## Comparison of the designs"), "{md}");
+    assert!(
+        md.contains("| tt adaptive | analytical | adaptive τ=100 s | box ±0.2"),
+        "{md}"
+    );
+}

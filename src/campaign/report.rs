@@ -11,11 +11,19 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 use std::path::Path;
 
-/// Writes `summary.csv`, `report.md` and `charts/*.png` of `rows` into `dir`. Chart failures
-/// (e.g. no fonts) are reported on stderr and do not fail the campaign.
+/// File name of the per-design FDI metrics ([`Comparison`] lines, JSON) in a campaign
+/// directory.
+pub const METRICS: &str = "metrics.json";
+
+/// Writes `summary.csv`, `report.md`, `metrics.json` and `charts/*.png` of `rows` into `dir`.
+/// Chart failures (e.g. no fonts) are reported on stderr and do not fail the campaign.
 pub fn write(dir: &Path, m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Result<()> {
     write_atomic(&dir.join("summary.csv"), summary_csv(rows).as_bytes())?;
     write_atomic(&dir.join("report.md"), report_md(m, ths, rows).as_bytes())?;
+    write_atomic(
+        &dir.join(METRICS),
+        serde_json::to_string_pretty(&comparison(ths, rows))?.as_bytes(),
+    )?;
     if let Err(e) = charts(dir, rows) {
         eprintln!("warning: campaign charts not written: {e:#}");
     }
@@ -490,8 +498,8 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
 }
 
 /// One line of the comparison of the blocks: a base scenario (blocks of one name) at one
-/// fidelity.
-#[derive(Debug, Clone, PartialEq)]
+/// fidelity, with the FDI metrics of its design's decision rule.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Comparison {
     /// Base scenario name (distinct per block when the campaign names them).
     pub plant: String,
@@ -509,6 +517,18 @@ pub struct Comparison {
     pub faulty: (usize, usize, usize),
     /// Median detection delay of the detected faulty runs, s.
     pub median_delay_s: Option<f64>,
+    /// 90th percentile (nearest rank) of the detection delay of the detected faulty runs, s.
+    pub p90_delay_s: Option<f64>,
+    /// Largest detection delay of the detected faulty runs, s.
+    pub max_delay_s: Option<f64>,
+    /// Median over the faulty runs of the RMS tracking error of the run with reconfiguration
+    /// (the system's tracked states, over the whole run; the fault acts from its onset), in
+    /// the tracked states' units.
+    pub median_rms_faulty: Option<f64>,
+    /// Isolation confusion matrix: (true fault label, isolated label) → faulty runs. The
+    /// isolated label is the table's (`Fx2`, `Fx1|Fx3`, `none`). (`report.md` draws it per
+    /// plant and fidelity in its own section.)
+    pub confusion: BTreeMap<String, BTreeMap<String, usize>>,
 }
 
 /// The comparison lines of a campaign, in block order then fidelity order of the designs.
@@ -532,6 +552,18 @@ pub fn comparison(ths: &[ThresholdEntry], rows: &[RunRow]) -> Vec<Comparison> {
                 .filter_map(|r| r.detection_delay_s)
                 .collect();
             d.sort_by(f64::total_cmp);
+            let mut rms: Vec<f64> = faulty.iter().filter_map(|r| r.rms_with).collect();
+            rms.sort_by(f64::total_cmp);
+            let mut confusion: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+            for r in &faulty {
+                if let Some(truth) = &r.fault {
+                    *confusion
+                        .entry(truth.label.clone())
+                        .or_default()
+                        .entry(r.isolated.clone())
+                        .or_default() += 1;
+                }
+            }
             let cal = t.design.calibration.as_ref();
             let rule = cal.map_or(flatbed_ftc::DecisionRule::Fixed, |c| c.rule);
             Comparison {
@@ -547,6 +579,10 @@ pub fn comparison(ths: &[ThresholdEntry], rows: &[RunRow]) -> Vec<Comparison> {
                     faulty.iter().filter(|r| r.correct).count(),
                 ),
                 median_delay_s: percentile(&d, 50.0),
+                p90_delay_s: percentile(&d, 90.0),
+                max_delay_s: d.last().copied(),
+                median_rms_faulty: percentile(&rms, 50.0),
+                confusion,
             }
         })
         .collect()
@@ -607,7 +643,7 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
         let (m, det, iso) = c.faulty;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {n} | {fa} | {} | {} | {m} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {n} | {fa} | {} | {} | {m} | {} | {} | {} / {} / {} | {} |",
             c.plant,
             c.fidelity,
             c.rule,
@@ -626,6 +662,9 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
             rate(det, m),
             rate(iso, m),
             secs(c.median_delay_s),
+            secs(c.p90_delay_s),
+            secs(c.max_delay_s),
+            sci(c.median_rms_faulty),
         );
     }
 }
