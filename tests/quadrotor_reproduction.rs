@@ -170,3 +170,54 @@ fn a_rotor_losing_30_percent_is_detected_on_the_rigid_body() {
     let delay = s.detection_delay_s.expect("detected");
     assert!((0.0..1.0).contains(&delay), "detection delay {delay} s");
 }
+
+/// With the full-rotation flat map (the shipped Rapier scenario's), the rigid body's x and y
+/// sensor faults are isolated as themselves although the reference ends at ψ = 0.3 rad, where
+/// the thesis map's neglect of the yaw mixes x and y.
+#[test]
+fn x_and_y_sensor_faults_on_the_rigid_body_isolate_as_themselves_with_the_full_rotation_map() {
+    for (target, label) in [("x", "Fx1"), ("y", "Fx2")] {
+        let s = rapier_scenario(|mut sc| {
+            let system = sc.system().expect("system");
+            let path = KeyPath::parse("quadrotor.flat_map").expect("path");
+            sc = sc
+                .with_value(system, &path, toml::Value::String("full-rotation".into()))
+                .expect("valid");
+            sc.faults = vec![flatbed::scenario::FaultSection::step(
+                target,
+                flatbed_physics::FaultKind::Additive,
+                1.0,
+                50.0,
+            )];
+            sc
+        });
+        assert!(s.exit.is_completed(), "{}", s.exit);
+        assert!(!s.false_alarm_before_onset, "{target}");
+        assert_eq!(s.isolated, label, "{target} fault");
+    }
+}
+
+/// A rotor loss has rows of its own (learned from its equivalent steps on thrust and torques):
+/// a 30 % loss is isolated as a rotor, no longer as a sensor or thrust fault.
+#[test]
+fn a_rotor_loss_is_isolated_as_a_rotor_when_the_rotors_are_hypotheses() {
+    let s = rapier_scenario(|mut sc| {
+        sc.ftc.extra_hypotheses = ["rotor1", "rotor2", "rotor3", "rotor4"]
+            .map(String::from)
+            .to_vec();
+        sc.faults = vec![flatbed::scenario::FaultSection::step(
+            "rotor2",
+            flatbed_physics::FaultKind::Multiplicative,
+            -0.3,
+            50.0,
+        )];
+        sc
+    });
+    assert!(s.exit.is_completed(), "{}", s.exit);
+    assert!(!s.false_alarm_before_onset);
+    assert!(
+        s.isolated.split('|').all(|l| l.starts_with("Fr")),
+        "isolated {}",
+        s.isolated
+    );
+}

@@ -148,3 +148,43 @@ fn isolated_fault_sizes_are_estimated() {
         }
     }
 }
+
+/// The box protocol tunes on the box's 2³ corners and its Latin-hypercube points and reports
+/// the false-alarm rate on held-out runs it never tuned on; the design file keeps both rates.
+/// The thesis protocol has no held-out runs.
+#[test]
+fn box_calibration_reports_a_held_out_false_alarm_rate_in_the_design_file() {
+    use flatbed::calibration::{BoxProtocol, CalibrationProtocol};
+    let system = flatbed::systems::find("three-tank").expect("built in");
+    let mut sc = scenario::builtin(system).expect("built-in scenario parses");
+    let thesis = flatbed::runner::design_for(&sc, None).expect("thesis design");
+    let c = thesis.calibration.as_ref().expect("calibration report");
+    assert!(c.held_out.is_none());
+    sc.ftc.decision = flatbed_ftc::DecisionRule::Adaptive(flatbed_ftc::decision::AdaptiveDesign {
+        tau_s: 100.0,
+    });
+    sc.ftc.calibration = CalibrationProtocol::Box(BoxProtocol {
+        range: 0.2,
+        corners: true,
+        samples: 6,
+        held_out: 5,
+        seeds: 1,
+    });
+    let design = flatbed::runner::design_for(&sc, None).expect("box design");
+    let c = design.calibration.as_ref().expect("calibration report");
+    assert_eq!(c.training.runs, 8 + 6);
+    let h = c.held_out.as_ref().expect("held-out runs");
+    assert_eq!(h.runs, 5);
+    for r in [&c.training, h] {
+        assert!(r.alarmed <= r.runs);
+        assert!(r.upper_bound >= r.rate && r.upper_bound <= 1.0, "{r}");
+    }
+    assert!(design.decision.is_some(), "the adaptive rule's tuned parameters");
+    let path = std::env::temp_dir().join(format!("flatbed-box-design-{}.json", std::process::id()));
+    design.save(&path).expect("save");
+    match flatbed::design::DesignFile::load(&path).expect("load") {
+        flatbed::design::DesignFile::Design(d) => assert_eq!(d.calibration, design.calibration),
+        flatbed::design::DesignFile::Thresholds(_) => panic!("a whole design was saved"),
+    }
+    let _ = std::fs::remove_file(&path);
+}
