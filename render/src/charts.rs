@@ -1,13 +1,14 @@
 //! Charts with plotters: residuals, states against references, fault signature tables.
 //!
 //! Every chart function returns an [`Image`]; write it with [`Image::write_png`] (temporary
-//! name + rename). Fonts come from fontconfig (`sans-serif`, e.g. `fonts-dejavu-core`).
+//! name + rename). Text is drawn with the shipped DejaVu Sans (no system fonts needed).
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::Color as _;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use crate::chart_backend::ChartBackend;
 use crate::color::Color;
 use crate::error::{RenderError, Result};
 use crate::image::Image;
@@ -177,7 +178,7 @@ fn chart_err<E: std::fmt::Display>(e: E) -> RenderError {
 /// Draws with plotters into an RGB buffer of `size` and returns it as an [`Image`].
 fn draw_image(
     size: (u32, u32),
-    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
+    draw: impl FnOnce(&DrawingArea<ChartBackend<'_>, Shift>) -> Result<()>,
 ) -> Result<Image> {
     let (w, h) = size;
     if w < 64 || h < 64 {
@@ -187,7 +188,7 @@ fn draw_image(
     }
     let mut rgb = vec![255u8; w as usize * h as usize * 3];
     {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        let root = ChartBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(chart_err)?;
         draw(&root)?;
         root.present().map_err(chart_err)?;
@@ -246,7 +247,7 @@ const DETECT: RGBColor = RGBColor(200, 20, 30);
 
 type Chart2d<'a, 'b> = ChartContext<
     'a,
-    BitMapBackend<'b>,
+    ChartBackend<'b>,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
@@ -587,4 +588,59 @@ pub fn signature_table(t: &SignatureTable, size: (u32, u32)) -> Result<Image> {
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(title: &str) -> SignatureTable {
+        SignatureTable {
+            title: title.into(),
+            faults: vec!["f1".into()],
+            residuals: vec!["r1".into(), "r2".into()],
+            cells: vec![vec![Signature::One, Signature::Zero]],
+            peaks: None,
+        }
+    }
+
+    #[test]
+    fn chart_titles_are_inked_with_the_shipped_font_metrics() {
+        let title = "Residuals 0123 [m]";
+        let with = signature_table(&table(title), (640, 200)).expect("chart");
+        let without = signature_table(&table(""), (640, 200)).expect("chart");
+        // The title is the only difference: find its ink.
+        let (mut x0, mut x1, mut y0, mut y1, mut dark) = (u32::MAX, 0, u32::MAX, 0, 0);
+        for y in 0..with.height {
+            for x in 0..with.width {
+                let (a, b) = (
+                    with.pixel(x, y).expect("in"),
+                    without.pixel(x, y).expect("in"),
+                );
+                if a != b {
+                    (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+                    dark += usize::from(a[0] < 80 && a[1] < 80 && a[2] < 80);
+                }
+            }
+        }
+        assert!(dark > 150, "only {dark} dark title pixels");
+        // Title font size 22: em 22 / 1.24 px. Ink spans the advance width (less the side
+        // bearings of the first and last glyphs) and reaches from the cap height to the
+        // bracket's descent.
+        let em = 22.0 / 1.24;
+        let width = crate::text::measure(title, em).width;
+        let ink_w = (x1 - x0 + 1) as f32;
+        assert!(
+            ink_w <= width + 1.0 && ink_w >= width - 0.2 * em,
+            "ink {ink_w} px wide, text advance {width} px"
+        );
+        let ink_h = (y1 - y0 + 1) as f32;
+        assert!(
+            (0.8 * em..=1.25 * em).contains(&ink_h),
+            "ink {ink_h} px high"
+        );
+        // Centred over the chart.
+        let centre = 0.5 * (x0 + x1) as f32;
+        assert!((centre - 320.0).abs() < 6.0, "title centred at {centre}");
+    }
 }

@@ -39,14 +39,17 @@
 //! (shading is in linear light; blending and MSAA resolve act on the encoded values).
 
 mod camera;
+mod chart_backend;
 mod charts;
 mod color;
 mod error;
+mod font;
 mod image;
 mod mesh;
 mod quad;
 mod renderer;
 mod tanks;
+mod text;
 
 pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
 pub use charts::{
