@@ -172,8 +172,52 @@ fn run(
     Ok(summary.exit == flatbed::closed_loop::ExitStatus::Completed)
 }
 
+/// A private `XDG_RUNTIME_DIR` for this process, removed again on drop.
+///
+/// Mesa's Vulkan loader and drivers print "error: XDG_RUNTIME_DIR is invalid or not set" when
+/// the variable is missing (containers, CI, cron); they only need it to name a directory.
+struct RuntimeDir(Option<PathBuf>);
+
+impl RuntimeDir {
+    /// Creates `<temp>/flatbed-runtime-<pid>` (mode 0700) and points `XDG_RUNTIME_DIR` at it,
+    /// unless the variable already names a directory. Must run while the process has a
+    /// single thread.
+    fn ensure() -> Self {
+        let valid = std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| Path::new(&d).is_dir());
+        if valid {
+            return Self(None);
+        }
+        let dir = std::env::temp_dir().join(format!("flatbed-runtime-{}", std::process::id()));
+        let mut builder = std::fs::DirBuilder::new();
+        #[cfg(unix)]
+        std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+        // An existing directory of that name (another user's, or stale) is not ours to use.
+        if builder.create(&dir).is_err() {
+            return Self(None);
+        }
+        #[allow(unsafe_code)]
+        // SAFETY: called first thing in `main`, before any thread exists, so nothing can read
+        // the environment concurrently.
+        unsafe {
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+        Self(Some(dir))
+    }
+}
+
+impl Drop for RuntimeDir {
+    fn drop(&mut self) {
+        if let Some(dir) = &self.0 {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    // Parsing first: clap exits the process on --help or a usage error, which would skip the
+    // removal of the directory. Both run before any thread is started.
     let cli = Cli::parse();
+    let _runtime_dir = RuntimeDir::ensure();
     let result = match cli.command {
         Command::Run {
             scenario,
