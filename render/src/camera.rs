@@ -156,17 +156,23 @@ impl Camera {
         let tan_h = tan_v * aspect.max(0.1);
         let radius = (0.5 * (bounds.max - bounds.min).length()).max(0.5);
         let mut target = bounds.center();
-        let mut d = radius;
-        for _ in 0..3 {
-            // Distance d so that every point p (relative to the target) satisfies
-            // |p·right| ≤ tan_h (d − p·back) and |p·up| ≤ tan_v (d − p·back).
-            d = 0.2 * radius;
+        let mut d;
+        // Distance d so that every point p (relative to the target) satisfies
+        // |p·right| ≤ tan_h (d − p·back) and |p·up| ≤ tan_v (d − p·back).
+        let fit = |target: Vec3| {
+            let mut d = 0.2 * radius;
             for p in points.iter().filter(|p| p.is_finite()) {
                 let rel = *p - target;
                 let depth = rel.dot(back);
                 d = d.max(rel.dot(right).abs() / tan_h + depth);
                 d = d.max(rel.dot(up).abs() / tan_v + depth);
             }
+            d
+        };
+        // Shifting the camera sideways moves near points further across the picture than
+        // far ones, so centring takes a few rounds when the scene is deep.
+        for _ in 0..8 {
+            d = fit(target);
             // Re-centre on the picture of the points.
             let (mut lo, mut hi) = (glam::Vec2::splat(f32::MAX), glam::Vec2::splat(f32::MIN));
             for p in points.iter().filter(|p| p.is_finite()) {
@@ -179,6 +185,7 @@ impl Camera {
             let c = 0.5 * (lo + hi);
             target += (right * c.x + up * c.y) * d;
         }
+        d = fit(target);
         let near = (d - 2.0 * radius).max(d * 0.02).max(0.01);
         Self {
             eye: target + back * d,
