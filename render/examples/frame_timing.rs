@@ -118,7 +118,7 @@ fn main() {
         camera: Some(cam),
         grid: Grid {
             extent: Some(full.grid_extent()),
-            spacing: 1e3,
+            spacing: Some(1e3),
             ..Default::default()
         },
         ..Default::default()

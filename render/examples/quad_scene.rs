@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use flatbed_render::glam::{Quat, Vec3};
-use flatbed_render::{Color, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle, palette};
+use flatbed_render::{
+    Bounds, Color, LegendEntry, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle, palette,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out".into()));
@@ -67,6 +69,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     scene.markers.push(Marker::fault_isolated(runs[1][k_iso]));
     scene.markers.push(Marker::fault_onset(runs[2][k_fault]));
     scene.markers.push(Marker::fault_isolated(runs[2][k_iso]));
+    scene.annotations.legend = vec![
+        LegendEntry::path("reference", &scene.paths[0]),
+        LegendEntry::path("run 1", &scene.paths[1]),
+        LegendEntry::path("run 2", &scene.paths[2]),
+        LegendEntry::path("run 3", &scene.paths[3]),
+        LegendEntry::marker("fault onset", &scene.markers[0]),
+        LegendEntry::marker("fault isolated", &scene.markers[1]),
+    ];
     let t0 = std::time::Instant::now();
     let img = renderer.render_quad(&scene)?;
     img.write_png(out.join("quad_scene.png"))?;
@@ -91,8 +101,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     renderer
         .render_quad(&close)?
         .write_png(out.join("quad_closeup.png"))?;
-    // A short straight flight (0,0,1) → (4,3,3) that the actual path follows closely:
-    // checks the auto framing and that the reference stays visible under the path.
+    // The default scenario's shape: a straight flight (0,0,1) → (4,3,3) that the actual
+    // path follows closely, then a hover where a fault starts and is isolated. Checks the
+    // auto framing, that the reference stays visible under the path, and that markers at
+    // the vehicle leave it legible.
     let short_ref: Vec<Vec3> = (0..=200)
         .map(|i| Vec3::new(0.0, 0.0, 1.0).lerp(Vec3::new(4.0, 3.0, 3.0), i as f32 / 200.0))
         .collect();
@@ -101,15 +113,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .enumerate()
         .map(|(i, p)| *p + Vec3::new(0.0, 0.0, 0.02 * (i as f32 * 0.05).sin()))
         .collect();
-    let short = QuadScene {
-        vehicles: vec![Vehicle::new(short_run[150], Quat::IDENTITY, palette(0))],
+    let mut v = Vehicle::new(short_run[200], Quat::from_rotation_z(0.3), palette(0));
+    v.arm_length = Vehicle::legible_arm_length(Bounds::new(short_ref[0], short_ref[200]));
+    let mut short = QuadScene {
+        vehicles: vec![v],
         paths: vec![
             Polyline::reference(&short_ref[..]),
-            Polyline::run(&short_run[..151], 0),
+            Polyline::run(&short_run[..], 0),
         ],
-        markers: vec![Marker::fault_onset(short_run[60])],
+        markers: vec![
+            Marker::fault_onset(short_run[200]),
+            Marker::fault_isolated(short_run[200]),
+        ],
         ..Default::default()
     };
+    short.annotations.legend = vec![
+        LegendEntry::path("reference", &short.paths[0]),
+        LegendEntry::path("actual", &short.paths[1]),
+        LegendEntry::marker("fault onset (t = 50.0 s)", &short.markers[0]),
+        LegendEntry::marker("isolated Fx5 (t = 50.5 s)", &short.markers[1]),
+    ];
     renderer
         .render_quad(&short)?
         .write_png(out.join("quad_short.png"))?;

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use flatbed_render::{PumpId, RenderSize, Renderer, TankComponent, TankId, TankScene};
+use flatbed_render::{LegendEntry, PumpId, RenderSize, Renderer, TankComponent, TankId, TankScene};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out".into()));
@@ -19,11 +19,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         references: [Some(0.50), Some(0.30), Some(0.40)],
         ..Default::default()
     };
+    scene.annotations.legend = vec![
+        LegendEntry::patch("water (true level)", scene.water),
+        LegendEntry::line("reference level", scene.reference_color, 4.0, false),
+    ];
     renderer
         .render_tanks(&scene)?
         .write_png(out.join("tanks.png"))?;
     scene.levels = [0.46, 0.33, 0.38];
     scene.highlight = vec![TankComponent::LevelSensor(TankId::T3)];
+    scene.annotations.legend.push(LegendEntry::patch(
+        "isolated Fx3 (t = 400.0 s)",
+        scene.highlight_color,
+    ));
     renderer
         .render_tanks(&scene)?
         .write_png(out.join("tanks_sensor_fault.png"))?;

@@ -1,17 +1,24 @@
 //! Pictures for flatbed: headless wgpu scenes to PNG and plotters charts, from plain data.
 //!
 //! ```no_run
-//! use flatbed_render::{Color, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle};
+//! use flatbed_render::{
+//!     Color, LegendEntry, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle,
+//! };
 //! use flatbed_render::glam::{Quat, Vec3};
 //!
 //! let mut renderer = Renderer::new(RenderSize::HD)?; // device + pipelines, once
 //! let reference: Vec<Vec3> = (0..200).map(|i| Vec3::new(0.05 * i as f32, 0.0, 1.0)).collect();
-//! let scene = QuadScene {
+//! let mut scene = QuadScene {
 //!     vehicles: vec![Vehicle::new(Vec3::new(10.0, 0.0, 1.0), Quat::IDENTITY, Color::srgb(31, 119, 180))],
 //!     paths: vec![Polyline::reference(&reference[..])],
 //!     markers: vec![Marker::fault_onset(Vec3::new(5.0, 0.0, 1.0))],
 //!     ..Default::default()
 //! };
+//! // Axis labels in metres are on by default; the legend names what the caller drew.
+//! scene.annotations.legend = vec![
+//!     LegendEntry::path("reference", &scene.paths[0]),
+//!     LegendEntry::marker("fault onset", &scene.markers[0]),
+//! ];
 //! renderer.render_quad(&scene)?.write_png("out/quad.png")?;
 //! # Ok::<(), flatbed_render::RenderError>(())
 //! ```
@@ -23,6 +30,11 @@
 //!   Images are 8-bit **sRGB** RGBA, rows from the top.
 //! * Line widths and marker sizes are in **pixels**; everything else in metres.
 //! * Tank levels are metres of water above the tank floor.
+//!
+//! # Text
+//! [`Annotations`] (a legend and scale labels in metres, in each scene) are drawn on the
+//! CPU onto the read-back image, and the charts' text likewise, both in DejaVu Sans shipped
+//! with the crate (`render/assets/fonts/`): no system fonts, fontconfig or freetype.
 //!
 //! # Cost
 //! [`Renderer::new`] creates the device, pipelines and targets once (≈0.3 s); every
@@ -38,6 +50,7 @@
 //! (vehicles, tanks). The colour target stores sRGB-encoded values written by the shaders
 //! (shading is in linear light; blending and MSAA resolve act on the encoded values).
 
+mod annotations;
 mod camera;
 mod chart_backend;
 mod charts;
@@ -46,11 +59,13 @@ mod error;
 mod font;
 mod image;
 mod mesh;
+mod overlay;
 mod quad;
 mod renderer;
 mod tanks;
 mod text;
 
+pub use annotations::{Annotations, Corner, LegendEntry, LegendKey};
 pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
 pub use charts::{
     Panel, ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart,
@@ -59,7 +74,7 @@ pub use charts::{
 pub use color::{Color, palette};
 pub use error::{RenderError, Result};
 pub use image::Image;
-pub use quad::{Grid, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
+pub use quad::{Grid, GridExtent, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
 pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};
 pub use tanks::{PumpId, TankComponent, TankGeometry, TankId, TankScene};
 

@@ -4,10 +4,12 @@ use std::borrow::Cow;
 
 use glam::{Mat4, Quat, Vec3};
 
+use crate::annotations::{Annotations, Corner, Placed, nice_ceil, tick_text};
 use crate::camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG};
 use crate::color::{Color, palette};
 use crate::error::Result;
 use crate::image::Image;
+use crate::overlay::{Overlay, Rect};
 use crate::renderer::{
     DrawList, LineInstance, MarkerInstance, MeshInstance, MeshKind, RenderSize, Renderer,
 };
@@ -36,6 +38,12 @@ impl Vehicle {
             color,
             arm_length: 0.2,
         }
+    }
+
+    /// A drawn arm length (m) that keeps a vehicle legible among paths spanning `bounds`:
+    /// 1/11 of the diagonal of `bounds`, at least 0.2 m.
+    pub fn legible_arm_length(bounds: Bounds) -> f32 {
+        ((bounds.max - bounds.min).length() / 11.0).max(0.2)
     }
 
     fn world_from_model(&self) -> Mat4 {
@@ -155,14 +163,21 @@ impl Marker {
         }
     }
 
-    /// Default "fault started" marker: orange diamond.
+    /// Default "fault started" marker: orange diamond, 28 px, so a fault isolated where it
+    /// started shows both (the smaller disc inside the diamond).
     pub fn fault_onset(position: Vec3) -> Self {
-        Self::new(position, MarkerShape::Diamond, Color::srgb(255, 150, 20))
+        Self {
+            size_px: 28.0,
+            ..Self::new(position, MarkerShape::Diamond, Color::srgb(255, 150, 20))
+        }
     }
 
-    /// Default "fault isolated" marker: red disc.
+    /// Default "fault isolated" marker: red disc, 14 px.
     pub fn fault_isolated(position: Vec3) -> Self {
-        Self::new(position, MarkerShape::Circle, Color::srgb(220, 30, 40))
+        Self {
+            size_px: 14.0,
+            ..Self::new(position, MarkerShape::Circle, Color::srgb(220, 30, 40))
+        }
     }
 }
 
@@ -171,13 +186,16 @@ impl Marker {
 pub struct Grid {
     /// Draw the ground and grid at all (default true).
     pub visible: bool,
-    /// Spacing of the thin lines (m) (default 1 m).
-    pub spacing: f32,
-    /// Every `major_every`-th line is drawn stronger (default 5, i.e. every 5 m).
-    pub major_every: u32,
-    /// Grid extent `(min, max)` in x and y (m); `None` covers the scene bounds plus a
-    /// margin, rounded out to whole major cells.
-    pub extent: Option<([f32; 2], [f32; 2])>,
+    /// Spacing of the thin lines (m), or `None` (default) for 1, 2 or 5 × 10ⁿ m giving
+    /// about eight cells across the scene.
+    pub spacing: Option<f32>,
+    /// Every `major_every`-th line is drawn stronger, or `None` (default) for lines at
+    /// round values: every 5th line for spacings of 1 and 2 × 10ⁿ m, every 2nd for 5 × 10ⁿ.
+    pub major_every: Option<u32>,
+    /// Extent and spacing, or `None` to derive them from the scene bounds (see
+    /// [`QuadScene::grid_extent`]); set it (with [`QuadScene::camera`]) to keep the grid
+    /// still over a frame sequence.
+    pub extent: Option<GridExtent>,
     /// Ground colour.
     pub ground: Color,
     /// Thin line colour.
@@ -190,13 +208,54 @@ impl Default for Grid {
     fn default() -> Self {
         Self {
             visible: true,
-            spacing: 1.0,
-            major_every: 5,
+            spacing: None,
+            major_every: None,
             extent: None,
             ground: Color::srgb(222, 226, 231),
             minor: Color::srgb(178, 184, 193),
             major: Color::srgb(112, 120, 133),
         }
+    }
+}
+
+/// The ground grid as drawn: rectangle, line spacing and the height of the z scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridExtent {
+    /// Smallest x and y of the ground rectangle (m).
+    pub min: [f32; 2],
+    /// Largest x and y of the ground rectangle (m).
+    pub max: [f32; 2],
+    /// Spacing of the thin lines (m).
+    pub spacing: f32,
+    /// Every `major_every`-th line (counted from 0 m) is strong.
+    pub major_every: u32,
+    /// Top of the vertical z scale drawn with the labels (m).
+    pub z_top: f32,
+}
+
+impl GridExtent {
+    fn centre(&self) -> Vec3 {
+        Vec3::new(
+            0.5 * (self.min[0] + self.max[0]),
+            0.5 * (self.min[1] + self.max[1]),
+            0.0,
+        )
+    }
+
+    /// The four ground corners.
+    fn corners(&self) -> [Vec3; 4] {
+        let ([x0, y0], [x1, y1]) = (self.min, self.max);
+        [
+            Vec3::new(x0, y0, 0.0),
+            Vec3::new(x1, y0, 0.0),
+            Vec3::new(x0, y1, 0.0),
+            Vec3::new(x1, y1, 0.0),
+        ]
+    }
+
+    /// Horizontal size (m): the longer side of the rectangle.
+    fn size(&self) -> f32 {
+        (self.max[0] - self.min[0]).max(self.max[1] - self.min[1])
     }
 }
 
@@ -221,6 +280,9 @@ pub struct QuadScene<'a> {
     pub light_dir: Vec3,
     /// Ambient fraction 0..=1 of the lighting (default 0.35).
     pub ambient: f32,
+    /// Legend and axis labels (metres), drawn over the picture (default: labels, no
+    /// legend).
+    pub annotations: Annotations,
 }
 
 impl Default for QuadScene<'_> {
@@ -234,6 +296,7 @@ impl Default for QuadScene<'_> {
             background: Color::srgb(246, 247, 250),
             light_dir: Vec3::new(-0.35, -0.5, 1.0),
             ambient: 0.35,
+            annotations: Annotations::default(),
         }
     }
 }
@@ -288,39 +351,169 @@ impl QuadScene<'_> {
         if pts.is_empty() {
             pts.extend(self.bounds().corners());
         }
-        Camera::framing_points(
-            &pts,
-            size.aspect(),
-            three_quarter_azimuth_deg(&pts),
-            FRAMING_ELEVATION_DEG,
-        )
+        let azimuth = three_quarter_azimuth_deg(&pts);
+        let fit = |pts: &[Vec3]| {
+            Camera::framing_points(pts, size.aspect(), azimuth, FRAMING_ELEVATION_DEG)
+        };
+        if !(self.grid.visible && self.annotations.labels) {
+            return fit(&pts);
+        }
+        // The labelled ground, with room for the labels outside the edges facing the
+        // camera, then (once the camera tells which corner carries it) the z scale.
+        let e = self.grid_extent();
+        let (az, el) = (azimuth.to_radians(), FRAMING_ELEVATION_DEG.to_radians());
+        let back = Vec3::new(az.cos() * el.cos(), az.sin() * el.cos(), el.sin());
+        let room = 0.06 * e.size();
+        let c = e.centre();
+        for p in e.corners() {
+            // Room across each edge facing the camera (those carry the labels).
+            let (dx, dy) = (p.x - c.x, p.y - c.y);
+            if (dx < 0.0) == (back.x < 0.0) {
+                pts.push(p + Vec3::X * room * dx.signum());
+            }
+            if (dy < 0.0) == (back.y < 0.0) {
+                pts.push(p + Vec3::Y * room * dy.signum());
+            }
+            pts.push(p);
+        }
+        let first = fit(&pts);
+        let ax = AxesLayout::new(self, &first, size);
+        pts.push(ax.z_corner + Vec3::Z * e.z_top + ax.z_out * room);
+        pts.push(ax.z_corner + Vec3::Z * (e.z_top + 0.5 * room));
+        fit(&pts)
     }
 
-    /// Grid extent actually drawn: `(min, max)` in x and y (m).
-    pub fn grid_extent(&self) -> ([f32; 2], [f32; 2]) {
+    /// The corner the legend goes to in an image of `size`:
+    /// [`Annotations::legend_corner`], or the corner whose legend box would cover the
+    /// fewest path samples, markers, vehicles and scale labels (ties: top right, top
+    /// left, bottom right, bottom left). Fix it over a frame sequence as the camera.
+    pub fn resolved_legend_corner(&self, size: RenderSize) -> Corner {
+        if let Some(c) = self.annotations.legend_corner {
+            return c;
+        }
+        let camera = self.resolved_camera(size);
+        let (w, h) = (size.width, size.height);
+        let project = |p: Vec3| camera.project(p, w, h);
+        // Weighted screen positions of what the legend should not hide.
+        let mut pts: Vec<(glam::Vec2, f32)> = Vec::with_capacity(2048);
+        for p in &self.paths {
+            let step = (p.points.len() / 400).max(1);
+            pts.extend(
+                p.points
+                    .iter()
+                    .step_by(step)
+                    .filter_map(|q| project(*q))
+                    .map(|s| (s, 1.0)),
+            );
+        }
+        pts.extend(
+            self.markers
+                .iter()
+                .filter_map(|m| project(m.position))
+                .map(|s| (s, 20.0)),
+        );
+        for v in &self.vehicles {
+            for d in [Vec3::ZERO, Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z] {
+                if let Some(s) = project(v.position + d * 1.3 * v.arm_length) {
+                    pts.push((s, 10.0));
+                }
+            }
+        }
+        if self.grid.visible && self.annotations.labels {
+            let ax = AxesLayout::new(self, &camera, size);
+            for k in 0..=4 {
+                let z = ax.extent.z_top * k as f32 / 4.0;
+                if let Some(s) = project(ax.z_corner + Vec3::Z * z) {
+                    pts.push((s, 10.0));
+                }
+            }
+        }
+        let em = self.annotations.em(h);
+        let cost = |c: Corner| {
+            let r = self.annotations.legend_rect(c, em, w, h).grown(12.0);
+            pts.iter()
+                .filter(|(s, _)| s.cmpge(r.min).all() && s.cmple(r.max).all())
+                .map(|(_, k)| k)
+                .sum::<f32>()
+        };
+        Corner::ALL
+            .into_iter()
+            .map(|c| (c, cost(c)))
+            .fold((Corner::TopRight, f32::MAX), |best, (c, k)| {
+                if k < best.1 { (c, k) } else { best }
+            })
+            .0
+    }
+
+    /// The grid as drawn: [`Grid::extent`], or the scene bounds plus a 4 % margin, with
+    /// lines at multiples of [`Grid::spacing`] (auto: 1, 2 or 5 × 10ⁿ m, about eight cells
+    /// across) and a z scale reaching just above the highest path point or vehicle.
+    pub fn grid_extent(&self) -> GridExtent {
         if let Some(e) = self.grid.extent {
             return e;
         }
         let b = self.bounds();
-        let size = (b.max - b.min).truncate().max_element();
-        let margin = (0.15 * size).max(1.0);
-        let cell = self.grid.spacing * self.grid.major_every.max(1) as f32;
-        let lo = |v: f32| ((v - margin) / cell).floor() * cell;
-        let hi = |v: f32| ((v + margin) / cell).ceil() * cell;
-        ([lo(b.min.x), lo(b.min.y)], [hi(b.max.x), hi(b.max.y)])
+        let size = (b.max - b.min).truncate().max_element().max(0.1);
+        let spacing = self
+            .grid
+            .spacing
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .unwrap_or_else(|| nice_ceil(size / 8.0));
+        let major_every = self.grid.major_every.unwrap_or_else(|| {
+            let mantissa = spacing / 10f32.powf(spacing.log10().floor());
+            if (mantissa - 5.0).abs() < 0.5 { 2 } else { 5 }
+        });
+        let margin = 0.04 * size;
+        // Highest point of the content: paths, markers, vehicle hubs and rotors.
+        let z_max = self
+            .paths
+            .iter()
+            .flat_map(|p| p.points.iter())
+            .chain(self.markers.iter().map(|m| &m.position))
+            .map(|p| p.z)
+            .chain(
+                self.vehicles
+                    .iter()
+                    .map(|v| v.position.z + 0.3 * v.arm_length),
+            )
+            .filter(|z| z.is_finite())
+            .fold(0.0f32, f32::max);
+        GridExtent {
+            min: [b.min.x - margin, b.min.y - margin],
+            max: [b.max.x + margin, b.max.y + margin],
+            spacing,
+            major_every: major_every.max(1),
+            z_top: (z_max + margin).max(spacing),
+        }
     }
 
     fn fill(&self, list: &mut DrawList, camera: &Camera, size: RenderSize) {
         list.clear = Some(self.background);
         let view_proj = camera.view_proj(size.aspect());
+        let axes = (self.grid.visible && self.annotations.labels)
+            .then(|| AxesLayout::new(self, camera, size));
         if self.grid.visible {
-            self.fill_grid(list, view_proj);
+            self.fill_grid(list, view_proj, axes.as_ref());
         }
+        self.annotate(&mut list.labels, camera, size, axes.as_ref());
         for v in &self.vehicles {
             list.opaque.push((
                 MeshKind::Quadrotor,
                 MeshInstance::new(v.world_from_model(), v.color, 0.0),
             ));
+            // A thin drop line from the vehicle to its shadow shows its height.
+            if self.grid.visible && v.position.z > 0.0 {
+                let foot = Vec3::new(v.position.x, v.position.y, 0.0);
+                list.lines.push(LineInstance::new(
+                    foot,
+                    0.0,
+                    v.position,
+                    0.0,
+                    Color::srgba(90, 96, 108, 150),
+                    1.5,
+                    [0.0, 0.0],
+                ));
+            }
             // Soft shadow disc on the ground under the vehicle.
             if self.grid.visible && v.position.z > 0.0 {
                 let r = 1.3 * v.arm_length;
@@ -444,9 +637,10 @@ impl QuadScene<'_> {
         }
     }
 
-    fn fill_grid(&self, list: &mut DrawList, view_proj: Mat4) {
+    fn fill_grid(&self, list: &mut DrawList, view_proj: Mat4, axes: Option<&AxesLayout>) {
         let g = &self.grid;
-        let ([x0, y0], [x1, y1]) = self.grid_extent();
+        let e = self.grid_extent();
+        let ([x0, y0], [x1, y1]) = (e.min, e.max);
         let centre = Vec3::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0);
         // The plane's two triangles share a diagonal. Where that crosses the near plane,
         // clipping can leave a crack of single pixels along it (visible at 1 sample), so
@@ -470,8 +664,8 @@ impl QuadScene<'_> {
         };
         list.backdrop
             .push((MeshKind::Plane, MeshInstance::new(plane, g.ground, 1.0)));
-        let step = g.spacing.max(1e-3);
-        let major = g.major_every.max(1) as i64;
+        let step = e.spacing.max(1e-3);
+        let major = i64::from(e.major_every.max(1));
         let mut line = |a: Vec3, b: Vec3, k: i64| {
             let (c, w) = if k % major == 0 {
                 (g.major, 2.0)
@@ -481,15 +675,26 @@ impl QuadScene<'_> {
             list.under_lines
                 .push(LineInstance::new(a, 0.0, b, 0.0, c, w, [0.0, 0.0]));
         };
-        let (i0, i1) = ((x0 / step).round() as i64, (x1 / step).round() as i64);
-        for i in i0..=i1 {
+        // Lines at the multiples of the spacing inside the rectangle, then its outline.
+        let inner = |lo: f32, hi: f32| {
+            let eps = 0.05 * step;
+            ((lo + eps) / step).ceil() as i64..=((hi - eps) / step).floor() as i64
+        };
+        for i in inner(x0, x1) {
             let x = i as f32 * step;
             line(Vec3::new(x, y0, 0.0), Vec3::new(x, y1, 0.0), i);
         }
-        let (j0, j1) = ((y0 / step).round() as i64, (y1 / step).round() as i64);
-        for j in j0..=j1 {
+        for j in inner(y0, y1) {
             let y = j as f32 * step;
             line(Vec3::new(x0, y, 0.0), Vec3::new(x1, y, 0.0), j);
+        }
+        let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)];
+        for w in corners.windows(2) {
+            let (a, b) = (
+                Vec3::new(w[0].0, w[0].1, 0.0),
+                Vec3::new(w[1].0, w[1].1, 0.0),
+            );
+            line(a, b, 0);
         }
         // World axes at the origin (x red, y green), 1 m long, if the origin is on the grid.
         if (x0..=x1).contains(&0.0) && (y0..=y1).contains(&0.0) {
@@ -513,6 +718,263 @@ impl QuadScene<'_> {
                 3.0,
                 [0.0, 0.0],
             ));
+        }
+        // The z scale: a vertical line at a side corner with a tick at every line spacing.
+        if let Some(ax) = axes {
+            let top = ax.z_corner + Vec3::Z * e.z_top;
+            let w = 2.0;
+            list.under_lines.push(LineInstance::new(
+                ax.z_corner,
+                0.0,
+                top,
+                0.0,
+                g.major,
+                w,
+                [0.0, 0.0],
+            ));
+            let n = (e.z_top / step + 1e-3).floor() as i64;
+            for k in 1..=n {
+                let p = ax.z_corner + Vec3::Z * (k as f32 * step);
+                let len = if k % major == 0 {
+                    Z_TICK_MAJOR
+                } else {
+                    0.6 * Z_TICK_MAJOR
+                } * step;
+                list.under_lines.push(LineInstance::new(
+                    p,
+                    0.0,
+                    p + ax.z_out * len,
+                    0.0,
+                    g.major,
+                    w,
+                    [0.0, 0.0],
+                ));
+            }
+        }
+    }
+
+    /// Records the legend and the axis labels into `o`.
+    fn annotate(
+        &self,
+        o: &mut Overlay,
+        camera: &Camera,
+        size: RenderSize,
+        axes: Option<&AxesLayout>,
+    ) {
+        let a = &self.annotations;
+        let em = a.em(size.height);
+        let mut placed = Placed::default();
+        if !a.legend.is_empty() {
+            let corner = a
+                .legend_corner
+                .unwrap_or_else(|| self.resolved_legend_corner(size));
+            let r = a.legend_rect(corner, em, size.width, size.height);
+            a.draw_legend(o, r, em);
+            placed.reserve(r);
+        }
+        if let Some(ax) = axes {
+            ax.label(o, camera, size, em, &mut placed);
+        }
+    }
+}
+
+/// Length of the major ticks of the z scale, in line spacings.
+const Z_TICK_MAJOR: f32 = 0.3;
+
+/// Where the scale labels of the ground grid go, for one camera: along the two ground
+/// edges nearer the camera (x values along a y edge, y values along an x edge), and a z
+/// scale standing at the side corner on the left of the picture.
+#[derive(Debug, Clone, Copy)]
+struct AxesLayout {
+    extent: GridExtent,
+    /// y of the edge carrying the x labels, and the outward y direction (±1).
+    x_edge_y: f32,
+    x_out: f32,
+    /// x of the edge carrying the y labels, and the outward x direction (±1).
+    y_edge_x: f32,
+    y_out: f32,
+    /// Foot of the z scale, and the horizontal outward direction of its ticks.
+    z_corner: Vec3,
+    z_out: Vec3,
+}
+
+impl AxesLayout {
+    fn new(scene: &QuadScene<'_>, camera: &Camera, size: RenderSize) -> Self {
+        let e = scene.grid_extent();
+        let c = e.centre();
+        let ([x0, y0], [x1, y1]) = (e.min, e.max);
+        let (x_near, x_far) = if camera.eye.x < c.x {
+            (x0, x1)
+        } else {
+            (x1, x0)
+        };
+        let (y_near, y_far) = if camera.eye.y < c.y {
+            (y0, y1)
+        } else {
+            (y1, y0)
+        };
+        let screen_x = |p: Vec3| {
+            camera
+                .project(p, size.width, size.height)
+                .map_or(f32::MAX, |s| s.x)
+        };
+        let a = Vec3::new(x_near, y_far, 0.0);
+        let b = Vec3::new(x_far, y_near, 0.0);
+        let z_corner = if screen_x(a) <= screen_x(b) { a } else { b };
+        let z_out = (z_corner - c)
+            .truncate()
+            .normalize_or(glam::Vec2::X)
+            .extend(0.0);
+        Self {
+            extent: e,
+            x_edge_y: y_near,
+            x_out: (y_near - c.y).signum(),
+            y_edge_x: x_near,
+            y_out: (x_near - c.x).signum(),
+            z_corner,
+            z_out,
+        }
+    }
+
+    /// Writes the tick labels and axis titles (metres) into `o`.
+    fn label(
+        &self,
+        o: &mut Overlay,
+        camera: &Camera,
+        size: RenderSize,
+        em: f32,
+        placed: &mut Placed,
+    ) {
+        let e = &self.extent;
+        let step = e.spacing;
+        let room = 0.05 * e.size();
+        let x_ticks = |v: f32| Vec3::new(v, self.x_edge_y, 0.0);
+        let y_ticks = |v: f32| Vec3::new(self.y_edge_x, v, 0.0);
+        let x_out = Vec3::Y * self.x_out * room;
+        let y_out = Vec3::X * self.y_out * room;
+        // z labels start beyond the longest tick.
+        let z_ticks = |v: f32| self.z_corner + Vec3::Z * v + self.z_out * (Z_TICK_MAJOR * step);
+        let z_out = self.z_out * room;
+        let axes = [
+            Axis {
+                title: "x [m]",
+                range: [e.min[0], e.max[0]],
+                step,
+                at: &x_ticks,
+                out: x_out,
+                title_at_end: false,
+            },
+            Axis {
+                title: "y [m]",
+                range: [e.min[1], e.max[1]],
+                step,
+                at: &y_ticks,
+                out: y_out,
+                title_at_end: false,
+            },
+            // z from one step up: 0 is the ground, labelled by the x and y edges.
+            Axis {
+                title: "z [m]",
+                range: [step, e.z_top],
+                step,
+                at: &z_ticks,
+                out: z_out,
+                title_at_end: true,
+            },
+        ];
+        for axis in axes {
+            axis.label(o, camera, size, em, placed);
+        }
+    }
+}
+
+/// One labelled axis of the quadrotor view.
+struct Axis<'a> {
+    title: &'a str,
+    /// Labelled range (m).
+    range: [f32; 2],
+    /// Line spacing (m): labels go at multiples of it × 1, 2, 5, 10, …
+    step: f32,
+    /// World point of the axis at a value (m).
+    at: &'a dyn Fn(f32) -> Vec3,
+    /// World direction in which labels are set off the axis; its length is the tick length.
+    out: Vec3,
+    /// Title past the end of the axis (z) instead of beyond the middle labels (x, y).
+    title_at_end: bool,
+}
+
+impl Axis<'_> {
+    /// Writes numbers at multiples of the smallest of `step` × 1, 2, 5, 10, … whose
+    /// labels do not collide, each set off the axis in the screen direction of `out`, and
+    /// the title.
+    fn label(
+        &self,
+        o: &mut Overlay,
+        camera: &Camera,
+        size: RenderSize,
+        em: f32,
+        placed: &mut Placed,
+    ) {
+        let (w, h) = (size.width, size.height);
+        let [lo, hi] = self.range;
+        let project = |p: Vec3| camera.project(p, w, h);
+        let gap = 0.35 * em;
+        let out = self.out;
+        // Centre of a box `bx` set off the axis point `p` (world) towards `out`.
+        let beside = |p: Vec3, bx: glam::Vec2, extra: f32| -> Option<glam::Vec2> {
+            let s = project(p)?;
+            let d = (project(p + out)? - s).normalize_or(glam::Vec2::Y);
+            let support = 0.5 * (d.x.abs() * bx.x + d.y.abs() * bx.y);
+            Some(s + d * (gap + extra + support))
+        };
+        let text_box = |t: &str| crate::text::measure(t, em).size();
+        let mut label_step = self.step;
+        let mut labels: Vec<(String, glam::Vec2)> = Vec::new();
+        for _ in 0..12 {
+            labels.clear();
+            let k0 = (lo / label_step - 1e-3).ceil() as i64;
+            let k1 = (hi / label_step + 1e-3).floor() as i64;
+            for k in k0..=k1 {
+                let v = k as f32 * label_step;
+                let t = tick_text(v, label_step);
+                if let Some(c) = beside((self.at)(v), text_box(&t), 0.0) {
+                    labels.push((t, c));
+                }
+            }
+            let rects: Vec<Rect> = labels
+                .iter()
+                .map(|(t, c)| {
+                    Rect::anchored(*c, text_box(t), glam::Vec2::splat(0.5)).grown(0.3 * em)
+                })
+                .collect();
+            if rects.windows(2).all(|r| !r[0].overlaps(&r[1])) {
+                break;
+            }
+            label_step = nice_ceil(label_step * 1.01);
+        }
+        let mut widest = glam::Vec2::ZERO;
+        for (t, c) in &labels {
+            if placed.label(o, t, em, *c, glam::Vec2::splat(0.5), (w, h)) {
+                widest = widest.max(text_box(t));
+            }
+        }
+        let tb = text_box(self.title);
+        let spots = if self.title_at_end {
+            let top = project((self.at)(hi));
+            [
+                top.map(|s| s - glam::Vec2::new(0.0, gap + 1.2 * tb.y)),
+                None,
+            ]
+        } else {
+            [
+                beside((self.at)(0.5 * (lo + hi)), tb, widest.max_element() + gap),
+                beside((self.at)(hi + 0.6 * label_step), tb, 0.0),
+            ]
+        };
+        for c in spots.into_iter().flatten() {
+            if placed.label(o, self.title, em, c, glam::Vec2::splat(0.5), (w, h)) {
+                break;
+            }
         }
     }
 }
@@ -575,5 +1037,86 @@ impl Renderer {
     pub fn render_quad_into(&mut self, scene: &QuadScene<'_>, image: &mut Image) -> Result<()> {
         self.draw_quad(scene)?;
         self.read_into(image)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::annotations::LegendEntry;
+
+    /// A straight climb (0,0,1) → (4,3,3) ending in a hover, like the default scenario.
+    fn climb() -> Vec<Vec3> {
+        (0..=300)
+            .map(|i| {
+                Vec3::new(0.0, 0.0, 1.0).lerp(Vec3::new(4.0, 3.0, 3.0), (i as f32 / 200.0).min(1.0))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn auto_framing_keeps_the_labelled_grid_and_z_scale_in_the_picture() {
+        let path = climb();
+        let size = RenderSize::HD;
+        let mut v = Vehicle::new(path[300], Quat::IDENTITY, palette(0));
+        v.arm_length = Vehicle::legible_arm_length(Bounds::new(path[0], path[300]));
+        let scene = QuadScene {
+            vehicles: vec![v],
+            paths: vec![Polyline::reference(&path[..])],
+            ..Default::default()
+        };
+        let cam = scene.resolved_camera(size);
+        let e = scene.grid_extent();
+        let ax = AxesLayout::new(&scene, &cam, size);
+        let mut pts = e.corners().to_vec();
+        pts.push(ax.z_corner + Vec3::Z * e.z_top);
+        pts.extend([path[0], path[300]]);
+        for p in pts {
+            let s = cam.project(p, size.width, size.height).expect("in front");
+            assert!(
+                s.x > 10.0 && s.x < 1270.0 && s.y > 10.0 && s.y < 710.0,
+                "{p} at {s} is not inside the picture"
+            );
+        }
+        // The ground hugs the path: every side within 10 % of the scene of its bounds.
+        let b = scene.bounds();
+        let slack = 0.1 * (b.max - b.min).truncate().max_element();
+        assert!(
+            e.min[0] > b.min.x - slack && e.max[0] < b.max.x + slack,
+            "{e:?}"
+        );
+        assert!(
+            e.min[1] > b.min.y - slack && e.max[1] < b.max.y + slack,
+            "{e:?}"
+        );
+        assert!(e.z_top >= 3.0 && e.z_top < 3.5, "z scale to {}", e.z_top);
+    }
+
+    #[test]
+    fn legend_goes_to_a_corner_away_from_the_vehicle() {
+        let path = climb();
+        let size = RenderSize::HD;
+        let mut scene = QuadScene {
+            vehicles: vec![Vehicle::new(path[300], Quat::IDENTITY, palette(0))],
+            paths: vec![Polyline::reference(&path[..])],
+            ..Default::default()
+        };
+        scene.annotations.legend = vec![LegendEntry::path("reference", &scene.paths[0])];
+        let corner = scene.resolved_legend_corner(size);
+        let cam = scene.resolved_camera(size);
+        let v = cam
+            .project(path[300], size.width, size.height)
+            .expect("front");
+        let em = scene.annotations.em(size.height);
+        let r = scene
+            .annotations
+            .legend_rect(corner, em, size.width, size.height);
+        assert!(
+            !(v.cmpge(r.min).all() && v.cmple(r.max).all()),
+            "legend {r:?} in {corner:?} covers the vehicle at {v}"
+        );
+        // An explicit corner is kept.
+        scene.annotations.legend_corner = Some(Corner::BottomLeft);
+        assert_eq!(scene.resolved_legend_corner(size), Corner::BottomLeft);
     }
 }

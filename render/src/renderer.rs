@@ -10,6 +10,7 @@ use crate::color::Color;
 use crate::error::{RenderError, Result};
 use crate::image::Image;
 use crate::mesh::{INSTANCE, MeshData, MeshVertex};
+use crate::overlay::Overlay;
 
 /// Plain unorm holding sRGB-encoded values (the shaders encode; see `encode_srgb`).
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -159,6 +160,8 @@ pub(crate) struct DrawList {
     pub overlay_lines: Vec<LineInstance>,
     /// Scratch screen positions (px) for path simplification (capacity kept).
     pub scratch_px: Vec<glam::Vec2>,
+    /// Legend and labels, drawn on the CPU onto the read-back image.
+    pub labels: Overlay,
 }
 
 impl DrawList {
@@ -171,6 +174,7 @@ impl DrawList {
         self.translucent.clear();
         self.markers.clear();
         self.overlay_lines.clear();
+        self.labels.clear();
     }
 }
 
@@ -875,7 +879,8 @@ impl Renderer {
         Ok(())
     }
 
-    /// Copies the last drawn frame into `image` (resized as needed, allocation reused).
+    /// Copies the last drawn frame into `image` (resized as needed, allocation reused) and
+    /// draws its legend and labels onto it.
     pub fn read_into(&mut self, image: &mut Image) -> Result<()> {
         let t = &self.targets;
         let slice = t.staging.slice(..);
@@ -903,6 +908,7 @@ impl Renderer {
             }
         }
         t.staging.unmap();
+        self.list.labels.apply(image);
         Ok(())
     }
 }

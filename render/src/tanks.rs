@@ -1,11 +1,13 @@
 //! The three-tank scene (DTS200-like): vessels, water columns, pipes, pumps, sensors.
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{Mat4, Quat, Vec2, Vec3};
 
+use crate::annotations::{Annotations, Corner, INK, Placed, nice_ceil, tick_text};
 use crate::camera::{Camera, Projection};
 use crate::color::Color;
 use crate::error::Result;
 use crate::image::Image;
+use crate::overlay::{Overlay, Rect};
 use crate::renderer::{DrawList, MeshInstance, MeshKind, RenderSize, Renderer};
 
 /// A tank, numbered as in the three-tank literature. Tank 3 sits between tanks 1 and 2:
@@ -30,6 +32,15 @@ impl TankId {
             TankId::T1 => 0,
             TankId::T2 => 1,
             TankId::T3 => 2,
+        }
+    }
+
+    /// The tank's number (1, 2, 3).
+    pub fn number(self) -> u8 {
+        match self {
+            TankId::T1 => 1,
+            TankId::T2 => 2,
+            TankId::T3 => 3,
         }
     }
 
@@ -104,9 +115,11 @@ pub struct TankScene {
     /// Water levels above each tank floor (m), index order T1, T2, T3 (see
     /// [`TankId::index`]); clamped to 0..=height when drawn.
     pub levels: [f64; 3],
-    /// Reference level per tank (m) (drawn as a thin amber ring), index order T1, T2, T3.
+    /// Reference level per tank (m) (drawn as a thin ring of [`TankScene::reference_color`]),
+    /// index order T1, T2, T3.
     pub references: [Option<f64>; 3],
-    /// Components drawn red with a halo (e.g. the isolated fault).
+    /// Components drawn in [`TankScene::highlight_color`] with a halo (e.g. the isolated
+    /// fault).
     pub highlight: Vec<TankComponent>,
     /// Dimensions.
     pub geometry: TankGeometry,
@@ -118,6 +131,13 @@ pub struct TankScene {
     pub background: Color,
     /// Water colour.
     pub water: Color,
+    /// Colour of the reference rings (default amber).
+    pub reference_color: Color,
+    /// Colour of highlighted components (default red).
+    pub highlight_color: Color,
+    /// Legend, tank names, level values (m) and a level scale, drawn over the picture
+    /// (default: labels, no legend). The default camera leaves room for them.
+    pub annotations: Annotations,
 }
 
 impl Default for TankScene {
@@ -130,22 +150,26 @@ impl Default for TankScene {
             camera: None,
             background: Color::srgb(246, 247, 250),
             water: Color::srgb(38, 118, 220),
+            reference_color: Color::srgb(245, 150, 0),
+            highlight_color: Color::linear(0.85, 0.02, 0.02),
+            annotations: Annotations::default(),
         }
     }
 }
 
-const HIGHLIGHT: Color = Color::linear(0.85, 0.02, 0.02);
-
 impl TankScene {
-    /// Default camera: orthographic, looking along +y at the front of the plant, z up.
+    /// Default camera: orthographic, looking along +y at the front of the plant, z up; with
+    /// labels on, it leaves room for the tank names above, the level scale on the left and
+    /// the legend at the top right.
     pub fn resolved_camera(&self, size: RenderSize) -> Camera {
         if let Some(c) = self.camera {
             return c;
         }
         let g = &self.geometry;
         let h = g.height as f32;
-        let (z_lo, z_hi) = (-0.2f32, h + 0.13);
-        let x_half = g.spacing as f32 + 0.33;
+        let labels = self.annotations.labels || !self.annotations.legend.is_empty();
+        let (z_lo, z_hi) = (-0.2f32, h + if labels { 0.27 } else { 0.13 });
+        let x_half = g.spacing as f32 + if labels { 0.58 } else { 0.33 };
         let height = ((z_hi - z_lo) * 1.06).max(2.0 * x_half * 1.04 / size.aspect());
         let target = Vec3::new(0.0, 0.0, 0.5 * (z_lo + z_hi));
         Camera {
@@ -178,7 +202,7 @@ impl TankScene {
         let halo = |m: Mat4, list: &mut DrawList| {
             list.translucent.push((
                 MeshKind::Sphere,
-                MeshInstance::new(m, HIGHLIGHT.with_alpha(0.22), 1.0),
+                MeshInstance::new(m, self.highlight_color.with_alpha(0.22), 1.0),
             ));
         };
         list.clear = Some(self.background);
@@ -248,7 +272,7 @@ impl TankScene {
             }
             // Vessel: translucent wall, opaque rims top and bottom.
             let glass = if tank_hi {
-                HIGHLIGHT.with_alpha(0.3)
+                self.highlight_color.with_alpha(0.3)
             } else {
                 Color::srgba(205, 218, 236, 70)
             };
@@ -256,7 +280,7 @@ impl TankScene {
                 MeshKind::Cylinder,
                 lit(cyl(base, 1.03 * r, h, Quat::IDENTITY), glass),
             ));
-            let rim = if tank_hi { HIGHLIGHT } else { dark };
+            let rim = if tank_hi { self.highlight_color } else { dark };
             list.opaque.push((
                 MeshKind::Cylinder,
                 lit(
@@ -280,7 +304,7 @@ impl TankScene {
                             0.006,
                             Quat::IDENTITY,
                         ),
-                        Color::srgb(245, 150, 0),
+                        self.reference_color,
                         0.5,
                     ),
                 ));
@@ -289,7 +313,7 @@ impl TankScene {
             let sensor_hi = is_hi(TankComponent::LevelSensor(tank));
             let head = base + Vec3::new(0.0, 0.0, h + 0.03);
             let sensor_color = if sensor_hi {
-                HIGHLIGHT
+                self.highlight_color
             } else {
                 Color::srgb(70, 80, 100)
             };
@@ -364,7 +388,7 @@ impl TankScene {
             let x_pump = x_tank + side * (r + 0.13);
             let z_pump = 0.09;
             let pump_color = if hi {
-                HIGHLIGHT
+                self.highlight_color
             } else {
                 Color::srgb(46, 140, 90)
             };
@@ -457,12 +481,96 @@ impl TankScene {
     }
 }
 
+impl TankScene {
+    /// x of the level scale (m), left of pump 1.
+    fn scale_x(&self) -> f32 {
+        -(self.geometry.spacing as f32) - 0.46
+    }
+
+    /// Records the legend, tank names, level values and the level scale into `o`.
+    fn annotate(&self, o: &mut Overlay, camera: &Camera, size: RenderSize) {
+        let a = &self.annotations;
+        let (w, h) = (size.width, size.height);
+        let em = a.em(h);
+        let mut placed = Placed::default();
+        if !a.legend.is_empty() {
+            let r = a.legend_rect(a.legend_corner.unwrap_or(Corner::TopRight), em, w, h);
+            a.draw_legend(o, r, em);
+            placed.reserve(r);
+        }
+        if !a.labels {
+            return;
+        }
+        let Some(px) = camera.project(Vec3::ZERO, w, h) else {
+            return;
+        };
+        let at = |p: Vec3| camera.project(p, w, h).unwrap_or(px);
+        let g = &self.geometry;
+        let (height, r) = (g.height as f32, g.radius() as f32);
+        let centre = Vec2::splat(0.5);
+        for tank in TankId::ALL {
+            let base = g.floor_center(tank);
+            let name = format!("tank {}", tank.number());
+            placed.label(
+                o,
+                &name,
+                em,
+                at(base + Vec3::Z * (height + 0.15)),
+                centre,
+                (w, h),
+            );
+            let level = self.levels[tank.index()];
+            if level.is_finite() {
+                let z = level.clamp(0.0, g.height) as f32;
+                let text = format!("{level:.3} m");
+                // Beside the tank wall at the water surface, on a light box over the pipes.
+                let p = at(base + Vec3::new(1.2 * r, 0.0, z)) + Vec2::new(3.0, 0.0);
+                let anchor = Vec2::new(0.0, 0.5);
+                let bx = Rect::anchored(p, crate::text::measure(&text, em).size(), anchor);
+                if placed.fits(&bx, 0.25 * em, w, h) {
+                    o.fill(bx.grown(2.0), [246, 247, 250, 210]);
+                    placed.label(o, &text, em, p, anchor, (w, h));
+                }
+            }
+        }
+        // Level scale: a ruler from the floors (z = 0) to the tank top, every 0.1 m.
+        let x = self.scale_x();
+        let (foot, top) = (at(Vec3::new(x, 0.0, 0.0)), at(Vec3::new(x, 0.0, height)));
+        o.line(foot, top, 1.5, INK, [0.0, 0.0]);
+        let step = nice_ceil(height / 6.0);
+        let n = (height / step + 1e-3).floor() as i32;
+        for k in 0..=n {
+            let z = k as f32 * step;
+            let p = at(Vec3::new(x, 0.0, z));
+            o.line(p, p - Vec2::new(6.0, 0.0), 1.5, INK, [0.0, 0.0]);
+            let t = tick_text(z, step);
+            placed.label(
+                o,
+                &t,
+                em,
+                p - Vec2::new(9.0, 0.0),
+                Vec2::new(1.0, 0.5),
+                (w, h),
+            );
+        }
+        placed.label(
+            o,
+            "level [m]",
+            em,
+            top - Vec2::new(0.0, 1.2 * em),
+            centre,
+            (w, h),
+        );
+    }
+}
+
 impl Renderer {
     /// Draws the three-tank `scene` and waits for the GPU, without reading it back.
     pub fn draw_tanks(&mut self, scene: &TankScene) -> Result<()> {
         let mut list = self.take_list();
         scene.fill(&mut list);
         let cam = scene.resolved_camera(self.size());
+        scene.annotate(&mut list.labels, &cam, self.size());
         self.draw_list(list, &cam, Vec3::new(-0.45, -1.0, 0.7), 0.4)
     }
 

@@ -25,6 +25,13 @@ pub(crate) struct TextMetrics {
     pub descent: f32,
 }
 
+impl TextMetrics {
+    /// Width and height (ascent + descent) as a vector.
+    pub fn size(&self) -> Vec2 {
+        Vec2::new(self.width, self.ascent + self.descent)
+    }
+}
+
 /// Measures `text` at an em size of `em_px`.
 pub(crate) fn measure(text: &str, em_px: f32) -> TextMetrics {
     let f = font();

@@ -3,8 +3,8 @@
 
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Color, Grid, Image, Polyline, QuadScene, RenderError, RenderSize, Renderer, TankId, TankScene,
-    Vehicle, palette,
+    Annotations, Color, Corner, Grid, Image, LegendEntry, Polyline, QuadScene, RenderError,
+    RenderSize, Renderer, TankId, TankScene, Vehicle, palette,
 };
 
 fn renderer(size: RenderSize) -> Option<Renderer> {
@@ -219,8 +219,9 @@ fn two_renders_of_the_same_scene_agree_within_tolerance() {
         .chunks_exact(4)
         .filter(|p| !close([p[0], p[1], p[2], p[3]], bg, 4))
         .count();
+    // (The ground covers the scene's footprint, about a fifth of this picture.)
     assert!(
-        non_bg > 640 * 360 / 4,
+        non_bg > 640 * 360 / 6,
         "only {non_bg} non-background pixels"
     );
 }
@@ -334,4 +335,125 @@ fn highlighted_sensor_is_red() {
     scene.highlight = vec![flatbed_render::TankComponent::LevelSensor(TankId::T3)];
     let hi = r.render_tanks(&scene).expect("render");
     assert!(any_near(&hi, s.x, s.y, 3, red));
+}
+
+/// Label ink: the annotations' text colour (sRGB 34, 38, 46), allowing for anti-aliasing.
+fn is_ink(c: [u8; 4]) -> bool {
+    close(c, [34, 38, 46, 255], 30)
+}
+
+fn count(img: &Image, x0: u32, y0: u32, x1: u32, y1: u32, pred: impl Fn([u8; 4]) -> bool) -> usize {
+    (y0..y1.min(img.height))
+        .flat_map(|y| (x0..x1.min(img.width)).map(move |x| (x, y)))
+        .filter(|&(x, y)| img.pixel(x, y).is_some_and(&pred))
+        .count()
+}
+
+#[test]
+fn legend_box_and_metre_labels_are_drawn_and_absent_without_annotations() {
+    let size = RenderSize::new(960, 540);
+    let Some(mut r) = renderer(size) else { return };
+    let paths = test_paths();
+    let mut scene = full_scene(&paths);
+    scene.annotations.legend = vec![
+        LegendEntry::path("reference", &scene.paths[0]),
+        LegendEntry::path("run", &scene.paths[1]),
+        LegendEntry::marker("fault onset", &scene.markers[0]),
+    ];
+    // Same camera and grid for both pictures; only the annotations differ.
+    scene.camera = Some(scene.resolved_camera(size));
+    scene.grid.extent = Some(scene.grid_extent());
+    let corner = scene.resolved_legend_corner(size);
+    let with = r.render_quad(&scene).expect("render");
+    let mut plain_scene = scene.clone();
+    plain_scene.annotations = Annotations {
+        labels: false,
+        ..Default::default()
+    };
+    let plain = r.render_quad(&plain_scene).expect("render");
+
+    // The legend: a white box with text ink in the chosen corner (3 rows of 11 px text
+    // fill at least 100×60 px next to the 10 px margin).
+    let (w, h) = (size.width, size.height);
+    let (bw, bh) = (100, 60);
+    let (x0, y0) = match corner {
+        Corner::TopLeft => (10, 10),
+        Corner::TopRight => (w - 10 - bw, 10),
+        Corner::BottomLeft => (10, h - 10 - bh),
+        Corner::BottomRight => (w - 10 - bw, h - 10 - bh),
+    };
+    let area =
+        |img: &Image, pred: &dyn Fn([u8; 4]) -> bool| count(img, x0, y0, x0 + bw, y0 + bh, pred);
+    let ink = area(&with, &is_ink);
+    assert!(
+        ink > 100,
+        "only {ink} ink pixels in the {corner:?} legend area"
+    );
+    assert_eq!(
+        area(&plain, &is_ink),
+        0,
+        "ink in the legend area without a legend"
+    );
+    let white = area(&with, &|c| close(c, [255, 255, 255, 255], 8));
+    assert!(
+        white > bw as usize * bh as usize / 2,
+        "legend box background missing ({white} px)"
+    );
+
+    // Metre labels along the x edge of the grid nearer the camera: ink near most ticks.
+    let cam = scene.camera.expect("camera");
+    let e = scene.grid_extent();
+    let y_edge = if cam.eye.y < 0.5 * (e.min[1] + e.max[1]) {
+        e.min[1]
+    } else {
+        e.max[1]
+    };
+    let ticks: Vec<f32> = (e.min[0].ceil() as i32..=e.max[0].floor() as i32)
+        .map(|v| v as f32)
+        .collect();
+    let near_ink = |img: &Image, v: f32| {
+        let s = cam
+            .project(Vec3::new(v, y_edge, 0.0), w, h)
+            .expect("in front");
+        any_near(img, s.x, s.y, 40, is_ink)
+    };
+    let labelled = ticks.iter().filter(|v| near_ink(&with, **v)).count();
+    let unlabelled = ticks.iter().filter(|v| near_ink(&plain, **v)).count();
+    assert!(
+        labelled * 2 >= ticks.len() && labelled >= 3,
+        "ink near {labelled} of {} x ticks",
+        ticks.len()
+    );
+    assert_eq!(unlabelled, 0, "ink near x ticks without labels");
+}
+
+#[test]
+fn tank_names_are_written_above_the_tanks() {
+    let size = RenderSize::new(960, 540);
+    let Some(mut r) = renderer(size) else { return };
+    let scene = TankScene {
+        levels: [0.2, 0.4, 0.3],
+        ..Default::default()
+    };
+    let cam = scene.resolved_camera(size);
+    let with = r.render_tanks(&scene).expect("render");
+    let plain = r
+        .render_tanks(&TankScene {
+            camera: Some(cam),
+            annotations: Annotations {
+                labels: false,
+                ..Default::default()
+            },
+            ..scene.clone()
+        })
+        .expect("render");
+    for t in TankId::ALL {
+        let top = scene.geometry.floor_center(t) + Vec3::Z * (scene.geometry.height as f32 + 0.15);
+        let s = cam.project(top, size.width, size.height).expect("front");
+        assert!(any_near(&with, s.x, s.y, 12, is_ink), "no name above {t:?}");
+        assert!(
+            !any_near(&plain, s.x, s.y, 12, is_ink),
+            "ink above {t:?} without labels"
+        );
+    }
 }

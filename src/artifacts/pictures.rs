@@ -10,9 +10,10 @@ use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Bounds, Color, Image, Marker, Panel, PumpId, QuadScene, RenderError, RenderSize, Renderer,
-    ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart, TankComponent,
-    TankId, TankScene, Vehicle, palette, residual_chart, signature_table, state_chart,
+    Bounds, Color, Image, LegendEntry, Marker, Panel, PumpId, QuadScene, RenderError, RenderSize,
+    Renderer, ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart,
+    TankComponent, TankId, TankScene, Vehicle, palette, residual_chart, signature_table,
+    state_chart,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -277,6 +278,8 @@ struct SceneData {
     attitude: Vec<[f64; 3]>,
     isolation_t: Option<f64>,
     onset_t: Option<f64>,
+    /// The isolated fault's label (e.g. "Fx5"), empty if none.
+    isolated: String,
     highlight: Vec<TankComponent>,
 }
 
@@ -328,6 +331,7 @@ impl SceneData {
             attitude,
             isolation_t: data.summary.isolation_t_s,
             onset_t: data.summary.fault_onset_s,
+            isolated: data.summary.isolated.clone(),
             highlight,
         })
     }
@@ -338,7 +342,7 @@ impl SceneData {
 
     fn tank_scene(&self, k: usize) -> TankScene {
         let isolated = self.isolation_t.is_some_and(|ti| self.t[k] >= ti);
-        TankScene {
+        let mut s = TankScene {
             levels: [self.truth[0][k], self.truth[1][k], self.truth[2][k]],
             references: [0, 1, 2].map(|i| Some(self.reference[i][k]).filter(|v| v.is_finite())),
             highlight: if isolated {
@@ -347,7 +351,18 @@ impl SceneData {
                 Vec::new()
             },
             ..Default::default()
+        };
+        s.annotations.legend = vec![
+            LegendEntry::patch("water (true level)", s.water),
+            LegendEntry::line("reference level", s.reference_color, 4.0, false),
+        ];
+        if let (false, Some(t)) = (self.highlight.is_empty(), self.isolation_t) {
+            let label = format!("isolated {} (t = {t:.1} s)", self.isolated);
+            s.annotations
+                .legend
+                .push(LegendEntry::patch(label, s.highlight_color));
         }
+        s
     }
 
     fn points(cols: &[Vec<f64>]) -> Vec<Vec3> {
@@ -377,7 +392,7 @@ impl QuadParts {
         let run = SceneData::points(&d.truth);
         let b = Bounds::from_points(reference.iter().chain(&run).copied())
             .unwrap_or(Bounds::new(Vec3::splat(-1.0), Vec3::splat(1.0)));
-        let arm_length = ((b.max - b.min).length() / 40.0).max(0.2);
+        let arm_length = Vehicle::legible_arm_length(b);
         let at = |t: Option<f64>| {
             let k = d.tick_at(t?)?;
             Some((k, run[k]))
@@ -411,15 +426,31 @@ impl QuadParts {
             palette(0),
         );
         vehicle.arm_length = self.arm_length;
-        QuadScene {
+        let paths = vec![
+            Polyline::reference(&self.reference[..]),
+            Polyline::run(&self.run[..=k], 0),
+        ];
+        // The legend is the same in every frame: it names the markers still to come.
+        let mut legend = vec![
+            LegendEntry::path("reference", &paths[0]),
+            LegendEntry::path("actual (true position)", &paths[1]),
+        ];
+        if let (Some((_, p)), Some(t)) = (self.onset, d.onset_t) {
+            let label = format!("fault onset (t = {t:.1} s)");
+            legend.push(LegendEntry::marker(label, &Marker::fault_onset(p)));
+        }
+        if let (Some((_, p)), Some(t)) = (self.isolation, d.isolation_t) {
+            let label = format!("isolated {} (t = {t:.1} s)", d.isolated);
+            legend.push(LegendEntry::marker(label, &Marker::fault_isolated(p)));
+        }
+        let mut scene = QuadScene {
             vehicles: vec![vehicle],
-            paths: vec![
-                Polyline::reference(&self.reference[..]),
-                Polyline::run(&self.run[..=k], 0),
-            ],
+            paths,
             markers,
             ..Default::default()
-        }
+        };
+        scene.annotations.legend = legend;
+        scene
     }
 }
 
@@ -502,15 +533,16 @@ pub fn write_frames(
 
     let quad = (d.plant == PlantView::Quadrotor).then(|| QuadParts::new(&d));
     // A fixed camera and grid for the whole sequence: framed on the full run.
-    let (camera, grid_extent) = match &quad {
+    let (camera, grid_extent, legend_corner) = match &quad {
         Some(q) => {
             let full = q.scene(&d, d.rows() - 1);
             (
                 Some(full.resolved_camera(renderer.size())),
                 Some(full.grid_extent()),
+                Some(full.resolved_legend_corner(renderer.size())),
             )
         }
-        None => (None, None),
+        None => (None, None, None),
     };
 
     let (tx, rx) = mpsc::sync_channel::<(PathBuf, Image)>(2);
@@ -534,6 +566,7 @@ pub fn write_frames(
                         let mut s = q.scene(&d, k);
                         s.camera = camera;
                         s.grid.extent = grid_extent;
+                        s.annotations.legend_corner = legend_corner;
                         renderer.render_quad_into(&s, &mut image)?;
                     }
                     None => renderer.render_tanks_into(&d.tank_scene(k), &mut image)?,
