@@ -522,7 +522,7 @@ impl Renderer {
         // picture, and blending into an sRGB target is costly on CPU rasterisers.
         let mesh_ground = make(P {
             label: "mesh ground",
-            vs: "vs_mesh",
+            vs: "vs_flat",
             fs: "fs_flat",
             buffers: &mesh_buffers,
             cull: None,

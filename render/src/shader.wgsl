@@ -46,8 +46,7 @@ struct MeshOut {
     @location(2) emissive: f32,
 };
 
-@vertex
-fn vs_mesh(v: MeshIn) -> MeshOut {
+fn mesh_vertex(v: MeshIn) -> MeshOut {
     let model = mat4x4<f32>(v.m0, v.m1, v.m2, v.m3);
     let nmat = mat3x3<f32>(v.n0.xyz, v.n1.xyz, v.n2.xyz);
     var out: MeshOut;
@@ -56,6 +55,11 @@ fn vs_mesh(v: MeshIn) -> MeshOut {
     out.color = vec4<f32>(mix(v.color, v.icolor.rgb, v.tint), v.icolor.a);
     out.emissive = v.iparams.x;
     return out;
+}
+
+@vertex
+fn vs_mesh(v: MeshIn) -> MeshOut {
+    return mesh_vertex(v);
 }
 
 @fragment
@@ -72,10 +76,18 @@ fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
     return vec4<f32>(encode_srgb(rgb), in.color.a);
 }
 
-// Unlit, opaque (the ground).
+// Unlit and opaque (the ground): the colour is constant over an instance, so it is
+// encoded once per vertex; the fragment shader (run for most of the picture) only copies.
+@vertex
+fn vs_flat(v: MeshIn) -> MeshOut {
+    var out = mesh_vertex(v);
+    out.color = vec4<f32>(encode_srgb(out.color.rgb), 1.0);
+    return out;
+}
+
 @fragment
 fn fs_flat(in: MeshOut) -> @location(0) vec4<f32> {
-    return vec4<f32>(encode_srgb(in.color.rgb), 1.0);
+    return in.color;
 }
 
 // ---------------------------------------------------------------- lines
@@ -103,6 +115,7 @@ fn quad_corner(k: u32) -> vec2<f32> {
 
 struct LineOut {
     @builtin(position) clip: vec4<f32>,
+    // sRGB-encoded colour, alpha
     @location(0) color: vec4<f32>,
     @location(1) s: f32,
     @location(2) dash: vec2<f32>,
@@ -119,7 +132,8 @@ fn vs_line(@builtin(vertex_index) vi: u32) -> LineOut {
     let v = lines[vi / 6u];
     let corner = quad_corner(vi % 6u);
     var out: LineOut;
-    out.color = v.color;
+    // Constant along the segment: encoded here once, not per fragment.
+    out.color = vec4<f32>(encode_srgb(v.color.rgb), v.color.a);
     out.dash = v.style.yz;
     var c0 = g.view_proj * vec4<f32>(v.p0.xyz, 1.0);
     var c1 = g.view_proj * vec4<f32>(v.p1.xyz, 1.0);
@@ -205,7 +219,7 @@ fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
     if (alpha <= 0.0) {
         discard;
     }
-    return vec4<f32>(encode_srgb(in.color.rgb), in.color.a * alpha);
+    return vec4<f32>(in.color.rgb, in.color.a * alpha);
 }
 
 // ---------------------------------------------------------------- markers
