@@ -549,7 +549,14 @@ impl QuadScene<'_> {
             // it (and it is at most MAX_SEGMENT_PX long), so the segment count follows
             // the curvature on screen, not the sample count. Arc length (for dashes) is
             // measured on all points.
+            //
+            // Two bounds keep this linear in the sample count where a vehicle hovers
+            // (thousands of samples on a few pixels): points within DUPLICATE_PX of the
+            // last kept one are skipped (so drawn within SIMPLIFY_PX + DUPLICATE_PX), and
+            // a segment is closed after MAX_INNER skipped points.
             const SIMPLIFY_PX: f32 = 0.25;
+            const DUPLICATE_PX: f32 = 0.05;
+            const MAX_INNER: usize = 64;
             const MAX_SEGMENT_PX: f32 = 96.0;
             type Pt = (Vec3, f32, Option<glam::Vec2>);
             // Whether segment a→b (px) is short enough and passes within SIMPLIFY_PX of
@@ -581,6 +588,7 @@ impl QuadScene<'_> {
             let mut run: Option<(Pt, Pt)> = None;
             let mut pending = false;
             let mut s = 0.0f32;
+            let mut prev = Vec3::ZERO;
             for &b in p.points.iter() {
                 if !b.is_finite() {
                     continue;
@@ -588,10 +596,25 @@ impl QuadScene<'_> {
                 let Some((a, l)) = run else {
                     let first = (b, 0.0, screen(b));
                     run = Some((first, first));
+                    prev = b;
                     continue;
                 };
-                s += (b - l.0).length();
+                s += (b - prev).length();
+                prev = b;
                 let b = (b, s, screen(b));
+                if let (Some(q), Some(r)) = (l.2, b.2)
+                    && (r - q).length_squared() < DUPLICATE_PX * DUPLICATE_PX
+                {
+                    continue;
+                }
+                let (a, l) = if pending && inner.len() >= MAX_INNER {
+                    inner.clear();
+                    push(list, a, l);
+                    pending = false;
+                    (l, l)
+                } else {
+                    (a, l)
+                };
                 if !pending {
                     // Nothing pending: a→b is the new run if it may grow at all.
                     if fits(a.2, b.2, &inner) {
@@ -1090,6 +1113,53 @@ mod tests {
             "{e:?}"
         );
         assert!(e.z_top >= 3.0 && e.z_top < 3.5, "z scale to {}", e.z_top);
+    }
+
+    #[test]
+    fn a_long_hover_is_drawn_with_few_segments_within_tolerance() {
+        // The climb, then 6000 samples hovering with ±1 mm of deterministic jitter.
+        let mut path = climb();
+        let end = path[300];
+        path.extend((0..6000).map(|i| {
+            let j = |k: u32| (((i * 7919 + k * 104_729) % 2001) as f32 / 1000.0 - 1.0) * 1e-3;
+            end + Vec3::new(j(1), j(2), j(3))
+        }));
+        let size = RenderSize::HD;
+        let scene = QuadScene {
+            paths: vec![Polyline::new(&path[..], Color::BLACK)],
+            grid: Grid {
+                visible: false,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let cam = scene.resolved_camera(size);
+        let mut list = DrawList::default();
+        scene.fill(&mut list, &cam, size);
+        let n = list.lines.len();
+        assert!(
+            n < path.len() / 8,
+            "{n} segments for {} samples",
+            path.len()
+        );
+        // Every sample lies within the tolerances of the drawn segments on screen.
+        let px = |p: [f32; 4]| cam.project(Vec3::new(p[0], p[1], p[2]), 1280, 720);
+        let segs: Vec<(glam::Vec2, glam::Vec2)> = list
+            .lines
+            .iter()
+            .filter_map(|l| Some((px(l.p0())?, px(l.p1())?)))
+            .collect();
+        for q in path.iter().filter_map(|p| cam.project(*p, 1280, 720)) {
+            let d = segs
+                .iter()
+                .map(|(u, v)| {
+                    let e = *v - *u;
+                    let t = ((q - *u).dot(e) / e.length_squared().max(1e-12)).clamp(0.0, 1.0);
+                    (q - (*u + t * e)).length()
+                })
+                .fold(f32::MAX, f32::min);
+            assert!(d < 0.35, "sample at {q} is {d} px from the drawn path");
+        }
     }
 
     #[test]

@@ -92,6 +92,19 @@ pub(crate) struct LineInstance {
     style: [f32; 4],
 }
 
+#[cfg(test)]
+impl LineInstance {
+    /// Start point (m) and arc length there.
+    pub fn p0(&self) -> [f32; 4] {
+        self.p0
+    }
+
+    /// End point (m) and arc length there.
+    pub fn p1(&self) -> [f32; 4] {
+        self.p1
+    }
+}
+
 impl LineInstance {
     /// Segment `a`→`b`, with arc lengths `sa`, `sb` (m) for dashes.
     pub fn new(
