@@ -1,15 +1,36 @@
 //! Prints per-frame timings of scene variants (diagnostics): `cargo run --release -p flatbed-render --example frame_timing [W H]`.
+//!
+//! Wall time per stage, and the process's CPU time per frame (all threads, from
+//! `/proc/self/stat` on Linux): on a loaded machine the CPU time is the steadier measure
+//! of what a frame costs.
 
 use std::time::Instant;
 
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{Grid, Image, Polyline, QuadScene, RenderSize, Renderer, Vehicle, palette};
 
+/// CPU time (s) used so far by this process, all threads (0 where unknown).
+fn cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    f.iter().sum::<f64>() / 100.0
+}
+
 fn time(label: &str, r: &mut Renderer, s: &QuadScene<'_>) {
     let mut img = Image::default();
     r.render_quad_into(s, &mut img).expect("warm-up");
-    let n = 20;
+    let n = 60;
     let (mut draw, mut read, mut png) = (0.0, 0.0, 0.0);
+    let cpu0 = cpu_s();
     for _ in 0..n {
         let t0 = Instant::now();
         r.draw_quad(s).expect("draw");
@@ -22,12 +43,14 @@ fn time(label: &str, r: &mut Renderer, s: &QuadScene<'_>) {
         read += (t2 - t1).as_secs_f64();
         png += (t3 - t2).as_secs_f64();
     }
+    let cpu = cpu_s() - cpu0;
     let ms = |v: f64| v / f64::from(n) * 1e3;
     println!(
-        "{label:>12}: draw {:6.2} ms  read {:5.2} ms  png {:5.2} ms",
+        "{label:>12}: draw {:6.2} ms  read {:5.2} ms  png {:5.2} ms  | CPU {:6.2} ms/frame",
         ms(draw),
         ms(read),
-        ms(png)
+        ms(png),
+        ms(cpu)
     );
 }
 

@@ -184,6 +184,9 @@ impl Camera {
             }
             let c = 0.5 * (lo + hi);
             target += (right * c.x + up * c.y) * d;
+            if c.length() < 1e-4 {
+                break; // centred to 0.01 % of the view
+            }
         }
         d = fit(target);
         let near = (d - 2.0 * radius).max(d * 0.02).max(0.01);

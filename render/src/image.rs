@@ -43,12 +43,20 @@ impl Image {
     /// Encodes the image as PNG (fast compression, suited to many frames) into memory.
     pub fn encode_png(&self) -> Result<Vec<u8>> {
         let mut out = Vec::with_capacity(self.rgba.len() / 4);
-        self.encode_png_to(&mut out)?;
+        self.encode_png_to(&mut out, PngSpeed::Still)?;
         Ok(out)
     }
 
-    fn encode_png_to<W: Write>(&self, w: W) -> Result<()> {
-        encode_png(w, self.width, self.height, png::ColorType::Rgba, &self.rgba)
+    fn encode_png_to<W: Write>(&self, w: W, speed: PngSpeed) -> Result<()> {
+        encode_png(w, self.width, self.height, &self.rgba, speed)
+    }
+
+    /// Encodes the image as PNG the way [`crate::FrameWriter`] writes frames (fastest
+    /// settings) into memory.
+    pub fn encode_png_frame(&self) -> Result<Vec<u8>> {
+        let mut out = Vec::with_capacity(self.rgba.len() / 4);
+        self.encode_png_to(&mut out, PngSpeed::Frames)?;
+        Ok(out)
     }
 
     /// Writes the image as a PNG file.
@@ -56,21 +64,32 @@ impl Image {
     /// The data goes to a temporary file in the same directory first, which is renamed to
     /// `path` once complete, so a reader never sees a half-written PNG.
     pub fn write_png(&self, path: impl AsRef<Path>) -> Result<()> {
-        write_atomically(path.as_ref(), |w| self.encode_png_to(w))
+        self.write_png_with(path.as_ref(), PngSpeed::Still)
+    }
+
+    /// [`Image::write_png`] with the given encoder settings.
+    pub(crate) fn write_png_with(&self, path: &Path, speed: PngSpeed) -> Result<()> {
+        write_atomically(path, |w| self.encode_png_to(w, speed))
     }
 }
 
-pub(crate) fn encode_png<W: Write>(
-    w: W,
-    width: u32,
-    height: u32,
-    color: png::ColorType,
-    data: &[u8],
-) -> Result<()> {
+/// PNG encoder settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum PngSpeed {
+    /// Adaptive row filters, fast deflate: small files (pictures, charts).
+    Still,
+    /// `Up` row filter, fastest deflate: several times faster, slightly larger (frames).
+    Frames,
+}
+
+fn encode_png<W: Write>(w: W, width: u32, height: u32, data: &[u8], speed: PngSpeed) -> Result<()> {
     let mut enc = png::Encoder::new(w, width, height);
-    enc.set_color(color);
+    enc.set_color(png::ColorType::Rgba);
     enc.set_depth(png::BitDepth::Eight);
-    enc.set_compression(png::Compression::Fast);
+    enc.set_compression(match speed {
+        PngSpeed::Still => png::Compression::Fast,
+        PngSpeed::Frames => png::Compression::Fastest,
+    });
     enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
     let mut writer = enc
         .write_header()

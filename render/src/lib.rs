@@ -38,10 +38,13 @@
 //!
 //! # Cost
 //! [`Renderer::new`] creates the device, pipelines and targets once (≈0.3 s); every
-//! `render_*` call reuses them, the instance buffers and the read-back buffer, so rendering
+//! `render_*` call reuses them, the instance buffers and the read-back buffers, so rendering
 //! many frames of a scene with a moving vehicle and growing paths only uploads the
 //! per-frame instances. Dense paths are simplified in screen space (skipped points stay
-//! within 0.25 px of the drawn segments) before upload.
+//! within 0.3 px of the drawn segments) before upload. For frame sequences,
+//! [`Renderer::frame_writer`] overlaps the read-back of one frame with the rendering of the
+//! next and draws labels and encodes PNGs on other threads (`cargo bench -p flatbed-render
+//! --bench frames`: about 125-155 frames/s at 1280×720 on two loaded cores with lavapipe).
 //!
 //! Lines, grid, dashes and markers get analytic anti-aliasing in the fragment shaders
 //! (coverage from the distance to the line), so the default of 1 sample per pixel already
@@ -57,6 +60,7 @@ mod charts;
 mod color;
 mod error;
 mod font;
+mod frames;
 mod image;
 mod mesh;
 mod overlay;
@@ -73,6 +77,7 @@ pub use charts::{
 };
 pub use color::{Color, palette};
 pub use error::{RenderError, Result};
+pub use frames::FrameWriter;
 pub use image::Image;
 pub use quad::{Grid, GridExtent, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
 pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};

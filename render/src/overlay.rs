@@ -82,6 +82,16 @@ enum Op {
     },
 }
 
+/// Blends `rgba` into the pixel `px` with opacity `a` (0..=255), in integers.
+#[inline]
+fn blend_px(px: &mut [u8], rgba: [u8; 4], a: u32) {
+    let b = 255 - a;
+    for (d, s) in px.iter_mut().zip(rgba).take(3) {
+        *d = ((u32::from(*d) * b + u32::from(s) * a + 127) / 255) as u8;
+    }
+    px[3] = 255;
+}
+
 /// Recorded 2D drawing operations, applied in order by [`Overlay::apply`].
 #[derive(Debug, Clone, Default, PartialEq)]
 pub(crate) struct Overlay {
@@ -212,17 +222,12 @@ impl Canvas<'_> {
         if x < 0 || y < 0 || x >= self.w || y >= self.h {
             return;
         }
-        let a = (cov * f32::from(rgba[3]) / 255.0).clamp(0.0, 1.0);
-        if a <= 0.0 {
+        let a = (cov.clamp(0.0, 1.0) * f32::from(rgba[3])) as u32;
+        if a == 0 {
             return;
         }
         let i = ((y * self.w + x) * 4) as usize;
-        let px = &mut self.rgba[i..i + 4];
-        for (d, s) in px.iter_mut().zip(rgba).take(3) {
-            let v = f32::from(*d);
-            *d = (v + (f32::from(s) - v) * a).round() as u8;
-        }
-        px[3] = 255;
+        blend_px(&mut self.rgba[i..i + 4], rgba, a);
     }
 
     /// Pixel range [lo, hi) of the pixel centres inside [a, b), clipped to 0..n.
@@ -236,9 +241,14 @@ impl Canvas<'_> {
     fn fill(&mut self, r: Rect, rgba: [u8; 4]) {
         let (x0, x1) = Self::span(r.min.x, r.max.x, self.w);
         let (y0, y1) = Self::span(r.min.y, r.max.y, self.h);
+        let a = u32::from(rgba[3]);
+        if a == 0 || x0 >= x1 {
+            return;
+        }
         for y in y0..y1 {
-            for x in x0..x1 {
-                self.blend(x, y, rgba, 1.0);
+            let row = ((y * self.w + x0) * 4) as usize..((y * self.w + x1) * 4) as usize;
+            for px in self.rgba[row].chunks_exact_mut(4) {
+                blend_px(px, rgba, a);
             }
         }
     }

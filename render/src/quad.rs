@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::image::Image;
 use crate::overlay::{Overlay, Rect};
 use crate::renderer::{
-    DrawList, LineInstance, MarkerInstance, MeshInstance, MeshKind, RenderSize, Renderer,
+    DrawList, Frame, LineInstance, MarkerInstance, MeshInstance, MeshKind, RenderSize, Renderer,
 };
 
 /// One quadrotor to draw.
@@ -388,10 +388,15 @@ impl QuadScene<'_> {
     /// fewest path samples, markers, vehicles and scale labels (ties: top right, top
     /// left, bottom right, bottom left). Fix it over a frame sequence as the camera.
     pub fn resolved_legend_corner(&self, size: RenderSize) -> Corner {
-        if let Some(c) = self.annotations.legend_corner {
-            return c;
+        match self.annotations.legend_corner {
+            Some(c) => c,
+            None => self.emptiest_corner(&self.resolved_camera(size), size),
         }
-        let camera = self.resolved_camera(size);
+    }
+
+    /// The corner for the legend seen through `camera` (see
+    /// [`QuadScene::resolved_legend_corner`]).
+    fn emptiest_corner(&self, camera: &Camera, size: RenderSize) -> Corner {
         let (w, h) = (size.width, size.height);
         let project = |p: Vec3| camera.project(p, w, h);
         // Weighted screen positions of what the legend should not hide.
@@ -420,7 +425,7 @@ impl QuadScene<'_> {
             }
         }
         if self.grid.visible && self.annotations.labels {
-            let ax = AxesLayout::new(self, &camera, size);
+            let ax = AxesLayout::new(self, camera, size);
             for k in 0..=4 {
                 let z = ax.extent.z_top * k as f32 / 4.0;
                 if let Some(s) = project(ax.z_corner + Vec3::Z * z) {
@@ -790,7 +795,7 @@ impl QuadScene<'_> {
         if !a.legend.is_empty() {
             let corner = a
                 .legend_corner
-                .unwrap_or_else(|| self.resolved_legend_corner(size));
+                .unwrap_or_else(|| self.emptiest_corner(camera, size));
             let r = a.legend_rect(corner, em, size.width, size.height);
             a.draw_legend(o, r, em);
             placed.reserve(r);
@@ -1043,10 +1048,21 @@ impl Renderer {
     /// Draws `scene` and waits for the GPU, without reading the image back
     /// (see [`Renderer::read_into`]). Useful to time rendering alone.
     pub fn draw_quad(&mut self, scene: &QuadScene<'_>) -> Result<()> {
+        let frame = self.quad_frame(scene);
+        self.draw_frame(frame)
+    }
+
+    /// The draw list, labels and camera of `scene`.
+    pub(crate) fn quad_frame(&mut self, scene: &QuadScene<'_>) -> Frame {
         let mut list = self.take_list();
-        let cam = scene.resolved_camera(self.size());
-        scene.fill(&mut list, &cam, self.size());
-        self.draw_list(list, &cam, scene.light_dir, scene.ambient)
+        let camera = scene.resolved_camera(self.size());
+        scene.fill(&mut list, &camera, self.size());
+        Frame {
+            list,
+            camera,
+            light_dir: scene.light_dir,
+            ambient: scene.ambient,
+        }
     }
 
     /// Renders `scene` into a new [`Image`].

@@ -152,6 +152,15 @@ struct Globals {
     viewport: [f32; 4],
 }
 
+/// A filled draw list with the camera and lighting it is drawn with.
+#[derive(Debug)]
+pub(crate) struct Frame {
+    pub list: DrawList,
+    pub camera: Camera,
+    pub light_dir: Vec3,
+    pub ambient: f32,
+}
+
 /// Everything one frame draws, in draw order. Kept in the renderer and cleared each frame
 /// so its vectors keep their capacity.
 #[derive(Debug, Default)]
@@ -242,7 +251,9 @@ struct Targets {
     depth_view: wgpu::TextureView,
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
-    staging: wgpu::Buffer,
+    /// Read-back buffers: frame sequences alternate between them, so one frame is read
+    /// back while the next renders ([`crate::FrameWriter`]); single frames use the first.
+    staging: [wgpu::Buffer; 2],
     padded_row: u32,
 }
 
@@ -285,11 +296,13 @@ impl Targets {
         );
         let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let padded_row = (size.width * 4).div_ceil(align) * align;
-        let staging = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: u64::from(padded_row) * u64::from(size.height),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
+        let staging = [0, 1].map(|_| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback"),
+                size: u64::from(padded_row) * u64::from(size.height),
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
         });
         Self {
             size,
@@ -693,15 +706,37 @@ impl Renderer {
         l
     }
 
-    /// Draws `list` seen through `camera` into the internal target, copies it into the
-    /// read-back buffer and waits for the GPU.
-    pub(crate) fn draw_list(
+    /// Draws `frame` into the internal target, copies it into the first read-back buffer
+    /// and waits for the GPU; its labels stay for [`Renderer::read_into`].
+    pub(crate) fn draw_frame(&mut self, frame: Frame) -> Result<()> {
+        let submission = self.submit_frame(frame, 0)?;
+        self.wait(submission)
+    }
+
+    /// Blocks until `submission` has executed.
+    pub(crate) fn wait(&self, submission: wgpu::SubmissionIndex) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(submission),
+                timeout: None,
+            })
+            .map(|_| ())
+            .map_err(|e| RenderError::Readback(e.to_string()))
+    }
+
+    /// Records `frame`, a copy of the result into read-back buffer `slot` (0 or 1), and
+    /// submits both without waiting. The draw list (with its labels) is kept for reuse.
+    pub(crate) fn submit_frame(
         &mut self,
-        list: DrawList,
-        camera: &Camera,
-        light_dir: Vec3,
-        ambient: f32,
-    ) -> Result<()> {
+        frame: Frame,
+        slot: usize,
+    ) -> Result<wgpu::SubmissionIndex> {
+        let Frame {
+            list,
+            camera,
+            light_dir,
+            ambient,
+        } = frame;
         let size = self.targets.size;
         let globals = Globals {
             view_proj: camera.view_proj(size.aspect()).to_cols_array_2d(),
@@ -872,7 +907,7 @@ impl Renderer {
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &self.targets.staging,
+                buffer: &self.targets.staging[slot],
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(self.targets.padded_row),
@@ -885,24 +920,37 @@ impl Renderer {
                 depth_or_array_layers: 1,
             },
         );
-        self.queue.submit([enc.finish()]);
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        Ok(())
+        Ok(self.queue.submit([enc.finish()]))
     }
 
     /// Copies the last drawn frame into `image` (resized as needed, allocation reused) and
     /// draws its legend and labels onto it.
     pub fn read_into(&mut self, image: &mut Image) -> Result<()> {
+        self.copy_out(0, None, image)?;
+        self.list.labels.apply(image);
+        Ok(())
+    }
+
+    /// Maps read-back buffer `slot` once the GPU has written it (after `submission`, or
+    /// after everything submitted if `None`) and copies it into `image` (rows unpadded).
+    pub(crate) fn copy_out(
+        &self,
+        slot: usize,
+        submission: Option<wgpu::SubmissionIndex>,
+        image: &mut Image,
+    ) -> Result<()> {
         let t = &self.targets;
-        let slice = t.staging.slice(..);
+        let buffer = &t.staging[slot];
+        let slice = buffer.slice(..);
         let (tx, rx) = mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
         self.device
-            .poll(wgpu::PollType::wait_indefinitely())
+            .poll(wgpu::PollType::Wait {
+                submission_index: submission,
+                timeout: None,
+            })
             .map_err(|e| RenderError::Readback(e.to_string()))?;
         rx.recv()
             .map_err(|e| RenderError::Readback(e.to_string()))?
@@ -916,12 +964,15 @@ impl Renderer {
             let data = slice
                 .get_mapped_range()
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
-            for row in data.chunks_exact(t.padded_row as usize).take(h) {
-                image.rgba.extend_from_slice(&row[..w * 4]);
+            if t.padded_row as usize == w * 4 {
+                image.rgba.extend_from_slice(&data[..w * h * 4]);
+            } else {
+                for row in data.chunks_exact(t.padded_row as usize).take(h) {
+                    image.rgba.extend_from_slice(&row[..w * 4]);
+                }
             }
         }
-        t.staging.unmap();
-        self.list.labels.apply(image);
+        buffer.unmap();
         Ok(())
     }
 }

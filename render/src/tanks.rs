@@ -8,7 +8,7 @@ use crate::color::Color;
 use crate::error::Result;
 use crate::image::Image;
 use crate::overlay::{Overlay, Rect};
-use crate::renderer::{DrawList, MeshInstance, MeshKind, RenderSize, Renderer};
+use crate::renderer::{DrawList, Frame, MeshInstance, MeshKind, RenderSize, Renderer};
 
 /// A tank, numbered as in the three-tank literature. Tank 3 sits between tanks 1 and 2:
 /// left to right in the image the order is **T1, T3, T2**.
@@ -567,11 +567,22 @@ impl TankScene {
 impl Renderer {
     /// Draws the three-tank `scene` and waits for the GPU, without reading it back.
     pub fn draw_tanks(&mut self, scene: &TankScene) -> Result<()> {
+        let frame = self.tank_frame(scene);
+        self.draw_frame(frame)
+    }
+
+    /// The draw list, labels and camera of `scene`.
+    pub(crate) fn tank_frame(&mut self, scene: &TankScene) -> Frame {
         let mut list = self.take_list();
         scene.fill(&mut list);
-        let cam = scene.resolved_camera(self.size());
-        scene.annotate(&mut list.labels, &cam, self.size());
-        self.draw_list(list, &cam, Vec3::new(-0.45, -1.0, 0.7), 0.4)
+        let camera = scene.resolved_camera(self.size());
+        scene.annotate(&mut list.labels, &camera, self.size());
+        Frame {
+            list,
+            camera,
+            light_dir: Vec3::new(-0.45, -1.0, 0.7),
+            ambient: 0.4,
+        }
     }
 
     /// Renders the three-tank `scene` into a new [`Image`].

@@ -457,3 +457,73 @@ fn tank_names_are_written_above_the_tanks() {
         );
     }
 }
+
+fn decode_png(path: &std::path::Path) -> Image {
+    let dec = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(path).expect("open frame"),
+    ));
+    let mut reader = dec.read_info().expect("png header");
+    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut buf).expect("png data");
+    buf.truncate(info.buffer_size());
+    Image {
+        width: info.width,
+        height: info.height,
+        rgba: buf,
+    }
+}
+
+#[test]
+fn frame_writer_files_match_single_renders_labels_included() {
+    let size = RenderSize::new(320, 240);
+    let Some(mut r) = renderer(size) else { return };
+    let paths = test_paths();
+    let dir = std::env::temp_dir().join(format!("flatbed-render-frames-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let scenes: Vec<QuadScene<'_>> = [60, 180, 300, 420, 499]
+        .iter()
+        .map(|&k| {
+            let mut s = QuadScene::default();
+            s.paths.push(Polyline::reference(&paths[0][..]));
+            s.paths.push(Polyline::run(&paths[1][..k], 0));
+            s.vehicles
+                .push(Vehicle::new(paths[1][k - 1], Quat::IDENTITY, palette(0)));
+            s.annotations.legend = vec![LegendEntry::path("run", &s.paths[1])];
+            s
+        })
+        .collect();
+    let mut w = r.frame_writer(2);
+    for (j, s) in scenes.iter().enumerate() {
+        w.push_quad(s, dir.join(format!("f{j}.png"))).expect("push");
+    }
+    assert_eq!(w.finish().expect("finish"), scenes.len());
+    for (j, s) in scenes.iter().enumerate() {
+        let file = decode_png(&dir.join(format!("f{j}.png")));
+        let single = r.render_quad(s).expect("render");
+        assert_eq!((file.width, file.height), (320, 240));
+        let diff: u64 = file
+            .rgba
+            .iter()
+            .zip(&single.rgba)
+            .map(|(a, b)| u64::from(a.abs_diff(*b)))
+            .sum();
+        let mean = diff as f64 / single.rgba.len() as f64;
+        assert!(mean < 0.5, "frame {j}: mean abs difference {mean}");
+    }
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    assert_eq!(
+        names.len(),
+        scenes.len(),
+        "only the frames remain: {names:?}"
+    );
+    // A frame that cannot be written is reported by `finish`, naming the file.
+    let mut w = r.frame_writer(1);
+    let bad = dir.join("missing").join("f.png");
+    w.push_quad(&scenes[0], &bad).expect("push");
+    let err = w.finish().expect_err("unwritable frame");
+    assert!(err.to_string().contains("missing"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -17,7 +17,6 @@ use flatbed_render::{
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
 use std::time::Instant;
 
 /// What [`write_pictures`] wrote.
@@ -506,7 +505,7 @@ fn remove_stale_frames(dir: &Path) -> Result<()> {
 
 /// Writes `dir/frames/frame_000001.png …` at `args.fps` with one reused renderer; a
 /// progress bar goes to stderr. Older `frame_NNNNNN.png` files there are removed first.
-/// PNG encoding runs on a second thread while the next frame renders.
+/// Labels and PNG encoding run on other threads while the next frames render.
 pub fn write_frames(
     dir: &Path,
     data: &RunData,
@@ -545,50 +544,33 @@ pub fn write_frames(
         None => (None, None, None),
     };
 
-    let (tx, rx) = mpsc::sync_channel::<(PathBuf, Image)>(2);
-    std::thread::scope(|scope| -> Result<usize> {
-        let writer = scope.spawn(move || -> Result<()> {
-            for (path, image) in rx {
-                image.write_png(&path)?;
+    // Rendering, read-back and PNG encoding of successive frames overlap; one encoder
+    // thread per core.
+    let encoders = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let mut writer = renderer.frame_writer(encoders);
+    let mut k = 0usize;
+    let result = (|| -> Result<usize> {
+        for (j, &tf) in times.iter().enumerate() {
+            while k + 1 < d.rows() && d.t[k + 1] <= tf + 1e-9 {
+                k += 1;
             }
-            Ok(())
-        });
-        let mut image = Image::default();
-        let mut k = 0usize;
-        let mut count = 0usize;
-        let result = (|| -> Result<()> {
-            for (j, &tf) in times.iter().enumerate() {
-                while k + 1 < d.rows() && d.t[k + 1] <= tf + 1e-9 {
-                    k += 1;
+            let path = frames_dir.join(format!("frame_{:06}.png", j + 1));
+            match &quad {
+                Some(q) => {
+                    let mut s = q.scene(&d, k);
+                    s.camera = camera;
+                    s.grid.extent = grid_extent;
+                    s.annotations.legend_corner = legend_corner;
+                    writer.push_quad(&s, path)?;
                 }
-                match &quad {
-                    Some(q) => {
-                        let mut s = q.scene(&d, k);
-                        s.camera = camera;
-                        s.grid.extent = grid_extent;
-                        s.annotations.legend_corner = legend_corner;
-                        renderer.render_quad_into(&s, &mut image)?;
-                    }
-                    None => renderer.render_tanks_into(&d.tank_scene(k), &mut image)?,
-                }
-                let path = frames_dir.join(format!("frame_{:06}.png", j + 1));
-                if tx.send((path, image.clone())).is_err() {
-                    break; // the writer failed; its error is reported below
-                }
-                count += 1;
-                bar.inc(1);
+                None => writer.push_tanks(&d.tank_scene(k), path)?,
             }
-            Ok(())
-        })();
-        drop(tx);
-        bar.finish_and_clear();
-        let written = writer
-            .join()
-            .map_err(|_| anyhow::anyhow!("the PNG writer thread panicked"))?;
-        result?;
-        written?;
-        Ok(count)
-    })
+            bar.inc(1);
+        }
+        Ok(writer.finish()?)
+    })();
+    bar.finish_and_clear();
+    result
 }
 
 #[cfg(test)]
