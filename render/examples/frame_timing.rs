@@ -7,7 +7,10 @@
 use std::time::Instant;
 
 use flatbed_render::glam::{Quat, Vec3};
-use flatbed_render::{Grid, Image, Polyline, QuadScene, RenderSize, Renderer, Vehicle, palette};
+use flatbed_render::{
+    Annotations, Grid, Image, LegendEntry, Polyline, QuadScene, RenderSize, Renderer, Vehicle,
+    palette,
+};
 
 /// CPU time (s) used so far by this process, all threads (0 where unknown).
 fn cpu_s() -> f64 {
@@ -127,7 +130,20 @@ fn main() {
     let mut full = paths.clone();
     full.grid = Grid::default();
     full.vehicles = veh.vehicles.clone();
+    full.annotations.legend = full
+        .paths
+        .iter()
+        .enumerate()
+        .map(|(k, p)| LegendEntry::path(format!("run {k}"), p))
+        .collect();
     time("full", &mut r, &full);
+    // The same picture without legend and labels: the difference is the text overlay.
+    let mut bare = full.clone();
+    bare.annotations = Annotations {
+        labels: false,
+        ..Default::default()
+    };
+    time("full, no text", &mut r, &bare);
     let big_grid = QuadScene {
         camera: Some(cam),
         grid: Grid {

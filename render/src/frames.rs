@@ -38,8 +38,8 @@ struct Job {
 /// [`Renderer::frame_writer`], push frames in order, then call [`FrameWriter::finish`]
 /// (dropping it waits for the encoders too, but loses their errors).
 ///
-/// Frames are encoded for speed (PNG `Up` filter, fastest deflate): about 15 % larger
-/// files than [`Image::write_png`], several times faster to write.
+/// Frames are encoded for speed (PNG `Up` filter, fastest deflate): 2-3× faster than
+/// [`Image::write_png`], files about 1.4× (quadrotor view) to 2.5× (tanks) larger.
 pub struct FrameWriter<'r> {
     renderer: &'r mut Renderer,
     jobs: Option<mpsc::SyncSender<Job>>,

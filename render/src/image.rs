@@ -78,7 +78,7 @@ impl Image {
 pub(crate) enum PngSpeed {
     /// Adaptive row filters, fast deflate: small files (pictures, charts).
     Still,
-    /// `Up` row filter, fastest deflate: several times faster, slightly larger (frames).
+    /// `Up` row filter, fastest deflate: 2-3× faster, 1.4-2.5× larger files (frames).
     Frames,
 }
 
