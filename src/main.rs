@@ -1,10 +1,13 @@
 //! `flatbed`: the command line of the flatness-based FTC testbed.
 
-use anyhow::Result;
-use clap::{Parser, Subcommand, ValueEnum};
-use flatbed::output::write_atomic;
-use flatbed::scenario::{Fidelity, QUADROTOR_TOML, Scenario, THREE_TANK_TOML};
-use flatbed::{artifacts, reproduce, runner};
+use anyhow::{Result, bail};
+use clap::{Parser, Subcommand};
+use flatbed::design::DesignOptions;
+use flatbed::experiments::{self, Reproduction};
+use flatbed::output::{OutputDir, write_atomic};
+use flatbed::record::{CsvRecorder, Records, Tee};
+use flatbed::scenario::{Fidelity, Scenario};
+use flatbed::{artifacts, runner, scenario, systems};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -44,7 +47,8 @@ enum Command {
         /// The MCAP file (e.g. out/three-tank/run.mcap).
         file: PathBuf,
     },
-    /// Calibrates the detection thresholds of a scenario (thesis 2.5.4) and saves them as JSON.
+    /// Makes the FTC design of a scenario (thresholds by the thesis protocol, signature table)
+    /// and saves it as JSON; a scenario then uses it with `ftc.thresholds = "FILE"`.
     Thresholds {
         /// Scenario file (TOML).
         scenario: PathBuf,
@@ -52,74 +56,62 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Noise realisations per parameter variation.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1000))]
         seeds: u64,
     },
     /// Runs the thesis experiments and prints the signature tables and reconfiguration results.
     Reproduce {
-        /// Which system.
-        system: System,
+        /// A system id (`flatbed systems` lists them), or `all`.
+        system: String,
         /// Print exactly one JSON object on stdout instead of tables.
         #[arg(long)]
         json: bool,
-        /// Plant fidelity of the experiments (thresholds are calibrated on the analytical model).
-        /// Default: analytical; with `all`, rapier applies to the quadrotor and fluid-column to
-        /// the tanks.
-        #[arg(long, value_enum, default_value_t = FidelityArg::Analytical)]
-        fidelity: FidelityArg,
-        /// Also draw each experiment's signature table as a coloured matrix into this directory.
+        /// Plant fidelity of the experiments (designs are always made on the analytical model).
+        /// With `all`, any fidelity but `analytical` means each system's higher-fidelity plant.
+        #[arg(long, default_value = "analytical")]
+        fidelity: String,
+        /// Also draw each experiment's signature table and each reconfiguration comparison as a
+        /// chart into this directory.
         #[arg(long)]
         charts: Option<PathBuf>,
     },
-    /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped).
-    Campaign {
-        /// Campaign file (TOML), e.g. assets/campaigns/thresholds-under-mismatch.toml.
-        file: PathBuf,
-        /// Output directory (journal, summary.csv, report.md, charts).
-        #[arg(long)]
-        out: PathBuf,
-        /// Worker threads. Default: one per core.
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Run only the indices ≡ I (mod N), e.g. `--shard 0/4`.
-        #[arg(long, default_value = "0/1")]
-        shard: flatbed::campaign::Shard,
+    /// Lists the built-in systems with their flat-output sets, residuals and fault hypotheses.
+    Systems,
+    /// Tests candidate flat outputs of a system numerically: every subset of as many states as
+    /// inputs, then the system's own sets (rank of the jet map at sampled operating points).
+    Flatness {
+        /// A system id (`flatbed systems` lists them).
+        system: String,
+        /// Sample points per order.
+        #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u64).range(1..=10000))]
+        samples: u64,
+        /// Highest jet order tried.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=6))]
+        max_order: u64,
     },
-    /// Joins the journals of campaign shards into one directory and writes its reports.
-    Merge {
-        /// Shard output directories of one campaign.
-        #[arg(required = true)]
-        dirs: Vec<PathBuf>,
-        /// Output directory.
+    /// Prints what combinations of flat-output sets can detect and isolate (structural
+    /// signature tables, ambiguity classes), how adding a set changes that, and the structural
+    /// (MSO) analysis of the model as a cross-check.
+    Isolability {
+        /// A system id.
+        system: String,
+        /// A combination of sets, comma-separated (`alpha,beta`); repeat for several. Default:
+        /// each set alone, then all of them.
         #[arg(long)]
-        out: PathBuf,
+        sets: Vec<String>,
     },
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum System {
-    /// The three-tank process (thesis 3.3).
-    ThreeTank,
-    /// The quadrotor UAV (thesis 3.2).
-    Quadrotor,
-    /// Both.
-    All,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum FidelityArg {
-    /// The analytical models.
-    Analytical,
-    /// The Rapier rigid-body quadrotor (quadrotor only).
-    Rapier,
-    /// The fluid-column three-tank (three-tank only).
-    FluidColumn,
+    /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped); the
+    /// shard from --shard, a Slurm array or a Kubernetes Indexed Job; or writes Slurm scripts.
+    Campaign(flatbed::campaign::CampaignArgs),
+    /// Joins the journals of campaign shards into one directory and writes its reports;
+    /// refuses an incomplete set unless --allow-incomplete.
+    Merge(flatbed::campaign::MergeArgs),
 }
 
 fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     match path {
         Some(p) => Scenario::load(p),
-        None => Scenario::from_toml(QUADROTOR_TOML, "built-in assets/scenarios/quadrotor.toml"),
+        None => Ok(scenario::default_scenario()?),
     }
 }
 
@@ -131,28 +123,28 @@ fn run(
     let sc = load_scenario(scenario)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
     if sc.ftc.thresholds.is_none() {
-        eprintln!("calibrating thresholds (no `ftc.thresholds` file given)…");
+        eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
     }
-    let th = runner::thresholds_for(&sc, scenario)?;
-    let art = runner::run_with(&sc, th, true)?;
-    let (summary, csv, th) = (&art.summary, art.series.to_csv(), &art.thresholds);
+    let design = runner::design_for(&sc, scenario)?;
+    let dir = OutputDir::begin(&out_dir)?;
+    let mut records = Records::default();
+    let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
+    let summary = runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut csv]))?;
     write_atomic(
-        &out_dir.join("thresholds.json"),
-        serde_json::to_string_pretty(&th)?.as_bytes(),
+        &dir.path().join("thresholds.json"),
+        serde_json::to_string_pretty(&design.thresholds)?.as_bytes(),
     )?;
-    write_atomic(&out_dir.join("timeseries.csv"), csv.as_bytes())?;
+    design.save(&dir.path().join("design.json"))?;
     write_atomic(
-        &out_dir.join("summary.json"),
+        &dir.path().join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
-    artifacts::write_run_outputs(&out_dir, &sc, &art, pictures)?;
+    artifacts::write_run_outputs(dir.path(), &sc, &summary, &records, &design, pictures)?;
+    dir.commit()?;
     println!(
         "{}: {} at t = {:.1} s; detected {}, isolated {}, reconfigured {}",
         sc.name,
-        match &summary.exit {
-            flatbed::closed_loop::ExitStatus::Completed => "completed".to_string(),
-            other => format!("{other:?}"),
-        },
+        summary.exit,
         summary.t_end_s,
         summary
             .detection_t_s
@@ -169,7 +161,210 @@ fn run(
         );
     }
     println!("outputs in {}", out_dir.display());
-    Ok(summary.exit == flatbed::closed_loop::ExitStatus::Completed)
+    Ok(summary.exit.is_completed())
+}
+
+fn thresholds(scenario: &Path, out: Option<PathBuf>, seeds: u64) -> Result<bool> {
+    let sc = Scenario::load(scenario)?;
+    let options = DesignOptions {
+        calibration_seeds: seeds,
+        ..DesignOptions::default()
+    };
+    let design = sc.system()?.design(&sc, &options)?;
+    let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
+    design.save(&path)?;
+    for (n, v) in design
+        .thresholds
+        .residuals
+        .iter()
+        .zip(&design.thresholds.values)
+    {
+        println!("{n:<12} {v:.4e}");
+    }
+    println!("saved {}", path.display());
+    Ok(true)
+}
+
+fn reproduce(system: &str, json: bool, fidelity: &str, charts: Option<&Path>) -> Result<bool> {
+    let chosen: Vec<&'static dyn systems::System> = if system == "all" {
+        systems::all().iter().map(AsRef::as_ref).collect()
+    } else {
+        match systems::find(system) {
+            Some(s) => vec![s],
+            None => {
+                let ids: Vec<&str> = systems::all().iter().map(|s| s.info().id).collect();
+                bail!("no system `{system}`; known: {}, all", ids.join(", "));
+            }
+        }
+    };
+    let mut rep: Option<Reproduction> = None;
+    for s in chosen {
+        let f = if fidelity == Fidelity::ANALYTICAL {
+            Fidelity::analytical()
+        } else if system == "all" {
+            s.info()
+                .high_fidelity
+                .map_or_else(Fidelity::analytical, Fidelity::named)
+        } else if s.info().has_fidelity(fidelity) {
+            Fidelity::named(fidelity)
+        } else {
+            bail!("--fidelity {fidelity} does not apply to {}", s.info().id);
+        };
+        let base = scenario::builtin(s)?;
+        let r = experiments::reproduce(s, &base, &f)?;
+        rep = Some(match rep {
+            None => r,
+            Some(acc) => acc.join(r),
+        });
+    }
+    let Some(rep) = rep else {
+        bail!("no system to reproduce");
+    };
+    if let Some(dir) = charts {
+        for f in rep.write_signature_charts(dir)? {
+            eprintln!("wrote {}", f.display());
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string(&rep)?);
+    } else {
+        print!("{}", rep.render_text());
+    }
+    Ok(true)
+}
+
+fn system_by_id(id: &str) -> Result<&'static dyn systems::System> {
+    systems::find(id).ok_or_else(|| {
+        let ids: Vec<&str> = systems::all().iter().map(|s| s.info().id).collect();
+        anyhow::anyhow!("no system `{id}`; known: {}", ids.join(", "))
+    })
+}
+
+fn flatness(id: &str, samples: u64, max_order: u64) -> Result<bool> {
+    let system = system_by_id(id)?;
+    let sc = scenario::builtin(system)?;
+    let settings = flatbed_ftc::FlatnessSettings {
+        samples: usize::try_from(samples)?,
+        max_order: usize::try_from(max_order)?,
+        ..Default::default()
+    };
+    let t = std::time::Instant::now();
+    let table = system.flatness(&sc, &settings)?;
+    println!(
+        "{id}: candidate flat outputs ({} states, {} inputs; {} candidates in {:.2} s)",
+        system.info().states.len(),
+        system.info().inputs.len(),
+        table.rows.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let flat: Vec<&str> = table
+        .rows
+        .iter()
+        .filter(|r| r.flat)
+        .map(|r| r.label.as_str())
+        .collect();
+    let shown: Vec<&flatbed::systems::FlatnessRow> = if table.rows.len() > 40 {
+        // Large searches: the flat ones and a few rejected ones.
+        let mut v: Vec<_> = table.rows.iter().filter(|r| r.flat).collect();
+        v.extend(table.rows.iter().filter(|r| !r.flat).take(5));
+        v
+    } else {
+        table.rows.iter().collect()
+    };
+    println!(
+        "{:<40} {:<5} {:<5} {:>9} {:>9}",
+        "candidate", "flat", "order", "holds", "singular"
+    );
+    for r in &shown {
+        println!(
+            "{:<40} {:<5} {:<5} {:>8.0}% {:>4}/{:<4}",
+            r.label,
+            if r.flat { "yes" } else { "no" },
+            r.order.map_or("-".into(), |o| o.to_string()),
+            100.0 * r.fraction,
+            r.singular_samples,
+            r.samples
+        );
+    }
+    if shown.len() < table.rows.len() {
+        println!(
+            "… {} more candidates, none flat",
+            table.rows.len() - shown.len()
+        );
+    }
+    println!(
+        "flat: {}",
+        if flat.is_empty() {
+            "none".into()
+        } else {
+            flat.join(", ")
+        }
+    );
+    Ok(true)
+}
+
+fn isolability(id: &str, sets: &[String]) -> Result<bool> {
+    let system = system_by_id(id)?;
+    let sc = scenario::builtin(system)?;
+    let names = system.info().set_names();
+    let combos: Vec<Vec<String>> = if sets.is_empty() {
+        let mut c: Vec<Vec<String>> = names.iter().map(|n| vec![n.clone()]).collect();
+        if names.len() > 1 {
+            c.push(names.clone());
+        }
+        c
+    } else {
+        sets.iter()
+            .map(|s| s.split(',').map(|n| n.trim().to_string()).collect())
+            .collect()
+    };
+    let study = system.isolability(&sc, &combos)?;
+    for (i, case) in study.cases.iter().enumerate() {
+        println!("{id}, sets {}:", case.sets.join(" + "));
+        print!("{:<8}", "fault");
+        for r in &case.table.residuals {
+            print!("{r:>12}");
+        }
+        println!();
+        for (f, row) in case.table.cells.iter().enumerate() {
+            print!("{:<8}", case.table.faults[f].label);
+            for e in row {
+                print!("{:>12}", flatbed_ftc::SignatureTable::symbol(*e));
+            }
+            println!();
+        }
+        println!("{}", case.report);
+        if let Some(prev) = study.cases[..i]
+            .iter()
+            .find(|p| p.sets.iter().all(|s| case.sets.contains(s)))
+        {
+            println!(
+                "adding {} to {}: {}",
+                case.sets
+                    .iter()
+                    .filter(|s| !prev.sets.contains(s))
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(" + "),
+                prev.sets.join(" + "),
+                prev.report.diff(&case.report)
+            );
+        }
+        println!();
+    }
+    println!(
+        "structural analysis (every monitored sensor and actuator; {} MSO sets):\n{}",
+        study.mso.msos.len(),
+        study.mso
+    );
+    Ok(true)
+}
+
+fn list_systems() -> Result<bool> {
+    for s in systems::all() {
+        print!("{}", systems::describe(s.as_ref())?);
+    }
+    Ok(true)
 }
 
 /// A private `XDG_RUNTIME_DIR` for this process, removed again on drop.
@@ -230,81 +425,22 @@ fn main() -> ExitCode {
             scenario,
             out,
             seeds,
-        } => (|| {
-            let sc = Scenario::load(&scenario)?;
-            let th = runner::calibrate(&sc, seeds)?;
-            let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
-            write_atomic(&path, serde_json::to_string_pretty(&th)?.as_bytes())?;
-            for (n, v) in th.residuals.iter().zip(&th.values) {
-                println!("{n:<12} {v:.4e}");
-            }
-            println!("saved {}", path.display());
-            Ok(true)
-        })(),
+        } => thresholds(&scenario, out, seeds),
         Command::Reproduce {
             system,
             json,
             fidelity,
             charts,
-        } => (|| {
-            let tanks = || {
-                Scenario::from_toml(THREE_TANK_TOML, "built-in assets/scenarios/three-tank.toml")
-            };
-            let quad =
-                || Scenario::from_toml(QUADROTOR_TOML, "built-in assets/scenarios/quadrotor.toml");
-            let (f_tank, f_quad) = match fidelity {
-                FidelityArg::Analytical => (Fidelity::Analytical, Fidelity::Analytical),
-                FidelityArg::Rapier => (Fidelity::Analytical, Fidelity::Rapier),
-                FidelityArg::FluidColumn => (Fidelity::FluidColumn, Fidelity::Analytical),
-            };
-            let check = |ok: bool, what: &str| {
-                if ok {
-                    Ok(())
-                } else {
-                    Err(anyhow::anyhow!(
-                        "--fidelity {what} does not apply to this system"
-                    ))
-                }
-            };
-            let rep = match system {
-                System::ThreeTank => {
-                    check(!matches!(fidelity, FidelityArg::Rapier), "rapier")?;
-                    reproduce::three_tank(&tanks()?, f_tank)?
-                }
-                System::Quadrotor => {
-                    check(
-                        !matches!(fidelity, FidelityArg::FluidColumn),
-                        "fluid-column",
-                    )?;
-                    reproduce::quadrotor(&quad()?, f_quad)?
-                }
-                System::All => {
-                    let (ft, fq) = match fidelity {
-                        FidelityArg::Analytical => (Fidelity::Analytical, Fidelity::Analytical),
-                        _ => (Fidelity::FluidColumn, Fidelity::Rapier),
-                    };
-                    reproduce::three_tank(&tanks()?, ft)?.join(reproduce::quadrotor(&quad()?, fq)?)
-                }
-            };
-            if let Some(dir) = &charts {
-                for f in rep.write_signature_charts(dir)? {
-                    eprintln!("wrote {}", f.display());
-                }
-            }
-            if json {
-                println!("{}", serde_json::to_string(&rep)?);
-            } else {
-                print!("{}", rep.render_text());
-            }
-            Ok(true)
-        })(),
-        Command::Campaign {
-            file,
-            out,
-            jobs,
-            shard,
-        } => flatbed::campaign::cli_campaign(&file, out, jobs, shard),
-        Command::Merge { dirs, out } => flatbed::campaign::cli_merge(&dirs, &out),
+        } => reproduce(&system, json, &fidelity, charts.as_deref()),
+        Command::Systems => list_systems(),
+        Command::Flatness {
+            system,
+            samples,
+            max_order,
+        } => flatness(&system, samples, max_order),
+        Command::Isolability { system, sets } => isolability(&system, &sets),
+        Command::Campaign(args) => flatbed::campaign::cli_campaign(args),
+        Command::Merge(args) => flatbed::campaign::cli_merge(&args),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

@@ -2,8 +2,9 @@
 //!
 //! What runs on the vehicle's computer in flatbed: flat systems and their flat-output sets,
 //! polynomial trajectories, derivative estimation (high-gain observer + low-pass filter), LQR,
-//! residuals (parity equations), thresholds, isolation against a signature table, fault-size
-//! estimation and reconfiguration (fault hiding). It depends on no simulator, renderer or logger.
+//! residuals (parity equations), thresholds and decision rules, isolation against a signature
+//! table, fault-size estimation and reconfiguration (fault hiding). It depends on no simulator,
+//! renderer or logger.
 //!
 //! Units are SI throughout: levels in m, flows in m³/s, time in s, angles in rad.
 //!
@@ -17,7 +18,9 @@
 //! assert!(p.x[1] < 0.4 && p.u[0] > 0.0);
 //! ```
 
+pub mod analysis;
 pub mod controller;
+pub mod decision;
 pub mod error;
 pub mod estimator;
 pub mod flat;
@@ -30,10 +33,15 @@ pub mod signature;
 pub mod thresholds;
 pub mod trajectory;
 
+pub use analysis::{
+    CandidateTable, FlatnessReport, FlatnessSettings, IsolabilityReport, NumericFlatSet, Outputs,
+    Region, StateSubset, StructuralModel, candidate_table, test_flatness,
+};
 pub use controller::{LqrController, LqrWeights};
-pub use error::{DesignError, FlatError};
+pub use decision::{DecisionParams, DecisionRule, Detector, FalseAlarmTarget, FalseAlarms};
+pub use error::{AnalysisError, DesignError, FlatError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
-pub use flat::{FlatOutputSet, FlatPoint, Model, Scalar};
+pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
 pub use jet::Jet;
 pub use monitor::{
     FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration, Strategy,

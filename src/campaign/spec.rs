@@ -26,7 +26,7 @@
 //! onset_s = 250.0                       # a number or a list (an axis)
 //! ```
 
-use crate::scenario::{FaultTarget, Fidelity};
+use crate::scenario::Fidelity;
 use anyhow::{Result, anyhow, bail};
 use flatbed_physics::FaultKind;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
@@ -110,30 +110,24 @@ impl Default for RunOptions {
     }
 }
 
-/// A built-in base scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Builtin {
-    /// `assets/scenarios/three-tank.toml`, compiled in.
-    ThreeTank,
-    /// `assets/scenarios/quadrotor.toml`, compiled in.
-    Quadrotor,
-}
-
 /// One `[[plant]]` block: a base scenario and the axes varied around it.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantGrid {
-    /// A built-in base scenario (exclusive with `scenario`).
-    pub builtin: Option<Builtin>,
+    /// A system id whose built-in scenario is the base (`"three-tank"`; exclusive with
+    /// `scenario`; `flatbed systems` lists them).
+    pub builtin: Option<String>,
     /// Base scenario file, relative to the campaign file (exclusive with `builtin`).
     pub scenario: Option<PathBuf>,
     /// Fidelity axis. Default: the base scenario's fidelity.
     pub fidelity: Vec<Fidelity>,
     /// Mismatch axes: plant parameter → relative deviations of the plant from the model
-    /// (0.1 = +10 %). Keys must be parameters the plant supports (three-tank: az1, az2, az3).
-    /// Default: none (the base scenario's mismatch).
+    /// (0.1 = +10 %). Keys are the system's mismatch parameters (three-tank: az1, az2, az3;
+    /// quadrotor: mass). Default: none (the base scenario's mismatch).
     pub mismatch: BTreeMap<toml::Spanned<String>, Vec<f64>>,
+    /// Sweep axes over any numeric scenario value by key path → values
+    /// (`"quadrotor.rapier.motor_time_constant_s" = [0.01, 0.03]`). Default: none.
+    pub sweep: BTreeMap<toml::Spanned<String>, Vec<f64>>,
     /// Noise seeds: a count of replicates (seeds derived from the campaign seed and the run
     /// index) or an explicit list of seeds. Default 1.
     pub noise_seeds: NoiseSeeds,
@@ -150,6 +144,7 @@ impl Default for PlantGrid {
             scenario: None,
             fidelity: Vec::new(),
             mismatch: BTreeMap::new(),
+            sweep: BTreeMap::new(),
             noise_seeds: NoiseSeeds::Count(1),
             fault_free: true,
             faults: Vec::new(),
@@ -161,17 +156,85 @@ impl Default for PlantGrid {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultAxis {
-    /// Faulty signal: a state (sensor, `"x2"`) or an input (actuator, `"u1"`).
-    pub target: FaultTarget,
-    /// `additive` or `multiplicative`.
-    pub kind: FaultKind,
-    /// Size(s): signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss).
-    pub amplitude: OneOrMany,
+    /// Faulty signal: a state (sensor, `"x2"`), an input (actuator, `"u1"`) or a plant target.
+    pub target: String,
+    /// `additive` or `multiplicative` (not for `stuck-at`).
+    #[serde(default)]
+    pub kind: Option<FaultKind>,
+    /// Size(s): signal units (additive) or fraction (multiplicative, −0.2 = 20 % loss); a
+    /// drift's cap; none for `stuck-at`.
+    #[serde(default)]
+    pub amplitude: Option<OneOrMany>,
     /// Onset time(s), s.
     pub onset_s: OneOrMany,
-    /// Ramp duration, s. Default 0 (a step).
+    /// Time profile: `step`, `ramp`, `drift`, `stuck-at`, `intermittent` (keys as in a
+    /// scenario's `[[faults]]`). Default: a ramp if `ramp_s` ≠ 0, else a step.
     #[serde(default)]
-    pub ramp_s: f64,
+    pub profile: Option<String>,
+    /// Ramp duration, s.
+    #[serde(default)]
+    pub ramp_s: Option<f64>,
+    /// Drift rate (signal units or fraction per second).
+    #[serde(default)]
+    pub rate_per_s: Option<f64>,
+    /// Intermittent fault: period, s.
+    #[serde(default)]
+    pub period_s: Option<f64>,
+    /// Intermittent fault: fraction of each period it is on.
+    #[serde(default)]
+    pub duty: Option<f64>,
+    /// Intermittent fault: seed of the on/off pattern.
+    #[serde(default)]
+    pub pattern_seed: Option<u64>,
+}
+
+impl FaultAxis {
+    /// The scenario fault of one onset and amplitude of this axis (checked like a scenario's).
+    pub fn fault(
+        &self,
+        onset_s: f64,
+        amplitude: Option<f64>,
+    ) -> Result<crate::scenario::FaultSection> {
+        let mut t = toml::Table::new();
+        t.insert("target".into(), self.target.clone().into());
+        t.insert("onset_s".into(), onset_s.into());
+        if let Some(k) = self.kind {
+            t.insert("kind".into(), toml::Value::try_from(k)?);
+        }
+        if let Some(a) = amplitude {
+            t.insert("amplitude".into(), a.into());
+        }
+        if let Some(p) = &self.profile {
+            t.insert("profile".into(), p.clone().into());
+        }
+        for (k, v) in [
+            ("ramp_s", self.ramp_s),
+            ("rate_per_s", self.rate_per_s),
+            ("period_s", self.period_s),
+            ("duty", self.duty),
+        ] {
+            if let Some(v) = v {
+                t.insert(k.into(), v.into());
+            }
+        }
+        if let Some(s) = self.pattern_seed {
+            t.insert(
+                "pattern_seed".into(),
+                toml::Value::Integer(
+                    i64::try_from(s).map_err(|_| anyhow!("pattern_seed too large"))?,
+                ),
+            );
+        }
+        crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{}", e.message))
+    }
+
+    /// The amplitude axis (one `None` entry when the fault has no amplitude).
+    pub fn amplitudes(&self) -> Vec<Option<f64>> {
+        match &self.amplitude {
+            Some(a) => a.0.iter().copied().map(Some).collect(),
+            None => vec![None],
+        }
+    }
 }
 
 /// Noise seeds of a plant block.
@@ -308,8 +371,31 @@ impl CampaignFile {
             if p.noise_seeds.is_empty() {
                 bail!("key `{at}.noise_seeds` must give at least one seed");
             }
+            if p.noise_seeds.len() as u64 > crate::limits::MAX_SEEDS {
+                bail!(
+                    "key `{at}.noise_seeds`: {} seeds is more than the limit of {}",
+                    p.noise_seeds.len(),
+                    crate::limits::MAX_SEEDS
+                );
+            }
             if !p.fault_free && p.faults.is_empty() {
                 bail!("`{at}` has no runs: `fault_free = false` and no `faults`");
+            }
+            for (k, vals) in &p.sweep {
+                let (line, _) = line_col(text, k.span().start);
+                if vals.is_empty() || vals.iter().any(|v| !v.is_finite()) {
+                    bail!(
+                        "key `{at}.sweep.\"{}\"` (line {line}) needs finite values",
+                        k.get_ref()
+                    );
+                }
+                if crate::toml_path::KeyPath::parse(k.get_ref()).is_none() {
+                    bail!(
+                        "key `{at}.sweep.\"{}\"` (line {line}) is not a key path such as \
+                         `quadrotor.rapier.drag.quadratic_n_s2_m2`",
+                        k.get_ref()
+                    );
+                }
             }
             for (k, vals) in &p.mismatch {
                 let (line, _) = line_col(text, k.span().start);
@@ -329,14 +415,25 @@ impl CampaignFile {
             }
             for (j, f) in p.faults.iter().enumerate() {
                 let fk = format!("{at}.faults[{j}]");
-                if f.amplitude.0.is_empty() || f.amplitude.0.iter().any(|a| !a.is_finite()) {
+                if f.amplitude
+                    .as_ref()
+                    .is_some_and(|a| a.0.is_empty() || a.0.iter().any(|a| !a.is_finite()))
+                {
                     bail!("key `{fk}.amplitude` needs finite values");
                 }
-                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| o.is_nan() || *o < 0.0) {
-                    bail!("key `{fk}.onset_s` needs non-negative times in seconds");
+                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| !o.is_finite() || *o < 0.0)
+                {
+                    bail!("key `{fk}.onset_s` needs finite, non-negative times in seconds");
                 }
-                if f.ramp_s.is_nan() || f.ramp_s < 0.0 {
-                    bail!("key `{fk}.ramp_s` must not be negative");
+                for o in &f.onset_s.0 {
+                    for a in f.amplitudes() {
+                        if let Err(e) = f.fault(*o, a) {
+                            let line = crate::toml_path::KeyPath::parse(&fk)
+                                .and_then(|k| crate::toml_path::line_of(text, &k))
+                                .map_or_else(String::new, |l| format!(" (line {l})"));
+                            bail!("key `{fk}`{line}: {e:#}");
+                        }
+                    }
                 }
             }
         }
