@@ -281,7 +281,8 @@ pub fn scenario_hypotheses(
         } else if let Some(i) = info.plant_targets.iter().position(|p| p.name == name) {
             if info.table != TableKind::Empirical {
                 return Err(format!(
-                    "`{name}` is a plant target: no flat map reads it, so its row must be                      learned, and system `{}` has a structural signature table",
+                    "`{name}` is a plant target: no flat map reads it, so its row must be \
+                     learned, and system `{}` has a structural signature table",
                     info.id
                 ));
             }
@@ -291,7 +292,8 @@ pub fn scenario_hypotheses(
             }
         } else if info.states.iter().any(|s| &s.name == name) {
             return Err(format!(
-                "`{name}` is a state: every monitored sensor is a hypothesis already, others                  have no residual of their own"
+                "`{name}` is a state: every monitored sensor is a hypothesis already, others \
+                 have no residual of their own"
             ));
         } else {
             let mut names: Vec<&str> = info.inputs.iter().map(|s| s.name.as_str()).collect();
