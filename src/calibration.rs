@@ -502,7 +502,7 @@ pub fn calibrate(
             Some(rate(&held_cols, &plan.held_out)?)
         },
     };
-    let decision = (!rule.is_fixed()).then(|| DecisionDesign { rule, params });
+    let decision = (!rule.is_fixed()).then_some(DecisionDesign { rule, params });
     Ok(Calibrated {
         thresholds,
         decision,

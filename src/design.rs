@@ -183,6 +183,8 @@ impl FtcDesign {
 }
 
 /// What a design file holds: a whole design, or (files of older versions) thresholds only.
+// Read once per run or campaign block: the size of the larger variant costs nothing here.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum DesignFile {
     /// A complete design.

@@ -160,9 +160,8 @@ fn box_calibration_reports_a_held_out_false_alarm_rate_in_the_design_file() {
     let thesis = flatbed::runner::design_for(&sc, None).expect("thesis design");
     let c = thesis.calibration.as_ref().expect("calibration report");
     assert!(c.held_out.is_none());
-    sc.ftc.decision = flatbed_ftc::DecisionRule::Adaptive(flatbed_ftc::decision::AdaptiveDesign {
-        tau_s: 100.0,
-    });
+    sc.ftc.decision =
+        flatbed_ftc::DecisionRule::Adaptive(flatbed_ftc::decision::AdaptiveDesign { tau_s: 100.0 });
     sc.ftc.calibration = CalibrationProtocol::Box(BoxProtocol {
         range: 0.2,
         corners: true,
@@ -179,7 +178,10 @@ fn box_calibration_reports_a_held_out_false_alarm_rate_in_the_design_file() {
         assert!(r.alarmed <= r.runs);
         assert!(r.upper_bound >= r.rate && r.upper_bound <= 1.0, "{r}");
     }
-    assert!(design.decision.is_some(), "the adaptive rule's tuned parameters");
+    assert!(
+        design.decision.is_some(),
+        "the adaptive rule's tuned parameters"
+    );
     let path = std::env::temp_dir().join(format!("flatbed-box-design-{}.json", std::process::id()));
     design.save(&path).expect("save");
     match flatbed::design::DesignFile::load(&path).expect("load") {

@@ -787,8 +787,7 @@ where
             &nominal,
             specs,
             structural,
-            calibrated.thresholds,
-            calibrated.decision,
+            (calibrated.thresholds, calibrated.decision),
             options,
         )?;
         d.calibration = Some(calibrated.report);
@@ -821,7 +820,7 @@ where
             );
         }
         let structural = self.structural_table(&cfg, &nominal, &specs)?;
-        self.finish_design(sc, &nominal, specs, structural, thresholds, None, options)
+        self.finish_design(sc, &nominal, specs, structural, (thresholds, None), options)
     }
 
     fn run(
@@ -935,8 +934,8 @@ where
         nominal: &Scenario,
         specs: Vec<ResidualSpec>,
         structural: SignatureTable,
-        thresholds: ThresholdSet,
-        decision: Option<DecisionDesign>,
+        // The decision stage: thresholds, and a statistical rule's tuned parameters.
+        (thresholds, decision): (ThresholdSet, Option<DecisionDesign>),
         options: &DesignOptions,
     ) -> Result<FtcDesign> {
         let (table, profiles) = match self.info.table {
