@@ -177,7 +177,7 @@ impl SignatureTable {
     /// [`isolate_graded`](Self::isolate_graded), then among the hypotheses of equal cost the
     /// one nearest to its learned profile: `profiles[f·R + r]` (R residuals, row-major) is the
     /// typical ln(max(peak, 1)) of residual r under hypothesis f, and the distance is
-    /// Σ_r (ln max(peaks[r], 1) − profiles[f·R + r])² (peaks inside their band all count as
+    /// `Σ_r (ln max(peaks[r], 1) − profiles[f·R + r])²` (peaks inside their band all count as
     /// 1, so noise below the band does not weigh). Equal distances (within 1e-9) give an
     /// ambiguity. With `profiles` empty this is `isolate_graded`. Allocation-free.
     pub fn isolate_profile(&self, peaks: &[f64], profiles: &[f64]) -> u64 {
