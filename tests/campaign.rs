@@ -119,6 +119,20 @@ fn tiny_campaign_writes_one_row_per_run() {
     assert!(md.contains("Runs in this report: 8 of 8"), "{md}");
     assert!(out.join("charts/false_alarm_rate.png").exists());
     assert!(out.join("charts/detection_delay.png").exists());
+    // The throughput of the invocation: printed and in campaign.json.
+    assert!(
+        stdout.contains("runs/s") && stdout.contains("CPU-s per run"),
+        "{stdout}"
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&read(&out.join("campaign.json"))).expect("campaign.json is JSON");
+    let t = &manifest["throughput"];
+    assert_eq!(t["runs"], 8, "{manifest}");
+    assert_eq!(t["threads"], 2, "{manifest}");
+    for key in ["runs_per_s", "cpu_s_per_run", "busy_fraction"] {
+        let v = t[key].as_f64().unwrap_or(f64::NAN);
+        assert!(v.is_finite() && v > 0.0, "{key} = {v} in {manifest}");
+    }
 }
 
 #[test]

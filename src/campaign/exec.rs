@@ -2,12 +2,14 @@
 
 use super::expand::{Campaign, FaultTruth, RunSpec, splitmix64};
 use super::journal::{self, Manifest, RunRow};
+use super::schedule::Schedule;
 use super::spec::Calibration;
 use crate::design::{DesignFile, DesignOptions, FtcDesign};
 use crate::record::NoRecorder;
 use crate::scenario::{Fidelity, Scenario};
 use crate::summary::{ExitStatus, RunSummary};
 use anyhow::{Context, Result, anyhow, bail};
+use cpu_time::ProcessTime;
 use flatbed_ftc::{ReconfigMethod, ThresholdSet};
 use flatbed_physics::FaultKind;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -19,6 +21,7 @@ use std::path::PathBuf;
 use std::str::FromStr;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
 
 /// `--shard I/N`: this process runs the indices ≡ I (mod N).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -90,56 +93,75 @@ fn training_seed(campaign_seed: u64, k: u64) -> u64 {
 /// The FTC design of every (plant block, fidelity) of a campaign, by its `[thresholds]` policy:
 /// made once per block on the base scenario's nominal analytical model (no mismatch: the design
 /// never sees the mismatch it is tested against), thresholds replaced by the file's or by
-/// training runs' where the policy says so. Deterministic: every shard computes the same designs.
+/// training runs' where the policy says so. Blocks with the same base scenario share one
+/// design; distinct designs (and training) are made in parallel on the current rayon pool.
+/// Deterministic: every shard and every thread count computes the same designs.
 pub fn thresholds(c: &Campaign) -> Result<Vec<ThresholdEntry>> {
+    let pol = &c.file.thresholds;
+    // The first block with each distinct base scenario designs for every block that has it.
+    let owner: Vec<usize> = (0..c.bases.len())
+        .map(|b| (0..b).find(|&o| c.bases[o] == c.bases[b]).unwrap_or(b))
+        .collect();
+    let owners: Vec<usize> = (0..c.bases.len()).filter(|&b| owner[b] == b).collect();
+    let designs: Vec<FtcDesign> = owners
+        .par_iter()
+        .map(|&b| nominal_design(c, b))
+        .collect::<Result<_>>()?;
+    let design_of = |b: usize| &designs[owners.iter().position(|&o| o == owner[b]).unwrap_or(0)];
+    let slots: Vec<(usize, Fidelity)> = (0..c.bases.len())
+        .flat_map(|b| c.fidelities(b).into_iter().map(move |f| (b, f)))
+        .collect();
+    slots
+        .par_iter()
+        .map(|(b, fidelity)| {
+            let design = design_of(*b);
+            let (design, calibration) = match pol.calibrate {
+                Calibration::Training => (train(c, *b, fidelity, design)?, Calibration::Training),
+                other => (design.clone(), other),
+            };
+            Ok(ThresholdEntry {
+                block: *b,
+                plant: c.bases[*b].name.clone(),
+                fidelity: fidelity.clone(),
+                calibration,
+                set: design.thresholds.clone(),
+                design,
+            })
+        })
+        .collect()
+}
+
+/// The design of block `b` on its base scenario's nominal model (or from the policy's file).
+fn nominal_design(c: &Campaign, b: usize) -> Result<FtcDesign> {
     let pol = &c.file.thresholds;
     let options = DesignOptions {
         calibration_seeds: pol.seeds.max(1),
         ..DesignOptions::default()
     };
-    let mut out = Vec::new();
-    for (b, base) in c.bases.iter().enumerate() {
-        let system = base.system()?;
-        let design = match pol.calibrate {
-            Calibration::File => {
-                let rel = pol
-                    .file
-                    .as_ref()
-                    .ok_or_else(|| anyhow!("key `thresholds.file` missing"))?;
-                let p = c.dir().join(rel);
-                match DesignFile::load(&p).with_context(|| "key `thresholds.file`")? {
-                    DesignFile::Design(d) => {
-                        d.check(system.info().id, &system.residual_specs(base)?)
-                            .with_context(|| format!("key `thresholds.file` ({})", p.display()))?;
-                        d
-                    }
-                    DesignFile::Thresholds(t) => {
-                        system
-                            .design_with_thresholds(base, t, &options)
-                            .with_context(|| format!("key `thresholds.file` ({})", p.display()))?
-                    }
+    let base = &c.bases[b];
+    let system = base.system()?;
+    match pol.calibrate {
+        Calibration::File => {
+            let rel = pol
+                .file
+                .as_ref()
+                .ok_or_else(|| anyhow!("key `thresholds.file` missing"))?;
+            let p = c.dir().join(rel);
+            match DesignFile::load(&p).with_context(|| "key `thresholds.file`")? {
+                DesignFile::Design(d) => {
+                    d.check(system.info().id, &system.residual_specs(base)?)
+                        .with_context(|| format!("key `thresholds.file` ({})", p.display()))?;
+                    Ok(d)
                 }
+                DesignFile::Thresholds(t) => system
+                    .design_with_thresholds(base, t, &options)
+                    .with_context(|| format!("key `thresholds.file` ({})", p.display())),
             }
-            Calibration::Base | Calibration::Training => system
-                .design(base, &options)
-                .with_context(|| format!("making the FTC design of `{}`", base.name))?,
-        };
-        for fidelity in c.fidelities(b) {
-            let (design, calibration) = match pol.calibrate {
-                Calibration::Training => (train(c, b, &fidelity, &design)?, Calibration::Training),
-                other => (design.clone(), other),
-            };
-            out.push(ThresholdEntry {
-                block: b,
-                plant: base.name.clone(),
-                fidelity,
-                calibration,
-                set: design.thresholds.clone(),
-                design,
-            });
         }
+        Calibration::Base | Calibration::Training => system
+            .design(base, &options)
+            .with_context(|| format!("making the FTC design of `{}`", base.name)),
     }
-    Ok(out)
 }
 
 /// A design whose thresholds come from fault-free training runs at every mismatch point of block
@@ -347,29 +369,62 @@ fn entry_for<'a>(ths: &'a [ThresholdEntry], run: &RunSpec) -> Result<&'a Thresho
         .ok_or_else(|| anyhow!("no design for run {}", run.index))
 }
 
-/// Runs `runs` on a pool of `jobs` threads (`None`: one per core), calling `on_row` as each
-/// finishes (from worker threads, in completion order).
+/// Runs `runs` on `pool`'s threads, calling `on_row` as each
+/// finishes (from worker threads, in completion order). Workers pull runs one at a time from a
+/// longest-first [`Schedule`] (costs learned per block, fidelity and executions while the
+/// campaign runs), so both ends of the campaign keep every thread busy.
 pub fn execute(
     c: &Campaign,
     ths: &[ThresholdEntry],
     runs: &[RunSpec],
-    jobs: Option<usize>,
+    pool: &rayon::ThreadPool,
     on_row: &(dyn Fn(RunRow) + Sync),
 ) -> Result<()> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.unwrap_or(0))
-        .build()
-        .context("building the thread pool")?;
     let with_th: Vec<(&RunSpec, &ThresholdEntry)> = runs
         .iter()
         .map(|r| entry_for(ths, r).map(|t| (r, t)))
         .collect::<Result<_>>()?;
-    pool.install(|| {
-        with_th
-            .par_iter()
-            .for_each(|(r, t)| on_row(execute_one(c, &t.design, r)));
+    let executions = |r: &RunSpec| {
+        let base = &c.bases[r.block];
+        let twice = base.ftc.reconfiguration != ReconfigMethod::Off
+            && r.fault.is_some()
+            && c.file.runs.compare_without_reconfiguration;
+        if twice { 2 } else { 1 }
+    };
+    let schedule = Schedule::new(
+        with_th.len(),
+        |i| {
+            let r = with_th[i].0;
+            (r.block, r.fidelity.clone(), executions(r))
+        },
+        |i| {
+            let r = with_th[i].0;
+            let base = &c.bases[r.block];
+            (base.duration_s / base.dt_s) * executions(r) as f64
+        },
+    );
+    pool.scope(|scope| {
+        for _ in 0..pool.current_num_threads() {
+            scope.spawn(|_| {
+                while let Some(i) = schedule.next() {
+                    let (r, t) = with_th[i];
+                    let started = Instant::now();
+                    let row = execute_one(c, &t.design, r);
+                    schedule.finished(i, started.elapsed());
+                    on_row(row);
+                }
+            });
+        }
     });
     Ok(())
+}
+
+/// A pool of `jobs` threads (`None`: one per core).
+fn thread_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .context("building the thread pool")
 }
 
 /// Options of `flatbed campaign`.
@@ -387,8 +442,49 @@ pub struct ExecOptions {
     pub source: String,
 }
 
+/// How fast one `flatbed campaign` invocation ran (also in `campaign.json` of an unsharded
+/// campaign, under `throughput`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Throughput {
+    /// Worker threads.
+    pub threads: usize,
+    /// Runs executed by this invocation.
+    pub runs: usize,
+    /// Wall time of the FTC designs (and training runs), s.
+    pub design_wall_s: f64,
+    /// Wall time of the runs, s.
+    pub runs_wall_s: f64,
+    /// Runs per second of wall time of the runs.
+    pub runs_per_s: f64,
+    /// CPU time of the process over the designs and the runs (all threads, user + system), s.
+    pub cpu_s: f64,
+    /// CPU time of the runs per run, s.
+    pub cpu_s_per_run: f64,
+    /// CPU time of the runs ÷ (their wall time × threads): 1 when every thread was busy
+    /// throughout.
+    pub busy_fraction: f64,
+}
+
+impl std::fmt::Display for Throughput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:.1} runs/s, {:.4} CPU-s per run on {} thread(s) ({:.0} % busy); design {:.1} s, \
+             runs {:.1} s, CPU {:.1} s",
+            self.runs_per_s,
+            self.cpu_s_per_run,
+            self.threads,
+            100.0 * self.busy_fraction,
+            self.design_wall_s,
+            self.runs_wall_s,
+            self.cpu_s
+        )
+    }
+}
+
 /// What a `flatbed campaign` invocation did.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ExecReport {
     /// Runs in the whole campaign.
     pub total: usize,
@@ -402,6 +498,8 @@ pub struct ExecReport {
     pub failed: usize,
     /// Rows in the journal after this invocation.
     pub rows: usize,
+    /// Runs/s and CPU-s per run of this invocation.
+    pub throughput: Throughput,
 }
 
 /// `flatbed campaign`: runs this shard's runs that are not yet in its journal, appending each
@@ -414,6 +512,7 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         hash: c.hash.clone(),
         source: opts.source.clone(),
         total_runs: c.runs.len(),
+        throughput: None,
     };
     // DIR may be shared by every shard (see the journal module for the layout).
     let writer = opts.shard.tag();
@@ -435,7 +534,12 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         .filter(|r| !done.contains(&r.index))
         .cloned()
         .collect();
-    let ths = thresholds(c)?;
+    let pool = thread_pool(opts.jobs)?;
+    let cpu0 = ProcessTime::now();
+    let wall0 = Instant::now();
+    let ths = pool.install(|| thresholds(c))?;
+    let design_wall_s = wall0.elapsed().as_secs_f64();
+    let cpu_design_s = cpu0.elapsed().as_secs_f64();
     journal::write_shared(
         &dir.join(journal::THRESHOLDS),
         serde_json::to_string_pretty(&ths)?.as_bytes(),
@@ -479,7 +583,22 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         executed.fetch_add(1, Ordering::Relaxed);
         bar.inc(1);
     };
-    execute(c, &ths, &todo, opts.jobs, &on_row)?;
+    let wall1 = Instant::now();
+    execute(c, &ths, &todo, &pool, &on_row)?;
+    let runs_wall_s = wall1.elapsed().as_secs_f64();
+    let cpu_s = cpu0.elapsed().as_secs_f64();
+    let runs = executed.load(Ordering::Relaxed);
+    let threads = pool.current_num_threads();
+    let throughput = Throughput {
+        threads,
+        runs,
+        design_wall_s,
+        runs_wall_s,
+        runs_per_s: runs as f64 / runs_wall_s.max(1e-9),
+        cpu_s,
+        cpu_s_per_run: (cpu_s - cpu_design_s) / runs.max(1) as f64,
+        busy_fraction: (cpu_s - cpu_design_s) / (runs_wall_s.max(1e-9) * threads as f64),
+    };
     bar.finish_and_clear();
     if let Some(e) = write_error.lock().ok().and_then(|mut g| g.take()) {
         bail!("{e}");
@@ -488,6 +607,11 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
     // A shard writes no reports: they would clash in a shared DIR; `flatbed merge` writes them.
     if opts.shard.count == 1 {
         super::report::write(dir, &manifest, &ths, &rows)?;
+        Manifest {
+            throughput: Some(throughput.clone()),
+            ..manifest
+        }
+        .write(dir)?;
     }
     Ok(ExecReport {
         total: c.runs.len(),
@@ -496,6 +620,7 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         executed: executed.load(Ordering::Relaxed),
         failed: rows.iter().filter(|r| r.exit != "completed").count(),
         rows: rows.len(),
+        throughput,
     })
 }
 

@@ -21,7 +21,7 @@ pub const THRESHOLDS: &str = "thresholds.json";
 pub const SHARDS: &str = "shards";
 
 /// What a campaign directory holds.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// Campaign name.
@@ -32,6 +32,10 @@ pub struct Manifest {
     pub source: String,
     /// Runs in the whole campaign (all shards).
     pub total_runs: usize,
+    /// How fast the last unsharded invocation ran (absent until one finished; shards print
+    /// theirs instead, the directory being shared).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub throughput: Option<super::exec::Throughput>,
 }
 
 impl Manifest {

@@ -346,6 +346,7 @@ mod tests {
             hash: "h".into(),
             source: "/nowhere/big.toml".into(),
             total_runs: 100,
+            throughput: None,
         };
         let shards = BTreeMap::from([(4, BTreeSet::from([0, 1]))]);
         let missing: Vec<usize> = (0..100).filter(|i| i % 4 >= 2).collect();

@@ -48,12 +48,13 @@ mod journal;
 mod merge;
 mod report;
 pub mod sbatch;
+mod schedule;
 mod shard;
 mod spec;
 
 pub use exec::{
-    ExecOptions, ExecReport, Shard, ThresholdEntry, execute, execute_one, fmt_point, run,
-    thresholds,
+    ExecOptions, ExecReport, Shard, ThresholdEntry, Throughput, execute, execute_one, fmt_point,
+    run, thresholds,
 };
 pub use expand::{Campaign, FaultTruth, RunSpec, apply_point, fnv1a64, run_seed, splitmix64};
 pub use journal::{JOURNAL, MANIFEST, Manifest, RunRow, SHARDS, THRESHOLDS};
@@ -148,6 +149,7 @@ pub fn cli_campaign(args: CampaignArgs) -> anyhow::Result<bool> {
         journal::shard_path(&opts.out, shard)?.display(),
         r.failed
     );
+    println!("throughput: {}", r.throughput);
     if shard.count > 1 {
         println!(
             "reports: `flatbed merge {} --out DIR` once every shard has finished",

@@ -111,7 +111,8 @@ impl Schedule {
                 .enumerate()
                 .filter(|(_, g)| open(g))
                 .max_by(|(_, a), (_, b)| {
-                    let rank = |g: &Group| (g.measured_s().is_some(), g.measured_s().unwrap_or(g.prior));
+                    let rank =
+                        |g: &Group| (g.measured_s().is_some(), g.measured_s().unwrap_or(g.prior));
                     let (ka, va) = rank(a);
                     let (kb, vb) = rank(b);
                     ka.cmp(&kb).then(va.total_cmp(&vb))

@@ -19,6 +19,11 @@ pub struct Vessel {
     height_m: f64,
     /// volume_m3[i] is the volume below level i·height/n.
     volume_m3: Vec<f64>,
+    /// Level step of the table, height/n, m.
+    dh_m: f64,
+    /// Table intervals per m³ of a constant-section vessel, n/capacity, 1/m³ (the start of the
+    /// level search).
+    guess_per_m3: f64,
 }
 
 impl std::fmt::Debug for Vessel {
@@ -77,10 +82,17 @@ impl Vessel {
             volume_m3.push(v);
             a_prev = a;
         }
+        let capacity = v;
         Ok(Self {
             shape: full,
             height_m,
             volume_m3,
+            dh_m: height_m / intervals as f64,
+            guess_per_m3: if capacity > 0.0 {
+                intervals as f64 / capacity
+            } else {
+                0.0
+            },
         })
     }
 
@@ -100,7 +112,7 @@ impl Vessel {
     }
 
     fn dh(&self) -> f64 {
-        self.height_m / (self.volume_m3.len() - 1) as f64
+        self.dh_m
     }
 
     /// Volume below `level_m` (clipped to [0, height]), m³.
@@ -115,14 +127,27 @@ impl Vessel {
     /// Level of `volume_m3` (clipped to [0, capacity]), m.
     pub fn level_m(&self, volume_m3: f64) -> f64 {
         let v = volume_m3.clamp(0.0, self.capacity_m3());
-        // First entry above v; the table is increasing.
-        let j = self
-            .volume_m3
-            .partition_point(|&t| t <= v)
-            .clamp(1, self.volume_m3.len() - 1);
+        let j = self.first_above(v).clamp(1, self.volume_m3.len() - 1);
         let (v0, v1) = (self.volume_m3[j - 1], self.volume_m3[j]);
         let frac = if v1 > v0 { (v - v0) / (v1 - v0) } else { 0.0 };
         (j - 1) as f64 * self.dh() + frac * self.dh()
+    }
+
+    /// Index of the first table entry above `v` (`partition_point(|t| t <= v)` of the increasing
+    /// table), found by a walk from the entry a constant section would give: exact for any
+    /// shape, and one or two steps for the prisms the plant is called with at every RK4 stage
+    /// (a binary search there was a third of a fluid-column campaign's time).
+    fn first_above(&self, v: f64) -> usize {
+        let t = &self.volume_m3;
+        let n = t.len();
+        let mut j = ((v * self.guess_per_m3) as usize).min(n);
+        while j > 0 && t[j - 1] > v {
+            j -= 1;
+        }
+        while j < n && t[j] <= v {
+            j += 1;
+        }
+        j
     }
 
     /// Horizontal cross-section at `level_m`, m² (the slope of the table there).
@@ -147,6 +172,11 @@ mod tests {
             assert!((back - h).abs() < 1e-9, "{h} -> {back}");
         }
         assert_eq!(v.level_m(1.0), 0.62);
+        for k in 0..=2000 {
+            let vol = v.capacity_m3() * (k as f64 / 2000.0) * 1.0000001;
+            let expect = v.volume_m3.partition_point(|&t| t <= vol);
+            assert_eq!(v.first_above(vol), expect, "volume {vol}");
+        }
         assert_eq!(v.level_m(-1.0), 0.0);
         let c = Vessel::new(
             &VesselShape::Cuboid {
