@@ -371,7 +371,7 @@ fn entry_for<'a>(ths: &'a [ThresholdEntry], run: &RunSpec) -> Result<&'a Thresho
 
 /// Runs `runs` on `pool`'s threads, calling `on_row` as each
 /// finishes (from worker threads, in completion order). Workers pull runs one at a time from a
-/// longest-first [`Schedule`] (costs learned per block, fidelity and executions while the
+/// longest-first schedule (`campaign::schedule`: costs learned per block, fidelity and executions while the
 /// campaign runs), so both ends of the campaign keep every thread busy.
 pub fn execute(
     c: &Campaign,
