@@ -91,6 +91,7 @@ fn main() -> anyhow::Result<()> {
         hash: hash.into(),
         source: "synthetic".into(),
         total_runs: rows,
+        throughput: None,
     };
     std::fs::create_dir_all(dir.join(campaign::SHARDS))?;
     manifest.write(&dir)?;

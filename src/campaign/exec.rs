@@ -369,11 +369,22 @@ fn entry_for<'a>(ths: &'a [ThresholdEntry], run: &RunSpec) -> Result<&'a Thresho
         .ok_or_else(|| anyhow!("no design for run {}", run.index))
 }
 
-/// Runs `runs` on `pool`'s threads, calling `on_row` as each
+/// Runs `runs` on a pool of `jobs` threads (`None`: one per core), calling `on_row` as each
 /// finishes (from worker threads, in completion order). Workers pull runs one at a time from a
 /// longest-first schedule (`campaign::schedule`: costs learned per block, fidelity and executions while the
 /// campaign runs), so both ends of the campaign keep every thread busy.
 pub fn execute(
+    c: &Campaign,
+    ths: &[ThresholdEntry],
+    runs: &[RunSpec],
+    jobs: Option<usize>,
+    on_row: &(dyn Fn(RunRow) + Sync),
+) -> Result<()> {
+    execute_on(c, ths, runs, &thread_pool(jobs)?, on_row)
+}
+
+/// [`execute`] on a given pool.
+fn execute_on(
     c: &Campaign,
     ths: &[ThresholdEntry],
     runs: &[RunSpec],
@@ -584,7 +595,7 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         bar.inc(1);
     };
     let wall1 = Instant::now();
-    execute(c, &ths, &todo, &pool, &on_row)?;
+    execute_on(c, &ths, &todo, &pool, &on_row)?;
     let runs_wall_s = wall1.elapsed().as_secs_f64();
     let cpu_s = cpu0.elapsed().as_secs_f64();
     let runs = executed.load(Ordering::Relaxed);
