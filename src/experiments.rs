@@ -61,6 +61,12 @@ pub enum ReconfigMetric {
     },
     /// RMS of the position error after the onset.
     PositionRms,
+    /// Final distance between the true and the reference point of `states` (a vehicle's
+    /// position: √Σ final (true − reference)²), in the first state's unit.
+    FinalDistance {
+        /// The position states.
+        states: &'static [usize],
+    },
 }
 
 /// One reconfiguration comparison: the fault without reconfiguration and with both methods.
@@ -242,6 +248,8 @@ pub struct Comparison {
 pub struct ComparedState {
     /// State name.
     pub name: String,
+    /// Its unit.
+    pub unit: String,
     /// Reference, per time sample.
     pub reference: Vec<f64>,
     /// True value without reconfiguration.
@@ -268,6 +276,7 @@ impl Comparison {
                 .iter()
                 .map(|&k| ComparedState {
                     name: with.header.states[k].name.clone(),
+                    unit: with.header.states[k].unit.clone(),
                     reference: with.reference(k),
                     without: without.true_state(k),
                     with: with.true_state(k),
@@ -463,6 +472,7 @@ impl Reproduction {
                 .map(
                     |ComparedState {
                          name,
+                         unit,
                          reference,
                          without,
                          with,
@@ -472,14 +482,14 @@ impl Reproduction {
                                 vec![0.0; reference.len()],
                                 minus(without, reference),
                                 minus(with, reference),
-                                format!("{name} − ref (m)"),
+                                format!("{name} − ref ({unit})"),
                             )
                         } else {
                             (
                                 reference.clone(),
                                 without.clone(),
                                 with.clone(),
-                                format!("{name} (m)"),
+                                format!("{name} ({unit})"),
                             )
                         };
                         Panel {
@@ -582,6 +592,15 @@ pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> R
                         .get(state)
                         .map_or(f64::NAN, |t| t.final_abs_error),
                     ReconfigMetric::PositionRms => out.position_rms_after_onset_m.unwrap_or(f64::NAN),
+                    ReconfigMetric::FinalDistance { states } => states
+                        .iter()
+                        .map(|&k| {
+                            out.tracking
+                                .get(k)
+                                .map_or(f64::NAN, |t| t.final_abs_error.powi(2))
+                        })
+                        .sum::<f64>()
+                        .sqrt(),
                 };
                 let error = out.exit.is_completed().then_some(value);
                 runs.push((m, error, out, records));
@@ -606,6 +625,12 @@ pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> R
                 ReconfigMetric::PositionRms => (
                     "m".to_string(),
                     "RMS of the true position error after onset".to_string(),
+                ),
+                ReconfigMetric::FinalDistance { states } => (
+                    states
+                        .first()
+                        .map_or_else(String::new, |&k| system.info().states[k].unit.clone()),
+                    "final distance between the true and the reference position".to_string(),
                 ),
             };
             rep.reconfiguration.push(ReconfigResult {

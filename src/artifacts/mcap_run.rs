@@ -301,12 +301,18 @@ pub fn write_run_mcap(
     let mut truth_msg = FlatMsg::new(&fault_fields);
 
     // ---- 3D ----------------------------------------------------------------------------
-    let tf_ch = match plant {
-        PlantView::Quadrotor => Some(log.add_frame_transform_channel(TOPIC_TF)?),
-        PlantView::ThreeTank => None,
+    // A scene this builder cannot draw yet: no /scene and /tf messages, everything else written.
+    let mut scene = SceneBuilder::new(plant, data)
+        .inspect_err(|e| eprintln!("note: {}: skipping {TOPIC_SCENE} and {TOPIC_TF}: {e}", path.display()))
+        .ok();
+    let tf_ch = match (plant, &scene) {
+        (PlantView::Quadrotor, Some(_)) => Some(log.add_frame_transform_channel(TOPIC_TF)?),
+        _ => None,
     };
-    let scene_ch = log.add_scene_update_channel(TOPIC_SCENE)?;
-    let mut scene = SceneBuilder::new(plant, data)?;
+    let scene_ch = match scene {
+        Some(_) => Some(log.add_scene_update_channel(TOPIC_SCENE)?),
+        None => None,
+    };
 
     // ---- metadata ----------------------------------------------------------------------
     let ticks = data.series.rows();
@@ -472,14 +478,16 @@ pub fn write_run_mcap(
             prev_reconf = reconf;
         }
 
-        if let Some(tf) = tf_ch
+        if let (Some(tf), Some(scene)) = (tf_ch, &scene)
             && k % tf_stride == 0
         {
             log.log(tf, t_ns, &scene.transform(row, t_ns))?;
         }
-        if k % scene_stride == 0 || k + 1 == data.series.rows() {
+        if let (Some(ch), Some(scene)) = (scene_ch, &mut scene)
+            && (k % scene_stride == 0 || k + 1 == data.series.rows())
+        {
             let update = scene.update(k, row, t, t_ns, iso != 0)?;
-            log.log(scene_ch, t_ns, &update)?;
+            log.log(ch, t_ns, &update)?;
         }
     }
     if exit.success {

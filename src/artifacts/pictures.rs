@@ -68,7 +68,8 @@ pub fn write_pictures(
         eprintln!("note: the run recorded no ticks; skipping {TRAJECTORY_FILE} and frames");
         return Ok(report);
     }
-    match trajectory_renderer(args.size, 4) {
+    // A scene the 3D pictures cannot draw yet is skipped like a missing adapter.
+    match scene_states(&data.header).map_err(|e| e.to_string()).and_then(|_| trajectory_renderer(args.size, 4)) {
         Ok(mut r) => {
             let path = dir.join(TRAJECTORY_FILE);
             let image = render_final(&mut r, data)?;

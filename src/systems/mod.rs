@@ -15,10 +15,14 @@
 
 mod typed;
 
+pub mod car;
+pub mod ducted_fan;
 pub mod quadrotor;
 pub mod three_tank;
 
-pub use typed::{FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn};
+pub use typed::{
+    FlatSystem, PlannedJets, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn,
+};
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::{Recorder, Signal, TargetSite};
@@ -284,7 +288,14 @@ pub trait System: Send + Sync {
 /// Every built-in system, in the order `flatbed systems` lists them.
 pub fn all() -> &'static [SystemBox] {
     static ALL: OnceLock<Vec<SystemBox>> = OnceLock::new();
-    ALL.get_or_init(|| vec![three_tank::system(), quadrotor::system()])
+    ALL.get_or_init(|| {
+        vec![
+            three_tank::system(),
+            quadrotor::system(),
+            car::system(),
+            ducted_fan::system(),
+        ]
+    })
 }
 
 /// A built-in system by id.

@@ -48,8 +48,22 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
     fn check(&self, cfg: &Self::Config, sc: &Scenario) -> Result<(), FieldError>;
     /// Every flat-output set, in order; the first one plans the reference.
     fn flat_sets(&self, cfg: &Self::Config) -> Vec<Box<dyn FlatSet<NX, NU, K>>>;
-    /// The reference: one polynomial per flat output of the first set.
-    fn reference_polynomials(&self, cfg: &Self::Config) -> Result<[Polynomial; NU]>;
+    /// The reference: one polynomial per flat output of the first set. Implement this or
+    /// [`reference_jets`](Self::reference_jets); the default says the system plans jets.
+    fn reference_polynomials(&self, _cfg: &Self::Config) -> Result<[Polynomial; NU]> {
+        bail!(
+            "system `{}` plans its reference as jets, not one polynomial per output",
+            self.id()
+        )
+    }
+    /// The reference as planned jets of the first set's outputs over time (value and K − 1
+    /// derivatives at t, s), for planners that are not one polynomial per output (the car's
+    /// circle–quintic–circle path). Default: the jets of
+    /// [`reference_polynomials`](Self::reference_polynomials).
+    fn reference_jets(&self, cfg: &Self::Config) -> Result<PlannedJets<NU, K>> {
+        let polys = self.reference_polynomials(cfg)?;
+        Ok(Box::new(move |t| polynomial_jet(&polys, t)))
+    }
     /// Times (s) along the reference where the structural signature table is probed.
     fn probe_times(&self, cfg: &Self::Config) -> Vec<f64>;
     /// Probe jets of every set at the probe times: the reference's jets for the first set, and
@@ -57,10 +71,10 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
     /// in time ([`jets_along_reference`]). Override for exact jets.
     fn probe_jets(&self, cfg: &Self::Config) -> Result<Vec<Vec<Jet<NU, K>>>> {
         let sets = self.flat_sets(cfg);
-        let polys = self.reference_polynomials(cfg)?;
+        let planned = self.reference_jets(cfg)?;
         let times = self.probe_times(cfg);
-        let reference = reference_fn::<NX, NU, K>(self.flat_sets(cfg), polys.clone());
-        let mut jets = vec![times.iter().map(|&t| polynomial_jet(&polys, t)).collect()];
+        let mut jets = vec![times.iter().map(|&t| planned(t)).collect()];
+        let reference = reference_fn::<NX, NU, K>(self.flat_sets(cfg), planned);
         for set in sets.iter().skip(1) {
             jets.push(jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?);
         }
@@ -138,19 +152,23 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
 /// A boxed, type-erased system.
 pub type SystemBox = Box<dyn System>;
 
+/// Planned jets of a set's outputs as a function of time t (s): column c holds the c-th time
+/// derivative.
+pub type PlannedJets<const NU: usize, const K: usize> = Box<dyn Fn(f64) -> Jet<NU, K> + Send + Sync>;
+
 /// The jet of the outputs planned by `polys` at time `t` (s): column c holds the c-th derivative.
 pub fn polynomial_jet<const NU: usize, const K: usize>(polys: &[Polynomial; NU], t: f64) -> Jet<NU, K> {
     Jet::<NU, K>::from_fn(|r, c| polys[r].eval(t, c))
 }
 
-/// The reference as a function of time: the first set's reverse map along the polynomials.
+/// The reference as a function of time: the first set's reverse map along the planned jets.
 pub fn reference_fn<const NX: usize, const NU: usize, const K: usize>(
     sets: Vec<Box<dyn FlatSet<NX, NU, K>>>,
-    polys: [Polynomial; NU],
+    planned: PlannedJets<NU, K>,
 ) -> Reference<NX, NU> {
     let mut sets = sets;
     let first = sets.swap_remove(0);
-    Box::new(move |t| first.reverse(&polynomial_jet(&polys, t)))
+    Box::new(move |t| first.reverse(&planned(t)))
 }
 
 /// Jets of `set`'s outputs along the reference at `times`: value h(x_ref(t)) and time
@@ -427,8 +445,8 @@ where
         if thresholds.len() != n {
             bail!("{} thresholds given for {n} residuals", thresholds.len());
         }
-        let polys = self.sys.reference_polynomials(&cfg)?;
-        let reference = reference_fn(self.sys.flat_sets(&cfg), polys);
+        let planned = self.sys.reference_jets(&cfg)?;
+        let reference = reference_fn(self.sys.flat_sets(&cfg), planned);
         let start = reference(0.0).map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
         let controller = self
             .sys
