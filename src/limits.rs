@@ -48,8 +48,7 @@ pub fn max_ticks() -> u64 {
 /// Reads a UTF-8 text file of at most `max_bytes`, refusing anything that is not a regular file
 /// (a device such as `/dev/zero` would never end).
 pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
-    let meta =
-        std::fs::metadata(path).with_context(|| format!("reading {}", path.display()))?;
+    let meta = std::fs::metadata(path).with_context(|| format!("reading {}", path.display()))?;
     if !meta.is_file() {
         bail!("{}: not a regular file", path.display());
     }

@@ -407,7 +407,10 @@ pub fn section_key(system_id: &str) -> String {
 impl Scenario {
     /// The earliest fault onset, s, if any fault is injected.
     pub fn first_fault_onset_s(&self) -> Option<f64> {
-        self.faults.iter().map(FaultSection::onset_s).reduce(f64::min)
+        self.faults
+            .iter()
+            .map(FaultSection::onset_s)
+            .reduce(f64::min)
     }
 
     /// The scenario's system.
@@ -436,7 +439,9 @@ impl Scenario {
         let table: toml::Table = toml::from_str(text).map_err(|e| ScenarioError {
             file: origin.to_string(),
             key: None,
-            line: e.span().map(|s| crate::toml_path::line_of_offset(text, s.start)),
+            line: e
+                .span()
+                .map(|s| crate::toml_path::line_of_offset(text, s.start)),
             message: e.message().to_string(),
         })?;
         Self::from_table(table, origin, Some(text), system)
@@ -587,10 +592,20 @@ impl Scenario {
             ));
         }
         let f = &self.ftc;
-        check_positive("ftc.estimator.cutoff_rad_s", f.estimator.cutoff_rad_s, 1e6, "rad/s")?;
+        check_positive(
+            "ftc.estimator.cutoff_rad_s",
+            f.estimator.cutoff_rad_s,
+            1e6,
+            "rad/s",
+        )?;
         check_positive("ftc.estimator.epsilon_s", f.estimator.epsilon_s, 1e6, "s")?;
         check_range("ftc.decision_start_s", f.decision_start_s, 0.0..=1e7, "s")?;
-        check_range("ftc.isolation_window_s", f.isolation_window_s, 0.0..=1e7, "s")?;
+        check_range(
+            "ftc.isolation_window_s",
+            f.isolation_window_s,
+            0.0..=1e7,
+            "s",
+        )?;
         check_range("ftc.blend_s", f.blend_s, 0.0..=1e7, "s")?;
         check_range("ftc.margin", f.margin, 1.0..=1e6, "")?;
         for (i, fault) in self.faults.iter().enumerate() {
@@ -610,7 +625,6 @@ impl Scenario {
             if let FaultShape::Intermittent { period_s, .. } = fault.profile.shape {
                 check_range(&key("period_s"), period_s, 1e-6..=1e7, "s")?;
             }
-
         }
         Ok(())
     }

@@ -33,7 +33,13 @@ fn residuals_follow_the_thesis_rule_and_the_structural_table_reads_the_maps() {
     assert_eq!(e.id, "car/additive");
     assert_eq!(
         e.residuals,
-        ["r1x_alpha", "r1u_alpha", "r2u_alpha", "r1u_beta", "r2u_beta"]
+        [
+            "r1x_alpha",
+            "r1u_alpha",
+            "r2u_alpha",
+            "r1u_beta",
+            "r2u_beta"
+        ]
     );
     assert_eq!(e.faults, ["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"]);
     // x and y enter both sets' outputs, so every residual reads them; θ is read by r1x_alpha
@@ -80,7 +86,10 @@ fn hiding_the_heading_fault_keeps_the_car_on_its_path() {
         r.error_without
     );
     let other = r.other_error.expect("the other method completes");
-    assert!(other * FACTOR < r.error_without, "other method: {other:.4} m");
+    assert!(
+        other * FACTOR < r.error_without,
+        "other method: {other:.4} m"
+    );
 }
 
 /// The final position error without reconfiguration over the one with it (measured on the
@@ -99,7 +108,12 @@ fn fault_free_runs_on_other_seeds_raise_no_alarm_and_track() {
         assert!(out.exit.is_completed(), "seed {seed}: {}", out.exit);
         assert_eq!(out.detection_t_s, None, "seed {seed}: false alarm");
         assert_eq!(out.flat_map_failures, 0, "seed {seed}: a flat map failed");
-        let pos = out.tracking.iter().take(2).map(|t| t.rms).fold(0.0, f64::max);
+        let pos = out
+            .tracking
+            .iter()
+            .take(2)
+            .map(|t| t.rms)
+            .fold(0.0, f64::max);
         assert!(pos < 0.05, "seed {seed}: position RMS {pos:.4} m");
     }
 }

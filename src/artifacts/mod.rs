@@ -227,7 +227,11 @@ impl RunData {
 
     /// Residual names.
     pub fn residuals(&self) -> Vec<String> {
-        self.header.residuals.iter().map(|r| r.name.clone()).collect()
+        self.header
+            .residuals
+            .iter()
+            .map(|r| r.name.clone())
+            .collect()
     }
 
     /// Unit of a state, for labels.
@@ -328,7 +332,13 @@ pub fn write_run_outputs(
 ) -> Result<PictureReport> {
     let data = RunData::of_run(summary, records)?;
     let exit = exit_status_record(&summary.exit, summary.t_end_s);
-    write_run_mcap(&out_dir.join(MCAP_FILE), &data, sc, &design.thresholds, &exit)?;
+    write_run_mcap(
+        &out_dir.join(MCAP_FILE),
+        &data,
+        sc,
+        &design.thresholds,
+        &exit,
+    )?;
     write_pictures(out_dir, &data, pictures, false)
 }
 

@@ -69,7 +69,10 @@ pub fn write_pictures(
         return Ok(report);
     }
     // A scene the 3D pictures cannot draw yet is skipped like a missing adapter.
-    match scene_states(&data.header).map_err(|e| e.to_string()).and_then(|_| trajectory_renderer(args.size, 4)) {
+    match scene_states(&data.header)
+        .map_err(|e| e.to_string())
+        .and_then(|_| trajectory_renderer(args.size, 4))
+    {
         Ok(mut r) => {
             let path = dir.join(TRAJECTORY_FILE);
             let image = render_final(&mut r, data)?;
@@ -214,7 +217,10 @@ fn chart_states(data: &RunData) -> Vec<String> {
     if monitored.is_empty() {
         return data.states();
     }
-    monitored.iter().map(|&k| h.states[k].name.clone()).collect()
+    monitored
+        .iter()
+        .map(|&k| h.states[k].name.clone())
+        .collect()
 }
 
 /// A state's panel title: its name, in Greek where the name spells a Greek letter.
@@ -335,7 +341,8 @@ impl SceneData {
                 .collect()
         };
         let attitude = if plant == PlantView::Quadrotor {
-            let col = |i: usize| data.column(&format!("true_{}", data.header.states[scene[i]].name));
+            let col =
+                |i: usize| data.column(&format!("true_{}", data.header.states[scene[i]].name));
             let (a, b, c) = (col(3)?, col(4)?, col(5)?);
             a.iter()
                 .zip(&b)

@@ -196,15 +196,13 @@ impl Campaign {
                 }
             }
             for k in p.sweep.keys() {
-                if let Err(e) = apply_point(system, &sc, k.get_ref(), 0.0)
-                    .and_then(|_| {
-                        KeyPath::parse(k.get_ref())
-                            .and_then(|kp| kp.get(&sc.to_table()).cloned())
-                            .filter(|v| v.is_float() || v.is_integer())
-                            .map(|_| ())
-                            .ok_or_else(|| anyhow!("not a number in the base scenario"))
-                    })
-                {
+                if let Err(e) = apply_point(system, &sc, k.get_ref(), 0.0).and_then(|_| {
+                    KeyPath::parse(k.get_ref())
+                        .and_then(|kp| kp.get(&sc.to_table()).cloned())
+                        .filter(|v| v.is_float() || v.is_integer())
+                        .map(|_| ())
+                        .ok_or_else(|| anyhow!("not a number in the base scenario"))
+                }) {
                     let (line, col) = super::spec::line_col(text, k.span().start);
                     bail!(
                         "{origin}: line {line}, column {col}: key `plant[{i}].sweep.\"{}\"`: {e:#}",
@@ -262,7 +260,8 @@ impl Campaign {
             );
         }
         c.runs = c.expand();
-        c.validate_runs().with_context(|| format!("{origin}: checking the runs"))?;
+        c.validate_runs()
+            .with_context(|| format!("{origin}: checking the runs"))?;
         Ok(c)
     }
 
@@ -276,7 +275,9 @@ impl Campaign {
                 .chain(p.sweep.values())
                 .fold(1u64, |n, v| n.saturating_mul(v.len() as u64));
             let cases = p.faults.iter().fold(u64::from(p.fault_free), |n, f| {
-                n.saturating_add((f.onset_s.0.len() as u64).saturating_mul(f.amplitudes().len() as u64))
+                n.saturating_add(
+                    (f.onset_s.0.len() as u64).saturating_mul(f.amplitudes().len() as u64),
+                )
             });
             total = total.saturating_add(
                 (self.fidelities(b).len() as u64)
@@ -388,9 +389,14 @@ impl Campaign {
         sc.seed = run.seed;
         sc.faults = run.fault.iter().cloned().collect();
         sc.name = format!("{}#{}", self.name, run.index);
-        system
-            .validate(&sc)
-            .map_err(|e| anyhow!("run {} (`{}`): {}", run.index, sc.name, e.locate(&sc.name, None)))?;
+        system.validate(&sc).map_err(|e| {
+            anyhow!(
+                "run {} (`{}`): {}",
+                run.index,
+                sc.name,
+                e.locate(&sc.name, None)
+            )
+        })?;
         Ok(sc)
     }
 
@@ -399,7 +405,10 @@ impl Campaign {
     pub fn validate_runs(&self) -> Result<()> {
         let mut seen = std::collections::HashSet::new();
         for run in &self.runs {
-            let key = format!("{}|{}|{:?}|{:?}", run.block, run.fidelity, run.mismatch, run.fault);
+            let key = format!(
+                "{}|{}|{:?}|{:?}",
+                run.block, run.fidelity, run.mismatch, run.fault
+            );
             if seen.insert(key) {
                 self.scenario(run)?;
             }

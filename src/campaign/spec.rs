@@ -190,7 +190,11 @@ pub struct FaultAxis {
 
 impl FaultAxis {
     /// The scenario fault of one onset and amplitude of this axis (checked like a scenario's).
-    pub fn fault(&self, onset_s: f64, amplitude: Option<f64>) -> Result<crate::scenario::FaultSection> {
+    pub fn fault(
+        &self,
+        onset_s: f64,
+        amplitude: Option<f64>,
+    ) -> Result<crate::scenario::FaultSection> {
         let mut t = toml::Table::new();
         t.insert("target".into(), self.target.clone().into());
         t.insert("onset_s".into(), onset_s.into());
@@ -216,7 +220,9 @@ impl FaultAxis {
         if let Some(s) = self.pattern_seed {
             t.insert(
                 "pattern_seed".into(),
-                toml::Value::Integer(i64::try_from(s).map_err(|_| anyhow!("pattern_seed too large"))?),
+                toml::Value::Integer(
+                    i64::try_from(s).map_err(|_| anyhow!("pattern_seed too large"))?,
+                ),
             );
         }
         crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{}", e.message))
@@ -409,15 +415,13 @@ impl CampaignFile {
             }
             for (j, f) in p.faults.iter().enumerate() {
                 let fk = format!("{at}.faults[{j}]");
-                if f
-                    .amplitude
+                if f.amplitude
                     .as_ref()
                     .is_some_and(|a| a.0.is_empty() || a.0.iter().any(|a| !a.is_finite()))
                 {
                     bail!("key `{fk}.amplitude` needs finite values");
                 }
-                if f.onset_s.0.is_empty()
-                    || f.onset_s.0.iter().any(|o| !o.is_finite() || *o < 0.0)
+                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| !o.is_finite() || *o < 0.0)
                 {
                     bail!("key `{fk}.onset_s` needs finite, non-negative times in seconds");
                 }

@@ -191,7 +191,12 @@ fn thesis_fault_at(target: &str, onset_s: f64) -> Result<FaultSection> {
         "phi" => 0.05,
         other => bail!("no thesis fault on `{other}`"),
     };
-    Ok(FaultSection::step(target, FaultKind::Additive, amplitude, onset_s))
+    Ok(FaultSection::step(
+        target,
+        FaultKind::Additive,
+        amplitude,
+        onset_s,
+    ))
 }
 
 impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
@@ -247,8 +252,18 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
         }
         let l = &cfg.limits;
         check_positive("limits.speed_max_m_s", l.speed_max_m_s, 1e3, "m/s")?;
-        check_positive("limits.steering_max_rad", l.steering_max_rad, PI / 2.0 - 1e-3, "rad")?;
-        check_positive("trajectory.speed_m_s", t.speed_m_s, l.speed_max_m_s, "m/s (at most limits.speed_max_m_s)")?;
+        check_positive(
+            "limits.steering_max_rad",
+            l.steering_max_rad,
+            PI / 2.0 - 1e-3,
+            "rad",
+        )?;
+        check_positive(
+            "trajectory.speed_m_s",
+            t.speed_m_s,
+            l.speed_max_m_s,
+            "m/s (at most limits.speed_max_m_s)",
+        )?;
         let path = t
             .path(cfg.model)
             .map_err(|e| FieldError::new("trajectory", format!("cannot be planned: {e}")))?;
@@ -271,12 +286,37 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
             ));
         }
         let n = &cfg.noise;
-        check_range("noise.position_sigma_m", n.position_sigma_m, 0.0..=100.0, "m")?;
-        check_range("noise.heading_sigma_rad", n.heading_sigma_rad, 0.0..=1.0, "rad")?;
-        check_range("noise.speed_sigma_m_s", n.speed_sigma_m_s, 0.0..=100.0, "m/s")?;
-        check_range("noise.steering_sigma_rad", n.steering_sigma_rad, 0.0..=1.0, "rad")?;
+        check_range(
+            "noise.position_sigma_m",
+            n.position_sigma_m,
+            0.0..=100.0,
+            "m",
+        )?;
+        check_range(
+            "noise.heading_sigma_rad",
+            n.heading_sigma_rad,
+            0.0..=1.0,
+            "rad",
+        )?;
+        check_range(
+            "noise.speed_sigma_m_s",
+            n.speed_sigma_m_s,
+            0.0..=100.0,
+            "m/s",
+        )?;
+        check_range(
+            "noise.steering_sigma_rad",
+            n.steering_sigma_rad,
+            0.0..=1.0,
+            "rad",
+        )?;
         check_weights(&cfg.controller, [3, 2, 2])?;
-        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        check_positive(
+            "plant_step_s",
+            cfg.plant_step_s,
+            sc.dt_s,
+            "s (at most dt_s)",
+        )?;
         if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
             return Err(FieldError::new(
                 "plant_step_s",
@@ -423,7 +463,11 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
     fn scene(&self, cfg: &CarConfig) -> SceneSpec {
         SceneSpec::Vehicle {
             body: Body::Car,
-            position: [Coord::State(idx::X), Coord::State(idx::Y), Coord::Fixed(0.0)],
+            position: [
+                Coord::State(idx::X),
+                Coord::State(idx::Y),
+                Coord::Fixed(0.0),
+            ],
             attitude: Attitude::Yaw(idx::THETA),
             size_m: cfg.model.wheelbase_m,
         }
@@ -444,18 +488,25 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
     /// the final position error; its chart draws x, y and θ with their reference (the planned
     /// motion of Fig. 1.3). The onset is the scenario's fault onset (built-in: 6 s, mid-arc).
     fn thesis(&self, _cfg: &CarConfig, base: &Scenario) -> Result<Option<ThesisPlan>> {
-        let onset = base
-            .first_fault_onset_s()
-            .ok_or_else(|| anyhow!("{}: the car's experiments take the onset of its fault", base.name))?;
+        let onset = base.first_fault_onset_s().ok_or_else(|| {
+            anyhow!(
+                "{}: the car's experiments take the onset of its fault",
+                base.name
+            )
+        })?;
         let rows = ["x", "y", "theta", "v", "phi"]
             .iter()
             .map(|t| thesis_fault_at(t, onset))
             .collect::<Result<Vec<_>>>()?;
         let (preferred, other) = match base.ftc.reconfiguration {
-            ReconfigMethod::FlatEstimate => {
-                (ReconfigMethod::FlatEstimate, ReconfigMethod::MeasurementMinusFault)
-            }
-            _ => (ReconfigMethod::MeasurementMinusFault, ReconfigMethod::FlatEstimate),
+            ReconfigMethod::FlatEstimate => (
+                ReconfigMethod::FlatEstimate,
+                ReconfigMethod::MeasurementMinusFault,
+            ),
+            _ => (
+                ReconfigMethod::MeasurementMinusFault,
+                ReconfigMethod::FlatEstimate,
+            ),
         };
         Ok(Some(ThesisPlan {
             designs: vec![DesignStage {
@@ -565,7 +616,10 @@ mod tests {
             let (a, b) = (mine.position_jet(t), thesis.position_jet(t));
             for r in 0..2 {
                 for k in 0..4 {
-                    assert!((a[r][k] - b[r][k]).abs() < 1e-9, "t {t}, row {r}, order {k}");
+                    assert!(
+                        (a[r][k] - b[r][k]).abs() < 1e-9,
+                        "t {t}, row {r}, order {k}"
+                    );
                 }
             }
         }
@@ -575,10 +629,8 @@ mod tests {
     fn the_builtin_run_keeps_beta_regular_and_near_the_design_heading() {
         // Heading within (0, π/2) with margin, and the yaw rate away from zero, over the whole
         // built-in run: β's map is regular everywhere the FTC layer decides.
-        let sc = crate::scenario::builtin(
-            crate::systems::find("car").expect("registered"),
-        )
-        .expect("built-in scenario");
+        let sc = crate::scenario::builtin(crate::systems::find("car").expect("registered"))
+            .expect("built-in scenario");
         let cfg: CarConfig =
             crate::scenario::typed(toml::Value::Table(sc.system.clone())).expect("section");
         let path = cfg.trajectory.path(cfg.model).expect("plans");
@@ -586,12 +638,20 @@ mod tests {
         let beta = CarBetaSet(cfg.model);
         for i in 0..=1200 {
             let t = sc.duration_s * f64::from(i) / 1200.0;
-            let p = CarAlphaSet(cfg.model).reverse(&path.alpha_jet(t)).expect("α regular");
+            let p = CarAlphaSet(cfg.model)
+                .reverse(&path.alpha_jet(t))
+                .expect("α regular");
             let th = p.x[idx::THETA];
             assert!(th > 0.05 && th < 1.3, "t {t}: θ {th}");
-            assert!((th - design).abs() < 0.65, "t {t}: θ {th} vs design {design}");
+            assert!(
+                (th - design).abs() < 0.65,
+                "t {t}: θ {th} vs design {design}"
+            );
             let q = beta.reverse(&path.beta_jet(t)).expect("β regular");
-            assert!((q.x - p.x).norm() < 1e-9 && (q.u - p.u).norm() < 1e-9, "t {t}");
+            assert!(
+                (q.x - p.x).norm() < 1e-9 && (q.u - p.u).norm() < 1e-9,
+                "t {t}"
+            );
         }
     }
 }

@@ -151,7 +151,12 @@ fn thesis_fault_at(cfg: &DuctedFanConfig, target: &str, onset_s: f64) -> Result<
         "f2" => -0.2 * cfg.model.weight_n(),
         other => bail!("no thesis fault on `{other}`"),
     };
-    Ok(FaultSection::step(target, FaultKind::Additive, amplitude, onset_s))
+    Ok(FaultSection::step(
+        target,
+        FaultKind::Additive,
+        amplitude,
+        onset_s,
+    ))
 }
 
 impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
@@ -210,7 +215,12 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
             }
         }
         for (i, y) in t.y_m.iter().enumerate() {
-            check_positive(&format!("trajectory.y_m[{i}]"), *y, 1e4, "m (above the ground)")?;
+            check_positive(
+                &format!("trajectory.y_m[{i}]"),
+                *y,
+                1e4,
+                "m (above the ground)",
+            )?;
         }
         let l = &cfg.limits;
         check_positive("limits.side_force_max_n", l.side_force_max_n, 1e6, "N")?;
@@ -225,13 +235,33 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
             ));
         }
         let n = &cfg.noise;
-        check_range("noise.position_sigma_m", n.position_sigma_m, 0.0..=10.0, "m")?;
+        check_range(
+            "noise.position_sigma_m",
+            n.position_sigma_m,
+            0.0..=10.0,
+            "m",
+        )?;
         check_range("noise.angle_sigma_rad", n.angle_sigma_rad, 0.0..=1.0, "rad")?;
-        check_range("noise.velocity_sigma_m_s", n.velocity_sigma_m_s, 0.0..=10.0, "m/s")?;
-        check_range("noise.rate_sigma_rad_s", n.rate_sigma_rad_s, 0.0..=10.0, "rad/s")?;
+        check_range(
+            "noise.velocity_sigma_m_s",
+            n.velocity_sigma_m_s,
+            0.0..=10.0,
+            "m/s",
+        )?;
+        check_range(
+            "noise.rate_sigma_rad_s",
+            n.rate_sigma_rad_s,
+            0.0..=10.0,
+            "rad/s",
+        )?;
         check_range("noise.force_sigma_n", n.force_sigma_n, 0.0..=1e3, "N")?;
         check_weights(&cfg.controller, [6, 2, 2])?;
-        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        check_positive(
+            "plant_step_s",
+            cfg.plant_step_s,
+            sc.dt_s,
+            "s (at most dt_s)",
+        )?;
         if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
             return Err(FieldError::new(
                 "plant_step_s",
@@ -252,8 +282,12 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
     fn reference_polynomials(&self, cfg: &DuctedFanConfig) -> Result<[Polynomial; 2]> {
         let t = &cfg.trajectory;
         let ey = cfg.model.output_offsets_m()[1];
-        let plan = |a: f64, b: f64| Polynomial::rest_to_rest(t.start_s, t.duration_s, a, b, t.order);
-        Ok([plan(t.x_m[0], t.x_m[1])?, plan(t.y_m[0] + ey, t.y_m[1] + ey)?])
+        let plan =
+            |a: f64, b: f64| Polynomial::rest_to_rest(t.start_s, t.duration_s, a, b, t.order);
+        Ok([
+            plan(t.x_m[0], t.x_m[1])?,
+            plan(t.y_m[0] + ey, t.y_m[1] + ey)?,
+        ])
     }
 
     fn probe_times(&self, cfg: &DuctedFanConfig) -> Vec<f64> {
@@ -404,7 +438,11 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
     fn scene(&self, _cfg: &DuctedFanConfig) -> SceneSpec {
         SceneSpec::Vehicle {
             body: Body::DuctedFan,
-            position: [Coord::Fixed(0.0), Coord::State(idx::X), Coord::State(idx::Y)],
+            position: [
+                Coord::Fixed(0.0),
+                Coord::State(idx::X),
+                Coord::State(idx::Y),
+            ],
             attitude: Attitude::Roll(idx::THETA),
             size_m: 0.5,
         }
@@ -425,7 +463,10 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
     /// the one set reads every monitored sensor.
     fn thesis(&self, cfg: &DuctedFanConfig, base: &Scenario) -> Result<Option<ThesisPlan>> {
         let onset = base.first_fault_onset_s().ok_or_else(|| {
-            anyhow!("{}: the ducted fan's experiments take the onset of its fault", base.name)
+            anyhow!(
+                "{}: the ducted fan's experiments take the onset of its fault",
+                base.name
+            )
         })?;
         let rows = ["x", "y", "theta", "f1", "f2"]
             .iter()

@@ -21,7 +21,9 @@ use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
 use flatbed_ftc::models::quadrotor_flat::{QuadrotorFlatSet, jet_from_polynomials};
-use flatbed_ftc::{FlatOutputSet, FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod, StrategyBand};
+use flatbed_ftc::{
+    FlatOutputSet, FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod, StrategyBand,
+};
 use flatbed_physics::{
     AnalyticalPlant, FaultKind, Plant, PlantFailure, PlantReport, RapierQuadParams, RapierQuadrotor,
 };
@@ -163,7 +165,12 @@ fn thesis_fault_at(
         "u1" => 0.2 * max_reference_thrust(q, sc.duration_s)?,
         other => bail!("no thesis fault on `{other}`"),
     };
-    Ok(FaultSection::step(target, FaultKind::Additive, amplitude, onset_s))
+    Ok(FaultSection::step(
+        target,
+        FaultKind::Additive,
+        amplitude,
+        onset_s,
+    ))
 }
 
 impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
@@ -189,7 +196,12 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
     fn check(&self, cfg: &QuadrotorConfig, sc: &Scenario) -> Result<(), FieldError> {
         check_positive("model.mass_kg", cfg.model.mass_kg, 1e6, "kg")?;
         check_positive("model.g_m_s2", cfg.model.g_m_s2, 1e3, "m/s^2")?;
-        check_range("mass_mismatch", cfg.mass_mismatch, -0.99..=10.0, "(relative)")?;
+        check_range(
+            "mass_mismatch",
+            cfg.mass_mismatch,
+            -0.99..=10.0,
+            "(relative)",
+        )?;
         let t = &cfg.trajectory;
         if ![5, 7, 9].contains(&t.order) {
             return Err(FieldError::new(
@@ -210,7 +222,12 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             }
         }
         for (i, z) in t.z_m.iter().enumerate() {
-            check_positive(&format!("trajectory.z_m[{i}]"), *z, 1e6, "m (above the ground)")?;
+            check_positive(
+                &format!("trajectory.z_m[{i}]"),
+                *z,
+                1e6,
+                "m (above the ground)",
+            )?;
         }
         let weight = cfg.model.mass_kg * cfg.model.g_m_s2;
         if !(cfg.limits.thrust_max_n.is_finite() && cfg.limits.thrust_max_n > weight) {
@@ -229,19 +246,44 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             "rad/s^2",
         )?;
         let n = &cfg.noise;
-        check_range("noise.position_sigma_m", n.position_sigma_m, 0.0..=100.0, "m")?;
-        check_range("noise.velocity_sigma_m_s", n.velocity_sigma_m_s, 0.0..=100.0, "m/s")?;
+        check_range(
+            "noise.position_sigma_m",
+            n.position_sigma_m,
+            0.0..=100.0,
+            "m",
+        )?;
+        check_range(
+            "noise.velocity_sigma_m_s",
+            n.velocity_sigma_m_s,
+            0.0..=100.0,
+            "m/s",
+        )?;
         check_range("noise.angle_sigma_rad", n.angle_sigma_rad, 0.0..=1.0, "rad")?;
-        check_range("noise.rate_sigma_rad_s", n.rate_sigma_rad_s, 0.0..=100.0, "rad/s")?;
+        check_range(
+            "noise.rate_sigma_rad_s",
+            n.rate_sigma_rad_s,
+            0.0..=100.0,
+            "rad/s",
+        )?;
         for (k, b) in [
             ("strategy.theta_band_deg", cfg.strategy.theta_band_deg),
             ("strategy.phi_band_deg", cfg.strategy.phi_band_deg),
         ] {
             check_range(&format!("{k}[0]"), b[0], 0.0..=90.0, "deg")?;
-            check_range(&format!("{k}[1]"), b[1], b[0]..=90.0, "deg (at least the passive bound)")?;
+            check_range(
+                &format!("{k}[1]"),
+                b[1],
+                b[0]..=90.0,
+                "deg (at least the passive bound)",
+            )?;
         }
         check_weights(&cfg.controller, [12, 3, 4])?;
-        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        check_positive(
+            "plant_step_s",
+            cfg.plant_step_s,
+            sc.dt_s,
+            "s (at most dt_s)",
+        )?;
         if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
             return Err(FieldError::new(
                 "plant_step_s",
@@ -252,7 +294,10 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             ));
         }
         if let Err(e) = cfg.rapier.validate() {
-            return Err(FieldError::new(&format!("rapier.{}", e.name), e.to_string()));
+            return Err(FieldError::new(
+                &format!("rapier.{}", e.name),
+                e.to_string(),
+            ));
         }
         if sc.dt_s / cfg.rapier.physics_dt_s > crate::limits::MAX_SUBSTEPS {
             return Err(FieldError::new(
@@ -456,7 +501,11 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
     fn scene(&self, _cfg: &QuadrotorConfig) -> SceneSpec {
         SceneSpec::Vehicle {
             body: Body::Quadrotor,
-            position: [Coord::State(idx::X), Coord::State(idx::Y), Coord::State(idx::Z)],
+            position: [
+                Coord::State(idx::X),
+                Coord::State(idx::Y),
+                Coord::State(idx::Z),
+            ],
             attitude: Attitude::EulerZyx {
                 psi: idx::PSI,
                 theta: idx::THETA,
@@ -511,10 +560,14 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             }
         }
         let (preferred, other) = match base.ftc.reconfiguration {
-            ReconfigMethod::FlatEstimate => {
-                (ReconfigMethod::FlatEstimate, ReconfigMethod::MeasurementMinusFault)
-            }
-            _ => (ReconfigMethod::MeasurementMinusFault, ReconfigMethod::FlatEstimate),
+            ReconfigMethod::FlatEstimate => (
+                ReconfigMethod::FlatEstimate,
+                ReconfigMethod::MeasurementMinusFault,
+            ),
+            _ => (
+                ReconfigMethod::MeasurementMinusFault,
+                ReconfigMethod::FlatEstimate,
+            ),
         };
         Ok(Some(ThesisPlan {
             designs: vec![DesignStage {

@@ -176,9 +176,19 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         }
         let n = &cfg.noise;
         check_range("noise.level_sigma_m", n.level_sigma_m, 0.0..=1.0, "m")?;
-        check_range("noise.flow_sigma_m3_s", n.flow_sigma_m3_s, 0.0..=1.0, "m^3/s")?;
+        check_range(
+            "noise.flow_sigma_m3_s",
+            n.flow_sigma_m3_s,
+            0.0..=1.0,
+            "m^3/s",
+        )?;
         check_weights(&cfg.controller, [3, 2, 2])?;
-        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        check_positive(
+            "plant_step_s",
+            cfg.plant_step_s,
+            sc.dt_s,
+            "s (at most dt_s)",
+        )?;
         if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
             return Err(FieldError::new(
                 "plant_step_s",
@@ -477,13 +487,23 @@ pub(crate) fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), Fie
             ));
         }
         for (i, x) in v.iter().enumerate() {
-            let ok = x.is_finite() && *x <= 1e15 && if key.ends_with("r_input") { *x > 0.0 } else { *x >= 0.0 };
+            let ok = x.is_finite()
+                && *x <= 1e15
+                && if key.ends_with("r_input") {
+                    *x > 0.0
+                } else {
+                    *x >= 0.0
+                };
             if !ok {
                 return Err(FieldError::new(
                     &format!("{key}[{i}]"),
                     format!(
                         "must be a finite {} weight of at most 1e15, got {x}",
-                        if key.ends_with("r_input") { "positive" } else { "non-negative" }
+                        if key.ends_with("r_input") {
+                            "positive"
+                        } else {
+                            "non-negative"
+                        }
                     ),
                 ));
             }

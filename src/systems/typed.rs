@@ -17,8 +17,8 @@ use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::{
-    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
-    ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
+    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial, ReconfigMethod,
+    ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
 };
 use flatbed_physics::{ActuatorChain, Plant, SensorChain};
 use nalgebra::SVector;
@@ -28,8 +28,13 @@ use serde::de::DeserializeOwned;
 /// Everything that differs between systems, for a system with `NX` states, `NU` inputs, jets of
 /// `K` entries per flat output, derivative estimators with `N` states (`N − K` low-pass sections)
 /// and `NI` integrators in the controller. Written once per system, in one file.
-pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>:
-    Send + Sync + 'static
+pub trait FlatSystem<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>: Send + Sync + 'static
 {
     /// The system's section of a scenario file (`[three_tank]`), typed.
     type Config: Serialize + DeserializeOwned + Clone + Send + Sync;
@@ -76,7 +81,12 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
         let mut jets = vec![times.iter().map(|&t| planned(t)).collect()];
         let reference = reference_fn::<NX, NU, K>(self.flat_sets(cfg), planned);
         for set in sets.iter().skip(1) {
-            jets.push(jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?);
+            jets.push(jets_along_reference(
+                set.as_ref(),
+                &reference,
+                &times,
+                1e-2,
+            )?);
         }
         Ok(jets)
     }
@@ -154,10 +164,14 @@ pub type SystemBox = Box<dyn System>;
 
 /// Planned jets of a set's outputs as a function of time t (s): column c holds the c-th time
 /// derivative.
-pub type PlannedJets<const NU: usize, const K: usize> = Box<dyn Fn(f64) -> Jet<NU, K> + Send + Sync>;
+pub type PlannedJets<const NU: usize, const K: usize> =
+    Box<dyn Fn(f64) -> Jet<NU, K> + Send + Sync>;
 
 /// The jet of the outputs planned by `polys` at time `t` (s): column c holds the c-th derivative.
-pub fn polynomial_jet<const NU: usize, const K: usize>(polys: &[Polynomial; NU], t: f64) -> Jet<NU, K> {
+pub fn polynomial_jet<const NU: usize, const K: usize>(
+    polys: &[Polynomial; NU],
+    t: f64,
+) -> Jet<NU, K> {
     Jet::<NU, K>::from_fn(|r, c| polys[r].eval(t, c))
 }
 
@@ -180,7 +194,10 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     h: f64,
 ) -> Result<Vec<Jet<NU, K>>> {
     if K > 5 {
-        bail!("jets along the reference need derivatives up to order 4, asked for {}", K - 1);
+        bail!(
+            "jets along the reference need derivatives up to order 4, asked for {}",
+            K - 1
+        );
     }
     let z = |t: f64| -> Result<SVector<f64, NU>> {
         let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
@@ -189,8 +206,9 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     times
         .iter()
         .map(|&t| {
-            let s: Vec<SVector<f64, NU>> =
-                (-2..=2).map(|i| z(t + f64::from(i) * h)).collect::<Result<_>>()?;
+            let s: Vec<SVector<f64, NU>> = (-2..=2)
+                .map(|i| z(t + f64::from(i) * h))
+                .collect::<Result<_>>()?;
             let d = [
                 s[2],
                 (s[3] - s[1]) / (2.0 * h),
@@ -204,8 +222,14 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
 }
 
 /// A [`FlatSystem`] seen as a [`System`].
-pub struct Typed<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
-{
+pub struct Typed<
+    S,
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+> {
     sys: S,
     info: SystemInfo,
 }
@@ -225,7 +249,12 @@ where
             .cloned()
             .ok_or_else(|| anyhow!("the built-in scenario of `{}` has no section", sys.id()))?;
         let cfg: S::Config = typed(section).map_err(|e| {
-            anyhow!("the built-in scenario of `{}`: key `{}`: {}", sys.id(), e.key, e.message)
+            anyhow!(
+                "the built-in scenario of `{}`: key `{}`: {}",
+                sys.id(),
+                e.key,
+                e.message
+            )
         })?;
         let model = sys.model(&cfg);
         let signals = |names: &[&str], units: &[&str]| -> Vec<Signal> {
@@ -285,7 +314,11 @@ where
         })
     }
 
-    fn chosen_sets(&self, cfg: &S::Config, sc: &Scenario) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
+    fn chosen_sets(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+    ) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
@@ -322,7 +355,12 @@ where
     }
 
     /// The structural signature table of a scenario's sets, probed along its reference.
-    fn structural_table(&self, cfg: &S::Config, sc: &Scenario, specs: &[ResidualSpec]) -> Result<SignatureTable> {
+    fn structural_table(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+        specs: &[ResidualSpec],
+    ) -> Result<SignatureTable> {
         let all = self.sys.flat_sets(cfg);
         let names = sc
             .ftc
@@ -366,7 +404,9 @@ where
                 s.seed = nominal.seed + 2000 + i;
                 s.ftc.reconfiguration = ReconfigMethod::Off;
                 s.faults = vec![self.sys.thesis_fault(&cfg, nominal, &target, onset_s)?];
-                let out = self.simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?.0;
+                let out = self
+                    .simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?
+                    .0;
                 for (r, v) in row.iter_mut().enumerate() {
                     if out.fired_after_onset & (1 << r) != 0 {
                         *v += 1.0 / seeds as f64;
@@ -383,7 +423,14 @@ where
         ))
     }
 
-    fn header(&self, sc: &Scenario, cfg: &S::Config, specs: &[ResidualSpec], table: &SignatureTable, thresholds: &[f64]) -> Result<RunHeader> {
+    fn header(
+        &self,
+        sc: &Scenario,
+        cfg: &S::Config,
+        specs: &[ResidualSpec],
+        table: &SignatureTable,
+        thresholds: &[f64],
+    ) -> Result<RunHeader> {
         let info = &self.info;
         let faults = sc
             .faults
@@ -447,7 +494,8 @@ where
         }
         let planned = self.sys.reference_jets(&cfg)?;
         let reference = reference_fn(self.sys.flat_sets(&cfg), planned);
-        let start = reference(0.0).map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
+        let start = reference(0.0)
+            .map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
         let controller = self
             .sys
             .controller(&cfg, sc.dt_s)
@@ -641,7 +689,12 @@ where
         self.finish_design(sc, &nominal, specs, structural, thresholds, options)
     }
 
-    fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
+    fn run(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary> {
         let specs = self.specs(sc)?;
         design.check(self.info.id, &specs)?;
         let (out, header) =
@@ -682,7 +735,13 @@ where
                 let onset = sc
                     .first_fault_onset_s()
                     .unwrap_or_else(|| self.sys.training_onset_s());
-                self.empirical_table(nominal, onset, &thresholds, &structural, options.training_seeds)?
+                self.empirical_table(
+                    nominal,
+                    onset,
+                    &thresholds,
+                    &structural,
+                    options.training_seeds,
+                )?
             }
         };
         Ok(FtcDesign {
