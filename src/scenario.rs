@@ -213,6 +213,24 @@ pub enum FlatCase {
     B,
 }
 
+/// How the FTC layer evaluates its sets' reverse maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReverseMap {
+    /// The maps written by hand in the system's models.
+    #[default]
+    HandWritten,
+    /// Solved numerically from ẋ = f(x, u) and z = h(x).
+    Numeric,
+}
+
+impl ReverseMap {
+    /// Whether this is the default.
+    pub fn is_hand_written(&self) -> bool {
+        *self == Self::HandWritten
+    }
+}
+
 /// FTC layer settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -247,6 +265,10 @@ pub struct FtcSection {
     /// Threshold margin factor (threshold = margin × worst fault-free peak). Default 1.25.
     #[serde(default = "default_margin")]
     pub margin: f64,
+    /// Reverse maps of the FTC layer's sets: `hand-written` (default) or `numeric` (solved from
+    /// f and h by Newton's method each tick, warm-started; where the system provides them).
+    #[serde(default, skip_serializing_if = "ReverseMap::is_hand_written")]
+    pub reverse_map: ReverseMap,
     /// FTC design file (JSON written by `flatbed thresholds`; a bare thresholds file of older
     /// versions is accepted too), relative to the scenario file. Without it, the design is made
     /// before the run.

@@ -19,6 +19,9 @@ use crate::experiments::{
 use crate::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
+use flatbed_ftc::analysis::{
+    Candidate, NumericFlatSet, Region, SetOutputs, StateSubset, jet_equations, jet_unknowns,
+};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
 use flatbed_ftc::models::quadrotor_flat::{QuadrotorFlatSet, jet_from_polynomials};
 use flatbed_ftc::{
@@ -589,8 +592,66 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             }],
         }))
     }
-}
 
+    /// Positions within the manoeuvre's reach, moderate velocities and tilts, thrust between a
+    /// fifth and twice the weight, moderate angular accelerations.
+    fn operating_region(&self, cfg: &QuadrotorConfig) -> Result<Region<12, 4>> {
+        let t = &cfg.trajectory;
+        let span = |v: [f64; 2]| (v[0].min(v[1]) - 1.0, v[0].max(v[1]) + 1.0);
+        let (x0, x1) = span(t.x_m);
+        let (y0, y1) = span(t.y_m);
+        let (z0, z1) = span(t.z_m);
+        let (p0, p1) = span(t.psi_rad);
+        let w = cfg.model.mass_kg * cfg.model.g_m_s2;
+        Ok(Region {
+            x_min: [
+                x0,
+                y0,
+                z0.max(0.1),
+                -2.0,
+                -2.0,
+                -2.0,
+                p0,
+                -0.5,
+                -0.5,
+                -1.0,
+                -1.0,
+                -1.0,
+            ],
+            x_max: [x1, y1, z1, 2.0, 2.0, 2.0, p1, 0.5, 0.5, 1.0, 1.0, 1.0],
+            u_min: [0.2 * w, -2.0, -2.0, -2.0],
+            u_max: [2.0 * w, 2.0, 2.0, 2.0],
+            u_rate_max: [1.0; 4],
+        })
+    }
+
+    fn candidates(&self, cfg: &QuadrotorConfig) -> Vec<Box<dyn Candidate<Quadrotor, 12, 4>>> {
+        vec![Box::new(SetOutputs::<_, 5>::new(QuadrotorFlatSet(
+            cfg.model,
+        )))]
+    }
+
+    /// z = (x, y, z, ψ) with its reverse map solved from f and h, started at hover at the final
+    /// height.
+    fn numeric_sets(&self, cfg: &QuadrotorConfig) -> Result<Vec<Box<dyn FlatSet<12, 4, 5>>>> {
+        const NW: usize = jet_unknowns(12, 4, 5);
+        const NJ: usize = jet_equations(4, 5);
+        let mut x = SVector::<f64, 12>::zeros();
+        x[idx::Z] = cfg.trajectory.z_m[1];
+        let nominal = flatbed_ftc::FlatPoint {
+            x,
+            u: SVector::<f64, 4>::new(cfg.model.mass_kg * cfg.model.g_m_s2, 0.0, 0.0, 0.0),
+        };
+        let set = NumericFlatSet::<_, _, 12, 4, 5, NW, NJ>::new(
+            Quadrotor(cfg.model),
+            StateSubset::<12, 4>::new([idx::X, idx::Y, idx::Z, idx::PSI])?,
+            "alpha",
+            ["m", "m", "m", "rad"],
+            nominal,
+        )?;
+        Ok(vec![Box::new(set)])
+    }
+}
 /// The Rapier quadrotor with loss-of-effectiveness faults of single rotors switched on at their
 /// onset: (rotor, onset s, remaining effectiveness).
 struct RotorFaults {

@@ -4,8 +4,8 @@
 //! with its records, and the run summary.
 
 use super::{
-    FidelityInfo, MismatchKey, PlantTarget, SetInfo, System, SystemInfo, Variation,
-    derive_hypotheses, derive_residuals,
+    FidelityInfo, FlatnessRow, FlatnessTable, IsolabilityCase, IsolabilityStudy, MismatchKey,
+    PlantTarget, SetInfo, System, SystemInfo, Variation, derive_hypotheses, derive_residuals,
 };
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::{self, DesignOptions, FtcDesign, TableKind};
@@ -16,9 +16,12 @@ use crate::scene::SceneSpec;
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
+use flatbed_ftc::analysis::{
+    Candidate, FlatnessSettings, IsolabilityReport, Region, StructuralModel, candidate_table,
+};
 use flatbed_ftc::{
-    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial, ReconfigMethod,
-    ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
+    FaultSite, FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
+    ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
 };
 use flatbed_physics::{ActuatorChain, Plant, SensorChain};
 use nalgebra::SVector;
@@ -157,6 +160,96 @@ pub trait FlatSystem<
     fn thesis(&self, _cfg: &Self::Config, _base: &Scenario) -> Result<Option<ThesisPlan>> {
         Ok(None)
     }
+    /// Where the flatness test samples states, inputs and input derivatives. Default: the box
+    /// around the reference's states and inputs ([`region_around_reference`]).
+    fn operating_region(&self, cfg: &Self::Config) -> Result<Region<NX, NU>> {
+        region_around_reference(self, cfg)
+    }
+    /// Candidate flat outputs the flatness search tries after every subset of NU states (the
+    /// system's own sets whose outputs are not plain states). Default: none.
+    fn candidates(&self, _cfg: &Self::Config) -> Vec<Box<dyn Candidate<Self::Model, NX, NU>>> {
+        Vec::new()
+    }
+    /// The flat-output sets with reverse maps solved numerically from f and h (Newton, warm
+    /// started; `ftc.reverse_map = "numeric"`), named like [`flat_sets`](Self::flat_sets).
+    /// Default: not available.
+    fn numeric_sets(&self, _cfg: &Self::Config) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
+        bail!("system `{}` has no numeric reverse maps", self.id())
+    }
+}
+
+/// The default operating region of a system: the box around the reference's states and inputs
+/// from just before to just after its probe times, widened by 10 % of each range (at least 1e-3
+/// in the quantity's unit), with input derivatives bounded by twice the reference's largest
+/// input rate (at least 1e-3).
+pub fn region_around_reference<
+    S,
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>(
+    sys: &S,
+    cfg: &S::Config,
+) -> Result<Region<NX, NU>>
+where
+    S: FlatSystem<NX, NU, K, N, NI> + ?Sized,
+{
+    let times = sys.probe_times(cfg);
+    let (t0, t1) = times
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
+            (a.min(t), b.max(t))
+        });
+    if !(t0.is_finite() && t1.is_finite()) {
+        bail!("system `{}` gives no probe times", sys.id());
+    }
+    let reference = reference_fn(sys.flat_sets(cfg), sys.reference_jets(cfg)?);
+    let n = 200;
+    let step = (t1 - t0) / f64::from(n);
+    let mut x_min = [f64::INFINITY; NX];
+    let mut x_max = [f64::NEG_INFINITY; NX];
+    let mut u_min = [f64::INFINITY; NU];
+    let mut u_max = [f64::NEG_INFINITY; NU];
+    let mut rate = [0.0f64; NU];
+    let mut last: Option<SVector<f64, NU>> = None;
+    for i in 0..=n {
+        let t = t0 + step * f64::from(i);
+        let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
+        for k in 0..NX {
+            x_min[k] = x_min[k].min(p.x[k]);
+            x_max[k] = x_max[k].max(p.x[k]);
+        }
+        for l in 0..NU {
+            u_min[l] = u_min[l].min(p.u[l]);
+            u_max[l] = u_max[l].max(p.u[l]);
+            if let Some(prev) = last
+                && step > 0.0
+            {
+                rate[l] = rate[l].max(((p.u[l] - prev[l]) / step).abs());
+            }
+        }
+        last = Some(p.u);
+    }
+    let widen = |lo: &mut f64, hi: &mut f64| {
+        let m = (0.1 * (*hi - *lo)).max(1e-3);
+        *lo -= m;
+        *hi += m;
+    };
+    for k in 0..NX {
+        widen(&mut x_min[k], &mut x_max[k]);
+    }
+    for l in 0..NU {
+        widen(&mut u_min[l], &mut u_max[l]);
+    }
+    Ok(Region {
+        x_min,
+        x_max,
+        u_min,
+        u_max,
+        u_rate_max: rate.map(|r| (2.0 * r).max(1e-3)),
+    })
 }
 
 /// A boxed, type-erased system.
@@ -323,9 +416,11 @@ where
             .ftc
             .set_names(&self.info.set_names())
             .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
-        Ok(self
-            .sys
-            .flat_sets(cfg)
+        let sets = match sc.ftc.reverse_map {
+            crate::scenario::ReverseMap::HandWritten => self.sys.flat_sets(cfg),
+            crate::scenario::ReverseMap::Numeric => self.sys.numeric_sets(cfg)?,
+        };
+        Ok(sets
             .into_iter()
             .filter(|s| names.iter().any(|n| n == s.name()))
             .collect())
@@ -712,6 +807,74 @@ where
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection> {
         let cfg = self.config(sc)?;
         self.sys.thesis_fault(&cfg, sc, target, onset_s)
+    }
+
+    fn flatness(&self, sc: &Scenario, settings: &FlatnessSettings) -> Result<FlatnessTable> {
+        let cfg = self.config(sc)?;
+        let model = self.sys.model(&cfg);
+        let region = self.sys.operating_region(&cfg)?;
+        let extra = self.sys.candidates(&cfg);
+        let refs: Vec<&dyn Candidate<S::Model, NX, NU>> = extra.iter().map(AsRef::as_ref).collect();
+        let table = candidate_table(&model, &region, settings, &refs)?;
+        let rows = table
+            .rows
+            .iter()
+            .map(|r| {
+                let d = r.decisive();
+                FlatnessRow {
+                    label: r.label.clone(),
+                    flat: r.is_flat(),
+                    order: r.order,
+                    fraction: r.fraction(),
+                    singular_samples: d.map_or(0, |d| d.failing.len()),
+                    samples: d.map_or(0, |d| d.holding + d.failing.len()),
+                }
+            })
+            .collect();
+        Ok(FlatnessTable {
+            rows,
+            text: table.to_string(),
+        })
+    }
+
+    fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy> {
+        let cfg = self.config(sc)?;
+        let mut cases = Vec::new();
+        for sets in combinations {
+            let mut s = sc.clone();
+            s.ftc.case = None;
+            s.ftc.sets = Some(sets.clone());
+            let specs = self.specs(&s)?;
+            let table = self.structural_table(&cfg, &s, &specs)?;
+            cases.push(IsolabilityCase {
+                sets: s
+                    .ftc
+                    .set_names(&self.info.set_names())
+                    .map_err(|e| anyhow!("{}", e.message))?,
+                report: IsolabilityReport::of(&table),
+                table,
+            });
+        }
+        let region = self.sys.operating_region(&cfg)?;
+        let hyps = derive_hypotheses(&self.info);
+        let sensors: Vec<usize> = hyps
+            .iter()
+            .filter_map(|h| match h.site {
+                FaultSite::Sensor(k) => Some(k),
+                FaultSite::Actuator(_) => None,
+            })
+            .collect();
+        let inputs: Vec<usize> = hyps
+            .iter()
+            .filter_map(|h| match h.site {
+                FaultSite::Actuator(l) => Some(l),
+                FaultSite::Sensor(_) => None,
+            })
+            .collect();
+        let mso =
+            StructuralModel::from_model(&self.sys.model(&cfg), &region, 8, 1, &sensors, &inputs)?
+                .analyse();
+        Ok(IsolabilityStudy { cases, mso })
     }
 }
 
