@@ -220,9 +220,31 @@ pub struct Reproduction {
     pub strategy: Vec<StrategyResult>,
     /// Plant fidelity of the experiments.
     pub fidelity: String,
+    /// Planned motions of the systems whose thesis shows one (car: Figs. 1.3/1.4); left out of
+    /// the JSON when empty.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub motion_plans: Vec<MotionPlan>,
     /// Recorded trajectories of the reconfiguration comparisons, for charts (not in the JSON).
     #[serde(skip)]
     pub comparisons: Vec<Comparison>,
+}
+
+/// A planned motion (thesis Figs. 1.3/1.4): the reference's states and inputs, from the first
+/// flat-output set's reverse map along the planned flat outputs, sampled in time.
+#[derive(Debug, Clone, Serialize)]
+pub struct MotionPlan {
+    /// `car/motion-plan`.
+    pub id: String,
+    /// What was planned, for people.
+    pub about: String,
+    /// The states' then the inputs' names.
+    pub names: Vec<String>,
+    /// Their units.
+    pub units: Vec<String>,
+    /// Sample times, s.
+    pub time_s: Vec<f64>,
+    /// Per sample, the states then the inputs, in `units`.
+    pub values: Vec<Vec<f64>>,
 }
 
 /// The trajectories of one reconfiguration comparison (thesis Figs. 3.10–3.13, 3.25–3.26,
@@ -348,14 +370,20 @@ impl Reproduction {
                 "false alarm before onset: {}",
                 e.false_alarm_before_onset
             );
+            render_isolation_table(&mut s, e);
         }
-        let _ = writeln!(
-            s,
-            "\nReconfiguration ({}):",
-            self.reconfiguration
-                .first()
-                .map_or("", |r| r.metric.as_str())
-        );
+        for p in &self.motion_plans {
+            render_motion_plan(&mut s, p);
+        }
+        if !self.reconfiguration.is_empty() {
+            let _ = writeln!(
+                s,
+                "\nReconfiguration ({}):",
+                self.reconfiguration
+                    .first()
+                    .map_or("", |r| r.metric.as_str())
+            );
+        }
         for r in &self.reconfiguration {
             let _ = writeln!(
                 s,
@@ -386,6 +414,88 @@ impl Reproduction {
     }
 }
 
+/// The signature table the isolation uses and what it can tell apart: faults with equal rows
+/// form one ambiguity class (isolated as `Fa|Fb`), an all-zero row is not detectable.
+fn render_isolation_table(s: &mut String, e: &Experiment) {
+    let _ = writeln!(s, "signature table used for isolation (1: the residual reads the fault):");
+    let _ = write!(s, "{:<6}", "fault");
+    for r in &e.residuals {
+        let _ = write!(s, "{r:>16}");
+    }
+    let _ = writeln!(s);
+    for (f, row) in e.faults.iter().zip(&e.structural) {
+        let _ = write!(s, "{f:<6}");
+        for c in row {
+            let _ = write!(s, "{c:>16}");
+        }
+        let _ = writeln!(s);
+    }
+    let mut classes: Vec<(Vec<String>, &Vec<String>)> = Vec::new();
+    for (f, row) in e.faults.iter().zip(&e.structural) {
+        match classes.iter_mut().find(|(_, r)| *r == row) {
+            Some((members, _)) => members.push(f.clone()),
+            None => classes.push((vec![f.clone()], row)),
+        }
+    }
+    let hidden: Vec<&str> = classes
+        .iter()
+        .filter(|(_, r)| r.iter().all(|c| c == "0"))
+        .flat_map(|(m, _)| m.iter().map(String::as_str))
+        .collect();
+    let ambiguous: Vec<String> = classes
+        .iter()
+        .filter(|(m, r)| m.len() > 1 && !r.iter().all(|c| c == "0"))
+        .map(|(m, _)| m.join("|"))
+        .collect();
+    let isolable: Vec<&str> = classes
+        .iter()
+        .filter(|(m, r)| m.len() == 1 && !r.iter().all(|c| c == "0"))
+        .map(|(m, _)| m[0].as_str())
+        .collect();
+    let list = |v: &[&str]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    let _ = writeln!(s, "isolable by the table: {}", list(&isolable));
+    let _ = writeln!(
+        s,
+        "not isolable from each other (equal rows): {}",
+        if ambiguous.is_empty() {
+            "none".to_string()
+        } else {
+            ambiguous.join("; ")
+        }
+    );
+    if !hidden.is_empty() {
+        let _ = writeln!(s, "not detectable by the table: {}", hidden.join(", "));
+    }
+}
+
+/// The planned motion as a table, about one row per second of plan.
+fn render_motion_plan(s: &mut String, p: &MotionPlan) {
+    let _ = writeln!(s, "\n{} — {}", p.id, p.about);
+    let _ = write!(s, "{:>8}", "t (s)");
+    for (n, u) in p.names.iter().zip(&p.units) {
+        let _ = write!(s, "{:>14}", format!("{n} ({u})"));
+    }
+    let _ = writeln!(s);
+    let every = (p.time_s.len() / 12).max(1);
+    let last = p.time_s.len().saturating_sub(1);
+    for (i, (t, v)) in p.time_s.iter().zip(&p.values).enumerate() {
+        if i % every != 0 && i != last {
+            continue;
+        }
+        let _ = write!(s, "{t:>8.2}");
+        for x in v {
+            let _ = write!(s, "{x:>14.4}");
+        }
+        let _ = writeln!(s);
+    }
+}
+
 fn method_name(m: ReconfigMethod) -> &'static str {
     match m {
         ReconfigMethod::Off => "off",
@@ -401,6 +511,7 @@ impl Reproduction {
         self.reconfiguration.extend(other.reconfiguration);
         self.thresholds.extend(other.thresholds);
         self.strategy.extend(other.strategy);
+        self.motion_plans.extend(other.motion_plans);
         self.comparisons.extend(other.comparisons);
         self
     }
@@ -453,6 +564,7 @@ impl Reproduction {
             files.push(path);
         }
         files.extend(self.write_comparison_charts(dir)?);
+        files.extend(self.write_motion_plan_charts(dir)?);
         Ok(files)
     }
 
@@ -530,6 +642,41 @@ impl Reproduction {
     }
 }
 
+impl Reproduction {
+    /// Writes one chart per planned motion (thesis Figs. 1.3/1.4): one panel per state and
+    /// input over time.
+    fn write_motion_plan_charts(&self, dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
+        use flatbed_render::{Panel, Series, StateChart, state_chart};
+        let mut files = Vec::new();
+        for p in &self.motion_plans {
+            let panels = p
+                .names
+                .iter()
+                .zip(&p.units)
+                .enumerate()
+                .map(|(k, (n, u))| Panel {
+                    title: n.clone(),
+                    y_label: format!("{n} ({u})"),
+                    series: vec![Series::reference(
+                        "planned",
+                        p.values.iter().map(|v| v[k]).collect(),
+                    )],
+                })
+                .collect();
+            let chart = StateChart::new(format!("{}: {}", p.id, p.about), &p.time_s, panels);
+            let rows = u32::try_from(p.names.len()).unwrap_or(5);
+            let image = state_chart(&chart, (1280, 120 + 200 * rows))
+                .map_err(|e| anyhow::anyhow!("{}: {e}", p.id))?;
+            let path = dir.join(format!("{}.png", p.id.replace('/', "_")));
+            image
+                .write_png(&path)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            files.push(path);
+        }
+        Ok(files)
+    }
+}
+
 /// Runs a system's thesis experiments from a base scenario: per design stage, the design on the
 /// analytical model (thesis protocol), then every experiment on `fidelity`. A system without
 /// thesis experiments gives an empty reproduction.
@@ -544,6 +691,7 @@ pub fn reproduce(
         thresholds: Vec::new(),
         strategy: Vec::new(),
         fidelity: fidelity.to_string(),
+        motion_plans: system.motion_plan(base)?.into_iter().collect(),
         comparisons: Vec::new(),
     };
     let Some(plan) = system.thesis(base)? else {

@@ -18,9 +18,12 @@
 //! [`FlatSystem::reference_jets`]).
 //!
 //! z_β is regular only while the car turns (θ̇ ≠ 0) with cos θ ≠ 0. The built-in manoeuvre keeps
-//! the heading in about (0.07, 1.27) rad over the whole 12 s run (start 3 s before the arc, end
-//! 1.7 s after it), so β's map does not fail in the decision window; a run whose heading reaches
+//! the heading in about (0.07, 1.15) rad over the whole 10 s run (start 3 s before the arc, which
+//! ends at 10.26 s), so β's map does not fail in the decision window; a run whose heading reaches
 //! ±π/2 keeps β's last estimate and counts the failures (`flat_map_failures` in the summary).
+//! β's estimates degrade as cos θ falls (x = −ż1·cos²θ/θ̇ and z1 = y − x·tan θ amplify the noise
+//! by about x/cos²θ): over 10 s its input residuals' thresholds are about 0.7 m/s and 0.4 rad, and
+//! five times that if the run went on to 12 s (θ ≈ 1.26 rad).
 //!
 //! # Controller
 //! One LQR with integral action on x and y, on the model linearised at the middle of the planned
@@ -33,8 +36,12 @@
 //!
 //! # FDI
 //! By the thesis' rule α gives r1x_alpha (θ − θ^α) and r1u_alpha, r2u_alpha (v, φ); β reads x, y
-//! and θ and gives only r1u_beta, r2u_beta. Both sets read x and y, so sensor faults on x and y
-//! have one signature (detected, not isolable from each other); θ, v and φ faults are isolable.
+//! and θ and gives only r1u_beta, r2u_beta. The structural table derived from the maps (rows Fx1
+//! = x, Fx2 = y, Fx3 = θ, Fu1 = v, Fu2 = φ; columns r1x_alpha, r1u_alpha, r2u_alpha, r1u_beta,
+//! r2u_beta) is 11111, 11111, 10011, 01010, 00101: both sets read x and y, so the x and y sensor
+//! faults have one signature (detected, not isolable from each other: `Fx1|Fx2`); θ, v and φ
+//! faults are isolable. Adding β to α changes no ambiguity class (`flatbed isolability car`):
+//! its residuals repeat α's input residuals, with larger thresholds.
 //! A θ sensor fault is hidden from the controller with α's fault-free θ^α = atan2(ẏ, ẋ).
 //!
 //! Scenario section `[car]` ([`CarConfig`]).
@@ -49,6 +56,7 @@ use crate::experiments::{
 use crate::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
+use flatbed_ftc::analysis::{Candidate, SetOutputs};
 use flatbed_ftc::models::car::{
     Car, CarAlphaSet, CarBetaSet, CarBoundary, CarParams, CarPath, idx,
 };
@@ -179,16 +187,16 @@ pub fn system() -> SystemBox {
 }
 
 /// The fault of each experiment row, additive steps: +0.5 m on x or y (a position fix jumping by
-/// half a metre, 50 σ of the built-in position noise), +0.1 rad (5.7°) on θ (a compass bias),
-/// +0.2 m/s on v (20 % of the cruise speed: a miscalibrated speed loop), +0.05 rad (2.9°) on φ
-/// (a misaligned steering linkage). Each is several times its residual's threshold on the
-/// built-in scenario.
+/// half a metre, 250 σ of the built-in position noise), +0.1 rad (5.7°) on θ (a compass bias),
+/// +0.2 m/s on v (20 % of the cruise speed: a miscalibrated speed loop), +0.15 rad (8.6°) on φ
+/// (a misaligned steering linkage; r2u_alpha's threshold is about 0.1 rad, set by the noise of
+/// θ̇^α, which needs second derivatives of the measured position).
 fn thesis_fault_at(target: &str, onset_s: f64) -> Result<FaultSection> {
     let amplitude = match target {
         "x" | "y" => 0.5,
         "theta" => 0.1,
         "v" => 0.2,
-        "phi" => 0.05,
+        "phi" => 0.15,
         other => bail!("no thesis fault on `{other}`"),
     };
     Ok(FaultSection::step(
@@ -339,6 +347,30 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
     fn reference_jets(&self, cfg: &CarConfig) -> Result<PlannedJets<2, 3>> {
         let path = cfg.trajectory.path(cfg.model)?;
         Ok(Box::new(move |t| path.alpha_jet(t)))
+    }
+
+    /// The planned part of the manoeuvre (Figs. 1.3/1.4: x, y, θ, v, φ from z_α's reverse map),
+    /// every 0.1 s from the arc's start to its end at `to_m`.
+    fn motion_plan_times(&self, cfg: &CarConfig) -> Option<(String, Vec<f64>)> {
+        let path = cfg.trajectory.path(cfg.model).ok()?;
+        let (t0, t1) = (path.t0_s(), path.t_end_s());
+        let t = &cfg.trajectory;
+        let n = ((t1 - t0) / 0.1).ceil().clamp(1.0, 1e5) as usize;
+        Some((
+            format!(
+                "motion planning by z_alpha = (x, y) from ({}, {}) m to ({}, {}) m, turning {}° at \
+                 {} m/s (thesis Figs. 1.3/1.4)",
+                t.from_m[0], t.from_m[1], t.to_m[0], t.to_m[1], t.turn_deg, t.speed_m_s
+            ),
+            (0..=n)
+                .map(|i| t0 + (t1 - t0) * i as f64 / n as f64)
+                .collect(),
+        ))
+    }
+
+    /// z_β as a candidate for the flatness search (z_α is the state subset (x, y)).
+    fn candidates(&self, cfg: &CarConfig) -> Vec<Box<dyn Candidate<Car, 3, 2>>> {
+        vec![Box::new(SetOutputs::<_, 3>::new(CarBetaSet(cfg.model)))]
     }
 
     fn probe_times(&self, cfg: &CarConfig) -> Vec<f64> {
@@ -513,7 +545,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
                 name: "car".into(),
                 scenario: base.clone(),
                 options: DesignOptions {
-                    calibration_seeds: 2,
+                    calibration_seeds: 6,
                     training_seeds: 1,
                 },
                 signature: vec![SignatureExperiment {

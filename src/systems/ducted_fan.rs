@@ -42,6 +42,7 @@ use crate::experiments::{DesignStage, SignatureExperiment, ThesisPlan};
 use crate::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
+use flatbed_ftc::analysis::{Candidate, SetOutputs};
 use flatbed_ftc::models::ducted_fan::{DuctedFan, DuctedFanFlatSet, DuctedFanParams, idx};
 use flatbed_ftc::{FlatPoint, FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod};
 use flatbed_physics::{AnalyticalPlant, FaultKind, Plant, PlantFailure};
@@ -288,6 +289,11 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
             plan(t.x_m[0], t.x_m[1])?,
             plan(t.y_m[0] + ey, t.y_m[1] + ey)?,
         ])
+    }
+
+    /// The set z_α (not a subset of the states) as a candidate for the flatness search.
+    fn candidates(&self, cfg: &DuctedFanConfig) -> Vec<Box<dyn Candidate<DuctedFan, 6, 2>>> {
+        vec![Box::new(SetOutputs::<_, 5>::new(DuctedFanFlatSet(cfg.model)))]
     }
 
     fn probe_times(&self, cfg: &DuctedFanConfig) -> Vec<f64> {

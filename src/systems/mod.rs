@@ -348,6 +348,8 @@ pub trait System: Send + Sync {
     ) -> Result<RunSummary>;
     /// The thesis' experiments on this system, if it has any.
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
+    /// The planned motion the thesis shows for this system (car: Figs. 1.3/1.4), if any.
+    fn motion_plan(&self, base: &Scenario) -> Result<Option<crate::experiments::MotionPlan>>;
     /// The fault the thesis injects on `target` (for a training run or an experiment).
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection>;
     /// Tests every subset of NU states and the system's own candidates for flatness, sampling

@@ -9,7 +9,7 @@ use super::{
 };
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::{self, DesignOptions, FtcDesign, TableKind};
-use crate::experiments::ThesisPlan;
+use crate::experiments::{MotionPlan, ThesisPlan};
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
 use crate::scenario::{FaultSection, FieldError, Scenario, section_key, typed};
 use crate::scene::SceneSpec;
@@ -159,6 +159,12 @@ pub trait FlatSystem<
     /// The thesis' experiments. Default: none.
     fn thesis(&self, _cfg: &Self::Config, _base: &Scenario) -> Result<Option<ThesisPlan>> {
         Ok(None)
+    }
+    /// The planned motion `reproduce` shows (thesis Figs. 1.3/1.4 for the car): a description
+    /// and the sample times, s, at which the reference's states and inputs are tabulated.
+    /// Default: none.
+    fn motion_plan_times(&self, _cfg: &Self::Config) -> Option<(String, Vec<f64>)> {
+        None
     }
     /// Where the flatness test samples states, inputs and input derivatives. Default: the box
     /// around the reference's states and inputs ([`region_around_reference`]).
@@ -802,6 +808,41 @@ where
     fn thesis(&self, base: &Scenario) -> Result<Option<ThesisPlan>> {
         let cfg = self.config(base)?;
         self.sys.thesis(&cfg, base)
+    }
+
+    fn motion_plan(&self, base: &Scenario) -> Result<Option<MotionPlan>> {
+        let cfg = self.config(base)?;
+        let Some((about, times)) = self.sys.motion_plan_times(&cfg) else {
+            return Ok(None);
+        };
+        let reference = reference_fn(self.sys.flat_sets(&cfg), self.sys.reference_jets(&cfg)?);
+        let values = times
+            .iter()
+            .map(|&t| {
+                let p = reference(t)
+                    .map_err(|e| anyhow!("the planned motion is infeasible at t = {t} s: {e}"))?;
+                Ok(p.x.iter().chain(p.u.iter()).copied().collect())
+            })
+            .collect::<Result<Vec<Vec<f64>>>>()?;
+        let info = self.info();
+        Ok(Some(MotionPlan {
+            id: format!("{}/motion-plan", info.id),
+            about,
+            names: info
+                .states
+                .iter()
+                .chain(&info.inputs)
+                .map(|q| q.name.clone())
+                .collect(),
+            units: info
+                .states
+                .iter()
+                .chain(&info.inputs)
+                .map(|q| q.unit.clone())
+                .collect(),
+            time_s: times,
+            values,
+        }))
     }
 
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection> {
