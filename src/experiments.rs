@@ -417,7 +417,10 @@ impl Reproduction {
 /// The signature table the isolation uses and what it can tell apart: faults with equal rows
 /// form one ambiguity class (isolated as `Fa|Fb`), an all-zero row is not detectable.
 fn render_isolation_table(s: &mut String, e: &Experiment) {
-    let _ = writeln!(s, "signature table used for isolation (1: the residual reads the fault):");
+    let _ = writeln!(
+        s,
+        "signature table used for isolation (1: the residual reads the fault):"
+    );
     let _ = write!(s, "{:<6}", "fault");
     for r in &e.residuals {
         let _ = write!(s, "{r:>16}");

@@ -2,7 +2,9 @@
 //! reverse maps solved numerically from f and h: the expected flat outputs are found and a
 //! non-flat choice rejected; case A's ambiguity and case B's full isolability agree with the
 //! thesis and with the structural (MSO) analysis; the three-tank's thesis tables come out the
-//! same on the numeric maps.
+//! same on the numeric maps; the car's two sets and the ducted fan's one set are found flat and a
+//! state subset of each rejected; the car's x/y and the fan's sensor faults stay ambiguous under
+//! flatness residuals while the MSO analysis could separate them.
 
 use flatbed::experiments;
 use flatbed::scenario::{self, Fidelity, ReverseMap};
@@ -111,4 +113,79 @@ fn the_thesis_tables_come_out_the_same_on_numeric_reverse_maps() {
             assert!((p - q).abs() <= 1e-6 * p.abs(), "threshold {p} vs {q}");
         }
     }
+}
+
+#[test]
+fn the_car_has_flat_outputs_x_y_and_beta_but_not_x_theta() {
+    let s = system("car");
+    let t = s
+        .flatness(
+            &scenario::builtin(s).expect("scenario"),
+            &FlatnessSettings::default(),
+        )
+        .expect("search");
+    for flat in ["(x, y)", "beta"] {
+        let r = t.row(flat).expect("row");
+        assert!(r.flat && r.order == Some(2), "{flat}: {r:?}");
+    }
+    let r = t.row("(x, theta)").expect("row");
+    assert!(!r.flat && r.singular_samples > 0, "{r:?}");
+}
+
+#[test]
+fn the_ducted_fan_is_flat_in_its_set_and_not_in_its_position() {
+    let s = system("ducted-fan");
+    let t = s
+        .flatness(
+            &scenario::builtin(s).expect("scenario"),
+            &FlatnessSettings::default(),
+        )
+        .expect("search");
+    let r = t.row("alpha").expect("row");
+    assert!(r.flat && r.order == Some(4), "{r:?}");
+    // The centre of mass itself is not flat (θ̈ = r·f1/J cannot be reached from (x, y)); no
+    // state pair is.
+    let r = t.row("(x, y)").expect("row");
+    assert!(!r.flat && r.singular_samples > 0, "{r:?}");
+    assert!(
+        t.rows.iter().filter(|r| r.flat).all(|r| r.label == "alpha"),
+        "{t:?}"
+    );
+}
+
+#[test]
+fn the_car_leaves_x_and_y_ambiguous_with_either_set_combination() {
+    let s = system("car");
+    let sc = scenario::builtin(s).expect("scenario");
+    let combos = vec![
+        vec!["alpha".to_string()],
+        vec!["alpha".into(), "beta".into()],
+    ];
+    let study = s.isolability(&sc, &combos).expect("study");
+    for case in &study.cases {
+        assert_eq!(case.report.ambiguities(), ["Fx1|Fx2"]);
+        assert_eq!(case.report.isolable_faults(), ["Fx3", "Fu1", "Fu2"]);
+    }
+    assert!(
+        study.mso.report.isolable.iter().all(|i| *i),
+        "{}",
+        study.mso
+    );
+}
+
+#[test]
+fn the_ducted_fans_one_set_isolates_the_actuators_only() {
+    let s = system("ducted-fan");
+    let sc = scenario::builtin(s).expect("scenario");
+    let study = s
+        .isolability(&sc, &[vec!["alpha".to_string()]])
+        .expect("study");
+    let r = &study.cases[0].report;
+    assert_eq!(r.ambiguities(), ["Fx1|Fx2|Fx3"]);
+    assert_eq!(r.isolable_faults(), ["Fu1", "Fu2"]);
+    assert!(
+        study.mso.report.isolable.iter().all(|i| *i),
+        "{}",
+        study.mso
+    );
 }

@@ -293,7 +293,9 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
 
     /// The set z_α (not a subset of the states) as a candidate for the flatness search.
     fn candidates(&self, cfg: &DuctedFanConfig) -> Vec<Box<dyn Candidate<DuctedFan, 6, 2>>> {
-        vec![Box::new(SetOutputs::<_, 5>::new(DuctedFanFlatSet(cfg.model)))]
+        vec![Box::new(SetOutputs::<_, 5>::new(DuctedFanFlatSet(
+            cfg.model,
+        )))]
     }
 
     fn probe_times(&self, cfg: &DuctedFanConfig) -> Vec<f64> {
@@ -483,7 +485,7 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
                 name: "ducted-fan".into(),
                 scenario: base.clone(),
                 options: DesignOptions {
-                    calibration_seeds: 2,
+                    calibration_seeds: 6,
                     training_seeds: 1,
                 },
                 signature: vec![SignatureExperiment {
