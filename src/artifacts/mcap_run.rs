@@ -869,7 +869,13 @@ pub(crate) fn scene_states(header: &crate::record::RunHeader) -> Result<Vec<usiz
             attitude: Attitude::EulerZyx { psi, theta, phi },
             ..
         } => Ok(vec![*x, *y, *z, *psi, *theta, *phi]),
-        other => anyhow::bail!("the Foxglove scene does not draw {other:?} yet"),
+        SceneSpec::Vehicle { body, .. } => anyhow::bail!(
+            "3D pictures are not available for `{}` yet: the 3D scene (wgpu and Foxglove) draws \
+             vehicles whose x, y, z and Z-Y-X Euler angles are all states, and this {body:?} \
+             scene has a fixed coordinate or a single-angle attitude; the charts are written",
+            header.system
+        ),
+        SceneSpec::None => anyhow::bail!("system `{}` has no 3D scene", header.system),
     }
 }
 
