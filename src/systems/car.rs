@@ -670,8 +670,7 @@ mod tests {
         let beta = CarBetaSet(cfg.model);
         for i in 0..=1200 {
             let t = sc.duration_s * f64::from(i) / 1200.0;
-            let p = CarAlphaSet(cfg.model)
-                .reverse(&path.alpha_jet(t))
+            let p = FlatOutputSet::reverse(&CarAlphaSet(cfg.model), &path.alpha_jet(t))
                 .expect("α regular");
             let th = p.x[idx::THETA];
             assert!(th > 0.05 && th < 1.3, "t {t}: θ {th}");
@@ -679,7 +678,7 @@ mod tests {
                 (th - design).abs() < 0.65,
                 "t {t}: θ {th} vs design {design}"
             );
-            let q = beta.reverse(&path.beta_jet(t)).expect("β regular");
+            let q = FlatOutputSet::reverse(&beta, &path.beta_jet(t)).expect("β regular");
             assert!(
                 (q.x - p.x).norm() < 1e-9 && (q.u - p.u).norm() < 1e-9,
                 "t {t}"
