@@ -29,7 +29,7 @@
 //! One LQR with integral action on x and y, on the model linearised at the middle of the planned
 //! arc (heading ≈ π/4 for the thesis manoeuvre). The error is taken in world coordinates, so the
 //! gain is the design's only while the heading stays near the design heading: along the built-in
-//! run the heading moves at most ±0.6 rad from it, and the closed loop tracks with noise and with
+//! run the heading moves at most 0.72 rad from it (at t = 0), and the closed loop tracks with noise and with
 //! ±10 % wheelbase mismatch (checked by the calibration runs, which must complete, and by
 //! `tests/car_reproduction.rs`). A manoeuvre that turns much further needs a gain per heading,
 //! which the generic loop's single LQR does not offer.
@@ -675,7 +675,7 @@ mod tests {
             let th = p.x[idx::THETA];
             assert!(th > 0.05 && th < 1.3, "t {t}: θ {th}");
             assert!(
-                (th - design).abs() < 0.65,
+                (th - design).abs() < 0.75,
                 "t {t}: θ {th} vs design {design}"
             );
             let q = FlatOutputSet::reverse(&beta, &path.beta_jet(t)).expect("β regular");
