@@ -29,8 +29,8 @@
 //! One LQR with integral action on x and y, on the model linearised at the middle of the planned
 //! arc (heading ≈ π/4 for the thesis manoeuvre). The error is taken in world coordinates, so the
 //! gain is the design's only while the heading stays near the design heading: along the built-in
-//! run the heading moves at most 0.72 rad from it (at t = 0), and the closed loop tracks with noise and with
-//! ±10 % wheelbase mismatch (checked by the calibration runs, which must complete, and by
+//! run the heading moves at most 0.72 rad from it (at t = 0), and the closed loop tracks with
+//! noise and with ±10 % wheelbase mismatch (checked by the calibration runs, which must complete, and by
 //! `tests/car_reproduction.rs`). A manoeuvre that turns much further needs a gain per heading,
 //! which the generic loop's single LQR does not offer.
 //!
