@@ -1,17 +1,24 @@
 //! Pictures for flatbed: headless wgpu scenes to PNG and plotters charts, from plain data.
 //!
 //! ```no_run
-//! use flatbed_render::{Color, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle};
+//! use flatbed_render::{
+//!     Color, LegendEntry, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle,
+//! };
 //! use flatbed_render::glam::{Quat, Vec3};
 //!
 //! let mut renderer = Renderer::new(RenderSize::HD)?; // device + pipelines, once
 //! let reference: Vec<Vec3> = (0..200).map(|i| Vec3::new(0.05 * i as f32, 0.0, 1.0)).collect();
-//! let scene = QuadScene {
+//! let mut scene = QuadScene {
 //!     vehicles: vec![Vehicle::new(Vec3::new(10.0, 0.0, 1.0), Quat::IDENTITY, Color::srgb(31, 119, 180))],
 //!     paths: vec![Polyline::reference(&reference[..])],
 //!     markers: vec![Marker::fault_onset(Vec3::new(5.0, 0.0, 1.0))],
 //!     ..Default::default()
 //! };
+//! // Axis labels in metres are on by default; the legend names what the caller drew.
+//! scene.annotations.legend = vec![
+//!     LegendEntry::path("reference", &scene.paths[0]),
+//!     LegendEntry::marker("fault onset", &scene.markers[0]),
+//! ];
 //! renderer.render_quad(&scene)?.write_png("out/quad.png")?;
 //! # Ok::<(), flatbed_render::RenderError>(())
 //! ```
@@ -24,12 +31,20 @@
 //! * Line widths and marker sizes are in **pixels**; everything else in metres.
 //! * Tank levels are metres of water above the tank floor.
 //!
+//! # Text
+//! [`Annotations`] (a legend and scale labels in metres, in each scene) are drawn on the
+//! CPU onto the read-back image, and the charts' text likewise, both in DejaVu Sans shipped
+//! with the crate (`render/assets/fonts/`): no system fonts, fontconfig or freetype.
+//!
 //! # Cost
 //! [`Renderer::new`] creates the device, pipelines and targets once (≈0.3 s); every
-//! `render_*` call reuses them, the instance buffers and the read-back buffer, so rendering
+//! `render_*` call reuses them, the instance buffers and the read-back buffers, so rendering
 //! many frames of a scene with a moving vehicle and growing paths only uploads the
 //! per-frame instances. Dense paths are simplified in screen space (skipped points stay
-//! within 0.25 px of the drawn segments) before upload.
+//! within 0.3 px of the drawn segments) before upload. For frame sequences,
+//! [`Renderer::frame_writer`] overlaps the read-back of one frame with the rendering of the
+//! next and draws labels and encodes PNGs on other threads (`cargo bench -p flatbed-render
+//! --bench frames`: about 125-155 frames/s at 1280×720 on two loaded cores with lavapipe).
 //!
 //! Lines, grid, dashes and markers get analytic anti-aliasing in the fragment shaders
 //! (coverage from the distance to the line), so the default of 1 sample per pixel already
@@ -38,16 +53,23 @@
 //! (vehicles, tanks). The colour target stores sRGB-encoded values written by the shaders
 //! (shading is in linear light; blending and MSAA resolve act on the encoded values).
 
+mod annotations;
 mod camera;
+mod chart_backend;
 mod charts;
 mod color;
 mod error;
+mod font;
+mod frames;
 mod image;
 mod mesh;
+mod overlay;
 mod quad;
 mod renderer;
 mod tanks;
+mod text;
 
+pub use annotations::{Annotations, Corner, LegendEntry, LegendKey};
 pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
 pub use charts::{
     Panel, ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart,
@@ -55,8 +77,9 @@ pub use charts::{
 };
 pub use color::{Color, palette};
 pub use error::{RenderError, Result};
+pub use frames::FrameWriter;
 pub use image::Image;
-pub use quad::{Grid, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
+pub use quad::{Grid, GridExtent, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
 pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};
 pub use tanks::{PumpId, TankComponent, TankGeometry, TankId, TankScene};
 
