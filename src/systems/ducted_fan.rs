@@ -279,7 +279,7 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
         vec![Box::new(DuctedFanFlatSet(cfg.model))]
     }
 
-    /// z1 from x_m[0] to x_m[1] and z2 from y_m[0] + ε_y to y_m[1] + ε_y, rest to rest.
+    /// z1 from `x_m[0]` to `x_m[1]` and z2 from `y_m[0] + ε_y` to `y_m[1] + ε_y`, rest to rest.
     fn reference_polynomials(&self, cfg: &DuctedFanConfig) -> Result<[Polynomial; 2]> {
         let t = &cfg.trajectory;
         let ey = cfg.model.output_offsets_m()[1];
