@@ -15,11 +15,13 @@
 
 mod typed;
 
+pub mod car;
+pub mod ducted_fan;
 pub mod quadrotor;
 pub mod three_tank;
 
 pub use typed::{
-    FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn,
+    FlatSystem, PlannedJets, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn,
     region_around_reference,
 };
 
@@ -405,6 +407,8 @@ pub trait System: Send + Sync {
     ) -> Result<RunSummary>;
     /// The thesis' experiments on this system, if it has any.
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
+    /// The planned motion the thesis shows for this system (car: Figs. 1.3/1.4), if any.
+    fn motion_plan(&self, base: &Scenario) -> Result<Option<crate::experiments::MotionPlan>>;
     /// The fault the thesis injects on `target` (for a training run or an experiment).
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection>;
     /// Tests every subset of NU states and the system's own candidates for flatness, sampling
@@ -422,7 +426,14 @@ pub trait System: Send + Sync {
 /// Every built-in system, in the order `flatbed systems` lists them.
 pub fn all() -> &'static [SystemBox] {
     static ALL: OnceLock<Vec<SystemBox>> = OnceLock::new();
-    ALL.get_or_init(|| vec![three_tank::system(), quadrotor::system()])
+    ALL.get_or_init(|| {
+        vec![
+            three_tank::system(),
+            quadrotor::system(),
+            car::system(),
+            ducted_fan::system(),
+        ]
+    })
 }
 
 /// A built-in system by id.
