@@ -98,6 +98,7 @@ fn run(
     pictures: &artifacts::PictureArgs,
 ) -> Result<bool> {
     let sc = load_scenario(scenario)?;
+    pictures.check_frames(sc.duration_s)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
     if sc.ftc.thresholds.is_none() {
         eprintln!("making the FTC design (no `ftc.thresholds` file given)…");

@@ -68,6 +68,17 @@ pub struct FieldError {
     pub message: String,
 }
 
+impl fmt::Display for FieldError {
+    /// ``key `ftc.margin`: must be …`` (just the message when no key is to blame).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.0.is_empty() {
+            f.write_str(&self.message)
+        } else {
+            write!(f, "key `{}`: {}", self.key, self.message)
+        }
+    }
+}
+
 impl FieldError {
     /// An error at key path `key` (dotted, e.g. `noise.level_sigma_m`).
     pub fn new(key: &str, message: impl Into<String>) -> Self {
@@ -96,14 +107,124 @@ impl FieldError {
 }
 
 /// Deserializes `value` as `T`, reporting the key path of the first failure.
+/// A missing required key is reported at its own path (serde names only its table).
 pub fn typed<T: DeserializeOwned>(value: toml::Value) -> Result<T, FieldError> {
-    serde_path_to_error::deserialize(value).map_err(|e| FieldError {
-        key: KeyPath::from(e.path()),
-        message: e.inner().message().to_string(),
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let message = e.inner().message().to_string();
+        let mut key = KeyPath::from(e.path());
+        if let Some(field) = message
+            .strip_prefix("missing field `")
+            .and_then(|m| m.strip_suffix('`'))
+        {
+            key.0.push(crate::toml_path::Step::Key(field.to_string()));
+        }
+        FieldError { key, message }
     })
 }
 
-/// Checks that `v` is finite and inside `range` (inclusive), naming `key`.
+/// The documented range of one numeric key: the one place its bounds are written, read by the
+/// check (through [`check_ranges`]), its error message and `flatbed systems`. Every number is
+/// also required to be finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyRange {
+    /// Key path relative to what is checked (`noise.level_sigma_m`); `[*]` stands for every
+    /// element of an array (`faults[*].onset_s`), and a key whose value is an array of numbers
+    /// applies to each element.
+    pub key: &'static str,
+    /// Lower bound.
+    pub min: f64,
+    /// Whether the lower bound itself is excluded (a quantity that must be positive).
+    pub min_open: bool,
+    /// Upper bound (inclusive).
+    pub max: f64,
+    /// Unit, for messages (`s`, `m^3/s`; empty when dimensionless).
+    pub unit: &'static str,
+}
+
+impl KeyRange {
+    /// `key` ∈ [min, max].
+    pub const fn closed(key: &'static str, min: f64, max: f64, unit: &'static str) -> Self {
+        Self {
+            key,
+            min,
+            min_open: false,
+            max,
+            unit,
+        }
+    }
+
+    /// `key` ∈ (0, max]: a positive quantity.
+    pub const fn positive(key: &'static str, max: f64, unit: &'static str) -> Self {
+        Self {
+            key,
+            min: 0.0,
+            min_open: true,
+            max,
+            unit,
+        }
+    }
+
+    /// Whether `v` is finite and in the range.
+    pub fn contains(&self, v: f64) -> bool {
+        v.is_finite() && v <= self.max && if self.min_open { v > self.min } else { v >= self.min }
+    }
+
+    /// Checks `v`, naming `key` (the range's own key, or one element of it) in the error.
+    pub fn check_as(&self, key: &str, v: f64) -> Result<(), FieldError> {
+        if self.contains(v) {
+            Ok(())
+        } else if self.min_open && self.min == 0.0 {
+            let unit = if self.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", self.unit)
+            };
+            Err(FieldError::new(
+                key,
+                format!("must be a positive number of at most {}{unit}, got {v}", self.max),
+            ))
+        } else {
+            Err(FieldError::new(
+                key,
+                format!("must be a number in {self}, got {v}"),
+            ))
+        }
+    }
+
+    /// Checks `v` at the range's own key.
+    pub fn check(&self, v: f64) -> Result<(), FieldError> {
+        self.check_as(self.key, v)
+    }
+}
+
+impl fmt::Display for KeyRange {
+    /// `[0, 1e7] s`, `(0, 1e6] kg`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let open = if self.min_open { '(' } else { '[' };
+        write!(f, "{open}{}, {}]", Short(self.min), Short(self.max))?;
+        if !self.unit.is_empty() {
+            write!(f, " {}", self.unit)?;
+        }
+        Ok(())
+    }
+}
+
+/// A bound as people write it: `1e7`, `0.05`, `1e-6`.
+struct Short(f64);
+
+impl fmt::Display for Short {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if a != 0.0 && !(1e-3..1e5).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
+/// Checks that `v` is finite and inside `range` (inclusive), naming `key`: for bounds that
+/// depend on other values (a level under the tank's height); fixed ones are [`KeyRange`]s.
 pub fn check_range(
     key: &str,
     v: f64,
@@ -124,7 +245,8 @@ pub fn check_range(
     }
 }
 
-/// Checks that `v` is finite and positive (> 0) and at most `max`, naming `key`.
+/// Checks that `v` is finite and positive (> 0) and at most `max`, naming `key`: for bounds
+/// that depend on other values (a step of at most `dt_s`); fixed ones are [`KeyRange`]s.
 pub fn check_positive(key: &str, v: f64, max: f64, unit: &str) -> Result<(), FieldError> {
     if v.is_finite() && v > 0.0 && v <= max {
         Ok(())
@@ -133,6 +255,128 @@ pub fn check_positive(key: &str, v: f64, max: f64, unit: &str) -> Result<(), Fie
             key,
             format!("must be a positive number of at most {max} {unit}, got {v}"),
         ))
+    }
+}
+
+thread_local! {
+    /// While [`documented_ranges`] runs: the key prefix in force and the ranges checked so far.
+    static COLLECTED: std::cell::RefCell<Option<(String, Vec<(String, KeyRange)>)>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f` with `prefix` (a system's section key) in front of the keys of the ranges
+/// [`check_ranges`] applies inside it, for [`documented_ranges`].
+pub(crate) fn with_range_prefix<T>(prefix: &str, f: impl FnOnce() -> T) -> T {
+    let old = COLLECTED.with(|c| {
+        c.borrow_mut()
+            .as_mut()
+            .map(|(p, _)| std::mem::replace(p, prefix.to_string()))
+    });
+    let out = f();
+    if let Some(old) = old {
+        COLLECTED.with(|c| {
+            if let Some((p, _)) = c.borrow_mut().as_mut() {
+                *p = old;
+            }
+        });
+    }
+    out
+}
+
+/// Whether [`documented_ranges`] is collecting on this thread.
+fn collecting_ranges() -> bool {
+    COLLECTED.with(|c| c.borrow().is_some())
+}
+
+/// The ranges [`check_ranges`] applied while `f` ran, with full key paths: what a check
+/// documents is exactly what it checks. [`System::ranges`] runs a system's built-in scenario
+/// through validation this way.
+pub fn documented_ranges(f: impl FnOnce()) -> Vec<(String, KeyRange)> {
+    COLLECTED.with(|c| *c.borrow_mut() = Some((String::new(), Vec::new())));
+    f();
+    COLLECTED
+        .with(|c| c.borrow_mut().take())
+        .map(|(_, v)| v)
+        .unwrap_or_default()
+}
+
+/// Checks every range of `ranges` on the serialized form of `value` (a typed section, so
+/// defaults are checked too): each number at a range's key must be finite and inside it; keys
+/// that are absent (optional values) are skipped. Errors name the key (with the element's
+/// index for arrays).
+pub fn check_ranges<T: Serialize>(ranges: &[KeyRange], value: &T) -> Result<(), FieldError> {
+    COLLECTED.with(|c| {
+        if let Some((prefix, seen)) = c.borrow_mut().as_mut() {
+            for r in ranges {
+                let key = if prefix.is_empty() {
+                    r.key.to_string()
+                } else {
+                    format!("{prefix}.{}", r.key)
+                };
+                seen.push((key, *r));
+            }
+        }
+    });
+    let value = toml::Value::try_from(value)
+        .map_err(|e| FieldError::new("", format!("cannot be checked: {e}")))?;
+    for r in ranges {
+        let mut found = Vec::new();
+        visit(&value, r.key, String::new(), &mut found);
+        for (key, v) in found {
+            match v {
+                toml::Value::Float(x) => r.check_as(&key, *x)?,
+                toml::Value::Integer(i) => r.check_as(&key, *i as f64)?,
+                toml::Value::Array(items) => {
+                    for (i, item) in items.iter().enumerate() {
+                        let x = item.as_float().or(item.as_integer().map(|i| i as f64));
+                        r.check_as(&format!("{key}[{i}]"), x.unwrap_or(f64::NAN))?;
+                    }
+                }
+                other => {
+                    return Err(FieldError::new(
+                        &key,
+                        format!("must be a number, got a {}", other.type_str()),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The values at `pattern` (dotted keys, `[*]` for every element) under `v`, with their paths.
+fn visit<'a>(
+    v: &'a toml::Value,
+    pattern: &str,
+    path: String,
+    out: &mut Vec<(String, &'a toml::Value)>,
+) {
+    let (head, rest) = match pattern.split_once('.') {
+        Some((h, r)) => (h, Some(r)),
+        None => (pattern, None),
+    };
+    let (key, every) = match head.strip_suffix("[*]") {
+        Some(k) => (k, true),
+        None => (head, false),
+    };
+    let Some(child) = v.as_table().and_then(|t| t.get(key)) else {
+        return;
+    };
+    let here = if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    };
+    let mut next = |value: &'a toml::Value, at: String| match rest {
+        Some(r) => visit(value, r, at, out),
+        None => out.push((at, value)),
+    };
+    if every {
+        for (i, item) in child.as_array().into_iter().flatten().enumerate() {
+            next(item, format!("{here}[{i}]"));
+        }
+    } else {
+        next(child, here);
     }
 }
 
@@ -285,7 +529,8 @@ impl FtcSection {
                     return Err(FieldError::new(
                         "ftc.case",
                         format!(
-                            "case {case:?} needs {n} flat-output sets; the system has {}",
+                            "case `{}` needs {n} flat-output sets; the system has {}",
+                            if *case == FlatCase::A { "a" } else { "b" },
                             available.len()
                         ),
                     ));
@@ -300,7 +545,10 @@ impl FtcSection {
                     if !available.contains(n) {
                         return Err(FieldError::new(
                             &format!("ftc.sets[{i}]"),
-                            format!("no flat-output set `{n}`; the system has {available:?}"),
+                            format!(
+                                "no flat-output set `{n}`; the system has {}",
+                                available.join(", ")
+                            ),
                         ));
                     }
                 }
@@ -491,7 +739,13 @@ impl Scenario {
             ftc: common.ftc,
             faults: common.faults,
         };
-        sc.validate_common().map_err(locate)?;
+        if let Err(e) = sc.validate_common() {
+            if collecting_ranges() {
+                // A limit set lower in the environment must not hide the system's ranges.
+                let _ = system.validate(&sc);
+            }
+            return Err(locate(e));
+        }
         system.validate(&sc).map_err(locate)?;
         Ok(sc)
     }
@@ -549,23 +803,8 @@ impl Scenario {
 
     /// Checks the keys every scenario has.
     fn validate_common(&self) -> Result<(), FieldError> {
-        use crate::limits::MAX_NAME_CHARS;
-        if self.name.is_empty()
-            || self.name.chars().count() > MAX_NAME_CHARS
-            || self.name.contains(['/', '\\'])
-            || self.name.starts_with('.')
-            || self.name.chars().any(char::is_control)
-        {
-            return Err(FieldError::new(
-                "name",
-                format!(
-                    "must be 1 to {MAX_NAME_CHARS} characters without `/`, `\\`, control \
-                     characters or a leading `.` (it names the output directory)"
-                ),
-            ));
-        }
-        check_positive("duration_s", self.duration_s, 1e7, "s")?;
-        check_positive("dt_s", self.dt_s, 10.0, "s")?;
+        check_name("name", &self.name)?;
+        check_ranges(&COMMON_RANGES, &self.to_table())?;
         if self.dt_s > self.duration_s {
             return Err(FieldError::new(
                 "dt_s",
@@ -575,45 +814,78 @@ impl Scenario {
                 ),
             ));
         }
-        let ticks = self.duration_s / self.dt_s;
-        let max_ticks = crate::limits::max_ticks();
-        if ticks > max_ticks as f64 {
-            return Err(FieldError::new(
-                "dt_s",
-                format!(
-                    "gives {ticks:.3e} control ticks over `duration_s`; the limit is {max_ticks} \
-                     (raise `dt_s`, shorten the run, or set FLATBED_MAX_TICKS)"
-                ),
-            ));
-        }
-        let f = &self.ftc;
-        check_positive("ftc.estimator.cutoff_rad_s", f.estimator.cutoff_rad_s, 1e6, "rad/s")?;
-        check_positive("ftc.estimator.epsilon_s", f.estimator.epsilon_s, 1e6, "s")?;
-        check_range("ftc.decision_start_s", f.decision_start_s, 0.0..=1e7, "s")?;
-        check_range("ftc.isolation_window_s", f.isolation_window_s, 0.0..=1e7, "s")?;
-        check_range("ftc.blend_s", f.blend_s, 0.0..=1e7, "s")?;
-        check_range("ftc.margin", f.margin, 1.0..=1e6, "")?;
-        for (i, fault) in self.faults.iter().enumerate() {
-            let key = |k: &str| format!("faults[{i}].{k}");
-            if let Some(a) = fault.amplitude()
-                && a.abs() > 1e12
-            {
-                return Err(FieldError::new(
-                    &key("amplitude"),
-                    format!("must be of magnitude at most 1e12, got {a}"),
-                ));
+        crate::limits::within(
+            &crate::limits::TICKS,
+            self.duration_s / self.dt_s,
+            "raise `dt_s` or shorten `duration_s`",
+        )
+        .map_err(|m| FieldError::new("dt_s", m))?;
+        match self.ftc.decision {
+            flatbed_ftc::DecisionRule::Glr(g) => {
+                check_positive("ftc.decision.window_s", g.window_s, self.duration_s, "s (at most duration_s)")?;
+                crate::limits::within(
+                    &crate::limits::GLR_WINDOW,
+                    g.window_s / self.dt_s,
+                    "shorten `ftc.decision.window_s`",
+                )
+                .map_err(|m| FieldError::new("ftc.decision.window_s", m))?;
             }
-            check_range(&key("onset_s"), fault.onset_s(), 0.0..=1e7, "s")?;
-            if let FaultShape::Ramp { ramp_s, .. } = fault.profile.shape {
-                check_range(&key("ramp_s"), ramp_s, 0.0..=1e7, "s")?;
-            }
-            if let FaultShape::Intermittent { period_s, .. } = fault.profile.shape {
-                check_range(&key("period_s"), period_s, 1e-6..=1e7, "s")?;
-            }
-
+            flatbed_ftc::DecisionRule::Adaptive(a) => check_range(
+                "ftc.decision.tau_s",
+                a.tau_s,
+                self.dt_s..=1e7,
+                "s (at least dt_s)",
+            )?,
+            flatbed_ftc::DecisionRule::Fixed | flatbed_ftc::DecisionRule::Cusum(_) => {}
         }
         Ok(())
     }
+}
+
+/// The ranges of the keys every scenario has (a fault's keys apply to the profiles that use
+/// them; a drift's `amplitude` is its cap). Decision-rule windows and time constants depend on
+/// `dt_s` and `duration_s` and are checked beside these.
+pub const COMMON_RANGES: [KeyRange; 17] = [
+    KeyRange::positive("duration_s", 1e7, "s"),
+    KeyRange::positive("dt_s", 10.0, "s"),
+    KeyRange::positive("ftc.estimator.cutoff_rad_s", 1e6, "rad/s"),
+    KeyRange::positive("ftc.estimator.epsilon_s", 1e6, "s"),
+    KeyRange::closed("ftc.decision_start_s", 0.0, 1e7, "s"),
+    KeyRange::closed("ftc.isolation_window_s", 0.0, 1e7, "s"),
+    KeyRange::closed("ftc.blend_s", 0.0, 1e7, "s"),
+    KeyRange::closed("ftc.margin", 1.0, 1e6, ""),
+    KeyRange::closed("ftc.decision.drift_sigma", 0.0, 100.0, "(in σ₀)"),
+    KeyRange::positive("ftc.decision.window_s", 1e7, "s"),
+    KeyRange::positive("ftc.decision.tau_s", 1e7, "s"),
+    KeyRange::closed("faults[*].onset_s", 0.0, 1e7, "s"),
+    KeyRange::closed("faults[*].amplitude", -1e12, 1e12, "(signal units or relative)"),
+    KeyRange::positive("faults[*].ramp_s", 1e7, "s"),
+    KeyRange::closed("faults[*].rate_per_s", -1e12, 1e12, "(signal units or relative, per s)"),
+    KeyRange::closed("faults[*].period_s", 1e-6, 1e7, "s"),
+    KeyRange::positive("faults[*].duty", 1.0, ""),
+];
+
+/// Checks a name that becomes a directory name (a scenario's; a campaign's, which names its
+/// runs' scenarios): 1 to [`MAX_NAME_CHARS`](crate::limits::MAX_NAME_CHARS) characters without
+/// `/`, `\`, control characters or a leading `.`, so it cannot point outside its parent.
+pub fn check_name(key: &str, name: &str) -> Result<(), FieldError> {
+    let max = crate::limits::MAX_NAME_CHARS;
+    if name.is_empty()
+        || name.chars().nth(max).is_some()
+        || name.contains(['/', '\\'])
+        || name.starts_with('.')
+        || name.chars().any(char::is_control)
+    {
+        return Err(FieldError::new(
+            key,
+            format!(
+                "must be 1 to {max} characters without `/`, `\\`, control characters or a \
+                 leading `.` (it names an output directory), got {} characters",
+                name.chars().count()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn unknown_system(id: &str) -> String {

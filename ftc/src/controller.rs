@@ -44,8 +44,11 @@ pub struct LqrController<const NX: usize, const NU: usize, const NI: usize> {
 }
 
 impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI> {
-    /// Designs the controller at the operating point (x0, u0) for sample time `dt_s`, with
-    /// integral action on the states `integrated` and input limits `[u_min, u_max]`.
+    /// Designs the controller at the operating point (x0, u0) for sample time `dt_s` (s, finite,
+    /// > 0), with integral action on the states `integrated` (indices < NX) and input limits
+    /// `[u_min, u_max]` (input units, finite, min ≤ max per input). Weights must be finite, Q's
+    /// non-negative and R's positive. Anything else is a [`DesignError`], so that a controller
+    /// that exists always saturates into a real interval.
     #[allow(
         clippy::too_many_arguments,
         reason = "a design has this many independent inputs; each is named at the call"
@@ -71,6 +74,44 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
                     + weights.r_input.len()) as f64,
                 why: "need one weight per state, per integrator and per input",
             });
+        }
+        let weight = |name: &'static str, v: &[f64], positive: bool| {
+            match v.iter().find(|w| !(w.is_finite() && (**w > 0.0 || (!positive && **w == 0.0))))
+            {
+                Some(&w) => Err(DesignError::InvalidParameter {
+                    name,
+                    value: w,
+                    why: if positive {
+                        "must be finite and positive"
+                    } else {
+                        "must be finite and non-negative"
+                    },
+                }),
+                None => Ok(()),
+            }
+        };
+        weight("LQR weight q_state", &weights.q_state, false)?;
+        weight("LQR weight q_integral", &weights.q_integral, false)?;
+        weight("LQR weight r_input", &weights.r_input, true)?;
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(DesignError::InvalidParameter {
+                name: "LQR sample time dt_s",
+                value: dt_s,
+                why: "must be finite and positive (s)",
+            });
+        }
+        if let Some(&s) = integrated.iter().find(|&&s| s >= NX) {
+            return Err(DesignError::InvalidParameter {
+                name: "integrated state index",
+                value: s as f64,
+                why: "must be a state index of the model",
+            });
+        }
+        for i in 0..NU {
+            let (min, max) = (u_min[i], u_max[i]);
+            if !(min.is_finite() && max.is_finite() && min <= max) {
+                return Err(DesignError::InputLimits { input: i, min, max });
+            }
         }
         let (a, b) = linearise(model, x0, u0);
         let (ad, bd) = discretise(
@@ -131,7 +172,7 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
     ) -> SVector<f64, NU> {
         let e = x - x_ref;
         let u = u_ref - self.k_x * e - self.k_i * self.xi;
-        let sat = SVector::<f64, NU>::from_fn(|i, _| u[i].clamp(self.u_min[i], self.u_max[i]));
+        let sat = SVector::<f64, NU>::from_fn(|i, _| saturate(u[i], self.u_min[i], self.u_max[i]));
         // Anti-windup: integrate only while no input is saturated.
         if sat == u {
             for (i, &s) in self.integrated.iter().enumerate() {
@@ -139,5 +180,102 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
             }
         }
         sat
+    }
+}
+
+/// `u` limited to `[min, max]`, like `f64::clamp` but never panicking: a NaN command stays NaN
+/// (the plant then reports the divergence instead of the controller hiding it), and bounds that
+/// are not an interval (impossible after [`LqrController::design`]) give `min` or `max`, not a
+/// panic.
+pub fn saturate(u: f64, min: f64, max: f64) -> f64 {
+    if u < min {
+        min
+    } else if u > max {
+        max
+    } else {
+        u
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::three_tank::{ThreeTank, ThreeTankParams};
+
+    fn weights() -> LqrWeights {
+        LqrWeights {
+            q_state: vec![1e4, 1e4, 1e3],
+            q_integral: vec![4.0, 4.0],
+            r_input: vec![2.5e9, 2.5e9],
+        }
+    }
+
+    fn design(
+        w: &LqrWeights,
+        u_max: f64,
+        dt_s: f64,
+    ) -> Result<LqrController<3, 2, 2>, DesignError> {
+        let p = ThreeTankParams::default();
+        let ss = p.steady_state_alpha(0.45, 0.40).expect("feasible steady state");
+        LqrController::<3, 2, 2>::design(
+            &ThreeTank(p),
+            &ss.x,
+            &ss.u,
+            [0, 1],
+            w,
+            SVector::zeros(),
+            SVector::from([u_max; 2]),
+            dt_s,
+        )
+    }
+
+    #[test]
+    fn limits_that_are_not_an_interval_are_a_design_error_not_a_panic() {
+        // A negative or NaN pump maximum once reached `f64::clamp` and panicked mid-run.
+        for bad in [-1e-4, f64::NAN, f64::INFINITY] {
+            match design(&weights(), bad, 0.1) {
+                Err(DesignError::InputLimits { input: 0, min, max }) => {
+                    assert_eq!(min, 0.0);
+                    assert!(max.is_nan() || max == bad, "{max}");
+                }
+                other => panic!("u_max = {bad}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn weights_and_sample_time_outside_their_ranges_are_design_errors() {
+        let mut w = weights();
+        w.r_input[1] = 0.0;
+        assert!(matches!(
+            design(&w, 1e-4, 0.1),
+            Err(DesignError::InvalidParameter { name: "LQR weight r_input", .. })
+        ));
+        let mut w = weights();
+        w.q_state[2] = f64::NAN;
+        assert!(matches!(
+            design(&w, 1e-4, 0.1),
+            Err(DesignError::InvalidParameter { name: "LQR weight q_state", .. })
+        ));
+        for dt in [0.0, -0.1, f64::NAN] {
+            assert!(matches!(
+                design(&weights(), 1e-4, dt),
+                Err(DesignError::InvalidParameter { name: "LQR sample time dt_s", .. })
+            ));
+        }
+    }
+
+    #[test]
+    fn saturation_keeps_commands_in_the_limits_and_passes_nan_through() {
+        let mut c = design(&weights(), 1e-4, 0.1).expect("valid design");
+        let x = SVector::<f64, 3>::new(0.45, 0.3, 0.4);
+        let far = SVector::<f64, 3>::new(0.0, 0.0, 0.0);
+        let u = c.step(&x, &far, &SVector::zeros());
+        assert!(u.iter().all(|v| (0.0..=1e-4).contains(v)), "{u}");
+        let nan = SVector::<f64, 3>::from_element(f64::NAN);
+        let u = c.step(&nan, &far, &SVector::zeros());
+        assert!(u.iter().all(|v| v.is_nan()), "a NaN state gives a NaN command: {u}");
+        assert_eq!(saturate(2.0, 1.0, 0.0), 1.0, "reversed bounds give a bound, no panic");
+        assert!(saturate(f64::NAN, 0.0, 1.0).is_nan());
     }
 }

@@ -84,6 +84,16 @@ pub enum DesignError {
         /// What is expected.
         why: &'static str,
     },
+    /// An input's saturation limits are not an interval: not finite, or min > max.
+    #[error("input {input} limits [{min}, {max}] must be finite with min ≤ max")]
+    InputLimits {
+        /// Input index, 0-based.
+        input: usize,
+        /// Lower limit, input units.
+        min: f64,
+        /// Upper limit, input units.
+        max: f64,
+    },
     /// The flat map failed at a design point (e.g. the planned reference is infeasible).
     #[error("flat map failed at t = {t_s} s: {source}")]
     Flat {

@@ -43,17 +43,45 @@ pub enum PlantFailure {
         /// Simulation time, s.
         t_s: f64,
     },
+    /// A tank of the fluid-column plant overflowed: its water rose above the rim (any amount
+    /// counts; see [`AtLimits`](crate::fluid_tanks::AtLimits)).
+    #[error(
+        "tank {tank} overflowed at t = {t_s:.3} s: {volume_m3:.4e} m³ in a tank that holds \
+         {capacity_m3:.4e} m³"
+    )]
+    Overflowed {
+        /// Tank number, 1-based.
+        tank: usize,
+        /// The volume the tank would hold without the spill, m³.
+        volume_m3: f64,
+        /// The tank's capacity (up to its rim), m³.
+        capacity_m3: f64,
+        /// Simulation time, s.
+        t_s: f64,
+    },
+    /// A tank of the fluid-column plant ran dry: its outflow asked for more water than it held.
+    #[error("tank {tank} ran dry at t = {t_s:.3} s: outflow short by {deficit_m3:.4e} m³")]
+    RanDry {
+        /// Tank number, 1-based.
+        tank: usize,
+        /// The water the outflow lacked (the negative volume it would have reached), m³.
+        deficit_m3: f64,
+        /// Simulation time, s.
+        t_s: f64,
+    },
 }
 
 impl PlantFailure {
     /// The failure's kind as written in files (`diverged`, `crashed`, `flipped`,
-    /// `level_out_of_range`): the `kind` tag of its serde form.
+    /// `level_out_of_range`, `overflowed`, `ran_dry`): the `kind` tag of its serde form.
     pub fn kind(&self) -> &'static str {
         match self {
             Self::Diverged { .. } => "diverged",
             Self::Crashed { .. } => "crashed",
             Self::Flipped { .. } => "flipped",
             Self::LevelOutOfRange { .. } => "level_out_of_range",
+            Self::Overflowed { .. } => "overflowed",
+            Self::RanDry { .. } => "ran_dry",
         }
     }
 
@@ -63,7 +91,9 @@ impl PlantFailure {
             Self::Diverged { t_s, .. }
             | Self::Crashed { t_s, .. }
             | Self::Flipped { t_s, .. }
-            | Self::LevelOutOfRange { t_s, .. } => *t_s,
+            | Self::LevelOutOfRange { t_s, .. }
+            | Self::Overflowed { t_s, .. }
+            | Self::RanDry { t_s, .. } => *t_s,
         }
     }
 }

@@ -135,9 +135,11 @@ impl<const N: usize> ActuatorChain<N> {
         }
     }
 
-    /// Saturates a command to the limits (what a healthy actuator can do).
+    /// Saturates a command to the limits (what a healthy actuator can do). Never panics: a NaN
+    /// command stays NaN (the plant reports the divergence), and limits that are not an
+    /// interval give one of the limits.
     pub fn saturate(&self, u: &SVector<f64, N>) -> SVector<f64, N> {
-        SVector::from_fn(|i, _| u[i].clamp(self.min[i], self.max[i]))
+        SVector::from_fn(|i, _| flatbed_ftc::controller::saturate(u[i], self.min[i], self.max[i]))
     }
 
     /// The value the plant receives for command `u` at `t_s` (s). Mutable because a stuck-at
@@ -190,5 +192,14 @@ mod tests {
             0.0,
         ));
         assert!((a.apply(&u, 1.0)[0] - 0.8).abs() < 1e-15);
+    }
+
+    #[test]
+    fn saturation_never_panics_on_nan_or_reversed_limits() {
+        // `f64::clamp` panics on these; the fields are public, so they can be set so.
+        let a = ActuatorChain::<2>::new([0.0, f64::NAN], [-1.0, 1.0]);
+        let s = a.saturate(&SVector::<f64, 2>::new(0.5, f64::NAN));
+        assert!(s[0] == 0.0 || s[0] == -1.0, "{s}");
+        assert!(s[1].is_nan(), "a NaN command is passed on, not hidden: {s}");
     }
 }

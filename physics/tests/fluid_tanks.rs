@@ -1,12 +1,13 @@
 //! The fluid-column three-tank plant against the analytical model and hand-calculated physics:
 //! with extra effects off it reproduces the analytical model; matched pumps hold the Torricelli
 //! steady state; water columns start at the rate g·A·Δh/L and overshoot the level equalisation
-//! (U-tube oscillation) that the algebraic flows approach monotonically; overflow, running dry,
+//! (U-tube oscillation) that the algebraic flows approach monotonically; overflow and running dry
+//! end the run with a typed failure by default, and are counted when clipping is asked for;
 //! leaks and clogs are counted; equal inputs give equal bits.
 
 use flatbed_ftc::models::three_tank::{ThreeTank, ThreeTankParams};
-use flatbed_physics::fluid_tanks::{Pipe, VesselShape};
-use flatbed_physics::{AnalyticalPlant, FluidColumnTanks, FluidTanksParams, Plant};
+use flatbed_physics::fluid_tanks::{AtLimits, Pipe, VesselShape};
+use flatbed_physics::{AnalyticalPlant, FluidColumnTanks, FluidTanksParams, Plant, PlantFailure};
 use nalgebra::{Vector2, Vector3};
 
 fn quantity(plant: &FluidColumnTanks, name: &str) -> f64 {
@@ -136,11 +137,76 @@ fn pipe_inertia_overshoots_the_level_equalisation() {
     );
 }
 
+/// The ideal plant (every extra effect off) that spills and clips instead of failing.
+fn clipping(tp: ThreeTankParams) -> FluidTanksParams {
+    FluidTanksParams {
+        at_limits: AtLimits::Clip,
+        ..FluidTanksParams::ideal(tp)
+    }
+}
+
+#[test]
+fn overflow_ends_the_run_when_the_water_passes_the_rim() {
+    let tp = ThreeTankParams::default();
+    let mut fl = FluidColumnTanks::new(
+        FluidTanksParams::ideal(tp),
+        &Vector3::new(0.6, 0.0, 0.0),
+        &Vector2::zeros(),
+    )
+    .expect("valid params");
+    fl.set_clog_factor(Pipe::P13, 0.0);
+    let u = Vector2::new(tp.pump_max_m3_s, 0.0);
+    // 2 cm of a 0.0154 m² tank at 1e-4 m³/s: full after 3.08 s.
+    let t_full = 0.02 * tp.s_m2 / tp.pump_max_m3_s;
+    let failure = (0..10).find_map(|_| fl.step(&u, 1.0).err());
+    match failure {
+        Some(PlantFailure::Overflowed {
+            tank: 1,
+            volume_m3,
+            capacity_m3,
+            t_s,
+        }) => {
+            assert!(volume_m3 > capacity_m3, "{volume_m3} ≤ {capacity_m3}");
+            assert!(
+                t_s >= t_full && t_s < t_full + 0.01,
+                "overflow at {t_s} s, full at {t_full} s"
+            );
+        }
+        other => panic!("expected tank 1 to overflow, got {other:?}"),
+    }
+    assert_eq!(
+        fl.step(&u, 1.0).err().map(|f| f.kind()),
+        Some("overflowed"),
+        "the failure is returned again"
+    );
+}
+
+#[test]
+fn a_draining_tank_ends_the_run_when_it_runs_dry() {
+    let tp = ThreeTankParams::default();
+    let mut fl = FluidColumnTanks::new(
+        FluidTanksParams::ideal(tp),
+        &Vector3::new(0.0, 0.05, 0.0),
+        &Vector2::zeros(),
+    )
+    .expect("valid params");
+    fl.set_clog_factor(Pipe::P32, 0.0);
+    let t_empty = tp.s_m2 / (tp.az2 * tp.sn_m2) * (2.0 * 0.05 / tp.g_m_s2).sqrt();
+    let failure = (0..200).find_map(|_| fl.step(&Vector2::zeros(), 1.0).err());
+    match failure {
+        Some(PlantFailure::RanDry { tank: 2, deficit_m3, t_s }) => {
+            assert!(deficit_m3 > 0.0);
+            assert!((t_s - t_empty).abs() < 0.5, "dry at {t_s} s, Torricelli {t_empty} s");
+        }
+        other => panic!("expected tank 2 to run dry (tanks 1 and 3 rest empty), got {other:?}"),
+    }
+}
+
 #[test]
 fn overflow_is_counted_and_the_level_stays_at_the_rim() {
     let tp = ThreeTankParams::default();
     let mut fl = FluidColumnTanks::new(
-        FluidTanksParams::ideal(tp),
+        clipping(tp),
         &Vector3::new(0.6, 0.0, 0.0),
         &Vector2::zeros(),
     )
@@ -163,7 +229,7 @@ fn a_draining_tank_runs_dry_in_the_torricelli_time() {
     let tp = ThreeTankParams::default();
     let h0 = 0.05;
     let mut fl = FluidColumnTanks::new(
-        FluidTanksParams::ideal(tp),
+        clipping(tp),
         &Vector3::new(0.0, h0, 0.0),
         &Vector2::zeros(),
     )

@@ -260,10 +260,43 @@ pub struct PictureArgs {
     /// Image size of trajectory.png and the frames, WIDTHxHEIGHT in pixels.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: FrameSize,
-    /// Simulated seconds per video second (with --frames). Default: 1, or for runs longer
-    /// than 30 s whatever makes the video 30 s long.
-    #[arg(long)]
+    /// Simulated seconds per video second (with --frames), a positive number. Default: 1, or
+    /// for runs longer than 30 s whatever makes the video 30 s long. The frames (run duration ×
+    /// fps / speed) must stay within FLATBED_MAX_FRAMES (default 100000).
+    #[arg(long, value_parser = parse_speed)]
     pub speed: Option<f64>,
+}
+
+impl PictureArgs {
+    /// Checks that `--frames` for a run of `t_end_s` seconds writes at most
+    /// [`crate::limits::FRAMES`] frames: t_end·fps/speed + 1, or with the default speed at most
+    /// 30 s of video. Without `--frames` there is nothing to check.
+    pub fn check_frames(&self, t_end_s: f64) -> Result<()> {
+        if !self.frames {
+            return Ok(());
+        }
+        let video_s = match self.speed {
+            Some(speed) => t_end_s / speed,
+            None => t_end_s.min(30.0),
+        };
+        let frames = video_s * f64::from(self.fps) + 1.0;
+        crate::limits::within(
+            &crate::limits::FRAMES,
+            frames,
+            "raise --speed or lower --fps",
+        )
+        .map_err(|m| anyhow::anyhow!("--frames for {t_end_s} s at --fps {}: {m}", self.fps))
+    }
+}
+
+/// Parses `--speed`: a finite number > 0 (simulated seconds per video second).
+pub fn parse_speed(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!(
+            "`{s}` is not a positive number of simulated seconds per video second"
+        )),
+    }
 }
 
 impl Default for PictureArgs {
@@ -326,6 +359,7 @@ pub fn write_run_outputs(
     design: &FtcDesign,
     pictures: &PictureArgs,
 ) -> Result<PictureReport> {
+    pictures.check_frames(summary.t_end_s)?;
     let data = RunData::of_run(summary, records)?;
     let exit = exit_status_record(&summary.exit, summary.t_end_s);
     write_run_mcap(&out_dir.join(MCAP_FILE), &data, sc, &design.thresholds, &exit)?;
@@ -337,6 +371,7 @@ pub fn write_run_outputs(
 pub fn render_dir(dir: &Path, pictures: &PictureArgs) -> Result<bool> {
     let start = Instant::now();
     let data = RunData::load_dir(dir)?;
+    pictures.check_frames(data.summary.t_end_s)?;
     let report = write_pictures(dir, &data, pictures, true)?;
     println!(
         "rendered {} chart(s){}{} into {} in {:.1} s",
@@ -379,5 +414,23 @@ mod tests {
         );
         assert!(parse_size("640").is_err_and(|e| e.contains("`640`")));
         assert!(parse_size("0x360").is_err());
+    }
+
+    #[test]
+    fn speeds_must_be_positive_numbers_and_frames_stay_within_the_limit() {
+        assert_eq!(parse_speed("2.5"), Ok(2.5));
+        for bad in ["0", "-1", "nan", "inf", "fast"] {
+            assert!(parse_speed(bad).is_err_and(|e| e.contains(bad)), "{bad}");
+        }
+        let args = |speed| PictureArgs {
+            frames: true,
+            speed,
+            ..PictureArgs::default()
+        };
+        // 500 s at 30 fps and 1e-9 s per video second once asked for 1.5e13 frames.
+        let e = args(Some(1e-9)).check_frames(500.0).expect_err("too many frames");
+        assert!(e.to_string().contains("FLATBED_MAX_FRAMES"), "{e}");
+        assert!(args(Some(1.0)).check_frames(500.0).is_ok());
+        assert!(args(None).check_frames(1e7).is_ok(), "the default speed makes 30 s of video");
     }
 }

@@ -141,7 +141,7 @@ fn c_fidelities(p: &super::spec::PlantGrid, base: &Scenario) -> Vec<Fidelity> {
 impl Campaign {
     /// Reads and expands a campaign file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::limits::read_text(path, crate::limits::MAX_INPUT_BYTES)
             .with_context(|| format!("reading campaign {}", path.display()))?;
         Self::from_toml(&text, &path.display().to_string(), Some(path))
     }
@@ -254,15 +254,10 @@ impl Campaign {
             runs: Vec::new(),
         };
         let total = c.planned_runs();
-        let max = crate::limits::limit(crate::limits::MAX_RUNS, "FLATBED_MAX_RUNS");
-        if total > max {
-            bail!(
-                "{origin}: the grid has {total} runs; the limit is {max} (split the campaign or set \
-                 FLATBED_MAX_RUNS)"
-            );
-        }
+        crate::limits::within(&crate::limits::RUNS, total as f64, "split the campaign")
+            .map_err(|m| anyhow!("{origin}: the grid {m}"))?;
         c.runs = c.expand();
-        c.validate_runs().with_context(|| format!("{origin}: checking the runs"))?;
+        c.check_runs(text, origin)?;
         Ok(c)
     }
 
@@ -397,14 +392,74 @@ impl Campaign {
     /// Builds every run's scenario once (without running it), so that a grid point or fault
     /// the system does not accept is an error before the first run starts.
     pub fn validate_runs(&self) -> Result<()> {
+        self.check_runs("", "the campaign")
+    }
+
+    /// [`validate_runs`](Self::validate_runs), naming the campaign file's key (and its line in
+    /// `text`) that made a run invalid: a grid value, a fault axis, the fidelity axis, or the
+    /// block.
+    fn check_runs(&self, text: &str, origin: &str) -> Result<()> {
         let mut seen = std::collections::HashSet::new();
         for run in &self.runs {
+            // Runs that differ only in their seed or replicate validate alike.
             let key = format!("{}|{}|{:?}|{:?}", run.block, run.fidelity, run.mismatch, run.fault);
-            if seen.insert(key) {
-                self.scenario(run)?;
+            if seen.insert(key)
+                && let Err(e) = self.scenario(run)
+            {
+                let (key, span) = self.blame(run);
+                let line = match span {
+                    Some(span) => Some(super::spec::line_col(text, span.start).0),
+                    None => KeyPath::parse(&key).and_then(|k| crate::toml_path::line_of(text, &k)),
+                }
+                .filter(|_| !text.is_empty())
+                .map_or_else(String::new, |l| format!("line {l}: "));
+                bail!("{origin}: {line}key `{key}`: run {} is invalid: {e:#}", run.index);
             }
         }
         Ok(())
+    }
+
+    /// The campaign key a run's invalid scenario comes from (with the span of a grid key in
+    /// the file): the first grid value that cannot be applied to the base alone, else its fault
+    /// axis, else its fidelity axis, else its block.
+    fn blame(&self, run: &RunSpec) -> (String, Option<std::ops::Range<usize>>) {
+        let block = format!("plant[{}]", run.block);
+        let p = &self.file.plant[run.block];
+        let base = &self.bases[run.block];
+        let Ok(system) = base.system() else {
+            return (block, None);
+        };
+        for (k, v) in &run.mismatch {
+            let mut alone = base.clone();
+            alone.fidelity = run.fidelity.clone();
+            let bad = apply_point(system, &alone, k, *v)
+                .and_then(|s| system.validate(&s).map_err(|e| anyhow!("{}", e.message)))
+                .is_err();
+            if bad {
+                let span = |axes: &std::collections::BTreeMap<toml::Spanned<String>, Vec<f64>>| {
+                    axes.keys().find(|s| s.get_ref() == k).map(toml::Spanned::span)
+                };
+                return if system.info().mismatch_key(k).is_some() {
+                    (format!("{block}.mismatch.{k}"), span(&p.mismatch))
+                } else {
+                    (format!("{block}.sweep.\"{k}\""), span(&p.sweep))
+                };
+            }
+        }
+        if let Some(f) = &run.fault {
+            let axis = p.faults.iter().position(|a| {
+                a.target == f.target
+                    && a.onset_s.0.contains(&f.onset_s())
+                    && a.amplitudes().contains(&f.amplitude())
+            });
+            if let Some(j) = axis {
+                return (format!("{block}.faults[{j}]"), None);
+            }
+        }
+        if !p.fidelity.is_empty() {
+            return (format!("{block}.fidelity"), None);
+        }
+        (block, None)
     }
 }
 

@@ -76,8 +76,8 @@ pub struct CampaignArgs {
     /// share it, also concurrently over a shared file system.
     #[arg(long)]
     pub out: PathBuf,
-    /// Worker threads. Default: one per core.
-    #[arg(long)]
+    /// Worker threads, 1 to 1024. Default: one per core.
+    #[arg(long, value_parser = parse_jobs)]
     pub jobs: Option<usize>,
     /// Run only the indices ≡ I (mod N), e.g. `--shard 0/4`. Default: from SLURM_ARRAY_TASK_ID
     /// (a Slurm array) or JOB_COMPLETION_INDEX (a Kubernetes Indexed Job), else the whole
@@ -94,6 +94,17 @@ pub struct CampaignArgs {
     /// Measures the calibration and a few runs here for the time and memory requests.
     #[arg(long, value_name = "N", conflicts_with_all = ["shard", "shard_count"])]
     pub sbatch: Option<usize>,
+}
+
+/// Parses `--jobs`: a whole number of worker threads in 1 ..= [`crate::limits::MAX_JOBS`].
+pub fn parse_jobs(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if (1..=crate::limits::MAX_JOBS).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "`{s}` is not a number of worker threads in 1..={}",
+            crate::limits::MAX_JOBS
+        )),
+    }
 }
 
 /// `flatbed campaign`: runs (this shard of) a campaign and prints what was done, or with

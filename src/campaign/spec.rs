@@ -219,7 +219,7 @@ impl FaultAxis {
                 toml::Value::Integer(i64::try_from(s).map_err(|_| anyhow!("pattern_seed too large"))?),
             );
         }
-        crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{}", e.message))
+        crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{e}"))
     }
 
     /// The amplitude axis (one `None` entry when the fault has no amplitude).
@@ -337,97 +337,125 @@ impl CampaignFile {
         Ok(c)
     }
 
-    /// Checks what the types cannot: at least one plant block, one base per block, finite
-    /// values, non-empty axes.
+    /// Checks what the types cannot: at least one plant block, one base per block, a name that
+    /// can title a report, seed counts within [`crate::limits::SEEDS`], finite values, non-empty
+    /// axes. Errors name the key and, where it is written, its line.
     fn validate(&self, text: &str) -> Result<()> {
+        // `line N: key `k`` for a key path, the line when the file writes it.
+        let at = |key: &str| {
+            let line = crate::toml_path::KeyPath::parse(key)
+                .and_then(|k| crate::toml_path::line_of(text, &k))
+                .map_or_else(String::new, |l| format!("line {l}: "));
+            format!("{line}key `{key}`")
+        };
+        let at_span = |key: String, span: std::ops::Range<usize>| {
+            let (line, _) = line_col(text, span.start);
+            format!("line {line}: key `{key}`")
+        };
+        let seeds_limit = crate::limits::SEEDS.get().map_err(|m| anyhow!(m))?;
+        if let Some(name) = &self.name {
+            crate::scenario::check_name("name", name)
+                .map_err(|e| anyhow!("{}: {}", at("name"), e.message))?;
+        }
         if self.plant.is_empty() {
-            bail!("no `[[plant]]` block: a campaign needs at least one base scenario");
+            bail!("key `plant`: no `[[plant]]` block: a campaign needs at least one base scenario");
         }
-        if self.thresholds.calibrate == Calibration::File && self.thresholds.file.is_none() {
-            bail!("key `thresholds.file` is required with `thresholds.calibrate = \"file\"`");
+        let t = &self.thresholds;
+        if t.calibrate == Calibration::File && t.file.is_none() {
+            bail!(
+                "{} is required with `thresholds.calibrate = \"file\"`",
+                at("thresholds.file")
+            );
         }
-        if self.thresholds.calibrate == Calibration::Base && self.thresholds.seeds == 0 {
-            bail!("key `thresholds.seeds` must be at least 1");
-        }
-        if self.thresholds.calibrate == Calibration::Training && self.thresholds.training_seeds == 0
-        {
-            bail!("key `thresholds.training_seeds` must be at least 1");
+        for (key, n, used) in [
+            ("thresholds.seeds", t.seeds, t.calibrate == Calibration::Base),
+            (
+                "thresholds.training_seeds",
+                t.training_seeds,
+                t.calibrate == Calibration::Training,
+            ),
+        ] {
+            if used && n == 0 {
+                bail!("{} must be at least 1", at(key));
+            }
+            if n > seeds_limit {
+                bail!(
+                    "{}: {n} seeds is more than the limit of {seeds_limit} ({})",
+                    at(key),
+                    crate::limits::SEEDS.how_to_raise()
+                );
+            }
         }
         for (i, p) in self.plant.iter().enumerate() {
-            let at = format!("plant[{i}]");
+            let block = format!("plant[{i}]");
             match (&p.builtin, &p.scenario) {
-                (None, None) => {
-                    bail!("`{at}` needs `builtin = \"three-tank\"` or `scenario = \"FILE\"`")
-                }
-                (Some(_), Some(_)) => bail!("`{at}` has both `builtin` and `scenario`; give one"),
+                (None, None) => bail!(
+                    "{}: needs `builtin = \"three-tank\"` or `scenario = \"FILE\"`",
+                    at(&block)
+                ),
+                (Some(_), Some(_)) => bail!("{}: has both `builtin` and `scenario`; give one", at(&block)),
                 _ => {}
             }
+            let seeds_key = format!("{block}.noise_seeds");
             if p.noise_seeds.is_empty() {
-                bail!("key `{at}.noise_seeds` must give at least one seed");
+                bail!("{} must give at least one seed", at(&seeds_key));
             }
-            if p.noise_seeds.len() as u64 > crate::limits::MAX_SEEDS {
+            if p.noise_seeds.len() as u64 > seeds_limit {
                 bail!(
-                    "key `{at}.noise_seeds`: {} seeds is more than the limit of {}",
+                    "{}: {} seeds is more than the limit of {seeds_limit} ({})",
+                    at(&seeds_key),
                     p.noise_seeds.len(),
-                    crate::limits::MAX_SEEDS
+                    crate::limits::SEEDS.how_to_raise()
                 );
             }
             if !p.fault_free && p.faults.is_empty() {
-                bail!("`{at}` has no runs: `fault_free = false` and no `faults`");
+                bail!("{}: has no runs: `fault_free = false` and no `faults`", at(&block));
             }
             for (k, vals) in &p.sweep {
-                let (line, _) = line_col(text, k.span().start);
+                let key = format!("{block}.sweep.\"{}\"", k.get_ref());
                 if vals.is_empty() || vals.iter().any(|v| !v.is_finite()) {
-                    bail!(
-                        "key `{at}.sweep.\"{}\"` (line {line}) needs finite values",
-                        k.get_ref()
-                    );
+                    bail!("{} needs finite values", at_span(key, k.span()));
                 }
                 if crate::toml_path::KeyPath::parse(k.get_ref()).is_none() {
                     bail!(
-                        "key `{at}.sweep.\"{}\"` (line {line}) is not a key path such as \
-                         `quadrotor.rapier.drag.quadratic_n_s2_m2`",
-                        k.get_ref()
+                        "{} is not a key path such as `quadrotor.rapier.drag.quadratic_n_s2_m2`",
+                        at_span(key, k.span())
                     );
                 }
             }
             for (k, vals) in &p.mismatch {
-                let (line, _) = line_col(text, k.span().start);
+                let key = format!("{block}.mismatch.{}", k.get_ref());
                 if vals.is_empty() {
-                    bail!(
-                        "key `{at}.mismatch.{}` (line {line}) has no values",
-                        k.get_ref()
-                    );
+                    bail!("{} has no values", at_span(key, k.span()));
                 }
                 if let Some(v) = vals.iter().find(|v| !v.is_finite() || **v <= -1.0) {
                     bail!(
-                        "key `{at}.mismatch.{}` (line {line}): {v} is not a relative deviation \
-                         greater than −1",
-                        k.get_ref()
+                        "{}: {v} is not a relative deviation greater than −1",
+                        at_span(key, k.span())
                     );
                 }
             }
             for (j, f) in p.faults.iter().enumerate() {
-                let fk = format!("{at}.faults[{j}]");
+                let fk = format!("{block}.faults[{j}]");
                 if f
                     .amplitude
                     .as_ref()
                     .is_some_and(|a| a.0.is_empty() || a.0.iter().any(|a| !a.is_finite()))
                 {
-                    bail!("key `{fk}.amplitude` needs finite values");
+                    bail!("{} needs finite values", at(&format!("{fk}.amplitude")));
                 }
                 if f.onset_s.0.is_empty()
                     || f.onset_s.0.iter().any(|o| !o.is_finite() || *o < 0.0)
                 {
-                    bail!("key `{fk}.onset_s` needs finite, non-negative times in seconds");
+                    bail!(
+                        "{} needs finite, non-negative times in seconds",
+                        at(&format!("{fk}.onset_s"))
+                    );
                 }
                 for o in &f.onset_s.0 {
                     for a in f.amplitudes() {
                         if let Err(e) = f.fault(*o, a) {
-                            let line = crate::toml_path::KeyPath::parse(&fk)
-                                .and_then(|k| crate::toml_path::line_of(text, &k))
-                                .map_or_else(String::new, |l| format!(" (line {l})"));
-                            bail!("key `{fk}`{line}: {e:#}");
+                            bail!("{}: {e:#}", at(&fk));
                         }
                     }
                 }

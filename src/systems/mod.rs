@@ -22,7 +22,7 @@ pub use typed::{FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_j
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::{Recorder, Signal, TargetSite};
-use crate::scenario::{FaultSection, FieldError, Scenario};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario};
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::Result;
@@ -261,6 +261,11 @@ pub trait System: Send + Sync {
     fn builtin_scenario(&self) -> &'static str;
     /// Checks the system's part of a scenario: its section, fault targets, fidelity, sets.
     fn validate(&self, sc: &Scenario) -> Result<(), FieldError>;
+    /// The documented range of every numeric key its scenarios' validation checks by table
+    /// (full key paths, the common keys included): exactly the [`KeyRange`]s
+    /// [`check_ranges`](crate::scenario::check_ranges) applies. Bounds that depend on other
+    /// values (a level under the tank height) are checked beside these and not listed.
+    fn ranges(&self) -> Vec<(String, KeyRange)>;
     /// The residual specifications of a scenario (from its chosen sets).
     fn residual_specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>>;
     /// Makes the FTC design of a scenario on its nominal analytical model.
@@ -335,7 +340,7 @@ pub fn describe(system: &dyn System) -> Result<String> {
     let sets = sc
         .ftc
         .set_names(&info.set_names())
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", sc.name))?;
     let res: Vec<String> = specs
         .iter()
         .map(|r| {
@@ -359,7 +364,11 @@ pub fn describe(system: &dyn System) -> Result<String> {
             FaultSite::Actuator(l) => format!("{} = actuator {}", h.label, info.inputs[l].name),
         })
         .collect();
-    let _ = writeln!(s, "  fault hypotheses ({:?} table): {}", info.table, hyps.join(", "));
+    let table = match info.table {
+        TableKind::Structural => "structural",
+        TableKind::Empirical => "empirical",
+    };
+    let _ = writeln!(s, "  fault hypotheses ({table} table): {}", hyps.join(", "));
     for p in &info.plant_targets {
         let _ = writeln!(s, "  plant target {} ({}, {}): {}", p.name, p.label, p.fidelity, p.about);
     }
@@ -371,5 +380,9 @@ pub fn describe(system: &dyn System) -> Result<String> {
     let _ = writeln!(s, "  mismatch keys: {}", mm.join(", "));
     let cal: Vec<&str> = info.calibration.iter().map(|v| v.name.as_str()).collect();
     let _ = writeln!(s, "  calibration variations: {}", cal.join(", "));
+    let _ = writeln!(s, "  value ranges (every number must also be finite):");
+    for (key, range) in system.ranges() {
+        let _ = writeln!(s, "    {key} ∈ {range}");
+    }
     Ok(s)
 }

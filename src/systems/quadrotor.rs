@@ -8,7 +8,7 @@
 //!
 //! Scenario section `[quadrotor]` ([`QuadrotorConfig`]).
 
-use super::three_tank::check_weights;
+use super::three_tank::{check_substeps, check_weights};
 use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed, Variation};
 use crate::closed_loop::StateCheck;
 use crate::design::{DesignOptions, TableKind};
@@ -16,7 +16,9 @@ use crate::experiments::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, StrategyExperiment,
     ThesisPlan,
 };
-use crate::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
+use crate::scenario::{
+    FaultSection, FieldError, KeyRange, Scenario, check_positive, check_range, check_ranges,
+};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
@@ -186,10 +188,51 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
         Quadrotor(cfg.model)
     }
 
+    /// The section's documented ranges (the table below, listed by `flatbed systems`), then
+    /// what depends on other values: thrust above the weight, each strategy band's upper bound
+    /// at least its lower one, `plant_step_s` at most `dt_s`, the integration steps per tick,
+    /// and no `rapier.mass_kg` (the Rapier mass is the model's with `mass_mismatch`).
     fn check(&self, cfg: &QuadrotorConfig, sc: &Scenario) -> Result<(), FieldError> {
-        check_positive("model.mass_kg", cfg.model.mass_kg, 1e6, "kg")?;
-        check_positive("model.g_m_s2", cfg.model.g_m_s2, 1e3, "m/s^2")?;
-        check_range("mass_mismatch", cfg.mass_mismatch, -0.99..=10.0, "(relative)")?;
+        /// The quadrotor's ranges (keys relative to `[quadrotor]`).
+        const RANGES: [KeyRange; 36] = [
+            KeyRange::positive("model.mass_kg", 1e6, "kg"),
+            KeyRange::positive("model.g_m_s2", 1e3, "m/s^2"),
+            KeyRange::closed("mass_mismatch", -0.99, 10.0, "(relative)"),
+            KeyRange::closed("trajectory.start_s", 0.0, 1e7, "s"),
+            KeyRange::positive("trajectory.duration_s", 1e7, "s"),
+            KeyRange::closed("trajectory.x_m", -1e6, 1e6, "m"),
+            KeyRange::closed("trajectory.y_m", -1e6, 1e6, "m"),
+            KeyRange::positive("trajectory.z_m", 1e6, "m (above the ground)"),
+            KeyRange::closed("trajectory.psi_rad", -1e6, 1e6, "rad"),
+            KeyRange::positive("limits.thrust_max_n", 1e9, "N"),
+            KeyRange::positive("limits.angular_accel_max_rad_s2", 1e6, "rad/s^2"),
+            KeyRange::closed("noise.position_sigma_m", 0.0, 100.0, "m"),
+            KeyRange::closed("noise.velocity_sigma_m_s", 0.0, 100.0, "m/s"),
+            KeyRange::closed("noise.angle_sigma_rad", 0.0, 1.0, "rad"),
+            KeyRange::closed("noise.rate_sigma_rad_s", 0.0, 100.0, "rad/s"),
+            KeyRange::closed("strategy.theta_band_deg", 0.0, 90.0, "deg"),
+            KeyRange::closed("strategy.phi_band_deg", 0.0, 90.0, "deg"),
+            KeyRange::positive("plant_step_s", 10.0, "s"),
+            KeyRange::positive("rapier.inertia_kg_m2", 1e6, "kg·m^2"),
+            KeyRange::closed("rapier.g_m_s2", 0.0, 1e3, "m/s^2"),
+            KeyRange::positive("rapier.arm_length_m", 100.0, "m"),
+            KeyRange::positive("rapier.thrust_coeff_n_s2", 1e3, "N·s^2"),
+            KeyRange::positive("rapier.drag_torque_coeff_n_m_s2", 1e3, "N·m·s^2"),
+            KeyRange::closed("rapier.rotor_speed_min_rad_s", 0.0, 1e6, "rad/s"),
+            KeyRange::positive("rapier.rotor_speed_max_rad_s", 1e6, "rad/s"),
+            KeyRange::closed("rapier.motor_time_constant_s", 0.0, 1e3, "s"),
+            KeyRange::positive("rapier.frame_half_extents_m", 100.0, "m"),
+            KeyRange::closed("rapier.physics_dt_s", 1e-6, 10.0, "s"),
+            KeyRange::closed("rapier.crash_speed_m_s", 0.0, 1e3, "m/s"),
+            KeyRange::positive("rapier.flip_tilt_deg", 180.0, "deg"),
+            KeyRange::positive("rapier.range_max_m", 1e6, "m"),
+            KeyRange::closed("rapier.drag.linear_n_s_m", 0.0, 1e6, "N·s/m"),
+            KeyRange::closed("rapier.drag.quadratic_n_s2_m2", 0.0, 1e6, "N·s^2/m^2"),
+            KeyRange::closed("rapier.wind.mean_m_s", -1e3, 1e3, "m/s"),
+            KeyRange::closed("rapier.wind.gust_std_m_s", 0.0, 1e3, "m/s"),
+            KeyRange::positive("rapier.wind.gust_time_constant_s", 1e6, "s"),
+        ];
+        check_ranges(&RANGES, cfg)?;
         let t = &cfg.trajectory;
         if ![5, 7, 9].contains(&t.order) {
             return Err(FieldError::new(
@@ -197,23 +240,8 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
                 format!("must be 5, 7 or 9, got {}", t.order),
             ));
         }
-        check_range("trajectory.start_s", t.start_s, 0.0..=1e7, "s")?;
-        check_positive("trajectory.duration_s", t.duration_s, 1e7, "s")?;
-        for (k, v) in [
-            ("trajectory.x_m", t.x_m),
-            ("trajectory.y_m", t.y_m),
-            ("trajectory.z_m", t.z_m),
-            ("trajectory.psi_rad", t.psi_rad),
-        ] {
-            for (i, x) in v.iter().enumerate() {
-                check_range(&format!("{k}[{i}]"), *x, -1e6..=1e6, "")?;
-            }
-        }
-        for (i, z) in t.z_m.iter().enumerate() {
-            check_positive(&format!("trajectory.z_m[{i}]"), *z, 1e6, "m (above the ground)")?;
-        }
         let weight = cfg.model.mass_kg * cfg.model.g_m_s2;
-        if !(cfg.limits.thrust_max_n.is_finite() && cfg.limits.thrust_max_n > weight) {
+        if cfg.limits.thrust_max_n <= weight {
             return Err(FieldError::new(
                 "limits.thrust_max_n",
                 format!(
@@ -222,46 +250,26 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
                 ),
             ));
         }
-        check_positive(
-            "limits.angular_accel_max_rad_s2",
-            cfg.limits.angular_accel_max_rad_s2,
-            1e6,
-            "rad/s^2",
-        )?;
-        let n = &cfg.noise;
-        check_range("noise.position_sigma_m", n.position_sigma_m, 0.0..=100.0, "m")?;
-        check_range("noise.velocity_sigma_m_s", n.velocity_sigma_m_s, 0.0..=100.0, "m/s")?;
-        check_range("noise.angle_sigma_rad", n.angle_sigma_rad, 0.0..=1.0, "rad")?;
-        check_range("noise.rate_sigma_rad_s", n.rate_sigma_rad_s, 0.0..=100.0, "rad/s")?;
         for (k, b) in [
             ("strategy.theta_band_deg", cfg.strategy.theta_band_deg),
             ("strategy.phi_band_deg", cfg.strategy.phi_band_deg),
         ] {
-            check_range(&format!("{k}[0]"), b[0], 0.0..=90.0, "deg")?;
             check_range(&format!("{k}[1]"), b[1], b[0]..=90.0, "deg (at least the passive bound)")?;
         }
         check_weights(&cfg.controller, [12, 3, 4])?;
         check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
-        if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
+        check_substeps("plant_step_s", sc.dt_s, cfg.plant_step_s)?;
+        if sc.fidelity.as_str() == "rapier" {
+            check_substeps("rapier.physics_dt_s", sc.dt_s, cfg.rapier.physics_dt_s)?;
+        }
+        if sc.system.get("rapier").and_then(|r| r.get("mass_kg")).is_some() {
             return Err(FieldError::new(
-                "plant_step_s",
-                format!(
-                    "gives more than {} integration steps per control tick",
-                    crate::limits::MAX_SUBSTEPS
-                ),
+                "rapier.mass_kg",
+                "is taken from `model.mass_kg` (with `mass_mismatch` applied); remove it",
             ));
         }
         if let Err(e) = cfg.rapier.validate() {
             return Err(FieldError::new(&format!("rapier.{}", e.name), e.to_string()));
-        }
-        if sc.dt_s / cfg.rapier.physics_dt_s > crate::limits::MAX_SUBSTEPS {
-            return Err(FieldError::new(
-                "rapier.physics_dt_s",
-                format!(
-                    "gives more than {} physics steps per control tick",
-                    crate::limits::MAX_SUBSTEPS
-                ),
-            ));
         }
         Ok(())
     }

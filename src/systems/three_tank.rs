@@ -14,7 +14,10 @@ use crate::design::DesignOptions;
 use crate::experiments::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
 };
-use crate::scenario::{FaultSection, FieldError, FlatCase, Scenario, check_positive, check_range};
+use crate::scenario::{
+    FaultSection, FieldError, FlatCase, KeyRange, Scenario, check_positive, check_range,
+    check_ranges,
+};
 use crate::scene::SceneSpec;
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTank, ThreeTankParams};
@@ -139,25 +142,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
     }
 
     fn check(&self, cfg: &ThreeTankConfig, sc: &Scenario) -> Result<(), FieldError> {
-        let m = &cfg.model;
-        for (k, v) in [
-            ("model.s_m2", m.s_m2),
-            ("model.sn_m2", m.sn_m2),
-            ("model.az1", m.az1),
-            ("model.az2", m.az2),
-            ("model.az3", m.az3),
-            ("model.g_m_s2", m.g_m_s2),
-            ("model.pump_max_m3_s", m.pump_max_m3_s),
-        ] {
-            check_positive(k, v, 1e6, "")?;
-        }
-        for (k, v) in [
-            ("plant_mismatch.az1", cfg.plant_mismatch.az1),
-            ("plant_mismatch.az2", cfg.plant_mismatch.az2),
-            ("plant_mismatch.az3", cfg.plant_mismatch.az3),
-        ] {
-            check_range(k, v, -0.99..=10.0, "(relative)")?;
-        }
+        check_ranges(&RANGES, cfg)?;
         let tr = &cfg.trajectory;
         if ![5, 7, 9].contains(&tr.order) {
             return Err(FieldError::new(
@@ -165,31 +150,37 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
                 format!("must be 5, 7 or 9, got {}", tr.order),
             ));
         }
-        check_range("trajectory.start_s", tr.start_s, 0.0..=1e7, "s")?;
-        check_positive("trajectory.duration_s", tr.duration_s, 1e7, "s")?;
         let h = cfg.fluid_column.tank_height_m;
-        check_positive("fluid_column.tank_height_m", h, 100.0, "m")?;
         for (k, v) in [("trajectory.x1_m", tr.x1_m), ("trajectory.x3_m", tr.x3_m)] {
             for (i, l) in v.iter().enumerate() {
-                check_range(&format!("{k}[{i}]"), *l, 0.0..=h, "m")?;
+                check_range(&format!("{k}[{i}]"), *l, 0.0..=h, "m (up to fluid_column.tank_height_m)")?;
             }
         }
-        let n = &cfg.noise;
-        check_range("noise.level_sigma_m", n.level_sigma_m, 0.0..=1.0, "m")?;
-        check_range("noise.flow_sigma_m3_s", n.flow_sigma_m3_s, 0.0..=1.0, "m^3/s")?;
         check_weights(&cfg.controller, [3, 2, 2])?;
         check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
-        if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
-            return Err(FieldError::new(
-                "plant_step_s",
-                format!(
-                    "gives more than {} integration steps per control tick",
-                    crate::limits::MAX_SUBSTEPS
+        check_substeps("plant_step_s", sc.dt_s, cfg.plant_step_s)?;
+        if sc.fidelity.as_str() == "fluid-column" {
+            check_substeps("fluid_column.max_step_s", sc.dt_s, cfg.fluid_column.max_step_s)?;
+            // Short, wide pipes or small orifices shorten the plant's step further.
+            let stiff = fluid_params(cfg).stiffest_step_s();
+            crate::limits::within(
+                &crate::limits::SUBSTEPS,
+                sc.dt_s / stiff,
+                &format!(
+                    "the water columns need steps of {stiff:.3e} s: lengthen the pipes, narrow \
+                     them, or shorten `dt_s`"
                 ),
+            )
+            .map_err(|m| FieldError::new("fluid_column.pipes", m))?;
+        }
+        if sc.system.get("fluid_column").and_then(|f| f.get("tank")).is_some() {
+            return Err(FieldError::new(
+                "fluid_column.tank",
+                "is taken from `model` (with `plant_mismatch` applied); remove it",
             ));
         }
-        if let Err(e) = cfg.fluid_column.validate() {
-            return Err(FieldError::new("fluid_column", e.to_string()));
+        if let Err(e) = fluid_params(cfg).validate() {
+            return Err(FieldError::new(&format!("fluid_column.{}", e.name), e.to_string()));
         }
         Ok(())
     }
@@ -299,27 +290,17 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         start: &flatbed_ftc::FlatPoint<3, 2>,
         _plant_faults: &[(usize, FaultSection)],
     ) -> Result<Box<dyn Plant<3, 2>>> {
-        let model = cfg.model;
-        let mm = cfg.plant_mismatch;
-        let plant_params = ThreeTankParams {
-            az1: model.az1 * (1.0 + mm.az1),
-            az2: model.az2 * (1.0 + mm.az2),
-            az3: model.az3 * (1.0 + mm.az3),
-            ..model
-        };
         match fidelity {
             "analytical" => Ok(Box::new(AnalyticalPlant::new(
-                ThreeTank(plant_params),
+                ThreeTank(plant_params(cfg)),
                 start.x,
                 cfg.plant_step_s,
             ))),
-            "fluid-column" => {
-                let params = FluidTanksParams {
-                    tank: plant_params,
-                    ..cfg.fluid_column.clone()
-                };
-                Ok(Box::new(FluidColumnTanks::new(params, &start.x, &start.u)?))
-            }
+            "fluid-column" => Ok(Box::new(FluidColumnTanks::new(
+                fluid_params(cfg),
+                &start.x,
+                &start.u,
+            )?)),
             other => bail!("three-tank has no `{other}` plant"),
         }
     }
@@ -452,6 +433,27 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
     }
 }
 
+/// The simulated plant's parameters: the model's, with `plant_mismatch` applied.
+fn plant_params(cfg: &ThreeTankConfig) -> ThreeTankParams {
+    let model = cfg.model;
+    let mm = cfg.plant_mismatch;
+    ThreeTankParams {
+        az1: model.az1 * (1.0 + mm.az1),
+        az2: model.az2 * (1.0 + mm.az2),
+        az3: model.az3 * (1.0 + mm.az3),
+        ..model
+    }
+}
+
+/// The fluid-column plant's parameters: its own, with the flow coefficients of
+/// [`plant_params`].
+fn fluid_params(cfg: &ThreeTankConfig) -> FluidTanksParams {
+    FluidTanksParams {
+        tank: plant_params(cfg),
+        ..cfg.fluid_column.clone()
+    }
+}
+
 fn kind_name(k: FaultKind) -> &'static str {
     match k {
         FaultKind::Additive => "additive",
@@ -459,8 +461,56 @@ fn kind_name(k: FaultKind) -> &'static str {
     }
 }
 
-/// Checks LQR weights: `[states, integrators, inputs]` entries, each finite and non-negative
-/// (inputs positive).
+/// The documented ranges of the three-tank's section (keys relative to `[three_tank]`); the
+/// trajectory's levels must also lie in [0, `fluid_column.tank_height_m`], `plant_step_s` in
+/// (0, `dt_s`], and the integration steps per tick within [`crate::limits::SUBSTEPS`].
+pub const RANGES: [KeyRange; 24] = [
+    KeyRange::positive("model.s_m2", 1e6, "m^2"),
+    KeyRange::positive("model.sn_m2", 1e6, "m^2"),
+    KeyRange::positive("model.az1", 1e6, ""),
+    KeyRange::positive("model.az2", 1e6, ""),
+    KeyRange::positive("model.az3", 1e6, ""),
+    KeyRange::positive("model.g_m_s2", 1e6, "m/s^2"),
+    KeyRange::positive("model.pump_max_m3_s", 1e6, "m^3/s"),
+    KeyRange::closed("plant_mismatch.az1", -0.99, 10.0, "(relative)"),
+    KeyRange::closed("plant_mismatch.az2", -0.99, 10.0, "(relative)"),
+    KeyRange::closed("plant_mismatch.az3", -0.99, 10.0, "(relative)"),
+    KeyRange::closed("trajectory.start_s", 0.0, 1e7, "s"),
+    KeyRange::positive("trajectory.duration_s", 1e7, "s"),
+    KeyRange::closed("noise.level_sigma_m", 0.0, 1.0, "m"),
+    KeyRange::closed("noise.flow_sigma_m3_s", 0.0, 1.0, "m^3/s"),
+    KeyRange::positive("plant_step_s", 10.0, "s"),
+    KeyRange::positive("fluid_column.tank_height_m", 100.0, "m"),
+    KeyRange::positive("fluid_column.vessel.cylinder.radius_m", 100.0, "m"),
+    KeyRange::positive("fluid_column.vessel.cuboid.length_m", 100.0, "m"),
+    KeyRange::positive("fluid_column.vessel.cuboid.width_m", 100.0, "m"),
+    KeyRange::closed("fluid_column.pipes[*].length_m", 0.0, 100.0, "m"),
+    KeyRange::positive("fluid_column.pipes[*].area_m2", 1.0, "m^2"),
+    KeyRange::positive("fluid_column.pump_time_constant_s", 1e4, "s"),
+    KeyRange::closed("fluid_column.max_step_s", 1e-6, 10.0, "s"),
+    KeyRange::closed("fluid_column.volume_table_intervals", 10.0, 1e6, ""),
+];
+
+/// Checks that `dt_s / step_s` integration steps per control tick are within
+/// [`crate::limits::SUBSTEPS`], naming `key` (the step's key).
+pub(crate) fn check_substeps(key: &str, dt_s: f64, step_s: f64) -> Result<(), FieldError> {
+    crate::limits::within(
+        &crate::limits::SUBSTEPS,
+        dt_s / step_s,
+        &format!("lengthen `{key}` or shorten `dt_s`"),
+    )
+    .map_err(|m| FieldError::new(key, m))
+}
+
+/// The ranges of LQR weights (each element): Q's entries non-negative, R's positive.
+pub(crate) const WEIGHT_RANGES: [KeyRange; 3] = [
+    KeyRange::closed("controller.q_state", 0.0, 1e15, ""),
+    KeyRange::closed("controller.q_integral", 0.0, 1e15, ""),
+    KeyRange::positive("controller.r_input", 1e15, ""),
+];
+
+/// Checks LQR weights: `[states, integrators, inputs]` entries, each in its
+/// [`WEIGHT_RANGES`] range.
 pub(crate) fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), FieldError> {
     for ((key, v), n) in [
         ("controller.q_state", &w.q_state),
@@ -476,18 +526,11 @@ pub(crate) fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), Fie
                 format!("needs {n} entries, got {}", v.len()),
             ));
         }
-        for (i, x) in v.iter().enumerate() {
-            let ok = x.is_finite() && *x <= 1e15 && if key.ends_with("r_input") { *x > 0.0 } else { *x >= 0.0 };
-            if !ok {
-                return Err(FieldError::new(
-                    &format!("{key}[{i}]"),
-                    format!(
-                        "must be a finite {} weight of at most 1e15, got {x}",
-                        if key.ends_with("r_input") { "positive" } else { "non-negative" }
-                    ),
-                ));
-            }
-        }
     }
-    Ok(())
+    /// The weights where the ranges' keys find them.
+    #[derive(Serialize)]
+    struct Section<'a> {
+        controller: &'a LqrWeights,
+    }
+    check_ranges(&WEIGHT_RANGES, &Section { controller: w })
 }

@@ -11,7 +11,7 @@ use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::{self, DesignOptions, FtcDesign, TableKind};
 use crate::experiments::ThesisPlan;
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
-use crate::scenario::{FaultSection, FieldError, Scenario, section_key, typed};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, section_key, typed};
 use crate::scene::SceneSpec;
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
@@ -271,7 +271,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         Ok(self
             .sys
             .flat_sets(cfg)
@@ -284,7 +284,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         Ok(derive_residuals(&self.info, &names))
     }
 
@@ -309,7 +309,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{e:?}"))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         let jets_all = self.sys.probe_jets(cfg)?;
         let mut sets: Vec<&dyn FlatSet<NX, NU, K>> = Vec::new();
         let mut jets = Vec::new();
@@ -345,7 +345,7 @@ where
             let mut row = vec![0.0; thresholds.values.len()];
             for i in 0..seeds {
                 let mut s = nominal.clone();
-                s.seed = nominal.seed + 2000 + i;
+                s.seed = nominal.seed.wrapping_add(2000 + i);
                 s.ftc.reconfiguration = ReconfigMethod::Off;
                 s.faults = vec![self.sys.thesis_fault(&cfg, nominal, &target, onset_s)?];
                 let out = self.simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?.0;
@@ -384,7 +384,7 @@ where
         let names = sc
             .ftc
             .set_names(&info.set_names())
-            .map_err(|e| anyhow!("{e:?}"))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         Ok(RunHeader {
             system: info.id.to_string(),
             scenario: sc.name.clone(),
@@ -427,13 +427,22 @@ where
         if thresholds.len() != n {
             bail!("{} thresholds given for {n} residuals", thresholds.len());
         }
-        let polys = self.sys.reference_polynomials(&cfg)?;
+        let section = section_key(self.info.id);
+        let polys = self
+            .sys
+            .reference_polynomials(&cfg)
+            .with_context(|| format!("{}: key `{section}.trajectory`", sc.name))?;
         let reference = reference_fn(self.sys.flat_sets(&cfg), polys);
-        let start = reference(0.0).map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
+        let start = reference(0.0).map_err(|e| {
+            anyhow!(
+                "{}: key `{section}.trajectory`: initial point of the reference infeasible: {e}",
+                sc.name
+            )
+        })?;
         let controller = self
             .sys
             .controller(&cfg, sc.dt_s)
-            .context("designing the LQR")?;
+            .with_context(|| format!("{}: key `{section}.controller`: designing the LQR", sc.name))?;
         let header = self.header(sc, &cfg, &specs, table, &thresholds)?;
         let mut ftc = FtcLayer::<NX, NU, K, N>::new(
             self.chosen_sets(&cfg, sc)?,
@@ -443,7 +452,7 @@ where
             sc.ftc.settings(),
             sc.dt_s,
         )
-        .context("building the FTC layer")?;
+        .with_context(|| format!("{}: key `ftc`: building the FTC layer", sc.name))?;
         ftc.set_strategy_bands(self.sys.strategy_bands(&cfg));
 
         let mut sensors = SensorChain::<NX>::new(self.sys.sensor_noise(&cfg), sc.seed, 0);
@@ -461,7 +470,10 @@ where
         }
         let plant = self
             .sys
-            .plant(&cfg, sc.fidelity.as_str(), &start, &plant_faults)?;
+            .plant(&cfg, sc.fidelity.as_str(), &start, &plant_faults)
+            .with_context(|| {
+                format!("{}: key `fidelity`: building the `{}` plant", sc.name, sc.fidelity)
+            })?;
         let parts = LoopParts {
             plant,
             sensors,
@@ -530,11 +542,17 @@ where
         self.sys.builtin_scenario()
     }
 
+    /// The section typed and checked by the system (its ranges and cross-field rules), the
+    /// fidelity, the fault targets and the sets; then what the run would build first, so that
+    /// its failures name a key before anything runs: the reference (`<section>.trajectory`),
+    /// the controller (`<section>.controller`), the derivative estimator (`ftc.estimator`) and
+    /// the decision rule (`ftc.decision`).
     fn validate(&self, sc: &Scenario) -> Result<(), FieldError> {
         let section = section_key(self.info.id);
         let cfg: S::Config =
             typed(toml::Value::Table(sc.system.clone())).map_err(|e| e.under(&section))?;
-        self.sys.check(&cfg, sc).map_err(|e| e.under(&section))?;
+        crate::scenario::with_range_prefix(&section, || self.sys.check(&cfg, sc))
+            .map_err(|e| e.under(&section))?;
         if !self.info.has_fidelity(sc.fidelity.as_str()) {
             let names: Vec<&str> = self.info.fidelities.iter().map(|f| f.name).collect();
             return Err(FieldError::new(
@@ -561,20 +579,42 @@ where
                     return Err(FieldError::new(
                         &format!("faults[{i}]"),
                         format!(
-                            "`{}` takes {:?} steps with amplitude in [{lo}, {hi}] ({}); got a {} \
-                             {:?} fault of amplitude {amplitude}",
+                            "`{}` takes {} steps with amplitude in [{lo}, {hi}] ({}); got a {} \
+                             {} fault of amplitude {amplitude}",
                             t.name,
                             t.kind,
                             t.about,
                             f.profile_name(),
-                            f.kind()
+                            f.kind().map_or_else(|| "stuck-at".to_string(), |k| k.to_string())
                         ),
                     ));
                 }
             }
         }
         sc.ftc.set_names(&self.info.set_names())?;
+        let at = |key: &str, e: String| FieldError::new(&format!("{section}.{key}"), e);
+        let polys = self
+            .sys
+            .reference_polynomials(&cfg)
+            .map_err(|e| at("trajectory", format!("{e:#}")))?;
+        reference_fn::<NX, NU, K>(self.sys.flat_sets(&cfg), polys)(0.0).map_err(|e| {
+            at("trajectory", format!("the reference's initial point is infeasible: {e}"))
+        })?;
+        self.sys
+            .controller(&cfg, sc.dt_s)
+            .map_err(|e| at("controller", format!("designing the LQR: {e:#}")))?;
+        flatbed_ftc::DerivativeEstimator::<K, N>::new(sc.ftc.estimator, sc.dt_s)
+            .map_err(|e| FieldError::new("ftc.estimator", e.to_string()))?;
+        flatbed_ftc::Detector::new(&flatbed_ftc::DecisionParams::untuned(&sc.ftc.decision), sc.dt_s)
+            .map_err(|e| FieldError::new("ftc.decision", e.to_string()))?;
         Ok(())
+    }
+
+    fn ranges(&self) -> Vec<(String, KeyRange)> {
+        crate::scenario::documented_ranges(|| {
+            // The built-in scenario is valid (a test loads it), so every check runs.
+            let _ = crate::scenario::builtin(self);
+        })
     }
 
     fn residual_specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>> {
@@ -582,23 +622,8 @@ where
     }
 
     fn design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
-        let nominal = self.nominal(sc)?;
-        let cfg = self.config(&nominal)?;
-        let specs = self.specs(&nominal)?;
-        let structural = self.structural_table(&cfg, &nominal, &specs)?;
-        let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
-        let thresholds = design::calibrate(
-            self,
-            &nominal,
-            options.calibration_seeds,
-            &self.info.calibration,
-            names,
-            |s| {
-                let out = self.simulate(s, None, &structural, &mut NoRecorder)?.0;
-                Ok((out.exit, out.peak_raw))
-            },
-        )?;
-        self.finish_design(sc, &nominal, specs, structural, thresholds, options)
+        self.make_design(sc, options)
+            .with_context(|| format!("{}: making the FTC design", sc.name))
     }
 
     fn design_with_thresholds(
@@ -649,6 +674,27 @@ impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const 
 where
     S: FlatSystem<NX, NU, K, N, NI>,
 {
+    /// [`System::design`], before its error is located.
+    fn make_design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let structural = self.structural_table(&cfg, &nominal, &specs)?;
+        let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
+        let thresholds = design::calibrate(
+            self,
+            &nominal,
+            options.calibration_seeds,
+            &self.info.calibration,
+            names,
+            |s| {
+                let out = self.simulate(s, None, &structural, &mut NoRecorder)?.0;
+                Ok((out.exit, out.peak_raw))
+            },
+        )?;
+        self.finish_design(sc, &nominal, specs, structural, thresholds, options)
+    }
+
     fn finish_design(
         &self,
         sc: &Scenario,
@@ -672,7 +718,7 @@ where
             sets: sc
                 .ftc
                 .set_names(&self.info.set_names())
-                .map_err(|e| anyhow!("{e:?}"))?,
+                .map_err(|e| anyhow!("{}: {e}", sc.name))?,
             residual_specs: specs,
             thresholds,
             table,

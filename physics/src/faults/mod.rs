@@ -76,6 +76,16 @@ pub enum FaultKind {
     Multiplicative,
 }
 
+impl std::fmt::Display for FaultKind {
+    /// The name as written in files: `additive`, `multiplicative`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            FaultKind::Additive => "additive",
+            FaultKind::Multiplicative => "multiplicative",
+        })
+    }
+}
+
 impl FaultKind {
     /// The fault value of size `f` of this kind.
     fn value(self, f: f64) -> FaultValue {

@@ -15,9 +15,13 @@
 //! value; with `pump_lag: false` qp = sat(u). Tank 2's outlet cannot flow backwards (Q20 ≥ 0).
 //!
 //! # Limits
-//! Each internal RK4 step ends by clipping: a volume above the vessel's capacity spills
-//! (counted as overflow), a negative volume is set to 0 (the missing volume is counted, and the
-//! time with an empty tank). Non-finite values end the run with `PlantFailure::Diverged`.
+//! Each internal RK4 step ends by checking the volumes. By default
+//! ([`AtLimits::Fail`]) a volume above the vessel's capacity ends the run with
+//! `PlantFailure::Overflowed`, a negative one (an outflow larger than what the tank held) with
+//! `PlantFailure::RanDry`, like the analytical plant's level check. With [`AtLimits::Clip`] the
+//! water spills instead (counted as overflow) and a negative volume is set to 0 (the missing
+//! volume is counted, and the time with an empty tank). Non-finite values end the run with
+//! `PlantFailure::Diverged`.
 //!
 //! ```
 //! use flatbed_physics::fluid_tanks::Pipe;
@@ -36,6 +40,6 @@ mod params;
 mod plant;
 mod vessel;
 
-pub use params::{FluidTanksParams, PipeParams, VesselShape};
+pub use params::{AtLimits, FluidTanksParams, PipeParams, VesselShape};
 pub use plant::{FluidColumnTanks, Pipe};
 pub use vessel::Vessel;

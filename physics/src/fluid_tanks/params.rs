@@ -59,6 +59,25 @@ impl Default for PipeParams {
     }
 }
 
+/// What the plant does when a tank's water reaches a limit (its rim, or empty).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AtLimits {
+    /// End the run with a typed failure at the first internal step that ends with a tank above
+    /// its capacity ([`PlantFailure::Overflowed`](crate::PlantFailure::Overflowed)) or asked
+    /// for more water than it held ([`PlantFailure::RanDry`](crate::PlantFailure::RanDry)).
+    /// Any amount counts, however small: spilled water is gone whatever happens next, and the
+    /// analytical plant's level check has no tolerance either (it ends the run at the first
+    /// control tick with a level outside [0, height], so the fluid-column plant can end up to
+    /// one control tick earlier). A tank resting exactly empty, with no outflow asked of it,
+    /// has not run dry. The default: both fidelities end such runs the same way.
+    #[default]
+    Fail,
+    /// Spill over the rim and clip empty tanks at 0, counting the volumes and times (see
+    /// [`Plant::report`](crate::Plant::report)), and go on: a rig whose water may overflow.
+    Clip,
+}
+
 /// Parameters of [`FluidColumnTanks`](super::FluidColumnTanks).
 ///
 /// The orifice coefficients, Sn, g and the pump limit come from the analytical model's
@@ -87,6 +106,8 @@ pub struct FluidTanksParams {
     pub max_step_s: f64,
     /// Number of intervals of the level ↔ volume table built from the vessel shape. Default 1000.
     pub volume_table_intervals: usize,
+    /// What a tank overflowing or running dry does: `fail` (end the run, default) or `clip`.
+    pub at_limits: AtLimits,
 }
 
 impl Default for FluidTanksParams {
@@ -101,6 +122,7 @@ impl Default for FluidTanksParams {
             pump_time_constant_s: 1.0,
             max_step_s: 0.005,
             volume_table_intervals: 1000,
+            at_limits: AtLimits::Fail,
         }
     }
 }
@@ -140,6 +162,26 @@ impl FluidTanksParams {
             });
         }
         Ok(())
+    }
+
+    /// The shortest internal step the plant takes while its flows stay within what its heads
+    /// and pumps drive (|Q| up to max(2·pump_max, a·Sn·√(2g·height)) per pipe, clean pipes), s:
+    /// at most [`max_step_s`](Self::max_step_s), shorter for stiff water columns (short, wide
+    /// pipes, small orifices). A caller divides its sample time by this to bound the work per
+    /// step.
+    pub fn stiffest_step_s(&self) -> f64 {
+        let p = &self.tank;
+        let orifice_m2 = [p.az1 * p.sn_m2, p.az3 * p.sn_m2, p.az2 * p.sn_m2];
+        let mut h = self.max_step_s;
+        for (pipe, a) in self.pipes.iter().zip(orifice_m2) {
+            if self.pipe_inertia && pipe.length_m > 0.0 && a > 0.0 {
+                let q = (2.0 * p.pump_max_m3_s)
+                    .max(a * (2.0 * p.g_m_s2 * self.tank_height_m).sqrt())
+                    .max(1e-6);
+                h = h.min(super::plant::column_step_s(pipe, q, a));
+            }
+        }
+        h
     }
 
     /// Every extra effect off (no pipe inertia, no pump lag), the vessel a cylinder of the

@@ -1,6 +1,6 @@
 //! The fluid-column three-tank plant as a [`Plant<3, 2>`].
 
-use super::params::FluidTanksParams;
+use super::params::{AtLimits, FluidTanksParams, PipeParams};
 use super::vessel::Vessel;
 use crate::failure::{PlantFailure, check_finite};
 use crate::invalid_param::{InvalidParam, non_negative};
@@ -45,6 +45,8 @@ pub struct FluidColumnTanks {
     dry_deficit_m3: f64,
     dry_time_s: f64,
     dry_time_tank_s: [f64; 3],
+    /// The failure that ended the simulation, returned again by every later step.
+    failure: Option<PlantFailure>,
 }
 
 impl FluidColumnTanks {
@@ -91,6 +93,7 @@ impl FluidColumnTanks {
             dry_deficit_m3: 0.0,
             dry_time_s: 0.0,
             dry_time_tank_s: [0.0; 3],
+            failure: None,
             params,
         };
         for i in 0..3 {
@@ -264,23 +267,36 @@ impl FluidColumnTanks {
             let a = self.orifice_m2[j] * self.clog_factor[j];
             if self.inertial[j] && a > 0.0 {
                 let q = self.x[3 + j].abs().max(2.0 * tp.pump_max_m3_s).max(1e-6);
-                let lambda =
-                    self.params.pipes[j].area_m2 / self.params.pipes[j].length_m * q / (a * a);
-                h = h.min(1.0 / lambda);
+                h = h.min(column_step_s(&self.params.pipes[j], q, a));
             }
         }
         h
     }
 
-    /// Clips volumes to [0, capacity] and the outlet flow to ≥ 0, counting what was clipped.
-    fn clip(&mut self, h: f64) {
+    /// Clips volumes to [0, capacity] and the outlet flow to ≥ 0, counting what was clipped;
+    /// returns the first tank that overflowed or ran dry (at time `t_s`, s), if one did.
+    fn clip(&mut self, h: f64, t_s: f64) -> Option<PlantFailure> {
         let cap = self.vessel.capacity_m3();
         let mut dry = false;
+        let mut first = None;
         for i in 0..3 {
             if self.x[i] > cap {
+                first = first.or(Some(PlantFailure::Overflowed {
+                    tank: i + 1,
+                    volume_m3: self.x[i],
+                    capacity_m3: cap,
+                    t_s,
+                }));
                 self.overflow_m3 += self.x[i] - cap;
                 self.x[i] = cap;
             } else if self.x[i] <= 0.0 {
+                if self.x[i] < 0.0 {
+                    first = first.or(Some(PlantFailure::RanDry {
+                        tank: i + 1,
+                        deficit_m3: -self.x[i],
+                        t_s,
+                    }));
+                }
                 self.dry_deficit_m3 -= self.x[i];
                 self.x[i] = 0.0;
                 self.dry_time_tank_s[i] += h;
@@ -297,15 +313,28 @@ impl FluidColumnTanks {
             self.x[6] = self.x[6].max(0.0);
             self.x[7] = self.x[7].max(0.0);
         }
+        first
     }
+}
+
+/// The longest stable RK4 step of a water column carrying `q_m3_s` through an orifice of
+/// effective area `a_m2`: 1/λ with λ = (A/L)·|Q|/(c·a·Sn)², s.
+pub(super) fn column_step_s(pipe: &PipeParams, q_m3_s: f64, a_m2: f64) -> f64 {
+    let lambda = pipe.area_m2 / pipe.length_m * q_m3_s / (a_m2 * a_m2);
+    1.0 / lambda
 }
 
 impl Plant<3, 2> for FluidColumnTanks {
     /// Integrates `dt_s` seconds with classical RK4 in equal internal steps (see
     /// [`max_step_s`](FluidTanksParams::max_step_s)), the pump commands `u` (m³/s) saturated to
-    /// [0, pump_max] and held. Levels are clipped to [0, height] after each internal step; the
-    /// clipped volumes are reported, not errors.
+    /// [0, pump_max] and held. After each internal step a tank above its rim or asked for more
+    /// water than it held ends the run ([`AtLimits::Fail`], the default) or is clipped to
+    /// [0, height] and counted ([`AtLimits::Clip`]). After a failure every further call returns
+    /// it again.
     fn step(&mut self, u: &SVector<f64, 2>, dt_s: f64) -> Result<(), PlantFailure> {
+        if let Some(f) = &self.failure {
+            return Err(f.clone());
+        }
         let u = self.saturate(u);
         if !self.params.pump_lag {
             self.x[6] = u[0];
@@ -313,15 +342,23 @@ impl Plant<3, 2> for FluidColumnTanks {
         }
         let n = (dt_s / self.internal_step()).ceil().max(1.0) as usize;
         let h = dt_s / n as f64;
-        for _ in 0..n {
+        for k in 1..=n {
             let x = self.x;
             let k1 = self.f(&x, &u);
             let k2 = self.f(&(x + k1 * (h / 2.0)), &u);
             let k3 = self.f(&(x + k2 * (h / 2.0)), &u);
             let k4 = self.f(&(x + k3 * h), &u);
             self.x = x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-            self.clip(h);
-            check_finite(&NAMES, self.x.as_slice(), self.t_s + h)?;
+            let t_s = self.t_s + h * k as f64;
+            let limit = self.clip(h, t_s);
+            let failure = check_finite(&NAMES, self.x.as_slice(), t_s)
+                .err()
+                .or(limit.filter(|_| self.params.at_limits == AtLimits::Fail));
+            if let Some(f) = failure {
+                self.t_s = t_s;
+                self.failure = Some(f.clone());
+                return Err(f);
+            }
         }
         self.t_s += dt_s;
         Ok(())
