@@ -19,7 +19,11 @@ fn main() -> Result<()> {
     for seed in 0..seeds {
         let mut sc = base.clone();
         sc.seed = base.seed + seed;
-        reps.push(experiments::reproduce(system, &sc, &Fidelity::analytical())?);
+        reps.push(experiments::reproduce(
+            system,
+            &sc,
+            &Fidelity::analytical(),
+        )?);
     }
     if reps.first().is_none_or(|r| r.experiments.is_empty()) {
         bail!("system {id} has no thesis experiments");

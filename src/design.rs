@@ -72,11 +72,20 @@ impl FtcDesign {
             );
         }
         let want: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
-        let have: Vec<&str> = self.residual_specs.iter().map(|s| s.name.as_str()).collect();
+        let have: Vec<&str> = self
+            .residual_specs
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect();
         if want != have || self.residual_specs != specs {
             bail!("the design has residuals {have:?}, the scenario needs {want:?}");
         }
-        let th: Vec<&str> = self.thresholds.residuals.iter().map(String::as_str).collect();
+        let th: Vec<&str> = self
+            .thresholds
+            .residuals
+            .iter()
+            .map(String::as_str)
+            .collect();
         if th != want || self.thresholds.values.len() != want.len() {
             bail!("the design's thresholds are for residuals {th:?}, its residuals are {want:?}");
         }
@@ -115,12 +124,11 @@ impl DesignFile {
     /// Reads a design file (or an older thresholds file).
     pub fn load(path: &Path) -> Result<Self> {
         let text = crate::limits::read_text(path, crate::limits::MAX_INPUT_BYTES)?;
-        let json: serde_json::Value = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not JSON", path.display()))?;
+        let json: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
         if json.get("system").is_some() {
-            let d: FtcDesign = serde_path_to_error::deserialize(&json).map_err(|e| {
-                anyhow!("{}: key `{}`: {}", path.display(), e.path(), e.inner())
-            })?;
+            let d: FtcDesign = serde_path_to_error::deserialize(&json)
+                .map_err(|e| anyhow!("{}: key `{}`: {}", path.display(), e.path(), e.inner()))?;
             Ok(Self::Design(d))
         } else {
             let t: ThresholdSet = serde_path_to_error::deserialize(&json).map_err(|e| {

@@ -523,7 +523,11 @@ impl Reproduction {
 /// Runs a system's thesis experiments from a base scenario: per design stage, the design on the
 /// analytical model (thesis protocol), then every experiment on `fidelity`. A system without
 /// thesis experiments gives an empty reproduction.
-pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> Result<Reproduction> {
+pub fn reproduce(
+    system: &dyn System,
+    base: &Scenario,
+    fidelity: &Fidelity,
+) -> Result<Reproduction> {
     let mut rep = Reproduction {
         experiments: Vec::new(),
         reconfiguration: Vec::new(),
@@ -539,7 +543,10 @@ pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> R
         let design = system.design(&stage.scenario, &stage.options)?;
         let mut sc = stage.scenario.clone();
         sc.fidelity = fidelity.clone();
-        let run = |fault: &FaultSection, method: ReconfigMethod, record: bool| -> Result<(RunSummary, Records)> {
+        let run = |fault: &FaultSection,
+                   method: ReconfigMethod,
+                   record: bool|
+         -> Result<(RunSummary, Records)> {
             let mut s = sc.clone();
             s.ftc.reconfiguration = method;
             s.faults = vec![fault.clone()];
@@ -555,7 +562,12 @@ pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> R
             let labels = exp
                 .rows
                 .iter()
-                .map(|f| system.info().target(&f.target, fidelity.as_str()).map(|t| t.1))
+                .map(|f| {
+                    system
+                        .info()
+                        .target(&f.target, fidelity.as_str())
+                        .map(|t| t.1)
+                })
                 .collect::<Result<Vec<_>, String>>()
                 .map_err(anyhow::Error::msg)?;
             let mut e = Experiment::new(
@@ -581,7 +593,9 @@ pub fn reproduce(system: &dyn System, base: &Scenario, fidelity: &Fidelity) -> R
                         .tracking
                         .get(state)
                         .map_or(f64::NAN, |t| t.final_abs_error),
-                    ReconfigMetric::PositionRms => out.position_rms_after_onset_m.unwrap_or(f64::NAN),
+                    ReconfigMetric::PositionRms => {
+                        out.position_rms_after_onset_m.unwrap_or(f64::NAN)
+                    }
                 };
                 let error = out.exit.is_completed().then_some(value);
                 runs.push((m, error, out, records));

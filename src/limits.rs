@@ -190,8 +190,7 @@ pub fn within(limit: &Limit, count: f64, what_to_change: &str) -> Result<(), Str
 /// Reads a UTF-8 text file of at most `max_bytes`, refusing anything that is not a regular file
 /// (a device such as `/dev/zero` would never end).
 pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
-    let meta =
-        std::fs::metadata(path).with_context(|| format!("reading {}", path.display()))?;
+    let meta = std::fs::metadata(path).with_context(|| format!("reading {}", path.display()))?;
     if !meta.is_file() {
         bail!("{}: not a regular file", path.display());
     }
@@ -226,6 +225,9 @@ mod tests {
             assert!(e.contains("1024") && e.contains("fixed"), "{e}");
         }
         let e = within(&TICKS, 1e12, "raise dt_s").expect_err("over");
-        assert!(e.contains("FLATBED_MAX_TICKS") && e.contains("raise dt_s"), "{e}");
+        assert!(
+            e.contains("FLATBED_MAX_TICKS") && e.contains("raise dt_s"),
+            "{e}"
+        );
     }
 }

@@ -151,7 +151,12 @@ fn thresholds(scenario: &Path, out: Option<PathBuf>, seeds: u64) -> Result<bool>
     let design = sc.system()?.design(&sc, &options)?;
     let path = out.unwrap_or_else(|| scenario.with_extension("thresholds.json"));
     design.save(&path)?;
-    for (n, v) in design.thresholds.residuals.iter().zip(&design.thresholds.values) {
+    for (n, v) in design
+        .thresholds
+        .residuals
+        .iter()
+        .zip(&design.thresholds.values)
+    {
         println!("{n:<12} {v:.4e}");
     }
     println!("saved {}", path.display());

@@ -84,7 +84,10 @@ impl OutputDir {
         }
         if self.target.exists() {
             std::fs::rename(&self.target, &old).with_context(|| {
-                format!("moving the previous outputs {} aside", self.target.display())
+                format!(
+                    "moving the previous outputs {} aside",
+                    self.target.display()
+                )
             })?;
         }
         std::fs::rename(&self.partial, &self.target).with_context(|| {

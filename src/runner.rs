@@ -24,9 +24,8 @@ pub fn design_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<FtcDesi
         .unwrap_or(Path::new("."));
     let path = base.join(file);
     let specs = system.residual_specs(sc)?;
-    let loaded = DesignFile::load(&path).with_context(|| {
-        format!("{}: key `ftc.thresholds`: the FTC design file", sc.name)
-    })?;
+    let loaded = DesignFile::load(&path)
+        .with_context(|| format!("{}: key `ftc.thresholds`: the FTC design file", sc.name))?;
     match loaded {
         DesignFile::Design(d) => {
             d.check(system.info().id, &specs)

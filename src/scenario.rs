@@ -166,7 +166,13 @@ impl KeyRange {
 
     /// Whether `v` is finite and in the range.
     pub fn contains(&self, v: f64) -> bool {
-        v.is_finite() && v <= self.max && if self.min_open { v > self.min } else { v >= self.min }
+        v.is_finite()
+            && v <= self.max
+            && if self.min_open {
+                v > self.min
+            } else {
+                v >= self.min
+            }
     }
 
     /// Checks `v`, naming `key` (the range's own key, or one element of it) in the error.
@@ -181,7 +187,10 @@ impl KeyRange {
             };
             Err(FieldError::new(
                 key,
-                format!("must be a positive number of at most {}{unit}, got {v}", self.max),
+                format!(
+                    "must be a positive number of at most {}{unit}, got {v}",
+                    self.max
+                ),
             ))
         } else {
             Err(FieldError::new(
@@ -655,7 +664,10 @@ pub fn section_key(system_id: &str) -> String {
 impl Scenario {
     /// The earliest fault onset, s, if any fault is injected.
     pub fn first_fault_onset_s(&self) -> Option<f64> {
-        self.faults.iter().map(FaultSection::onset_s).reduce(f64::min)
+        self.faults
+            .iter()
+            .map(FaultSection::onset_s)
+            .reduce(f64::min)
     }
 
     /// The scenario's system.
@@ -684,7 +696,9 @@ impl Scenario {
         let table: toml::Table = toml::from_str(text).map_err(|e| ScenarioError {
             file: origin.to_string(),
             key: None,
-            line: e.span().map(|s| crate::toml_path::line_of_offset(text, s.start)),
+            line: e
+                .span()
+                .map(|s| crate::toml_path::line_of_offset(text, s.start)),
             message: e.message().to_string(),
         })?;
         Self::from_table(table, origin, Some(text), system)
@@ -822,7 +836,12 @@ impl Scenario {
         .map_err(|m| FieldError::new("dt_s", m))?;
         match self.ftc.decision {
             flatbed_ftc::DecisionRule::Glr(g) => {
-                check_positive("ftc.decision.window_s", g.window_s, self.duration_s, "s (at most duration_s)")?;
+                check_positive(
+                    "ftc.decision.window_s",
+                    g.window_s,
+                    self.duration_s,
+                    "s (at most duration_s)",
+                )?;
                 crate::limits::within(
                     &crate::limits::GLR_WINDOW,
                     g.window_s / self.dt_s,
@@ -858,9 +877,19 @@ pub const COMMON_RANGES: [KeyRange; 17] = [
     KeyRange::positive("ftc.decision.window_s", 1e7, "s"),
     KeyRange::positive("ftc.decision.tau_s", 1e7, "s"),
     KeyRange::closed("faults[*].onset_s", 0.0, 1e7, "s"),
-    KeyRange::closed("faults[*].amplitude", -1e12, 1e12, "(signal units or relative)"),
+    KeyRange::closed(
+        "faults[*].amplitude",
+        -1e12,
+        1e12,
+        "(signal units or relative)",
+    ),
     KeyRange::positive("faults[*].ramp_s", 1e7, "s"),
-    KeyRange::closed("faults[*].rate_per_s", -1e12, 1e12, "(signal units or relative, per s)"),
+    KeyRange::closed(
+        "faults[*].rate_per_s",
+        -1e12,
+        1e12,
+        "(signal units or relative, per s)",
+    ),
     KeyRange::closed("faults[*].period_s", 1e-6, 1e7, "s"),
     KeyRange::positive("faults[*].duty", 1.0, ""),
 ];

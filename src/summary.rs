@@ -154,7 +154,12 @@ impl TrackingSums {
 
     /// Adds one tick: `errors[i]` = true − reference of tracked state i; `position` the indices
     /// (into `errors`) of the position states.
-    pub fn add(&mut self, errors: impl Iterator<Item = f64>, after_onset: bool, position: &[usize]) {
+    pub fn add(
+        &mut self,
+        errors: impl Iterator<Item = f64>,
+        after_onset: bool,
+        position: &[usize],
+    ) {
         for (i, e) in errors.enumerate() {
             self.sum_sq[i] += e * e;
             if after_onset {

@@ -85,9 +85,9 @@ impl KeyPath {
             let last = i + 1 == rest.len();
             cur = match step {
                 Step::Key(k) => {
-                    let table = cur
-                        .as_table_mut()
-                        .ok_or_else(|| format!("`{self}`: `{k}` is inside a value that is not a table"))?;
+                    let table = cur.as_table_mut().ok_or_else(|| {
+                        format!("`{self}`: `{k}` is inside a value that is not a table")
+                    })?;
                     if last {
                         table.insert(k.clone(), value);
                         return Ok(());
@@ -97,13 +97,13 @@ impl KeyPath {
                         .or_insert_with(|| Value::Table(toml::Table::new()))
                 }
                 Step::Index(ix) => {
-                    let array = cur
-                        .as_array_mut()
-                        .ok_or_else(|| format!("`{self}`: [{ix}] indexes a value that is not an array"))?;
+                    let array = cur.as_array_mut().ok_or_else(|| {
+                        format!("`{self}`: [{ix}] indexes a value that is not an array")
+                    })?;
                     let len = array.len();
-                    let slot = array
-                        .get_mut(*ix)
-                        .ok_or_else(|| format!("`{self}`: index {ix} is past the end ({len} entries)"))?;
+                    let slot = array.get_mut(*ix).ok_or_else(|| {
+                        format!("`{self}`: index {ix} is past the end ({len} entries)")
+                    })?;
                     if last {
                         *slot = value;
                         return Ok(());
@@ -165,10 +165,14 @@ pub fn line_of(text: &str, path: &KeyPath) -> Option<usize> {
     let mut found: Option<std::ops::Range<usize>> = None;
     for step in &path.0 {
         let next = match (step, value) {
-            (Step::Key(k), None) => table.get_key_value(k.as_str()).map(|(key, v)| (key.span(), v)),
+            (Step::Key(k), None) => table
+                .get_key_value(k.as_str())
+                .map(|(key, v)| (key.span(), v)),
             (Step::Key(k), Some(DeValue::Table(t))) => {
                 table = t;
-                table.get_key_value(k.as_str()).map(|(key, v)| (key.span(), v))
+                table
+                    .get_key_value(k.as_str())
+                    .map(|(key, v)| (key.span(), v))
             }
             (Step::Index(i), Some(DeValue::Array(a))) => a.get(*i).map(|v| (v.span(), v)),
             _ => None,
@@ -217,8 +221,18 @@ mod tests {
         let q = KeyPath::parse("faults[1].t").ok_or("path")?;
         q.set(&mut t, Value::Integer(9))?;
         assert_eq!(q.get(&t), Some(&Value::Integer(9)));
-        assert!(KeyPath::parse("faults[5].t").ok_or("path")?.set(&mut t, Value::Integer(1)).is_err());
-        assert!(KeyPath::parse("name.x").ok_or("path")?.set(&mut t, Value::Integer(1)).is_err());
+        assert!(
+            KeyPath::parse("faults[5].t")
+                .ok_or("path")?
+                .set(&mut t, Value::Integer(1))
+                .is_err()
+        );
+        assert!(
+            KeyPath::parse("name.x")
+                .ok_or("path")?
+                .set(&mut t, Value::Integer(1))
+                .is_err()
+        );
         Ok(())
     }
 }

@@ -16,7 +16,9 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 fn builtin(id: &str) -> &'static str {
-    flatbed::systems::find(id).expect("built in").builtin_scenario()
+    flatbed::systems::find(id)
+        .expect("built in")
+        .builtin_scenario()
 }
 
 /// `text` with `old` replaced by `new` (once); `old` must be there.
@@ -74,11 +76,19 @@ impl Drop for TestDir {
 fn negative_or_nan_actuator_limits_are_scenario_errors_naming_the_key() {
     for v in ["-30.0", "nan", "inf"] {
         rejected(
-            &with(builtin("quadrotor"), "angular_accel_max_rad_s2 = 30.0", &format!("angular_accel_max_rad_s2 = {v}")),
+            &with(
+                builtin("quadrotor"),
+                "angular_accel_max_rad_s2 = 30.0",
+                &format!("angular_accel_max_rad_s2 = {v}"),
+            ),
             "quadrotor.limits.angular_accel_max_rad_s2",
         );
         rejected(
-            &with(builtin("three-tank"), "pump_max_m3_s = 1e-4", &format!("pump_max_m3_s = {v}")),
+            &with(
+                builtin("three-tank"),
+                "pump_max_m3_s = 1e-4",
+                &format!("pump_max_m3_s = {v}"),
+            ),
             "three_tank.model.pump_max_m3_s",
         );
     }
@@ -94,7 +104,10 @@ calibrate = "base"
 builtin = "three-tank"
 sweep = { "three_tank.model.pump_max_m3_s" = [1e-4, -1e-4] }
 "#;
-    let e = format!("{:#}", Campaign::from_toml(text, "neg.toml", None).expect_err("rejected"));
+    let e = format!(
+        "{:#}",
+        Campaign::from_toml(text, "neg.toml", None).expect_err("rejected")
+    );
     assert!(
         e.contains("neg.toml")
             && e.contains("line 7")
@@ -113,10 +126,14 @@ fn every_documented_range_rejects_values_outside_it_at_its_key() {
         let base: toml::Table = toml::from_str(system.builtin_scenario()).expect("parses");
         for (pattern, range) in system.ranges() {
             let concrete = pattern.replace("[*]", "[0]");
-            let Some(path) = KeyPath::parse(&concrete) else { continue };
+            let Some(path) = KeyPath::parse(&concrete) else {
+                continue;
+            };
             // An array of numbers: its first element.
             let path = match path.get(&base) {
-                Some(toml::Value::Array(_)) => KeyPath::parse(&format!("{concrete}[0]")).expect("path"),
+                Some(toml::Value::Array(_)) => {
+                    KeyPath::parse(&format!("{concrete}[0]")).expect("path")
+                }
                 _ => path,
             };
             if pattern.contains("[*]") && path.get(&base).is_none() {
@@ -129,13 +146,18 @@ fn every_documented_range_rejects_values_outside_it_at_its_key() {
                 }
                 let text = toml::to_string(&t).expect("serialises");
                 let e = match Scenario::from_toml(&text, "bad.toml") {
-                    Ok(_) => panic!("{}: accepted {path} = {v} outside {range}", system.info().id),
+                    Ok(_) => panic!(
+                        "{}: accepted {path} = {v} outside {range}",
+                        system.info().id
+                    ),
                     Err(e) => e,
                 };
                 let key = e.key.clone().unwrap_or_default();
                 let p = path.to_string();
                 assert!(
-                    key == p || p.starts_with(&key) || key.starts_with(&pattern.replace("[*]", "[0]")),
+                    key == p
+                        || p.starts_with(&key)
+                        || key.starts_with(&pattern.replace("[*]", "[0]")),
                     "{}: {p} = {v} rejected at another key: {e}",
                     system.info().id
                 );
@@ -148,8 +170,17 @@ fn every_documented_range_rejects_values_outside_it_at_its_key() {
 
 /// NaN, ±∞ and a value just beyond each end of `r`.
 fn outside(r: &KeyRange) -> Vec<f64> {
-    let mut v = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, r.max + r.max.abs().max(1.0)];
-    v.push(if r.min_open { r.min } else { r.min - r.min.abs().max(1e-3) });
+    let mut v = vec![
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        r.max + r.max.abs().max(1.0),
+    ];
+    v.push(if r.min_open {
+        r.min
+    } else {
+        r.min - r.min.abs().max(1e-3)
+    });
     v
 }
 
@@ -157,23 +188,59 @@ fn outside(r: &KeyRange) -> Vec<f64> {
 fn nan_is_rejected_for_the_keys_the_old_mutation_test_found() {
     let tt = builtin("three-tank");
     for (old, new, key) in [
-        ("decision_start_s = 30.0", "decision_start_s = nan", "ftc.decision_start_s"),
-        ("isolation_window_s = 30.0", "isolation_window_s = nan", "ftc.isolation_window_s"),
+        (
+            "decision_start_s = 30.0",
+            "decision_start_s = nan",
+            "ftc.decision_start_s",
+        ),
+        (
+            "isolation_window_s = 30.0",
+            "isolation_window_s = nan",
+            "ftc.isolation_window_s",
+        ),
         ("blend_s = 0.0", "blend_s = nan", "ftc.blend_s"),
         ("onset_s = 250.0", "onset_s = nan", "faults[0].onset_s"),
-        ("onset_s = 250.0", "onset_s = 250.0\nramp_s = nan", "faults[0]"),
-        ("flow_sigma_m3_s = 2e-7", "flow_sigma_m3_s = nan", "three_tank.noise.flow_sigma_m3_s"),
+        (
+            "onset_s = 250.0",
+            "onset_s = 250.0\nramp_s = nan",
+            "faults[0]",
+        ),
+        (
+            "flow_sigma_m3_s = 2e-7",
+            "flow_sigma_m3_s = nan",
+            "three_tank.noise.flow_sigma_m3_s",
+        ),
         ("margin = 1.25", "margin = nan", "ftc.margin"),
-        ("cutoff_rad_s = 0.1", "cutoff_rad_s = nan", "ftc.estimator.cutoff_rad_s"),
-        ("plant_step_s = 0.05", "plant_step_s = -0.05", "three_tank.plant_step_s"),
+        (
+            "cutoff_rad_s = 0.1",
+            "cutoff_rad_s = nan",
+            "ftc.estimator.cutoff_rad_s",
+        ),
+        (
+            "plant_step_s = 0.05",
+            "plant_step_s = -0.05",
+            "three_tank.plant_step_s",
+        ),
     ] {
         rejected(&with(tt, old, new), key);
     }
     let q = builtin("quadrotor");
     for (old, new, key) in [
-        ("theta_band_deg = [1.8, 4.6]", "theta_band_deg = [nan, 4.6]", "quadrotor.strategy.theta_band_deg[0]"),
-        ("phi_band_deg = [1.8, 3.9]", "phi_band_deg = [1.8, nan]", "quadrotor.strategy.phi_band_deg[1]"),
-        ("plant_step_s = 0.001", "plant_step_s = -0.001", "quadrotor.plant_step_s"),
+        (
+            "theta_band_deg = [1.8, 4.6]",
+            "theta_band_deg = [nan, 4.6]",
+            "quadrotor.strategy.theta_band_deg[0]",
+        ),
+        (
+            "phi_band_deg = [1.8, 3.9]",
+            "phi_band_deg = [1.8, nan]",
+            "quadrotor.strategy.phi_band_deg[1]",
+        ),
+        (
+            "plant_step_s = 0.001",
+            "plant_step_s = -0.001",
+            "quadrotor.plant_step_s",
+        ),
     ] {
         rejected(&with(q, old, new), key);
     }
@@ -189,14 +256,20 @@ fn a_rotor_gain_outside_its_range_is_rejected_not_clamped() {
     );
     let text = with(&text, "fidelity = \"analytical\"", "fidelity = \"rapier\"");
     let e = rejected(&text, "faults[0]");
-    assert!(e.message.contains("[-1, 0]") && e.message.contains("multiplicative"), "{e}");
+    assert!(
+        e.message.contains("[-1, 0]") && e.message.contains("multiplicative"),
+        "{e}"
+    );
     assert!(!e.message.contains("Some("), "no Rust debug text: {e}");
 }
 
 #[test]
 fn an_invalid_speed_is_a_command_line_error() {
     for bad in ["nan", "0", "-2", "inf"] {
-        let out = flatbed().args(["render", ".", "--frames", "--speed", bad]).output().expect("runs");
+        let out = flatbed()
+            .args(["render", ".", "--frames", "--speed", bad])
+            .output()
+            .expect("runs");
         assert!(!out.status.success());
         assert!(stderr(&out).contains("positive number"), "{}", stderr(&out));
     }
@@ -206,9 +279,15 @@ fn an_invalid_speed_is_a_command_line_error() {
 #[test]
 fn a_campaign_fault_on_a_target_the_system_lacks_names_the_file_key_and_line() {
     let text = "name = \"c\"\n[[plant]]\nbuiltin = \"three-tank\"\nfault_free = false\nfaults = [\n  { target = \"rotor1\", kind = \"multiplicative\", amplitude = -0.3, onset_s = 10.0 },\n]\n";
-    let e = format!("{:#}", Campaign::from_toml(text, "c.toml", None).expect_err("rejected"));
+    let e = format!(
+        "{:#}",
+        Campaign::from_toml(text, "c.toml", None).expect_err("rejected")
+    );
     assert!(
-        e.contains("c.toml") && e.contains("line 6") && e.contains("plant[0].faults[0].target") && e.contains("rotor1"),
+        e.contains("c.toml")
+            && e.contains("line 6")
+            && e.contains("plant[0].faults[0].target")
+            && e.contains("rotor1"),
         "{e}"
     );
 }
@@ -216,7 +295,10 @@ fn a_campaign_fault_on_a_target_the_system_lacks_names_the_file_key_and_line() {
 #[test]
 fn a_campaign_sweep_value_the_scenario_rejects_names_the_campaign_key() {
     let text = "[[plant]]\nbuiltin = \"three-tank\"\nsweep = { \"three_tank.noise.level_sigma_m\" = [5e-4, 2.0] }\n";
-    let e = format!("{:#}", Campaign::from_toml(text, "s.toml", None).expect_err("rejected"));
+    let e = format!(
+        "{:#}",
+        Campaign::from_toml(text, "s.toml", None).expect_err("rejected")
+    );
     assert!(
         e.contains("s.toml: line 3: key `plant[0].sweep.\"three_tank.noise.level_sigma_m\"`")
             && e.contains("[0, 1] m"),
@@ -229,8 +311,16 @@ fn a_campaign_sweep_value_the_scenario_rejects_names_the_campaign_key() {
 fn work_that_would_hang_is_refused_naming_the_key_and_the_limit() {
     let tt = builtin("three-tank");
     for (old, new, key) in [
-        ("plant_step_s = 0.05", "plant_step_s = 0.0", "three_tank.plant_step_s"),
-        ("plant_step_s = 0.05", "plant_step_s = 1e-300", "three_tank.plant_step_s"),
+        (
+            "plant_step_s = 0.05",
+            "plant_step_s = 0.0",
+            "three_tank.plant_step_s",
+        ),
+        (
+            "plant_step_s = 0.05",
+            "plant_step_s = 1e-300",
+            "three_tank.plant_step_s",
+        ),
         ("duration_s = 500.0", "duration_s = 1e9", "duration_s"),
         ("dt_s = 0.1", "dt_s = 1e-7", "dt_s"),
     ] {
@@ -238,8 +328,15 @@ fn work_that_would_hang_is_refused_naming_the_key_and_the_limit() {
         assert!(!e.message.is_empty());
     }
     let e = rejected(&with(tt, "dt_s = 0.1", "dt_s = 1e-5"), "dt_s");
-    assert!(e.message.contains("FLATBED_MAX_TICKS") && e.message.contains("2000000"), "{e}");
-    let fluid = builtin("three-tank").replacen("fidelity = \"analytical\"", "fidelity = \"fluid-column\"", 1);
+    assert!(
+        e.message.contains("FLATBED_MAX_TICKS") && e.message.contains("2000000"),
+        "{e}"
+    );
+    let fluid = builtin("three-tank").replacen(
+        "fidelity = \"analytical\"",
+        "fidelity = \"fluid-column\"",
+        1,
+    );
     let e = rejected(
         &format!("{fluid}\n[three_tank.fluid_column]\nmax_step_s = 1e-6\n"),
         "three_tank.fluid_column.max_step_s",
@@ -247,15 +344,25 @@ fn work_that_would_hang_is_refused_naming_the_key_and_the_limit() {
     assert!(e.message.contains("FLATBED_MAX_SUBSTEPS"), "{e}");
     // Short pipes make the water columns stiff: the plant would take 1e-10 s steps.
     rejected(
-        &format!("{fluid}\n[three_tank.fluid_column]\npipes = [{{ length_m = 1e-9 }}, {{}}, {{}}]\n"),
+        &format!(
+            "{fluid}\n[three_tank.fluid_column]\npipes = [{{ length_m = 1e-9 }}, {{}}, {{}}]\n"
+        ),
         "three_tank.fluid_column.pipes",
     );
-    let rapier = with(builtin("quadrotor"), "fidelity = \"analytical\"", "fidelity = \"rapier\"");
+    let rapier = with(
+        builtin("quadrotor"),
+        "fidelity = \"analytical\"",
+        "fidelity = \"rapier\"",
+    );
     rejected(
         &format!("{rapier}\n[quadrotor.rapier]\nphysics_dt_s = 1e-6\n"),
         "quadrotor.rapier.physics_dt_s",
     );
-    let glr = with(tt, "margin = 1.25", "margin = 1.25\ndecision = { rule = \"glr\", window_s = 1e9 }");
+    let glr = with(
+        tt,
+        "margin = 1.25",
+        "margin = 1.25\ndecision = { rule = \"glr\", window_s = 1e9 }",
+    );
     rejected(&glr, "ftc.decision.window_s");
 }
 
@@ -266,26 +373,63 @@ fn campaign_seed_counts_beyond_the_limit_are_refused_at_their_key() {
         ("noise_seeds = 0", "plant[0].noise_seeds"),
     ] {
         let text = format!("[[plant]]\nbuiltin = \"three-tank\"\n{line}\n");
-        let e = format!("{:#}", Campaign::from_toml(&text, "n.toml", None).expect_err("rejected"));
-        assert!(e.contains("n.toml") && e.contains(key) && e.contains("line 3"), "{e}");
+        let e = format!(
+            "{:#}",
+            Campaign::from_toml(&text, "n.toml", None).expect_err("rejected")
+        );
+        assert!(
+            e.contains("n.toml") && e.contains(key) && e.contains("line 3"),
+            "{e}"
+        );
     }
     let text = "[thresholds]\nseeds = 1000000000000\n[[plant]]\nbuiltin = \"three-tank\"\n";
-    let e = format!("{:#}", Campaign::from_toml(text, "n.toml", None).expect_err("rejected"));
-    assert!(e.contains("line 2: key `thresholds.seeds`") && e.contains("FLATBED_MAX_SEEDS"), "{e}");
+    let e = format!(
+        "{:#}",
+        Campaign::from_toml(text, "n.toml", None).expect_err("rejected")
+    );
+    assert!(
+        e.contains("line 2: key `thresholds.seeds`") && e.contains("FLATBED_MAX_SEEDS"),
+        "{e}"
+    );
 }
 
 #[test]
 fn devices_and_endless_files_are_not_read() {
     let dir = TestDir::new("devices");
     let out = flatbed().args(["run", "/dev/zero"]).output().expect("runs");
-    assert!(!out.status.success() && stderr(&out).contains("not a regular file"), "{}", stderr(&out));
-    let text = with(builtin("three-tank"), "margin = 1.25", "margin = 1.25\nthresholds = \"/dev/urandom\"");
+    assert!(
+        !out.status.success() && stderr(&out).contains("not a regular file"),
+        "{}",
+        stderr(&out)
+    );
+    let text = with(
+        builtin("three-tank"),
+        "margin = 1.25",
+        "margin = 1.25\nthresholds = \"/dev/urandom\"",
+    );
     let sc = dir.file("urandom.toml", &text);
-    let out = flatbed().arg("run").arg(&sc).arg("--out").arg(dir.0.join("o")).output().expect("runs");
+    let out = flatbed()
+        .arg("run")
+        .arg(&sc)
+        .arg("--out")
+        .arg(dir.0.join("o"))
+        .output()
+        .expect("runs");
     let err = stderr(&out);
-    assert!(!out.status.success() && err.contains("/dev/urandom") && err.contains("not a regular file"), "{err}");
-    let out = flatbed().args(["campaign", "/dev/zero", "--out"]).arg(dir.0.join("c")).output().expect("runs");
-    assert!(!out.status.success() && stderr(&out).contains("not a regular file"), "{}", stderr(&out));
+    assert!(
+        !out.status.success() && err.contains("/dev/urandom") && err.contains("not a regular file"),
+        "{err}"
+    );
+    let out = flatbed()
+        .args(["campaign", "/dev/zero", "--out"])
+        .arg(dir.0.join("c"))
+        .output()
+        .expect("runs");
+    assert!(
+        !out.status.success() && stderr(&out).contains("not a regular file"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -308,7 +452,11 @@ fn command_line_counts_are_bounded() {
             .output()
             .expect("runs");
         assert!(!out.status.success(), "{args:?} succeeded");
-        assert!(t0.elapsed() < Duration::from_secs(10), "{args:?} took {:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "{args:?} took {:?}",
+            t0.elapsed()
+        );
         let err = stderr(&out);
         assert!(err.contains(args[args.len() - 1]), "{args:?}: {err}");
     }
@@ -327,21 +475,44 @@ fn too_many_frames_are_refused_before_the_run_and_limits_follow_their_variables(
         .output()
         .expect("runs");
     let err = stderr(&out);
-    assert!(!out.status.success() && err.contains("FLATBED_MAX_FRAMES"), "{err}");
-    assert!(!err.contains("making the FTC design"), "refused before the design: {err}");
+    assert!(
+        !out.status.success() && err.contains("FLATBED_MAX_FRAMES"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("making the FTC design"),
+        "refused before the design: {err}"
+    );
     assert!(t0.elapsed() < Duration::from_secs(10));
     // A lowered tick limit refuses the 5000-tick scenario; a malformed one is an error too.
-    let out = flatbed().arg("run").arg(&sc).env("FLATBED_MAX_TICKS", "1000").output().expect("runs");
+    let out = flatbed()
+        .arg("run")
+        .arg(&sc)
+        .env("FLATBED_MAX_TICKS", "1000")
+        .output()
+        .expect("runs");
     let err = stderr(&out);
-    assert!(!out.status.success() && err.contains("key `dt_s`") && err.contains("the limit is 1000"), "{err}");
-    let out = flatbed().arg("run").arg(&sc).env("FLATBED_MAX_TICKS", "lots").output().expect("runs");
+    assert!(
+        !out.status.success() && err.contains("key `dt_s`") && err.contains("the limit is 1000"),
+        "{err}"
+    );
+    let out = flatbed()
+        .arg("run")
+        .arg(&sc)
+        .env("FLATBED_MAX_TICKS", "lots")
+        .output()
+        .expect("runs");
     let err = stderr(&out);
-    assert!(!out.status.success() && err.contains("FLATBED_MAX_TICKS = `lots`"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("FLATBED_MAX_TICKS = `lots`"),
+        "{err}"
+    );
 }
 
 #[test]
 fn the_readme_lists_every_limit_with_its_default_and_variable() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
     let section = readme.split("## Limits").nth(1).expect("a Limits section");
     for limit in flatbed::limits::ALL {
         let row = section
@@ -349,7 +520,11 @@ fn the_readme_lists_every_limit_with_its_default_and_variable() {
             .find(|l| l.starts_with('|') && l.contains(&format!("| {} |", limit.default)))
             .unwrap_or_else(|| panic!("no row with default {} ({})", limit.default, limit.what));
         let var = limit.var.unwrap_or("fixed");
-        assert!(row.contains(var), "row of {} should name `{var}`: {row}", limit.what);
+        assert!(
+            row.contains(var),
+            "row of {} should name `{var}`: {row}",
+            limit.what
+        );
     }
 }
 
@@ -358,7 +533,10 @@ fn the_readme_lists_every_limit_with_its_default_and_variable() {
 fn infinite_margin_or_amplitude_names_the_key() {
     let tt = builtin("three-tank");
     rejected(&with(tt, "margin = 1.25", "margin = inf"), "ftc.margin");
-    rejected(&with(tt, "amplitude = 0.08", "amplitude = inf"), "faults[0].amplitude");
+    rejected(
+        &with(tt, "amplitude = 0.08", "amplitude = inf"),
+        "faults[0].amplitude",
+    );
 }
 
 // 8. A name cannot leave the output directory.
@@ -366,17 +544,31 @@ fn infinite_margin_or_amplitude_names_the_key() {
 fn names_that_would_escape_the_output_directory_are_rejected() {
     let tt = builtin("three-tank");
     for bad in ["../../escape", "a/b", ".hidden", ""] {
-        rejected(&with(tt, "name = \"three-tank\"", &format!("name = \"{bad}\"")), "name");
+        rejected(
+            &with(tt, "name = \"three-tank\"", &format!("name = \"{bad}\"")),
+            "name",
+        );
     }
     let t0 = Instant::now();
     let long = "n".repeat(1 << 20);
-    let e = rejected(&with(tt, "name = \"three-tank\"", &format!("name = \"{long}\"")), "name");
+    let e = rejected(
+        &with(tt, "name = \"three-tank\"", &format!("name = \"{long}\"")),
+        "name",
+    );
     assert!(e.message.contains("200"), "{e}");
-    assert!(t0.elapsed() < Duration::from_secs(2), "a 1 MB name took {:?}", t0.elapsed());
+    assert!(
+        t0.elapsed() < Duration::from_secs(2),
+        "a 1 MB name took {:?}",
+        t0.elapsed()
+    );
     let e = format!(
         "{:#}",
-        Campaign::from_toml("name = \"../../escape\"\n[[plant]]\nbuiltin = \"three-tank\"\n", "e.toml", None)
-            .expect_err("rejected")
+        Campaign::from_toml(
+            "name = \"../../escape\"\n[[plant]]\nbuiltin = \"three-tank\"\n",
+            "e.toml",
+            None
+        )
+        .expect_err("rejected")
     );
     assert!(e.contains("e.toml: line 1: key `name`"), "{e}");
 }
@@ -385,19 +577,36 @@ fn names_that_would_escape_the_output_directory_are_rejected() {
 #[test]
 fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_key() {
     let dir = TestDir::new("design");
-    let q = with(builtin("quadrotor"), "duration_s = 80.0", "duration_s = 8.0");
+    let q = with(
+        builtin("quadrotor"),
+        "duration_s = 80.0",
+        "duration_s = 8.0",
+    );
     let q = Scenario::from_toml(&q, "q.toml").expect("valid");
     let design = q
         .system()
         .expect("system")
-        .design(&q, &flatbed::design::DesignOptions { calibration_seeds: 1, training_seeds: 1 })
+        .design(
+            &q,
+            &flatbed::design::DesignOptions {
+                calibration_seeds: 1,
+                training_seeds: 1,
+            },
+        )
         .expect("design");
     let file = dir.0.join("quad.design.json");
     design.save(&file).expect("saved");
-    let text = with(builtin("three-tank"), "margin = 1.25", "margin = 1.25\nthresholds = \"quad.design.json\"");
+    let text = with(
+        builtin("three-tank"),
+        "margin = 1.25",
+        "margin = 1.25\nthresholds = \"quad.design.json\"",
+    );
     let path = dir.file("tanks.toml", &text);
     let sc = Scenario::load(&path).expect("valid scenario");
-    let e = format!("{:#}", flatbed::runner::design_for(&sc, Some(&path)).expect_err("rejected"));
+    let e = format!(
+        "{:#}",
+        flatbed::runner::design_for(&sc, Some(&path)).expect_err("rejected")
+    );
     assert!(
         e.contains("quad.design.json") && e.contains("ftc.thresholds") && e.contains("quadrotor"),
         "{e}"
@@ -409,58 +618,116 @@ fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_
 fn an_overfilled_tank_ends_the_run_on_both_fidelities() {
     // A −30 cm sensor fault without reconfiguration drives tank 1 over its rim.
     let overfill = |fidelity: &str| {
-        let t = with(builtin("three-tank"), "amplitude = 0.08", "amplitude = -0.3");
-        let t = with(&t, "reconfiguration = \"flat-estimate\"", "reconfiguration = \"off\"");
+        let t = with(
+            builtin("three-tank"),
+            "amplitude = 0.08",
+            "amplitude = -0.3",
+        );
+        let t = with(
+            &t,
+            "reconfiguration = \"flat-estimate\"",
+            "reconfiguration = \"off\"",
+        );
         let t = with(&t, "duration_s = 500.0", "duration_s = 1500.0");
-        let t = with(&t, "fidelity = \"analytical\"", &format!("fidelity = \"{fidelity}\""));
+        let t = with(
+            &t,
+            "fidelity = \"analytical\"",
+            &format!("fidelity = \"{fidelity}\""),
+        );
         Scenario::from_toml(&t, fidelity).expect("valid")
     };
     let analytical = overfill("analytical");
     let design = flatbed::runner::design_for(&analytical, None).expect("design");
-    let end = |sc: &Scenario| flatbed::runner::run(sc, &design, &mut NoRecorder).expect("runs").exit;
+    let end = |sc: &Scenario| {
+        flatbed::runner::run(sc, &design, &mut NoRecorder)
+            .expect("runs")
+            .exit
+    };
     let a = end(&analytical);
     let f = end(&overfill("fluid-column"));
     let (ta, tf) = match (&a, &f) {
         (
-            ExitStatus::PlantFailed(PlantFailure::LevelOutOfRange { tank: 1, t_s: ta, level_m }),
-            ExitStatus::PlantFailed(PlantFailure::Overflowed { tank: 1, t_s: tf, volume_m3, capacity_m3 }),
+            ExitStatus::PlantFailed(PlantFailure::LevelOutOfRange {
+                tank: 1,
+                t_s: ta,
+                level_m,
+            }),
+            ExitStatus::PlantFailed(PlantFailure::Overflowed {
+                tank: 1,
+                t_s: tf,
+                volume_m3,
+                capacity_m3,
+            }),
         ) => {
             assert!(*level_m > 0.62 && volume_m3 > capacity_m3);
             (*ta, *tf)
         }
         other => panic!("expected tank 1 to overflow on both plants, got {other:?}"),
     };
-    assert!(!f.is_completed() && f.to_string().contains("tank 1 overflowed"), "{f}");
+    assert!(
+        !f.is_completed() && f.to_string().contains("tank 1 overflowed"),
+        "{f}"
+    );
     // The fluid plant's inertia and pump lag shift the moment a little, not the outcome.
-    assert!((ta - tf).abs() < 60.0, "analytical at {ta} s, fluid-column at {tf} s");
+    assert!(
+        (ta - tf).abs() < 60.0,
+        "analytical at {ta} s, fluid-column at {tf} s"
+    );
 }
 
 // 11. Deeper errors say where they come from, in words.
 #[test]
 fn a_controller_that_cannot_be_designed_names_the_scenario_key() {
-    let text = with(builtin("three-tank"), "r_input = [2.5e9, 2.5e9]", "r_input = [1e-300, 1e-300]");
+    let text = with(
+        builtin("three-tank"),
+        "r_input = [2.5e9, 2.5e9]",
+        "r_input = [1e-300, 1e-300]",
+    );
     let e = rejected(&text, "three_tank.controller");
     assert!(e.message.contains("designing the LQR"), "{e}");
-    assert!(!e.message.contains("RiccatiDiverged") && !e.message.contains("Singular {"), "{e}");
+    assert!(
+        !e.message.contains("RiccatiDiverged") && !e.message.contains("Singular {"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_calibration_run_that_fails_reports_the_failure_in_words() {
     // The final level 1 mm under the rim: the calibration's az1 −10 % overfills tank 1.
-    let text = with(builtin("three-tank"), "x1_m = [0.35, 0.45]", "x1_m = [0.35, 0.619]");
+    let text = with(
+        builtin("three-tank"),
+        "x1_m = [0.35, 0.45]",
+        "x1_m = [0.35, 0.619]",
+    );
     let sc = Scenario::from_toml(&text, "rim.toml").expect("valid");
-    let e = format!("{:#}", flatbed::runner::design_for(&sc, None).expect_err("calibration fails"));
+    let e = format!(
+        "{:#}",
+        flatbed::runner::design_for(&sc, None).expect_err("calibration fails")
+    );
     assert!(e.contains("did not complete") && e.contains("tank"), "{e}");
-    assert!(!e.contains("LevelOutOfRange") && !e.contains("{"), "Display, not Debug: {e}");
+    assert!(
+        !e.contains("LevelOutOfRange") && !e.contains("{"),
+        "Display, not Debug: {e}"
+    );
 }
 
 #[test]
 fn run_errors_of_a_valid_scenario_name_it() {
     // A thresholds file that does not exist: the error names the file and the key.
     let dir = TestDir::new("missing");
-    let text = with(builtin("three-tank"), "margin = 1.25", "margin = 1.25\nthresholds = \"nope.json\"");
+    let text = with(
+        builtin("three-tank"),
+        "margin = 1.25",
+        "margin = 1.25\nthresholds = \"nope.json\"",
+    );
     let path = dir.file("m.toml", &text);
     let sc = Scenario::load(Path::new(&path)).expect("valid");
-    let e = format!("{:#}", flatbed::runner::design_for(&sc, Some(&path)).expect_err("missing file"));
-    assert!(e.contains("nope.json") && e.contains("key `ftc.thresholds`") && e.contains("three-tank"), "{e}");
+    let e = format!(
+        "{:#}",
+        flatbed::runner::design_for(&sc, Some(&path)).expect_err("missing file")
+    );
+    assert!(
+        e.contains("nope.json") && e.contains("key `ftc.thresholds`") && e.contains("three-tank"),
+        "{e}"
+    );
 }

@@ -99,7 +99,9 @@ fn run_without_a_scenario_runs_the_default_quadrotor_scenario() {
 #[test]
 fn unknown_keys_and_bad_values_name_the_file_key_and_line() {
     let dir = temp_dir("bad");
-    let good = flatbed::systems::find("three-tank").expect("built in").builtin_scenario();
+    let good = flatbed::systems::find("three-tank")
+        .expect("built in")
+        .builtin_scenario();
     let bad_key = good.replacen("dt_s = 0.1", "dt_s = 0.1\nspeed_of_light = 3e8", 1);
     let p = dir.join("bad-key.toml");
     std::fs::write(&p, bad_key).expect("write");
@@ -146,7 +148,10 @@ fn same_seed_same_bits_and_another_seed_differs() {
     let run = |sc: &flatbed::scenario::Scenario| {
         let mut r = flatbed::record::Records::default();
         flatbed::runner::run(sc, &design, &mut r).expect("run");
-        r.iter_rows().flatten().map(|v| v.to_bits()).collect::<Vec<u64>>()
+        r.iter_rows()
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect::<Vec<u64>>()
     };
     assert_eq!(run(&sc), run(&sc));
     let mut other = sc.clone();
@@ -216,7 +221,13 @@ fn reproduce_quadrotor_json_carries_methods_and_strategy() {
 fn saved_thresholds_are_reused_by_a_scenario() {
     let dir = temp_dir("thresholds");
     let scenario = dir.join("tanks.toml");
-    std::fs::write(&scenario, flatbed::systems::find("three-tank").expect("built in").builtin_scenario()).expect("write");
+    std::fs::write(
+        &scenario,
+        flatbed::systems::find("three-tank")
+            .expect("built in")
+            .builtin_scenario(),
+    )
+    .expect("write");
     succeed(
         flatbed()
             .arg("thresholds")
@@ -230,11 +241,14 @@ fn saved_thresholds_are_reused_by_a_scenario() {
     let th = design.thresholds;
     assert_eq!(th.values.len(), 6);
     // A scenario naming the file runs without calibrating and reports those thresholds.
-    let with_file = flatbed::systems::find("three-tank").expect("built in").builtin_scenario().replacen(
-        "margin = 1.25",
-        "margin = 1.25\nthresholds = \"tanks.thresholds.json\"",
-        1,
-    );
+    let with_file = flatbed::systems::find("three-tank")
+        .expect("built in")
+        .builtin_scenario()
+        .replacen(
+            "margin = 1.25",
+            "margin = 1.25\nthresholds = \"tanks.thresholds.json\"",
+            1,
+        );
     let reuse = dir.join("reuse.toml");
     std::fs::write(&reuse, with_file).expect("write");
     let out = succeed(

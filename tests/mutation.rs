@@ -146,7 +146,14 @@ const SPECIAL_FLOATS: [f64; 9] = [
     -1.0,
     -0.0,
 ];
-const SPECIAL_INTS: [i64; 6] = [0, -1, i64::MAX, i64::MIN, 1_000_000_000, 9_007_199_254_740_993];
+const SPECIAL_INTS: [i64; 6] = [
+    0,
+    -1,
+    i64::MAX,
+    i64::MIN,
+    1_000_000_000,
+    9_007_199_254_740_993,
+];
 
 fn string_pool(key: &str) -> &'static [&'static str] {
     match key {
@@ -156,7 +163,15 @@ fn string_pool(key: &str) -> &'static [&'static str] {
         ],
         "fidelity" => &["analytical", "fluid-column", "rapier", "bogus", ""],
         "plant" | "builtin" => &["three-tank", "quadrotor", "car", ""],
-        "name" => &["../../escape", "", ".hidden", "a/b", "ok-name", "tab\there", "a\\b"],
+        "name" => &[
+            "../../escape",
+            "",
+            ".hidden",
+            "a/b",
+            "ok-name",
+            "tab\there",
+            "a\\b",
+        ],
         "kind" => &["additive", "multiplicative", "stuck-at", "bogus"],
         "profile" => &["step", "ramp", "drift", "stuck-at", "intermittent", "bogus"],
         "case" => &["a", "b", "c", ""],
@@ -178,30 +193,56 @@ fn string_pool(key: &str) -> &'static [&'static str] {
 
 /// Key paths (dotted) with adversarial values that a file may leave out.
 fn insertions(kind: FileKind) -> Vec<(&'static str, Value)> {
-    let t = |s: &str| -> Value { toml::from_str::<toml::Table>(s).map_or(Value::Boolean(false), |t| t["v"].clone()) };
+    let t = |s: &str| -> Value {
+        toml::from_str::<toml::Table>(s).map_or(Value::Boolean(false), |t| t["v"].clone())
+    };
     let mut v = vec![
         ("ftc.decision", t("v = { rule = \"glr\", window_s = 1e9 }")),
-        ("ftc.decision", t("v = { rule = \"glr\", window_s = 1e-300 }")),
+        (
+            "ftc.decision",
+            t("v = { rule = \"glr\", window_s = 1e-300 }"),
+        ),
         ("ftc.decision", t("v = { rule = \"glr\", window_s = 60.0 }")),
-        ("ftc.decision", t("v = { rule = \"cusum\", drift_sigma = nan }")),
-        ("ftc.decision", t("v = { rule = \"cusum\", drift_sigma = 1e300 }")),
-        ("ftc.decision", t("v = { rule = \"adaptive\", tau_s = 1e-300 }")),
-        ("ftc.decision", t("v = { rule = \"fixed\", threshold = 1.0 }")),
+        (
+            "ftc.decision",
+            t("v = { rule = \"cusum\", drift_sigma = nan }"),
+        ),
+        (
+            "ftc.decision",
+            t("v = { rule = \"cusum\", drift_sigma = 1e300 }"),
+        ),
+        (
+            "ftc.decision",
+            t("v = { rule = \"adaptive\", tau_s = 1e-300 }"),
+        ),
+        (
+            "ftc.decision",
+            t("v = { rule = \"fixed\", threshold = 1.0 }"),
+        ),
         ("ftc.thresholds", Value::String("/dev/urandom".into())),
         ("ftc.thresholds", Value::String("/dev/zero".into())),
         ("ftc.thresholds", Value::String("missing.json".into())),
         ("ftc.sets", t("v = [\"alpha\", \"gamma\"]")),
         ("ftc.sets", t("v = []")),
         ("three_tank.fluid_column.max_step_s", Value::Float(1e-300)),
-        ("three_tank.fluid_column.pipes", t("v = [{ length_m = 1e-12 }, {}, {}]")),
+        (
+            "three_tank.fluid_column.pipes",
+            t("v = [{ length_m = 1e-12 }, {}, {}]"),
+        ),
         ("three_tank.fluid_column.tank", t("v = { az1 = 0.5 }")),
         ("three_tank.fluid_column.tank_height_m", Value::Float(0.3)),
         ("three_tank.model.pump_max_m3_s", Value::Float(-1e-4)),
         ("three_tank.plant_step_s", Value::Float(1e-300)),
         ("quadrotor.rapier.physics_dt_s", Value::Float(1e-300)),
         ("quadrotor.rapier.mass_kg", Value::Float(1.0)),
-        ("quadrotor.limits.angular_accel_max_rad_s2", Value::Float(-30.0)),
-        ("quadrotor.limits.angular_accel_max_rad_s2", Value::Float(f64::NAN)),
+        (
+            "quadrotor.limits.angular_accel_max_rad_s2",
+            Value::Float(-30.0),
+        ),
+        (
+            "quadrotor.limits.angular_accel_max_rad_s2",
+            Value::Float(f64::NAN),
+        ),
         ("quadrotor.plant_step_s", Value::Float(-0.001)),
         ("duration_s", Value::Float(1e9)),
         ("dt_s", Value::Float(1e-7)),
@@ -241,7 +282,11 @@ fn mutate(base: &toml::Table, base_text: &str, kind: FileKind, rng: &mut Rng) ->
         }
         let text = match rng.below(3) {
             0 => base_text[..cut].to_string(),
-            1 => format!("{}\n= = garbage ]]\n{}", &base_text[..cut], &base_text[cut..]),
+            1 => format!(
+                "{}\n= = garbage ]]\n{}",
+                &base_text[..cut],
+                &base_text[cut..]
+            ),
             _ => format!("{}\"{}", &base_text[..cut], &base_text[cut..]),
         };
         return Mutant {
@@ -266,16 +311,26 @@ fn mutate(base: &toml::Table, base_text: &str, kind: FileKind, rng: &mut Rng) ->
             let ins = insertions(kind);
             let (at, v) = rng.pick(&ins).clone();
             let at = match (kind, at) {
-                (FileKind::Campaign, a) if a.starts_with("ftc.") || a.starts_with("three_tank.") || a.starts_with("quadrotor.") || a == "duration_s" || a == "dt_s" => {
+                (FileKind::Campaign, a)
+                    if a.starts_with("ftc.")
+                        || a.starts_with("three_tank.")
+                        || a.starts_with("quadrotor.")
+                        || a == "duration_s"
+                        || a == "dt_s" =>
+                {
                     // A campaign sweeps scenario values by key path instead.
-                    let n = base.get("plant").and_then(Value::as_array).map_or(1, Vec::len);
+                    let n = base
+                        .get("plant")
+                        .and_then(Value::as_array)
+                        .map_or(1, Vec::len);
                     let block = rng.below(n);
                     let number = v.as_float().or(v.as_integer().map(|i| i as f64));
                     let Some(x) = number else { continue };
                     let mut sweep = toml::Table::new();
                     sweep.insert(a.to_string(), Value::Array(vec![Value::Float(x)]));
-                    if let Some(p) = get_mut(&mut doc, &[Step::Key("plant".into()), Step::Index(block)])
-                        .and_then(Value::as_table_mut)
+                    if let Some(p) =
+                        get_mut(&mut doc, &[Step::Key("plant".into()), Step::Index(block)])
+                            .and_then(Value::as_table_mut)
                     {
                         p.insert("sweep".into(), Value::Table(sweep));
                     }
@@ -339,7 +394,9 @@ fn mutate(base: &toml::Table, base_text: &str, kind: FileKind, rng: &mut Rng) ->
             }
             continue;
         }
-        let Some(v) = get_mut(&mut doc, &path) else { continue };
+        let Some(v) = get_mut(&mut doc, &path) else {
+            continue;
+        };
         let (new, number) = match v {
             Value::Float(x) => {
                 let x = *x;
@@ -375,7 +432,10 @@ fn mutate(base: &toml::Table, base_text: &str, kind: FileKind, rng: &mut Rng) ->
                 } else if key == "name" && rng.chance(20) {
                     (Value::String("n".repeat(250)), None)
                 } else {
-                    (Value::String((*rng.pick(string_pool(&key))).to_string()), None)
+                    (
+                        Value::String((*rng.pick(string_pool(&key))).to_string()),
+                        None,
+                    )
                 }
             }
             Value::Boolean(b) => {
@@ -472,8 +532,11 @@ struct Counts {
 impl Counts {
     fn fail(&mut self, seed: u64, index: usize, m: &Mutant, why: &str) {
         if self.failures.len() < 8 {
-            let changes: Vec<String> =
-                m.changes.iter().map(|c| format!("{}: {}", c.path, c.what)).collect();
+            let changes: Vec<String> = m
+                .changes
+                .iter()
+                .map(|c| format!("{}: {}", c.path, c.what))
+                .collect();
             self.failures.push(format!(
                 "seed {seed}, mutant {index}: {why}\n  changes: {}\n--- mutant ---\n{}\n---",
                 changes.join("; "),
@@ -486,11 +549,17 @@ impl Counts {
 /// Text that looks like Rust's `{:?}` of a value rather than words: `Some(`, `Err(`, or a
 /// struct such as `Overflowed { tank: 1, …`.
 fn looks_like_debug(s: &str) -> bool {
-    if ["Some(", "Err(", "Ok(", "None)"].iter().any(|p| s.contains(p)) {
+    if ["Some(", "Err(", "Ok(", "None)"]
+        .iter()
+        .any(|p| s.contains(p))
+    {
         return true;
     }
     s.match_indices(" { ").any(|(i, _)| {
-        let before = s[..i].rsplit(|c: char| !c.is_alphanumeric()).next().unwrap_or("");
+        let before = s[..i]
+            .rsplit(|c: char| !c.is_alphanumeric())
+            .next()
+            .unwrap_or("");
         let after = &s[i + 3..];
         let field = after.split(':').next().unwrap_or("");
         before.starts_with(char::is_uppercase)
@@ -515,12 +584,15 @@ fn shortened(sc: &Scenario) -> Option<Scenario> {
 }
 
 fn run_one(sc: &Scenario, scenario_path: &Path) -> Result<flatbed::summary::RunSummary, String> {
-    let design = flatbed::runner::design_for(sc, Some(scenario_path)).map_err(|e| format!("{e:#}"))?;
+    let design =
+        flatbed::runner::design_for(sc, Some(scenario_path)).map_err(|e| format!("{e:#}"))?;
     flatbed::runner::run(sc, &design, &mut NoRecorder).map_err(|e| format!("{e:#}"))
 }
 
 fn assets(dir: &str) -> Vec<(PathBuf, String)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(dir);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(dir);
     let mut files: Vec<(PathBuf, String)> = std::fs::read_dir(&dir)
         .expect("assets directory")
         .filter_map(Result::ok)
@@ -537,7 +609,13 @@ fn assets(dir: &str) -> Vec<(PathBuf, String)> {
 
 /// Runs `scenarios` scenario mutants (running every `run_every`-th accepted one, at most
 /// `max_runs`) and `campaigns` campaign mutants.
-fn mutation_campaign(seed: u64, scenarios: usize, campaigns: usize, run_every: usize, max_runs: usize) -> Counts {
+fn mutation_campaign(
+    seed: u64,
+    scenarios: usize,
+    campaigns: usize,
+    run_every: usize,
+    max_runs: usize,
+) -> Counts {
     let mut c = Counts::default();
     let origin = "mutant.toml";
     let scenario_files = assets("scenarios");
@@ -563,7 +641,12 @@ fn mutation_campaign(seed: u64, scenarios: usize, campaigns: usize, run_every: u
                 c.rejected += 1;
                 if e.file != origin || (e.key.is_none() && e.line.is_none()) {
                     c.unlocated += 1;
-                    c.fail(seed, i, &m, &format!("rejection names no file, key or line: {e}"));
+                    c.fail(
+                        seed,
+                        i,
+                        &m,
+                        &format!("rejection names no file, key or line: {e}"),
+                    );
                 }
                 if looks_like_debug(&e.message) {
                     c.run_debug_text += 1;
@@ -574,7 +657,9 @@ fn mutation_campaign(seed: u64, scenarios: usize, campaigns: usize, run_every: u
             Ok(Ok(sc)) => sc,
         };
         c.accepted += 1;
-        let ranges = flatbed::systems::find(&sc.plant).map(|s| s.ranges()).unwrap_or_default();
+        let ranges = flatbed::systems::find(&sc.plant)
+            .map(|s| s.ranges())
+            .unwrap_or_default();
         let final_doc: toml::Table = toml::from_str(&m.text).unwrap_or_default();
         for ch in &m.changes {
             let Some(x) = ch.number else { continue };
@@ -596,14 +681,19 @@ fn mutation_campaign(seed: u64, scenarios: usize, campaigns: usize, run_every: u
                     seed,
                     i,
                     &m,
-                    &format!("accepted {} = {x} outside its documented range {documented:?}", ch.path),
+                    &format!(
+                        "accepted {} = {x} outside its documented range {documented:?}",
+                        ch.path
+                    ),
                 );
             }
         }
         if c.accepted % run_every != 0 || c.run >= max_runs {
             continue;
         }
-        let Some(short) = shortened(&sc) else { continue };
+        let Some(short) = shortened(&sc) else {
+            continue;
+        };
         c.run += 1;
         let t0 = Instant::now();
         let out = catch_unwind(AssertUnwindSafe(|| run_one(&short, path)));
@@ -642,10 +732,17 @@ fn mutation_campaign(seed: u64, scenarios: usize, campaigns: usize, run_every: u
         c.mutants += 1;
         let t0 = Instant::now();
         let origin = "mutant-campaign.toml";
-        let parsed = catch_unwind(AssertUnwindSafe(|| Campaign::from_toml(&m.text, origin, Some(path))));
+        let parsed = catch_unwind(AssertUnwindSafe(|| {
+            Campaign::from_toml(&m.text, origin, Some(path))
+        }));
         if t0.elapsed() > PARSE_BOUND {
             c.slow += 1;
-            c.fail(seed, i, &m, &format!("campaign validation took {:?}", t0.elapsed()));
+            c.fail(
+                seed,
+                i,
+                &m,
+                &format!("campaign validation took {:?}", t0.elapsed()),
+            );
         }
         match parsed {
             Err(_) => {
@@ -657,18 +754,37 @@ fn mutation_campaign(seed: u64, scenarios: usize, campaigns: usize, run_every: u
                 let msg = format!("{e:#}");
                 if !msg.contains(origin) || !(msg.contains("key `") || msg.contains("line ")) {
                     c.unlocated += 1;
-                    c.fail(seed, i, &m, &format!("campaign rejection names no file, key or line: {msg}"));
+                    c.fail(
+                        seed,
+                        i,
+                        &m,
+                        &format!("campaign rejection names no file, key or line: {msg}"),
+                    );
                 }
                 if looks_like_debug(&msg) {
                     c.run_debug_text += 1;
-                    c.fail(seed, i, &m, &format!("campaign rejection in Rust debug text: {msg}"));
+                    c.fail(
+                        seed,
+                        i,
+                        &m,
+                        &format!("campaign rejection in Rust debug text: {msg}"),
+                    );
                 }
             }
             Ok(Ok(_)) => {
                 c.accepted += 1;
-                for ch in m.changes.iter().filter(|ch| ch.number.is_some_and(|x| !x.is_finite())) {
+                for ch in m
+                    .changes
+                    .iter()
+                    .filter(|ch| ch.number.is_some_and(|x| !x.is_finite()))
+                {
                     c.silently_invalid += 1;
-                    c.fail(seed, i, &m, &format!("campaign accepted {} = {:?}", ch.path, ch.number));
+                    c.fail(
+                        seed,
+                        i,
+                        &m,
+                        &format!("campaign accepted {} = {:?}", ch.path, ch.number),
+                    );
                 }
             }
         }
@@ -698,7 +814,10 @@ fn assert_clean(c: &Counts, seed: u64) {
         c.run_debug_text,
         c.failures.join("\n")
     );
-    assert!(c.rejected > 0 && c.accepted > 0, "the generator must produce both kinds: {c:?}");
+    assert!(
+        c.rejected > 0 && c.accepted > 0,
+        "the generator must produce both kinds: {c:?}"
+    );
 }
 
 #[test]

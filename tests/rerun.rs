@@ -13,7 +13,9 @@ fn flatbed() -> Command {
 }
 
 fn three_tank() -> &'static str {
-    flatbed::systems::find("three-tank").expect("built in").builtin_scenario()
+    flatbed::systems::find("three-tank")
+        .expect("built in")
+        .builtin_scenario()
 }
 
 /// A scratch directory removed on drop.
@@ -59,7 +61,10 @@ fn leftovers(dir: &Path) -> Vec<PathBuf> {
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).expect("readable dir").flatten() {
             let p = e.path();
-            let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             if name.ends_with(".partial") || name.ends_with(".old") || name.ends_with(".tmp") {
                 found.push(p.clone());
             }
@@ -72,7 +77,13 @@ fn leftovers(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn run_ok(scenario: &Path, out: &Path) {
-    let o = flatbed().arg("run").arg(scenario).arg("--out").arg(out).output().expect("runs");
+    let o = flatbed()
+        .arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -84,13 +95,21 @@ fn a_killed_rerun_leaves_the_previous_outputs_intact_and_the_next_run_cleans_up(
     let out = tmp.0.join("out");
     run_ok(&scenario, &out);
     let before = snapshot(&out);
-    assert!(before.contains_key(Path::new("summary.json")) && before.len() > 4, "{:?}", before.keys());
+    assert!(
+        before.contains_key(Path::new("summary.json")) && before.len() > 4,
+        "{:?}",
+        before.keys()
+    );
 
     // A long run reusing the design (no calibration first), killed while it writes.
     std::fs::copy(out.join("design.json"), tmp.0.join("design.json")).expect("copy design");
     let long = three_tank()
         .replacen("duration_s = 500.0", "duration_s = 40000.0", 1)
-        .replacen("margin = 1.25", "margin = 1.25\nthresholds = \"design.json\"", 1);
+        .replacen(
+            "margin = 1.25",
+            "margin = 1.25\nthresholds = \"design.json\"",
+            1,
+        );
     let long_scenario = tmp.0.join("long.toml");
     std::fs::write(&long_scenario, long).expect("write");
     let mut child = flatbed()
@@ -109,7 +128,11 @@ fn a_killed_rerun_leaves_the_previous_outputs_intact_and_the_next_run_cleans_up(
             child.try_wait().expect("waits").is_none(),
             "the long run ended before its outputs were started"
         );
-        assert!(t0.elapsed() < Duration::from_secs(120), "no {} after 120 s", partial.display());
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no {} after 120 s",
+            partial.display()
+        );
         std::thread::sleep(Duration::from_millis(2));
     }
     assert!(
@@ -119,7 +142,11 @@ fn a_killed_rerun_leaves_the_previous_outputs_intact_and_the_next_run_cleans_up(
     child.kill().expect("SIGKILL");
     let status = child.wait().expect("reaped");
     assert!(!status.success());
-    assert_eq!(snapshot(&out), before, "the killed run changed the previous outputs");
+    assert_eq!(
+        snapshot(&out),
+        before,
+        "the killed run changed the previous outputs"
+    );
 
     // The next run replaces them whole and removes the killed run's partial directory.
     run_ok(&scenario, &out);
@@ -130,7 +157,10 @@ fn a_killed_rerun_leaves_the_previous_outputs_intact_and_the_next_run_cleans_up(
         before.keys().collect::<Vec<_>>(),
         "the same files again"
     );
-    assert_eq!(after.get(Path::new("summary.json")), before.get(Path::new("summary.json")));
+    assert_eq!(
+        after.get(Path::new("summary.json")),
+        before.get(Path::new("summary.json"))
+    );
 }
 
 #[test]
@@ -142,13 +172,34 @@ fn a_rerun_failing_with_an_error_leaves_the_previous_outputs_intact() {
     run_ok(&scenario, &out);
     let before = snapshot(&out);
     // A design file that is not one.
-    std::fs::write(tmp.0.join("bad.json"), "{\"system\": \"three-tank\", \"sets\": 3}").expect("write");
-    let bad = three_tank().replacen("margin = 1.25", "margin = 1.25\nthresholds = \"bad.json\"", 1);
+    std::fs::write(
+        tmp.0.join("bad.json"),
+        "{\"system\": \"three-tank\", \"sets\": 3}",
+    )
+    .expect("write");
+    let bad = three_tank().replacen(
+        "margin = 1.25",
+        "margin = 1.25\nthresholds = \"bad.json\"",
+        1,
+    );
     let bad_scenario = tmp.0.join("bad.toml");
     std::fs::write(&bad_scenario, bad).expect("write");
-    let o = flatbed().arg("run").arg(&bad_scenario).arg("--out").arg(&out).output().expect("runs");
+    let o = flatbed()
+        .arg("run")
+        .arg(&bad_scenario)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("bad.json") && err.contains("sets"), "{err}");
-    assert_eq!(snapshot(&out), before, "the failed run changed the previous outputs");
+    assert!(
+        !o.status.success() && err.contains("bad.json") && err.contains("sets"),
+        "{err}"
+    );
+    assert_eq!(
+        snapshot(&out),
+        before,
+        "the failed run changed the previous outputs"
+    );
     assert_eq!(leftovers(&tmp.0), Vec::<PathBuf>::new());
 }

@@ -75,20 +75,20 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
                 why: "need one weight per state, per integrator and per input",
             });
         }
-        let weight = |name: &'static str, v: &[f64], positive: bool| {
-            match v.iter().find(|w| !(w.is_finite() && (**w > 0.0 || (!positive && **w == 0.0))))
-            {
-                Some(&w) => Err(DesignError::InvalidParameter {
-                    name,
-                    value: w,
-                    why: if positive {
-                        "must be finite and positive"
-                    } else {
-                        "must be finite and non-negative"
-                    },
-                }),
-                None => Ok(()),
-            }
+        let weight = |name: &'static str, v: &[f64], positive: bool| match v
+            .iter()
+            .find(|w| !(w.is_finite() && (**w > 0.0 || (!positive && **w == 0.0))))
+        {
+            Some(&w) => Err(DesignError::InvalidParameter {
+                name,
+                value: w,
+                why: if positive {
+                    "must be finite and positive"
+                } else {
+                    "must be finite and non-negative"
+                },
+            }),
+            None => Ok(()),
         };
         weight("LQR weight q_state", &weights.q_state, false)?;
         weight("LQR weight q_integral", &weights.q_integral, false)?;
@@ -216,7 +216,9 @@ mod tests {
         dt_s: f64,
     ) -> Result<LqrController<3, 2, 2>, DesignError> {
         let p = ThreeTankParams::default();
-        let ss = p.steady_state_alpha(0.45, 0.40).expect("feasible steady state");
+        let ss = p
+            .steady_state_alpha(0.45, 0.40)
+            .expect("feasible steady state");
         LqrController::<3, 2, 2>::design(
             &ThreeTank(p),
             &ss.x,
@@ -249,18 +251,27 @@ mod tests {
         w.r_input[1] = 0.0;
         assert!(matches!(
             design(&w, 1e-4, 0.1),
-            Err(DesignError::InvalidParameter { name: "LQR weight r_input", .. })
+            Err(DesignError::InvalidParameter {
+                name: "LQR weight r_input",
+                ..
+            })
         ));
         let mut w = weights();
         w.q_state[2] = f64::NAN;
         assert!(matches!(
             design(&w, 1e-4, 0.1),
-            Err(DesignError::InvalidParameter { name: "LQR weight q_state", .. })
+            Err(DesignError::InvalidParameter {
+                name: "LQR weight q_state",
+                ..
+            })
         ));
         for dt in [0.0, -0.1, f64::NAN] {
             assert!(matches!(
                 design(&weights(), 1e-4, dt),
-                Err(DesignError::InvalidParameter { name: "LQR sample time dt_s", .. })
+                Err(DesignError::InvalidParameter {
+                    name: "LQR sample time dt_s",
+                    ..
+                })
             ));
         }
     }
@@ -274,8 +285,15 @@ mod tests {
         assert!(u.iter().all(|v| (0.0..=1e-4).contains(v)), "{u}");
         let nan = SVector::<f64, 3>::from_element(f64::NAN);
         let u = c.step(&nan, &far, &SVector::zeros());
-        assert!(u.iter().all(|v| v.is_nan()), "a NaN state gives a NaN command: {u}");
-        assert_eq!(saturate(2.0, 1.0, 0.0), 1.0, "reversed bounds give a bound, no panic");
+        assert!(
+            u.iter().all(|v| v.is_nan()),
+            "a NaN state gives a NaN command: {u}"
+        );
+        assert_eq!(
+            saturate(2.0, 1.0, 0.0),
+            1.0,
+            "reversed bounds give a bound, no panic"
+        );
         assert!(saturate(f64::NAN, 0.0, 1.0).is_nan());
     }
 }

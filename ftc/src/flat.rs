@@ -98,9 +98,8 @@ impl<S: FlatOutputSet<NX, NU, K>, const NX: usize, const NU: usize, const K: usi
     fn output_jacobian(&self, x: &SVector<f64, NX>) -> SMatrix<f64, NU, NX> {
         let mut jac = SMatrix::<f64, NU, NX>::zeros();
         for col in 0..NX {
-            let xd: [Dual64; NX] = std::array::from_fn(|j| {
-                Dual64::new(x[j], if j == col { 1.0 } else { 0.0 })
-            });
+            let xd: [Dual64; NX] =
+                std::array::from_fn(|j| Dual64::new(x[j], if j == col { 1.0 } else { 0.0 }));
             for (row, z) in self.h(&xd).iter().enumerate() {
                 jac[(row, col)] = z.eps;
             }
@@ -138,7 +137,11 @@ pub fn output_reads<const NX: usize, const NU: usize, const K: usize>(
     points: &[SVector<f64, NX>],
 ) -> [[bool; NX]; NU] {
     let probes = probe_states::<NX>();
-    let points = if points.is_empty() { &probes[..] } else { points };
+    let points = if points.is_empty() {
+        &probes[..]
+    } else {
+        points
+    };
     let mut reads = [[false; NX]; NU];
     for x in points {
         let jac = set.output_jacobian(x);

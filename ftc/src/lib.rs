@@ -34,8 +34,8 @@ pub mod thresholds;
 pub mod trajectory;
 
 pub use analysis::{
-    CandidateTable, FlatnessReport, FlatnessSettings, IsolabilityReport, NumericFlatSet,
-    Outputs, Region, StateSubset, StructuralModel, candidate_table, test_flatness,
+    CandidateTable, FlatnessReport, FlatnessSettings, IsolabilityReport, NumericFlatSet, Outputs,
+    Region, StateSubset, StructuralModel, candidate_table, test_flatness,
 };
 pub use controller::{LqrController, LqrWeights};
 pub use decision::{DecisionParams, DecisionRule, Detector, FalseAlarmTarget, FalseAlarms};

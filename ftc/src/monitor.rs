@@ -211,8 +211,10 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 vec![untuned; specs.len()]
             }
         };
-        let plain_outputs: Vec<[Option<usize>; NU]> =
-            sets.iter().map(|s| plain_state_outputs(s.as_ref())).collect();
+        let plain_outputs: Vec<[Option<usize>; NU]> = sets
+            .iter()
+            .map(|s| plain_state_outputs(s.as_ref()))
+            .collect();
         let set_reads: Vec<[bool; NX]> = sets
             .iter()
             .map(|s| {

@@ -5,7 +5,6 @@
 
 mod noise;
 
-use noise::Noise;
 use flatbed_ftc::decision::{
     AdaptiveDesign, AdaptiveParams, CusumDesign, CusumParams, DecisionParams, DecisionRule,
     Detector, FalseAlarmTarget, GlrDesign, GlrParams, tune,
@@ -16,6 +15,7 @@ use flatbed_ftc::{
     Measured, ReconfigMethod, ResidualSpec, SignatureTable,
 };
 use nalgebra::SVector;
+use noise::Noise;
 
 const DT: f64 = 0.1;
 const START: f64 = 30.0;

@@ -4,12 +4,12 @@
 
 mod noise;
 
-use noise::Noise;
 use flatbed_ftc::ThresholdSet;
 use flatbed_ftc::decision::{
     AdaptiveDesign, CusumDesign, CusumParams, DecisionParams, DecisionRule, Detector,
     FalseAlarmTarget, GlrDesign, GlrParams, evaluate, tune,
 };
+use noise::Noise;
 
 /// A stationary AR(1) sequence x_k = φ·x_{k−1} + √(1 − φ²)·e_k (unit variance), started in its
 /// stationary distribution.

@@ -194,9 +194,16 @@ fn a_draining_tank_ends_the_run_when_it_runs_dry() {
     let t_empty = tp.s_m2 / (tp.az2 * tp.sn_m2) * (2.0 * 0.05 / tp.g_m_s2).sqrt();
     let failure = (0..200).find_map(|_| fl.step(&Vector2::zeros(), 1.0).err());
     match failure {
-        Some(PlantFailure::RanDry { tank: 2, deficit_m3, t_s }) => {
+        Some(PlantFailure::RanDry {
+            tank: 2,
+            deficit_m3,
+            t_s,
+        }) => {
             assert!(deficit_m3 > 0.0);
-            assert!((t_s - t_empty).abs() < 0.5, "dry at {t_s} s, Torricelli {t_empty} s");
+            assert!(
+                (t_s - t_empty).abs() < 0.5,
+                "dry at {t_s} s, Torricelli {t_empty} s"
+            );
         }
         other => panic!("expected tank 2 to run dry (tanks 1 and 3 rest empty), got {other:?}"),
     }
@@ -228,12 +235,9 @@ fn overflow_is_counted_and_the_level_stays_at_the_rim() {
 fn a_draining_tank_runs_dry_in_the_torricelli_time() {
     let tp = ThreeTankParams::default();
     let h0 = 0.05;
-    let mut fl = FluidColumnTanks::new(
-        clipping(tp),
-        &Vector3::new(0.0, h0, 0.0),
-        &Vector2::zeros(),
-    )
-    .expect("valid params");
+    let mut fl =
+        FluidColumnTanks::new(clipping(tp), &Vector3::new(0.0, h0, 0.0), &Vector2::zeros())
+            .expect("valid params");
     fl.set_clog_factor(Pipe::P32, 0.0);
     for _ in 0..200 {
         fl.step(&Vector2::zeros(), 1.0).expect("no failure");

@@ -24,7 +24,6 @@
 //! (residual name → threshold in the residual's units), `summary` (`json`: summary.json).
 
 use super::{PlantView, RunData};
-use crate::summary::ExitStatus as LoopExit;
 use crate::mcap_log::foxglove::{
     Color, CubePrimitive, CylinderPrimitive, Duration, KeyValuePair, LinePrimitive, LineType,
     Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion, SceneEntityDeletionType,
@@ -34,6 +33,7 @@ use crate::mcap_log::{
     ChannelId, ExitStatus, FlatField, FrameTransform, LogLevel, McapLogger, Time, seconds_to_nanos,
 };
 use crate::scenario::Scenario;
+use crate::summary::ExitStatus as LoopExit;
 use anyhow::{Context, Result};
 use flatbed_ftc::ThresholdSet;
 use flatbed_physics::FaultProfile;
@@ -283,7 +283,9 @@ pub fn write_run_mcap(
             key = format!("{target}_{i}");
         }
         used_keys.push(key.clone());
-        let kind = f.kind().map_or_else(|| "stuck-at".to_string(), |k| json_name(&k));
+        let kind = f
+            .kind()
+            .map_or_else(|| "stuck-at".to_string(), |k| json_name(&k));
         fault_fields.extend([
             FlatField::string(format!("{key}_target"), "faulty signal (state or input)"),
             FlatField::bool(format!("{key}_active"), "fault present (t ≥ onset)"),
@@ -328,10 +330,7 @@ pub fn write_run_mcap(
     )?;
     log.add_metadata(
         "scenario",
-        BTreeMap::from([(
-            "toml".to_string(),
-            sc.to_toml(),
-        )]),
+        BTreeMap::from([("toml".to_string(), sc.to_toml())]),
     )?;
     log.add_metadata(
         META_HEADER,
@@ -901,5 +900,4 @@ mod tests {
         assert_eq!(serde_json::to_string(&m)?, r#"{"b":1.5,"a":true}"#);
         Ok(())
     }
-
 }

@@ -227,7 +227,11 @@ impl RunData {
 
     /// Residual names.
     pub fn residuals(&self) -> Vec<String> {
-        self.header.residuals.iter().map(|r| r.name.clone()).collect()
+        self.header
+            .residuals
+            .iter()
+            .map(|r| r.name.clone())
+            .collect()
     }
 
     /// Unit of a state, for labels.
@@ -362,7 +366,13 @@ pub fn write_run_outputs(
     pictures.check_frames(summary.t_end_s)?;
     let data = RunData::of_run(summary, records)?;
     let exit = exit_status_record(&summary.exit, summary.t_end_s);
-    write_run_mcap(&out_dir.join(MCAP_FILE), &data, sc, &design.thresholds, &exit)?;
+    write_run_mcap(
+        &out_dir.join(MCAP_FILE),
+        &data,
+        sc,
+        &design.thresholds,
+        &exit,
+    )?;
     write_pictures(out_dir, &data, pictures, false)
 }
 
@@ -428,9 +438,14 @@ mod tests {
             ..PictureArgs::default()
         };
         // 500 s at 30 fps and 1e-9 s per video second once asked for 1.5e13 frames.
-        let e = args(Some(1e-9)).check_frames(500.0).expect_err("too many frames");
+        let e = args(Some(1e-9))
+            .check_frames(500.0)
+            .expect_err("too many frames");
         assert!(e.to_string().contains("FLATBED_MAX_FRAMES"), "{e}");
         assert!(args(Some(1.0)).check_frames(500.0).is_ok());
-        assert!(args(None).check_frames(1e7).is_ok(), "the default speed makes 30 s of video");
+        assert!(
+            args(None).check_frames(1e7).is_ok(),
+            "the default speed makes 30 s of video"
+        );
     }
 }

@@ -213,7 +213,10 @@ fn chart_states(data: &RunData) -> Vec<String> {
     if monitored.is_empty() {
         return data.states();
     }
-    monitored.iter().map(|&k| h.states[k].name.clone()).collect()
+    monitored
+        .iter()
+        .map(|&k| h.states[k].name.clone())
+        .collect()
 }
 
 /// A state's panel title: its name, in Greek where the name spells a Greek letter.
@@ -334,7 +337,8 @@ impl SceneData {
                 .collect()
         };
         let attitude = if plant == PlantView::Quadrotor {
-            let col = |i: usize| data.column(&format!("true_{}", data.header.states[scene[i]].name));
+            let col =
+                |i: usize| data.column(&format!("true_{}", data.header.states[scene[i]].name));
             let (a, b, c) = (col(3)?, col(4)?, col(5)?);
             a.iter()
                 .zip(&b)

@@ -113,9 +113,11 @@ pub fn thresholds(c: &Campaign) -> Result<Vec<ThresholdEntry>> {
                             .with_context(|| format!("key `thresholds.file` ({})", p.display()))?;
                         d
                     }
-                    DesignFile::Thresholds(t) => system
-                        .design_with_thresholds(base, t, &options)
-                        .with_context(|| format!("key `thresholds.file` ({})", p.display()))?,
+                    DesignFile::Thresholds(t) => {
+                        system
+                            .design_with_thresholds(base, t, &options)
+                            .with_context(|| format!("key `thresholds.file` ({})", p.display()))?
+                    }
                 }
             }
             Calibration::Base | Calibration::Training => system
@@ -124,10 +126,7 @@ pub fn thresholds(c: &Campaign) -> Result<Vec<ThresholdEntry>> {
         };
         for fidelity in c.fidelities(b) {
             let (design, calibration) = match pol.calibrate {
-                Calibration::Training => (
-                    train(c, b, &fidelity, &design)?,
-                    Calibration::Training,
-                ),
+                Calibration::Training => (train(c, b, &fidelity, &design)?, Calibration::Training),
                 other => (design.clone(), other),
             };
             out.push(ThresholdEntry {
@@ -203,9 +202,10 @@ pub fn fmt_point(point: &[(String, f64)]) -> String {
 fn exit_name(e: &ExitStatus) -> (String, String) {
     match e {
         ExitStatus::Completed => ("completed".into(), String::new()),
-        ExitStatus::PlantFailed(failure) => {
-            (format!("plant_failed:{}", failure.kind()), failure.to_string())
-        }
+        ExitStatus::PlantFailed(failure) => (
+            format!("plant_failed:{}", failure.kind()),
+            failure.to_string(),
+        ),
         ExitStatus::ReferenceFailed { .. } => ("reference_failed".into(), e.to_string()),
     }
 }

@@ -196,15 +196,13 @@ impl Campaign {
                 }
             }
             for k in p.sweep.keys() {
-                if let Err(e) = apply_point(system, &sc, k.get_ref(), 0.0)
-                    .and_then(|_| {
-                        KeyPath::parse(k.get_ref())
-                            .and_then(|kp| kp.get(&sc.to_table()).cloned())
-                            .filter(|v| v.is_float() || v.is_integer())
-                            .map(|_| ())
-                            .ok_or_else(|| anyhow!("not a number in the base scenario"))
-                    })
-                {
+                if let Err(e) = apply_point(system, &sc, k.get_ref(), 0.0).and_then(|_| {
+                    KeyPath::parse(k.get_ref())
+                        .and_then(|kp| kp.get(&sc.to_table()).cloned())
+                        .filter(|v| v.is_float() || v.is_integer())
+                        .map(|_| ())
+                        .ok_or_else(|| anyhow!("not a number in the base scenario"))
+                }) {
                     let (line, col) = super::spec::line_col(text, k.span().start);
                     bail!(
                         "{origin}: line {line}, column {col}: key `plant[{i}].sweep.\"{}\"`: {e:#}",
@@ -271,7 +269,9 @@ impl Campaign {
                 .chain(p.sweep.values())
                 .fold(1u64, |n, v| n.saturating_mul(v.len() as u64));
             let cases = p.faults.iter().fold(u64::from(p.fault_free), |n, f| {
-                n.saturating_add((f.onset_s.0.len() as u64).saturating_mul(f.amplitudes().len() as u64))
+                n.saturating_add(
+                    (f.onset_s.0.len() as u64).saturating_mul(f.amplitudes().len() as u64),
+                )
             });
             total = total.saturating_add(
                 (self.fidelities(b).len() as u64)
@@ -383,9 +383,14 @@ impl Campaign {
         sc.seed = run.seed;
         sc.faults = run.fault.iter().cloned().collect();
         sc.name = format!("{}#{}", self.name, run.index);
-        system
-            .validate(&sc)
-            .map_err(|e| anyhow!("run {} (`{}`): {}", run.index, sc.name, e.locate(&sc.name, None)))?;
+        system.validate(&sc).map_err(|e| {
+            anyhow!(
+                "run {} (`{}`): {}",
+                run.index,
+                sc.name,
+                e.locate(&sc.name, None)
+            )
+        })?;
         Ok(sc)
     }
 
@@ -402,7 +407,10 @@ impl Campaign {
         let mut seen = std::collections::HashSet::new();
         for run in &self.runs {
             // Runs that differ only in their seed or replicate validate alike.
-            let key = format!("{}|{}|{:?}|{:?}", run.block, run.fidelity, run.mismatch, run.fault);
+            let key = format!(
+                "{}|{}|{:?}|{:?}",
+                run.block, run.fidelity, run.mismatch, run.fault
+            );
             if seen.insert(key)
                 && let Err(e) = self.scenario(run)
             {
@@ -413,7 +421,10 @@ impl Campaign {
                 }
                 .filter(|_| !text.is_empty())
                 .map_or_else(String::new, |l| format!("line {l}: "));
-                bail!("{origin}: {line}key `{key}`: run {} is invalid: {e:#}", run.index);
+                bail!(
+                    "{origin}: {line}key `{key}`: run {} is invalid: {e:#}",
+                    run.index
+                );
             }
         }
         Ok(())
@@ -437,7 +448,9 @@ impl Campaign {
                 .is_err();
             if bad {
                 let span = |axes: &std::collections::BTreeMap<toml::Spanned<String>, Vec<f64>>| {
-                    axes.keys().find(|s| s.get_ref() == k).map(toml::Spanned::span)
+                    axes.keys()
+                        .find(|s| s.get_ref() == k)
+                        .map(toml::Spanned::span)
                 };
                 return if system.info().mismatch_key(k).is_some() {
                     (format!("{block}.mismatch.{k}"), span(&p.mismatch))

@@ -167,7 +167,8 @@ fn fault_group(r: &RunRow) -> String {
                 "{} {}{profile} {} @ {} s",
                 f.label,
                 f.kind.map_or("", kind_name),
-                f.amplitude.map_or_else(|| "—".to_string(), |a| a.to_string()),
+                f.amplitude
+                    .map_or_else(|| "—".to_string(), |a| a.to_string()),
                 f.onset_s
             )
         },

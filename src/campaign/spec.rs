@@ -190,7 +190,11 @@ pub struct FaultAxis {
 
 impl FaultAxis {
     /// The scenario fault of one onset and amplitude of this axis (checked like a scenario's).
-    pub fn fault(&self, onset_s: f64, amplitude: Option<f64>) -> Result<crate::scenario::FaultSection> {
+    pub fn fault(
+        &self,
+        onset_s: f64,
+        amplitude: Option<f64>,
+    ) -> Result<crate::scenario::FaultSection> {
         let mut t = toml::Table::new();
         t.insert("target".into(), self.target.clone().into());
         t.insert("onset_s".into(), onset_s.into());
@@ -216,7 +220,9 @@ impl FaultAxis {
         if let Some(s) = self.pattern_seed {
             t.insert(
                 "pattern_seed".into(),
-                toml::Value::Integer(i64::try_from(s).map_err(|_| anyhow!("pattern_seed too large"))?),
+                toml::Value::Integer(
+                    i64::try_from(s).map_err(|_| anyhow!("pattern_seed too large"))?,
+                ),
             );
         }
         crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{e}"))
@@ -368,7 +374,11 @@ impl CampaignFile {
             );
         }
         for (key, n, used) in [
-            ("thresholds.seeds", t.seeds, t.calibrate == Calibration::Base),
+            (
+                "thresholds.seeds",
+                t.seeds,
+                t.calibrate == Calibration::Base,
+            ),
             (
                 "thresholds.training_seeds",
                 t.training_seeds,
@@ -393,7 +403,10 @@ impl CampaignFile {
                     "{}: needs `builtin = \"three-tank\"` or `scenario = \"FILE\"`",
                     at(&block)
                 ),
-                (Some(_), Some(_)) => bail!("{}: has both `builtin` and `scenario`; give one", at(&block)),
+                (Some(_), Some(_)) => bail!(
+                    "{}: has both `builtin` and `scenario`; give one",
+                    at(&block)
+                ),
                 _ => {}
             }
             let seeds_key = format!("{block}.noise_seeds");
@@ -409,7 +422,10 @@ impl CampaignFile {
                 );
             }
             if !p.fault_free && p.faults.is_empty() {
-                bail!("{}: has no runs: `fault_free = false` and no `faults`", at(&block));
+                bail!(
+                    "{}: has no runs: `fault_free = false` and no `faults`",
+                    at(&block)
+                );
             }
             for (k, vals) in &p.sweep {
                 let key = format!("{block}.sweep.\"{}\"", k.get_ref());
@@ -437,15 +453,13 @@ impl CampaignFile {
             }
             for (j, f) in p.faults.iter().enumerate() {
                 let fk = format!("{block}.faults[{j}]");
-                if f
-                    .amplitude
+                if f.amplitude
                     .as_ref()
                     .is_some_and(|a| a.0.is_empty() || a.0.iter().any(|a| !a.is_finite()))
                 {
                     bail!("{} needs finite values", at(&format!("{fk}.amplitude")));
                 }
-                if f.onset_s.0.is_empty()
-                    || f.onset_s.0.iter().any(|o| !o.is_finite() || *o < 0.0)
+                if f.onset_s.0.is_empty() || f.onset_s.0.iter().any(|o| !o.is_finite() || *o < 0.0)
                 {
                     bail!(
                         "{} needs finite, non-negative times in seconds",

@@ -41,11 +41,12 @@ impl Recorder for CsvRecorder {
                 .with_context(|| format!("creating directory {}", dir.display()))?;
         }
         let tmp = temp_path(&self.path);
-        let f = std::fs::File::create(&tmp)
-            .with_context(|| format!("creating {}", tmp.display()))?;
+        let f =
+            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         let mut out = BufWriter::new(f);
         let columns = Records::new(header.clone()).columns();
-        writeln!(out, "{}", columns.join(",")).with_context(|| format!("writing {}", tmp.display()))?;
+        writeln!(out, "{}", columns.join(","))
+            .with_context(|| format!("writing {}", tmp.display()))?;
         self.out = Some(out);
         Ok(())
     }
@@ -54,7 +55,15 @@ impl Recorder for CsvRecorder {
         let mut line = std::mem::take(&mut self.line);
         line.clear();
         let _ = write!(line, "{}", k.t_s);
-        for v in [k.x_true, k.y, k.x_used, k.x_ref, k.u_cmd, k.u_applied, k.u_ff] {
+        for v in [
+            k.x_true,
+            k.y,
+            k.x_used,
+            k.x_ref,
+            k.u_cmd,
+            k.u_applied,
+            k.u_ff,
+        ] {
             for x in v {
                 let _ = write!(line, ",{x}");
             }
@@ -130,9 +139,11 @@ pub fn read_csv(path: &Path, header: RunHeader) -> Result<Records> {
     for (i, line) in lines.enumerate() {
         row.clear();
         for v in line.split(',') {
-            row.push(v.trim().parse::<f64>().with_context(|| {
-                format!("{}:{}: `{v}` is not a number", path.display(), i + 2)
-            })?);
+            row.push(
+                v.trim().parse::<f64>().with_context(|| {
+                    format!("{}:{}: `{v}` is not a number", path.display(), i + 2)
+                })?,
+            );
         }
         records
             .push_row(&row)

@@ -98,7 +98,10 @@ impl RunHeader {
 
     /// The earliest fault onset, s.
     pub fn first_fault_onset_s(&self) -> Option<f64> {
-        self.faults.iter().map(|f| f.fault.onset_s()).reduce(f64::min)
+        self.faults
+            .iter()
+            .map(|f| f.fault.onset_s())
+            .reduce(f64::min)
     }
 
     /// The label of an isolation mask over the hypotheses: `"Fx2"`, `"Fx1|Fx3"`, `"none"`.

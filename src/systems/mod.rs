@@ -153,7 +153,11 @@ impl SystemInfo {
     /// Where a fault target acts and the label a correct isolation names, or why it is not a
     /// target of this system at `fidelity`.
     pub fn target(&self, name: &str, fidelity: &str) -> Result<(TargetSite, String), String> {
-        if let Some(i) = self.monitored_states.iter().position(|&k| self.states[k].name == name) {
+        if let Some(i) = self
+            .monitored_states
+            .iter()
+            .position(|&k| self.states[k].name == name)
+        {
             return Ok((
                 TargetSite::Sensor(self.monitored_states[i]),
                 format!("Fx{}", i + 1),
@@ -162,7 +166,11 @@ impl SystemInfo {
         if let Some(l) = self.inputs.iter().position(|s| s.name == name) {
             return Ok((TargetSite::Actuator(l), format!("Fu{}", l + 1)));
         }
-        if let Some((i, p)) = self.plant_targets.iter().enumerate().find(|(_, p)| p.name == name)
+        if let Some((i, p)) = self
+            .plant_targets
+            .iter()
+            .enumerate()
+            .find(|(_, p)| p.name == name)
         {
             if p.fidelity != fidelity {
                 return Err(format!(
@@ -278,8 +286,12 @@ pub trait System: Send + Sync {
         options: &DesignOptions,
     ) -> Result<FtcDesign>;
     /// Runs a scenario with a design, handing its records to `recorder`.
-    fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder)
-    -> Result<RunSummary>;
+    fn run(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary>;
     /// The thesis' experiments on this system, if it has any.
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
     /// The fault the thesis injects on `target` (for a training run or an experiment).
@@ -370,7 +382,11 @@ pub fn describe(system: &dyn System) -> Result<String> {
     };
     let _ = writeln!(s, "  fault hypotheses ({table} table): {}", hyps.join(", "));
     for p in &info.plant_targets {
-        let _ = writeln!(s, "  plant target {} ({}, {}): {}", p.name, p.label, p.fidelity, p.about);
+        let _ = writeln!(
+            s,
+            "  plant target {} ({}, {}): {}",
+            p.name, p.label, p.fidelity, p.about
+        );
     }
     let mm: Vec<String> = info
         .mismatch

@@ -23,7 +23,9 @@ use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams, idx};
 use flatbed_ftc::models::quadrotor_flat::{QuadrotorFlatSet, jet_from_polynomials};
-use flatbed_ftc::{FlatOutputSet, FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod, StrategyBand};
+use flatbed_ftc::{
+    FlatOutputSet, FlatSet, LqrController, LqrWeights, Polynomial, ReconfigMethod, StrategyBand,
+};
 use flatbed_physics::{
     AnalyticalPlant, FaultKind, Plant, PlantFailure, PlantReport, RapierQuadParams, RapierQuadrotor,
 };
@@ -165,7 +167,12 @@ fn thesis_fault_at(
         "u1" => 0.2 * max_reference_thrust(q, sc.duration_s)?,
         other => bail!("no thesis fault on `{other}`"),
     };
-    Ok(FaultSection::step(target, FaultKind::Additive, amplitude, onset_s))
+    Ok(FaultSection::step(
+        target,
+        FaultKind::Additive,
+        amplitude,
+        onset_s,
+    ))
 }
 
 impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
@@ -254,22 +261,40 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             ("strategy.theta_band_deg", cfg.strategy.theta_band_deg),
             ("strategy.phi_band_deg", cfg.strategy.phi_band_deg),
         ] {
-            check_range(&format!("{k}[1]"), b[1], b[0]..=90.0, "deg (at least the passive bound)")?;
+            check_range(
+                &format!("{k}[1]"),
+                b[1],
+                b[0]..=90.0,
+                "deg (at least the passive bound)",
+            )?;
         }
         check_weights(&cfg.controller, [12, 3, 4])?;
-        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        check_positive(
+            "plant_step_s",
+            cfg.plant_step_s,
+            sc.dt_s,
+            "s (at most dt_s)",
+        )?;
         check_substeps("plant_step_s", sc.dt_s, cfg.plant_step_s)?;
         if sc.fidelity.as_str() == "rapier" {
             check_substeps("rapier.physics_dt_s", sc.dt_s, cfg.rapier.physics_dt_s)?;
         }
-        if sc.system.get("rapier").and_then(|r| r.get("mass_kg")).is_some() {
+        if sc
+            .system
+            .get("rapier")
+            .and_then(|r| r.get("mass_kg"))
+            .is_some()
+        {
             return Err(FieldError::new(
                 "rapier.mass_kg",
                 "is taken from `model.mass_kg` (with `mass_mismatch` applied); remove it",
             ));
         }
         if let Err(e) = cfg.rapier.validate() {
-            return Err(FieldError::new(&format!("rapier.{}", e.name), e.to_string()));
+            return Err(FieldError::new(
+                &format!("rapier.{}", e.name),
+                e.to_string(),
+            ));
         }
         Ok(())
     }
@@ -464,7 +489,11 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
     fn scene(&self, _cfg: &QuadrotorConfig) -> SceneSpec {
         SceneSpec::Vehicle {
             body: Body::Quadrotor,
-            position: [Coord::State(idx::X), Coord::State(idx::Y), Coord::State(idx::Z)],
+            position: [
+                Coord::State(idx::X),
+                Coord::State(idx::Y),
+                Coord::State(idx::Z),
+            ],
             attitude: Attitude::EulerZyx {
                 psi: idx::PSI,
                 theta: idx::THETA,
@@ -519,10 +548,14 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             }
         }
         let (preferred, other) = match base.ftc.reconfiguration {
-            ReconfigMethod::FlatEstimate => {
-                (ReconfigMethod::FlatEstimate, ReconfigMethod::MeasurementMinusFault)
-            }
-            _ => (ReconfigMethod::MeasurementMinusFault, ReconfigMethod::FlatEstimate),
+            ReconfigMethod::FlatEstimate => (
+                ReconfigMethod::FlatEstimate,
+                ReconfigMethod::MeasurementMinusFault,
+            ),
+            _ => (
+                ReconfigMethod::MeasurementMinusFault,
+                ReconfigMethod::FlatEstimate,
+            ),
         };
         Ok(Some(ThesisPlan {
             designs: vec![DesignStage {

@@ -153,14 +153,28 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         let h = cfg.fluid_column.tank_height_m;
         for (k, v) in [("trajectory.x1_m", tr.x1_m), ("trajectory.x3_m", tr.x3_m)] {
             for (i, l) in v.iter().enumerate() {
-                check_range(&format!("{k}[{i}]"), *l, 0.0..=h, "m (up to fluid_column.tank_height_m)")?;
+                check_range(
+                    &format!("{k}[{i}]"),
+                    *l,
+                    0.0..=h,
+                    "m (up to fluid_column.tank_height_m)",
+                )?;
             }
         }
         check_weights(&cfg.controller, [3, 2, 2])?;
-        check_positive("plant_step_s", cfg.plant_step_s, sc.dt_s, "s (at most dt_s)")?;
+        check_positive(
+            "plant_step_s",
+            cfg.plant_step_s,
+            sc.dt_s,
+            "s (at most dt_s)",
+        )?;
         check_substeps("plant_step_s", sc.dt_s, cfg.plant_step_s)?;
         if sc.fidelity.as_str() == "fluid-column" {
-            check_substeps("fluid_column.max_step_s", sc.dt_s, cfg.fluid_column.max_step_s)?;
+            check_substeps(
+                "fluid_column.max_step_s",
+                sc.dt_s,
+                cfg.fluid_column.max_step_s,
+            )?;
             // Short, wide pipes or small orifices shorten the plant's step further.
             let stiff = fluid_params(cfg).stiffest_step_s();
             crate::limits::within(
@@ -173,14 +187,22 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
             )
             .map_err(|m| FieldError::new("fluid_column.pipes", m))?;
         }
-        if sc.system.get("fluid_column").and_then(|f| f.get("tank")).is_some() {
+        if sc
+            .system
+            .get("fluid_column")
+            .and_then(|f| f.get("tank"))
+            .is_some()
+        {
             return Err(FieldError::new(
                 "fluid_column.tank",
                 "is taken from `model` (with `plant_mismatch` applied); remove it",
             ));
         }
         if let Err(e) = fluid_params(cfg).validate() {
-            return Err(FieldError::new(&format!("fluid_column.{}", e.name), e.to_string()));
+            return Err(FieldError::new(
+                &format!("fluid_column.{}", e.name),
+                e.to_string(),
+            ));
         }
         Ok(())
     }

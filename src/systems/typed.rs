@@ -17,8 +17,8 @@ use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::{
-    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
-    ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
+    FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial, ReconfigMethod,
+    ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
 };
 use flatbed_physics::{ActuatorChain, Plant, SensorChain};
 use nalgebra::SVector;
@@ -28,8 +28,13 @@ use serde::de::DeserializeOwned;
 /// Everything that differs between systems, for a system with `NX` states, `NU` inputs, jets of
 /// `K` entries per flat output, derivative estimators with `N` states (`N − K` low-pass sections)
 /// and `NI` integrators in the controller. Written once per system, in one file.
-pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>:
-    Send + Sync + 'static
+pub trait FlatSystem<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>: Send + Sync + 'static
 {
     /// The system's section of a scenario file (`[three_tank]`), typed.
     type Config: Serialize + DeserializeOwned + Clone + Send + Sync;
@@ -62,7 +67,12 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
         let reference = reference_fn::<NX, NU, K>(self.flat_sets(cfg), polys.clone());
         let mut jets = vec![times.iter().map(|&t| polynomial_jet(&polys, t)).collect()];
         for set in sets.iter().skip(1) {
-            jets.push(jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?);
+            jets.push(jets_along_reference(
+                set.as_ref(),
+                &reference,
+                &times,
+                1e-2,
+            )?);
         }
         Ok(jets)
     }
@@ -139,7 +149,10 @@ pub trait FlatSystem<const NX: usize, const NU: usize, const K: usize, const N: 
 pub type SystemBox = Box<dyn System>;
 
 /// The jet of the outputs planned by `polys` at time `t` (s): column c holds the c-th derivative.
-pub fn polynomial_jet<const NU: usize, const K: usize>(polys: &[Polynomial; NU], t: f64) -> Jet<NU, K> {
+pub fn polynomial_jet<const NU: usize, const K: usize>(
+    polys: &[Polynomial; NU],
+    t: f64,
+) -> Jet<NU, K> {
     Jet::<NU, K>::from_fn(|r, c| polys[r].eval(t, c))
 }
 
@@ -162,7 +175,10 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     h: f64,
 ) -> Result<Vec<Jet<NU, K>>> {
     if K > 5 {
-        bail!("jets along the reference need derivatives up to order 4, asked for {}", K - 1);
+        bail!(
+            "jets along the reference need derivatives up to order 4, asked for {}",
+            K - 1
+        );
     }
     let z = |t: f64| -> Result<SVector<f64, NU>> {
         let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
@@ -171,8 +187,9 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
     times
         .iter()
         .map(|&t| {
-            let s: Vec<SVector<f64, NU>> =
-                (-2..=2).map(|i| z(t + f64::from(i) * h)).collect::<Result<_>>()?;
+            let s: Vec<SVector<f64, NU>> = (-2..=2)
+                .map(|i| z(t + f64::from(i) * h))
+                .collect::<Result<_>>()?;
             let d = [
                 s[2],
                 (s[3] - s[1]) / (2.0 * h),
@@ -186,8 +203,14 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
 }
 
 /// A [`FlatSystem`] seen as a [`System`].
-pub struct Typed<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
-{
+pub struct Typed<
+    S,
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+> {
     sys: S,
     info: SystemInfo,
 }
@@ -207,7 +230,12 @@ where
             .cloned()
             .ok_or_else(|| anyhow!("the built-in scenario of `{}` has no section", sys.id()))?;
         let cfg: S::Config = typed(section).map_err(|e| {
-            anyhow!("the built-in scenario of `{}`: key `{}`: {}", sys.id(), e.key, e.message)
+            anyhow!(
+                "the built-in scenario of `{}`: key `{}`: {}",
+                sys.id(),
+                e.key,
+                e.message
+            )
         })?;
         let model = sys.model(&cfg);
         let signals = |names: &[&str], units: &[&str]| -> Vec<Signal> {
@@ -267,7 +295,11 @@ where
         })
     }
 
-    fn chosen_sets(&self, cfg: &S::Config, sc: &Scenario) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
+    fn chosen_sets(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+    ) -> Result<Vec<Box<dyn FlatSet<NX, NU, K>>>> {
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
@@ -304,7 +336,12 @@ where
     }
 
     /// The structural signature table of a scenario's sets, probed along its reference.
-    fn structural_table(&self, cfg: &S::Config, sc: &Scenario, specs: &[ResidualSpec]) -> Result<SignatureTable> {
+    fn structural_table(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+        specs: &[ResidualSpec],
+    ) -> Result<SignatureTable> {
         let all = self.sys.flat_sets(cfg);
         let names = sc
             .ftc
@@ -348,7 +385,9 @@ where
                 s.seed = nominal.seed.wrapping_add(2000 + i);
                 s.ftc.reconfiguration = ReconfigMethod::Off;
                 s.faults = vec![self.sys.thesis_fault(&cfg, nominal, &target, onset_s)?];
-                let out = self.simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?.0;
+                let out = self
+                    .simulate(&s, Some(&thresholds.values), structural, &mut NoRecorder)?
+                    .0;
                 for (r, v) in row.iter_mut().enumerate() {
                     if out.fired_after_onset & (1 << r) != 0 {
                         *v += 1.0 / seeds as f64;
@@ -365,7 +404,14 @@ where
         ))
     }
 
-    fn header(&self, sc: &Scenario, cfg: &S::Config, specs: &[ResidualSpec], table: &SignatureTable, thresholds: &[f64]) -> Result<RunHeader> {
+    fn header(
+        &self,
+        sc: &Scenario,
+        cfg: &S::Config,
+        specs: &[ResidualSpec],
+        table: &SignatureTable,
+        thresholds: &[f64],
+    ) -> Result<RunHeader> {
         let info = &self.info;
         let faults = sc
             .faults
@@ -439,10 +485,9 @@ where
                 sc.name
             )
         })?;
-        let controller = self
-            .sys
-            .controller(&cfg, sc.dt_s)
-            .with_context(|| format!("{}: key `{section}.controller`: designing the LQR", sc.name))?;
+        let controller = self.sys.controller(&cfg, sc.dt_s).with_context(|| {
+            format!("{}: key `{section}.controller`: designing the LQR", sc.name)
+        })?;
         let header = self.header(sc, &cfg, &specs, table, &thresholds)?;
         let mut ftc = FtcLayer::<NX, NU, K, N>::new(
             self.chosen_sets(&cfg, sc)?,
@@ -472,7 +517,10 @@ where
             .sys
             .plant(&cfg, sc.fidelity.as_str(), &start, &plant_faults)
             .with_context(|| {
-                format!("{}: key `fidelity`: building the `{}` plant", sc.name, sc.fidelity)
+                format!(
+                    "{}: key `fidelity`: building the `{}` plant",
+                    sc.name, sc.fidelity
+                )
             })?;
         let parts = LoopParts {
             plant,
@@ -585,7 +633,8 @@ where
                             t.kind,
                             t.about,
                             f.profile_name(),
-                            f.kind().map_or_else(|| "stuck-at".to_string(), |k| k.to_string())
+                            f.kind()
+                                .map_or_else(|| "stuck-at".to_string(), |k| k.to_string())
                         ),
                     ));
                 }
@@ -598,15 +647,21 @@ where
             .reference_polynomials(&cfg)
             .map_err(|e| at("trajectory", format!("{e:#}")))?;
         reference_fn::<NX, NU, K>(self.sys.flat_sets(&cfg), polys)(0.0).map_err(|e| {
-            at("trajectory", format!("the reference's initial point is infeasible: {e}"))
+            at(
+                "trajectory",
+                format!("the reference's initial point is infeasible: {e}"),
+            )
         })?;
         self.sys
             .controller(&cfg, sc.dt_s)
             .map_err(|e| at("controller", format!("designing the LQR: {e:#}")))?;
         flatbed_ftc::DerivativeEstimator::<K, N>::new(sc.ftc.estimator, sc.dt_s)
             .map_err(|e| FieldError::new("ftc.estimator", e.to_string()))?;
-        flatbed_ftc::Detector::new(&flatbed_ftc::DecisionParams::untuned(&sc.ftc.decision), sc.dt_s)
-            .map_err(|e| FieldError::new("ftc.decision", e.to_string()))?;
+        flatbed_ftc::Detector::new(
+            &flatbed_ftc::DecisionParams::untuned(&sc.ftc.decision),
+            sc.dt_s,
+        )
+        .map_err(|e| FieldError::new("ftc.decision", e.to_string()))?;
         Ok(())
     }
 
@@ -648,7 +703,12 @@ where
         self.finish_design(sc, &nominal, specs, structural, thresholds, options)
     }
 
-    fn run(&self, sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
+    fn run(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary> {
         let specs = self.specs(sc)?;
         design.check(self.info.id, &specs)?;
         let (out, header) =
@@ -710,7 +770,13 @@ where
                 let onset = sc
                     .first_fault_onset_s()
                     .unwrap_or_else(|| self.sys.training_onset_s());
-                self.empirical_table(nominal, onset, &thresholds, &structural, options.training_seeds)?
+                self.empirical_table(
+                    nominal,
+                    onset,
+                    &thresholds,
+                    &structural,
+                    options.training_seeds,
+                )?
             }
         };
         Ok(FtcDesign {
