@@ -18,7 +18,10 @@ mod typed;
 pub mod quadrotor;
 pub mod three_tank;
 
-pub use typed::{FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn};
+pub use typed::{
+    FlatSystem, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn,
+    region_around_reference,
+};
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::{Recorder, Signal, TargetSite};
@@ -260,6 +263,60 @@ pub fn derive_hypotheses(info: &SystemInfo) -> Vec<FaultHypothesis> {
     sensors.chain(actuators).collect()
 }
 
+/// One candidate of a flatness search, as a row for people and tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatnessRow {
+    /// The candidate (`(x1, x3)`, or a set's name).
+    pub label: String,
+    /// Whether it is flat (at some order up to the search's maximum).
+    pub flat: bool,
+    /// The smallest order r (outputs up to z⁽ʳ⁾) at which it is flat.
+    pub order: Option<usize>,
+    /// Fraction of the sampled points where the rank condition holds at the deciding order.
+    pub fraction: f64,
+    /// Sampled points where it fails at the deciding order (singular samples).
+    pub singular_samples: usize,
+    /// Sampled points at the deciding order.
+    pub samples: usize,
+}
+
+/// A system's flatness search: every subset of NU states, then its own candidates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatnessTable {
+    /// One row per candidate.
+    pub rows: Vec<FlatnessRow>,
+    /// The table as printed (with the conditioning of each decision).
+    pub text: String,
+}
+
+impl FlatnessTable {
+    /// The row of a candidate.
+    pub fn row(&self, label: &str) -> Option<&FlatnessRow> {
+        self.rows.iter().find(|r| r.label == label)
+    }
+}
+
+/// What one combination of flat-output sets can detect and isolate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IsolabilityCase {
+    /// The sets, in the system's order.
+    pub sets: Vec<String>,
+    /// Their structural signature table.
+    pub table: flatbed_ftc::SignatureTable,
+    /// Detectable, isolable, ambiguity classes.
+    pub report: flatbed_ftc::IsolabilityReport,
+}
+
+/// A system's isolability study: per combination of sets, and the structural (MSO) analysis of
+/// the model with every monitored sensor and actuator as a cross-check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IsolabilityStudy {
+    /// One case per requested combination, in order.
+    pub cases: Vec<IsolabilityCase>,
+    /// Minimal structurally overdetermined sets and the isolability they give.
+    pub mso: flatbed_ftc::analysis::StructuralAnalysis,
+}
+
 /// A flat system as the rest of the testbed sees it (object-safe; implemented for every
 /// [`FlatSystem`] by [`Typed`]).
 pub trait System: Send + Sync {
@@ -296,6 +353,16 @@ pub trait System: Send + Sync {
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
     /// The fault the thesis injects on `target` (for a training run or an experiment).
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection>;
+    /// Tests every subset of NU states and the system's own candidates for flatness, sampling
+    /// its operating region.
+    fn flatness(
+        &self,
+        sc: &Scenario,
+        settings: &flatbed_ftc::FlatnessSettings,
+    ) -> Result<FlatnessTable>;
+    /// The structural signature table and isolability of each combination of sets, and the MSO
+    /// analysis of the model.
+    fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy>;
 }
 
 /// Every built-in system, in the order `flatbed systems` lists them.
