@@ -63,6 +63,10 @@ pub const MAX_TICKS: u64 = 2_000_000;
 /// `dt_s / physics_dt_s`, `dt_s / fluid_column.max_step_s`). Set with `FLATBED_MAX_SUBSTEPS`.
 pub const MAX_SUBSTEPS: f64 = 10_000.0;
 
+/// Default largest number of plant integration steps per run (ticks × steps per tick): about
+/// 200 s of a Rapier plant (≈ 10 µs a step). Set with `FLATBED_MAX_PLANT_STEPS`.
+pub const MAX_PLANT_STEPS: u64 = 20_000_000;
+
 /// Default largest number of runs in one campaign. Set with `FLATBED_MAX_RUNS`.
 pub const MAX_RUNS: u64 = 10_000_000;
 
@@ -94,6 +98,14 @@ pub const SUBSTEPS: Limit = Limit {
            fluid_column.max_step_s)",
     default: MAX_SUBSTEPS as u64,
     var: Some("FLATBED_MAX_SUBSTEPS"),
+    error: "scenario error at the step's key",
+};
+
+/// `MAX_PLANT_STEPS` as a [`Limit`].
+pub const PLANT_STEPS: Limit = Limit {
+    what: "plant integration steps per run (duration_s / the step)",
+    default: MAX_PLANT_STEPS,
+    var: Some("FLATBED_MAX_PLANT_STEPS"),
     error: "scenario error at the step's key",
 };
 
@@ -155,9 +167,10 @@ pub const JOBS: Limit = Limit {
 };
 
 /// Every limit, in the order of the README's table.
-pub const ALL: [Limit; 9] = [
+pub const ALL: [Limit; 10] = [
     TICKS,
     SUBSTEPS,
+    PLANT_STEPS,
     GLR_WINDOW,
     RUNS,
     SEEDS,

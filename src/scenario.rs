@@ -303,10 +303,14 @@ fn collecting_ranges() -> bool {
 pub fn documented_ranges(f: impl FnOnce()) -> Vec<(String, KeyRange)> {
     COLLECTED.with(|c| *c.borrow_mut() = Some((String::new(), Vec::new())));
     f();
-    COLLECTED
+    let mut all = COLLECTED
         .with(|c| c.borrow_mut().take())
         .map(|(_, v)| v)
-        .unwrap_or_default()
+        .unwrap_or_default();
+    // A table checked twice (as written, then typed with its defaults) is listed once.
+    let mut seen = std::collections::HashSet::new();
+    all.retain(|(k, _)| seen.insert(k.clone()));
+    all
 }
 
 /// Checks every range of `ranges` on the serialized form of `value` (a typed section, so
@@ -763,6 +767,9 @@ impl Scenario {
                 )));
             }
         };
+        // The numbers as written first, so that a value the types reject for its range (a
+        // fault's NaN amplitude) is named at its own key.
+        check_ranges(&COMMON_RANGES, &table).map_err(locate)?;
         let common: Common = typed(toml::Value::Table(table)).map_err(locate)?;
         let sc = Self {
             name: common.name,

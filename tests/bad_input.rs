@@ -139,6 +139,7 @@ fn every_documented_range_rejects_values_outside_it_at_its_key() {
             if pattern.contains("[*]") && path.get(&base).is_none() {
                 continue; // no such array entry in the built-in scenario
             }
+
             for v in outside(&range) {
                 let mut t = base.clone();
                 if path.set(&mut t, toml::Value::Float(v)).is_err() {
@@ -154,6 +155,12 @@ fn every_documented_range_rejects_values_outside_it_at_its_key() {
                 };
                 let key = e.key.clone().unwrap_or_default();
                 let p = path.to_string();
+                if e.message.starts_with("missing field") {
+                    // A key of an optional table the built-in scenario leaves out (a decision
+                    // rule's parameter) needs the rest of that table: the mutation test
+                    // inserts whole tables.
+                    continue;
+                }
                 assert!(
                     key == p
                         || p.starts_with(&key)
@@ -203,7 +210,7 @@ fn nan_is_rejected_for_the_keys_the_old_mutation_test_found() {
         (
             "onset_s = 250.0",
             "onset_s = 250.0\nramp_s = nan",
-            "faults[0]",
+            "faults[0].ramp_s",
         ),
         (
             "flow_sigma_m3_s = 2e-7",
@@ -515,14 +522,18 @@ fn the_readme_lists_every_limit_with_its_default_and_variable() {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README");
     let section = readme.split("## Limits").nth(1).expect("a Limits section");
     for limit in flatbed::limits::ALL {
-        let row = section
-            .lines()
-            .find(|l| l.starts_with('|') && l.contains(&format!("| {} |", limit.default)))
-            .unwrap_or_else(|| panic!("no row with default {} ({})", limit.default, limit.what));
         let var = limit.var.unwrap_or("fixed");
+        let rows: Vec<&str> = section
+            .lines()
+            .take_while(|l| !l.starts_with("## "))
+            .filter(|l| l.starts_with('|') && l.contains(&format!("| {} |", limit.default)))
+            .collect();
         assert!(
-            row.contains(var),
-            "row of {} should name `{var}`: {row}",
+            rows.iter()
+                .any(|r| r.trim_end().ends_with(&format!("| `{var}` |"))
+                    || r.trim_end().ends_with(&format!("| {var} |"))),
+            "no row with default {} naming `{var}` ({}): {rows:?}",
+            limit.default,
             limit.what
         );
     }

@@ -267,7 +267,7 @@ pub struct PictureArgs {
     /// Simulated seconds per video second (with --frames), a positive number. Default: 1, or
     /// for runs longer than 30 s whatever makes the video 30 s long. The frames (run duration ×
     /// fps / speed) must stay within FLATBED_MAX_FRAMES (default 100000).
-    #[arg(long, value_parser = parse_speed)]
+    #[arg(long, value_parser = parse_speed, allow_negative_numbers = true)]
     pub speed: Option<f64>,
 }
 

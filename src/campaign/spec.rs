@@ -338,8 +338,7 @@ impl CampaignFile {
     /// the line and the column).
     pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
         let c: CampaignFile = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
-        c.validate(text)
-            .map_err(|e| anyhow!("{origin}: invalid campaign: {e:#}"))?;
+        c.validate(text).map_err(|e| anyhow!("{origin}: {e:#}"))?;
         Ok(c)
     }
 

@@ -317,6 +317,26 @@ pub struct IsolabilityStudy {
     pub mso: flatbed_ftc::analysis::StructuralAnalysis,
 }
 
+/// Checks a plant's integration step `step_s` (s) at `key` against the work limits: at most
+/// [`SUBSTEPS`](crate::limits::SUBSTEPS) steps per control tick (`dt_s / step_s`) and
+/// [`PLANT_STEPS`](crate::limits::PLANT_STEPS) per run (`duration_s / step_s`). For a system's
+/// [`FlatSystem::check`] of every step key it has.
+pub fn check_substeps(key: &str, sc: &Scenario, step_s: f64) -> Result<(), FieldError> {
+    crate::limits::within(
+        &crate::limits::SUBSTEPS,
+        sc.dt_s / step_s,
+        &format!("lengthen `{key}` or shorten `dt_s`"),
+    )
+    .and_then(|()| {
+        crate::limits::within(
+            &crate::limits::PLANT_STEPS,
+            sc.duration_s / step_s,
+            &format!("lengthen `{key}` or shorten `duration_s`"),
+        )
+    })
+    .map_err(|m| FieldError::new(key, m))
+}
+
 /// A flat system as the rest of the testbed sees it (object-safe; implemented for every
 /// [`FlatSystem`] by [`Typed`]).
 pub trait System: Send + Sync {

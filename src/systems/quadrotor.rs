@@ -8,7 +8,8 @@
 //!
 //! Scenario section `[quadrotor]` ([`QuadrotorConfig`]).
 
-use super::three_tank::{check_substeps, check_weights};
+use super::check_substeps;
+use super::three_tank::check_weights;
 use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed, Variation};
 use crate::closed_loop::StateCheck;
 use crate::design::{DesignOptions, TableKind};
@@ -278,9 +279,9 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             sc.dt_s,
             "s (at most dt_s)",
         )?;
-        check_substeps("plant_step_s", sc.dt_s, cfg.plant_step_s)?;
+        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
         if sc.fidelity.as_str() == "rapier" {
-            check_substeps("rapier.physics_dt_s", sc.dt_s, cfg.rapier.physics_dt_s)?;
+            check_substeps("rapier.physics_dt_s", sc, cfg.rapier.physics_dt_s)?;
         }
         if sc
             .system

@@ -8,7 +8,7 @@
 //! rest-to-rest move of x1 and x3), `controller` (LQR weights), `noise`, `plant_step_s`,
 //! `fluid_column` (the higher-fidelity plant's own parameters).
 
-use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation};
+use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_substeps};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::experiments::{
@@ -171,24 +171,19 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
             sc.dt_s,
             "s (at most dt_s)",
         )?;
-        check_substeps("plant_step_s", sc.dt_s, cfg.plant_step_s)?;
+        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
         if sc.fidelity.as_str() == "fluid-column" {
-            check_substeps(
-                "fluid_column.max_step_s",
-                sc.dt_s,
-                cfg.fluid_column.max_step_s,
-            )?;
+            check_substeps("fluid_column.max_step_s", sc, cfg.fluid_column.max_step_s)?;
             // Short, wide pipes or small orifices shorten the plant's step further.
             let stiff = fluid_params(cfg).stiffest_step_s();
-            crate::limits::within(
-                &crate::limits::SUBSTEPS,
-                sc.dt_s / stiff,
-                &format!(
-                    "the water columns need steps of {stiff:.3e} s: lengthen the pipes, narrow \
-                     them, or shorten `dt_s`"
+            check_substeps("fluid_column.pipes", sc, stiff).map_err(|e| FieldError {
+                message: format!(
+                    "the water columns need steps of {stiff:.3e} s (lengthen the pipes or \
+                     narrow them): {}",
+                    e.message
                 ),
-            )
-            .map_err(|m| FieldError::new("fluid_column.pipes", m))?;
+                ..e
+            })?;
         }
         if sc
             .system
@@ -567,17 +562,6 @@ pub const RANGES: [KeyRange; 24] = [
     KeyRange::closed("fluid_column.max_step_s", 1e-6, 10.0, "s"),
     KeyRange::closed("fluid_column.volume_table_intervals", 10.0, 1e6, ""),
 ];
-
-/// Checks that `dt_s / step_s` integration steps per control tick are within
-/// [`crate::limits::SUBSTEPS`], naming `key` (the step's key).
-pub(crate) fn check_substeps(key: &str, dt_s: f64, step_s: f64) -> Result<(), FieldError> {
-    crate::limits::within(
-        &crate::limits::SUBSTEPS,
-        dt_s / step_s,
-        &format!("lengthen `{key}` or shorten `dt_s`"),
-    )
-    .map_err(|m| FieldError::new(key, m))
-}
 
 /// The ranges of LQR weights (each element): Q's entries non-negative, R's positive.
 pub(crate) const WEIGHT_RANGES: [KeyRange; 3] = [
