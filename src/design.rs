@@ -9,7 +9,7 @@
 
 use crate::scenario::Scenario;
 use crate::summary::ExitStatus;
-use crate::systems::Variation;
+use crate::systems::{SystemInfo, Variation};
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::{ResidualSpec, SignatureTable, ThresholdSet};
 use serde::{Deserialize, Serialize};
@@ -62,44 +62,89 @@ pub struct FtcDesign {
 }
 
 impl FtcDesign {
-    /// Checks that this design fits a system and the residuals a scenario needs; the error says
-    /// what differs.
-    pub fn check(&self, system: &str, specs: &[ResidualSpec]) -> Result<()> {
-        if self.system != system {
+    /// Checks that this design fits a system (its id and fault hypotheses, the rows of the
+    /// signature table) and the residuals a scenario needs (names, sets and measured signals,
+    /// the table's columns and the thresholds); the error says what differs, in words.
+    pub fn check(&self, system: &SystemInfo, specs: &[ResidualSpec]) -> Result<()> {
+        if self.system != system.id {
             bail!(
-                "the design is for system `{}`, the scenario runs `{system}`",
-                self.system
+                "the design is for system `{}`, the scenario runs `{}`",
+                self.system,
+                system.id
             );
         }
-        let want: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
-        let have: Vec<&str> = self
-            .residual_specs
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect();
-        if want != have || self.residual_specs != specs {
-            bail!("the design has residuals {have:?}, the scenario needs {want:?}");
+        let names = |v: &mut dyn Iterator<Item = &str>| v.collect::<Vec<_>>().join(", ");
+        let want = names(&mut specs.iter().map(|s| s.name.as_str()));
+        let have = names(&mut self.residual_specs.iter().map(|s| s.name.as_str()));
+        if want != have {
+            bail!("the design has residuals {have}; the scenario needs {want}");
         }
-        let th: Vec<&str> = self
+        if self.residual_specs != specs {
+            bail!(
+                "the design's residuals {have} are computed from other sets or signals than \
+                 the scenario's"
+            );
+        }
+        let th = names(&mut self.thresholds.residuals.iter().map(String::as_str));
+        if th != want || self.thresholds.values.len() != specs.len() {
+            bail!(
+                "the design's thresholds ({} values) are for residuals {th}; its residuals are \
+                 {want}",
+                self.thresholds.values.len()
+            );
+        }
+        if let Some((name, v)) = self
             .thresholds
             .residuals
-            .iter()
-            .map(String::as_str)
-            .collect();
-        if th != want || self.thresholds.values.len() != want.len() {
-            bail!("the design's thresholds are for residuals {th:?}, its residuals are {want:?}");
-        }
-        if let Some((name, v)) = th
             .iter()
             .zip(&self.thresholds.values)
             .find(|(_, v)| !(v.is_finite() && **v > 0.0))
         {
             bail!("threshold of `{name}` must be a positive finite number, got {v}");
         }
-        if self.table.residuals != self.thresholds.residuals {
+        let t = &self.table;
+        if t.residuals != self.thresholds.residuals {
             bail!(
-                "the signature table has columns {:?}, the residuals are {want:?}",
-                self.table.residuals
+                "the signature table has columns {}; the residuals are {want}",
+                names(&mut t.residuals.iter().map(String::as_str))
+            );
+        }
+        let hyps = crate::systems::derive_hypotheses(system);
+        if t.faults != hyps {
+            let labels = |h: &[flatbed_ftc::FaultHypothesis]| {
+                h.iter()
+                    .map(|h| h.label.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            bail!(
+                "the signature table's rows are faults {}; `{}` has the fault hypotheses {} \
+                 (their labels and sites must match)",
+                labels(&t.faults),
+                system.id,
+                labels(&hyps)
+            );
+        }
+        if t.cells.len() != hyps.len() {
+            bail!(
+                "the signature table has {} rows; it needs one per fault hypothesis ({})",
+                t.cells.len(),
+                hyps.len()
+            );
+        }
+        if let Some((f, row)) = t
+            .cells
+            .iter()
+            .enumerate()
+            .find(|(_, r)| r.len() != specs.len())
+        {
+            bail!(
+                "row {} of the signature table (fault {}) has {} cells; it needs one per \
+                 residual ({})",
+                f + 1,
+                hyps[f].label,
+                row.len(),
+                specs.len()
             );
         }
         Ok(())

@@ -28,7 +28,7 @@ pub fn design_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<FtcDesi
         .with_context(|| format!("{}: key `ftc.thresholds`: the FTC design file", sc.name))?;
     match loaded {
         DesignFile::Design(d) => {
-            d.check(system.info().id, &specs)
+            d.check(system.info(), &specs)
                 .with_context(|| format!("{} (key `ftc.thresholds`)", path.display()))?;
             Ok(d)
         }

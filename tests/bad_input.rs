@@ -624,6 +624,103 @@ fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_
     );
 }
 
+// 9. A design file of the right system whose table or residuals do not fit it (edited by hand,
+//    or from another version) is rejected in words; a fault site outside the system used to
+//    panic in the run.
+#[test]
+fn a_design_whose_table_or_residuals_do_not_fit_the_system_is_rejected() {
+    let dir = TestDir::new("design-table");
+    let text = with(
+        builtin("three-tank"),
+        "duration_s = 500.0",
+        "duration_s = 300.0",
+    );
+    let sc = Scenario::from_toml(&text, "t.toml").expect("valid");
+    let design = sc
+        .system()
+        .expect("system")
+        .design(
+            &sc,
+            &flatbed::design::DesignOptions {
+                calibration_seeds: 1,
+                training_seeds: 1,
+            },
+        )
+        .expect("design");
+    let json = serde_json::to_value(&design).expect("json");
+    type Edit = fn(&mut serde_json::Value);
+    let edits: [(&str, Edit, &str); 5] = [
+        (
+            "a short row",
+            |d| {
+                d["table"]["cells"][0]
+                    .as_array_mut()
+                    .expect("row")
+                    .truncate(2);
+            },
+            "row 1 of the signature table (fault Fx1) has 2 cells",
+        ),
+        (
+            "missing rows",
+            |d| {
+                d["table"]["cells"]
+                    .as_array_mut()
+                    .expect("rows")
+                    .truncate(2);
+            },
+            "the signature table has 2 rows",
+        ),
+        (
+            "a sensor the system lacks",
+            |d| d["table"]["faults"][0]["site"] = serde_json::json!({ "sensor": 99 }),
+            "fault hypotheses Fx1, Fx2, Fx3, Fu1, Fu2",
+        ),
+        (
+            "a residual of another set",
+            |d| d["residual_specs"][0]["set"] = serde_json::json!(1),
+            "computed from other sets or signals",
+        ),
+        (
+            "a threshold fewer",
+            |d| {
+                d["thresholds"]["values"]
+                    .as_array_mut()
+                    .expect("values")
+                    .pop();
+            },
+            "thresholds (5 values)",
+        ),
+    ];
+    for (what, edit, expected) in edits {
+        let mut d = json.clone();
+        edit(&mut d);
+        let file = dir.file("edited.json", &d.to_string());
+        let scenario = dir.file(
+            "t.toml",
+            &with(
+                &text,
+                "margin = 1.25",
+                "margin = 1.25\nthresholds = \"edited.json\"",
+            ),
+        );
+        let sc = Scenario::load(&scenario).expect("valid scenario");
+        let e = format!(
+            "{:#}",
+            flatbed::runner::design_for(&sc, Some(&scenario)).expect_err(what)
+        );
+        assert!(
+            e.contains(&file.display().to_string())
+                && e.contains("ftc.thresholds")
+                && e.contains(expected),
+            "{what}: {e}"
+        );
+        assert!(
+            !e.contains("[\"") && !e.contains("Some("),
+            "{what}: words, not Debug: {e}"
+        );
+    }
+}
+
 // 11. Both three-tank fidelities end an overfilling run with a typed failure of tank 1.
 #[test]
 fn an_overfilled_tank_ends_the_run_on_both_fidelities() {
@@ -741,4 +838,85 @@ fn run_errors_of_a_valid_scenario_name_it() {
         e.contains("nope.json") && e.contains("key `ftc.thresholds`") && e.contains("three-tank"),
         "{e}"
     );
+}
+
+// 2. Every number a shipped scenario writes has a documented range, or a bound that depends on
+//    other values and is checked beside the ranges: none is taken unchecked.
+#[test]
+fn every_number_of_the_shipped_scenarios_has_a_documented_range() {
+    /// Numbers checked without a fixed range: a seed (any whole number ≥ 0), the polynomial
+    /// order (5, 7 or 9), levels (0 up to the tank height).
+    const DEPENDENT: [&str; 4] = [
+        "seed",
+        "trajectory.order",
+        "three_tank.trajectory.x1_m[*]",
+        "three_tank.trajectory.x3_m[*]",
+    ];
+    fn numbers(v: &toml::Value, path: String, out: &mut Vec<String>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, c) in t {
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    numbers(c, p, out);
+                }
+            }
+            toml::Value::Array(a) => {
+                for (i, c) in a.iter().enumerate() {
+                    numbers(c, format!("{path}[{i}]"), out);
+                }
+            }
+            toml::Value::Float(_) | toml::Value::Integer(_) => out.push(path),
+            _ => {}
+        }
+    }
+    /// `faults[0].onset_s` → `faults[*].onset_s`.
+    fn generic(p: &str) -> String {
+        let mut g = String::new();
+        let mut chars = p.chars().peekable();
+        while let Some(c) = chars.next() {
+            g.push(c);
+            if c == '[' {
+                while chars.peek().is_some_and(char::is_ascii_digit) {
+                    chars.next();
+                }
+                g.push('*');
+            }
+        }
+        g
+    }
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).expect("assets") {
+        let path = entry.expect("entry").path();
+        let sc = Scenario::load(&path).expect("a shipped scenario is valid");
+        let ranges = sc.system().expect("system").ranges();
+        let mut found = Vec::new();
+        numbers(
+            &toml::Value::Table(sc.to_table()),
+            String::new(),
+            &mut found,
+        );
+        for p in found {
+            let g = generic(&p);
+            let ranged = ranges.iter().any(|(k, _)| {
+                *k == g
+                    || g.strip_suffix("[*]") == Some(k.as_str())
+                    || g.starts_with(&format!("{k}["))
+            });
+            let dependent = DEPENDENT
+                .iter()
+                .any(|d| g == *d || g.ends_with(&format!(".{d}")));
+            assert!(
+                ranged || dependent,
+                "{}: `{p}` has no documented range",
+                path.display()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 100, "only {checked} numbers");
 }

@@ -109,7 +109,7 @@ pub fn thresholds(c: &Campaign) -> Result<Vec<ThresholdEntry>> {
                 let p = c.dir().join(rel);
                 match DesignFile::load(&p).with_context(|| "key `thresholds.file`")? {
                     DesignFile::Design(d) => {
-                        d.check(system.info().id, &system.residual_specs(base)?)
+                        d.check(system.info(), &system.residual_specs(base)?)
                             .with_context(|| format!("key `thresholds.file` ({})", p.display()))?;
                         d
                     }

@@ -805,7 +805,7 @@ where
         recorder: &mut dyn Recorder,
     ) -> Result<RunSummary> {
         let specs = self.specs(sc)?;
-        design.check(self.info.id, &specs)?;
+        design.check(&self.info, &specs)?;
         let (out, header) =
             self.simulate(sc, Some(&design.thresholds.values), &design.table, recorder)?;
         let summary = Self::summarize(&out, header);
