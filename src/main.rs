@@ -123,11 +123,12 @@ fn run(
     let sc = load_scenario(scenario)?;
     pictures.check_frames(sc.duration_s)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
+    // Refuses a directory it must not replace before the design's work.
+    let dir = OutputDir::begin(&out_dir)?;
     if sc.ftc.thresholds.is_none() {
         eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
     }
     let design = runner::design_for(&sc, scenario)?;
-    let dir = OutputDir::begin(&out_dir)?;
     let mut records = Records::default();
     let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
     let summary = runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut csv]))?;

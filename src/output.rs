@@ -1,6 +1,6 @@
 //! Writing output files without ever leaving a half-written file under the final name.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -53,9 +53,45 @@ fn sibling(path: &Path, suffix: &str) -> PathBuf {
     path.with_file_name(name)
 }
 
+/// The file every complete run's outputs hold: an existing directory without it is not replaced
+/// (it is not a run's outputs).
+pub const RUN_MARKER: &str = "summary.json";
+
 impl OutputDir {
-    /// Starts writing the outputs of `target`.
+    /// Starts writing the outputs of `target`: a directory to create, or the outputs of an
+    /// earlier run (holding [`RUN_MARKER`]) to replace. Anything else there — a file, a
+    /// directory of other files, `.` or `/` — is an error before anything is written.
     pub fn begin(target: &Path) -> Result<Self> {
+        if !matches!(
+            target.components().next_back(),
+            Some(std::path::Component::Normal(_))
+        ) {
+            bail!(
+                "output directory `{}`: name a directory to create or replace, not `.`, `..` or \
+                 `/`",
+                target.display()
+            );
+        }
+        if let Ok(meta) = std::fs::symlink_metadata(target) {
+            if !meta.is_dir() {
+                bail!(
+                    "output directory {}: exists and is not a directory",
+                    target.display()
+                );
+            }
+            let empty = std::fs::read_dir(target)
+                .with_context(|| format!("reading {}", target.display()))?
+                .next()
+                .is_none();
+            if !empty && !target.join(RUN_MARKER).is_file() {
+                bail!(
+                    "output directory {}: holds files but no {RUN_MARKER}, so it is not the \
+                     outputs of an earlier run and is not replaced; choose another directory \
+                     or remove it",
+                    target.display()
+                );
+            }
+        }
         let partial = sibling(target, ".partial");
         if partial.exists() {
             std::fs::remove_dir_all(&partial)
@@ -111,5 +147,142 @@ impl Drop for OutputDir {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.partial);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scratch directory removed on drop.
+    struct Scratch(PathBuf);
+
+    impl Scratch {
+        fn new(name: &str) -> Self {
+            let d =
+                std::env::temp_dir().join(format!("flatbed-output-{}-{name}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&d);
+            std::fs::create_dir_all(&d).expect("scratch dir");
+            Self(d)
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    /// The names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .expect("readable")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    fn first_run(target: &Path) {
+        let dir = OutputDir::begin(target).expect("begin");
+        write_atomic(&dir.path().join("summary.json"), b"seed 7").expect("write");
+        write_atomic(&dir.path().join("frames/frame_000001.png"), b"old frame").expect("write");
+        dir.commit().expect("commit");
+    }
+
+    #[test]
+    fn a_committed_run_replaces_the_previous_outputs_whole() {
+        let s = Scratch::new("commit");
+        let target = s.0.join("run");
+        first_run(&target);
+        let dir = OutputDir::begin(&target).expect("begin");
+        write_atomic(&dir.path().join("summary.json"), b"seed 1").expect("write");
+        // Until the commit, the previous outputs are untouched.
+        assert_eq!(
+            std::fs::read(target.join("summary.json")).expect("old"),
+            b"seed 7"
+        );
+        dir.commit().expect("commit");
+        // The old run's frames are gone with it: nothing of two runs is mixed.
+        assert_eq!(names(&target), ["summary.json"]);
+        assert_eq!(
+            std::fs::read(target.join("summary.json")).expect("new"),
+            b"seed 1"
+        );
+        assert_eq!(names(&s.0), ["run"], "no .partial, .old or .tmp left");
+    }
+
+    #[test]
+    fn a_run_that_fails_leaves_the_previous_outputs_and_no_partial_directory() {
+        let s = Scratch::new("error");
+        let target = s.0.join("run");
+        first_run(&target);
+        let failed = || -> Result<()> {
+            let dir = OutputDir::begin(&target)?;
+            write_atomic(&dir.path().join("summary.json"), b"seed 1")?;
+            // A temporary file a writer had open when the error happened.
+            std::fs::write(temp_path(&dir.path().join("run.mcap")), b"half")?;
+            anyhow::bail!("the run failed half-way")
+        };
+        assert!(failed().is_err());
+        assert_eq!(names(&target), ["frames", "summary.json"]);
+        assert_eq!(
+            std::fs::read(target.join("summary.json")).expect("old"),
+            b"seed 7"
+        );
+        assert_eq!(names(&s.0), ["run"], "no .partial or .tmp left");
+    }
+
+    #[test]
+    fn only_a_new_directory_or_an_earlier_runs_outputs_is_replaced() {
+        let s = Scratch::new("refuse");
+        let file = s.0.join("notes.txt");
+        std::fs::write(&file, b"mine").expect("file");
+        let other = s.0.join("photos");
+        std::fs::create_dir_all(&other).expect("dir");
+        std::fs::write(other.join("a.jpg"), b"mine").expect("file");
+        for (target, expected) in [
+            (file.clone(), "not a directory"),
+            (other.clone(), "no summary.json"),
+            (PathBuf::from("."), "not `.`"),
+            (s.0.join(".."), "not `.`"),
+            (PathBuf::from("/"), "not `.`"),
+        ] {
+            let e = OutputDir::begin(&target).expect_err("refused");
+            assert!(
+                e.to_string().contains(expected),
+                "{}: {e}",
+                target.display()
+            );
+        }
+        assert_eq!(std::fs::read(&file).expect("kept"), b"mine");
+        assert_eq!(names(&other), ["a.jpg"]);
+        assert_eq!(names(&s.0), ["notes.txt", "photos"], "nothing written");
+        // An empty directory is taken.
+        let empty = s.0.join("empty");
+        std::fs::create_dir_all(&empty).expect("dir");
+        first_run(&empty);
+        assert_eq!(names(&empty), ["frames", "summary.json"]);
+    }
+
+    #[test]
+    fn a_killed_runs_partial_directory_is_removed_by_the_next_run() {
+        let s = Scratch::new("stale");
+        let target = s.0.join("run");
+        first_run(&target);
+        // What a SIGKILL leaves: a partial directory with a temporary file in it.
+        let partial = sibling(&target, ".partial");
+        std::fs::create_dir_all(&partial).expect("partial");
+        std::fs::write(partial.join("run.mcap.tmp"), b"half").expect("tmp");
+        assert_eq!(
+            std::fs::read(target.join("summary.json")).expect("old"),
+            b"seed 7"
+        );
+        let dir = OutputDir::begin(&target).expect("begin");
+        assert_eq!(names(dir.path()), Vec::<String>::new(), "starts empty");
+        write_atomic(&dir.path().join("summary.json"), b"seed 1").expect("write");
+        dir.commit().expect("commit");
+        assert_eq!(names(&s.0), ["run"]);
+        assert_eq!(names(&target), ["summary.json"]);
     }
 }
