@@ -7,7 +7,7 @@ use crate::record::Records;
 use crate::scenario::{FaultSection, Fidelity, Scenario};
 use crate::summary::RunSummary;
 use crate::systems::System;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use flatbed_ftc::{ReconfigMethod, SignatureTable, Strategy};
 use serde::Serialize;
 use std::fmt::Write;
@@ -402,7 +402,8 @@ impl Reproduction {
     /// to `dir/<id with / replaced by _>.png`; returns the files written.
     pub fn write_signature_charts(&self, dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>> {
         use flatbed_render::{Signature, SignatureTable as Chart, signature_table};
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating directory {}", dir.display()))?;
         let mut files = Vec::new();
         for e in &self.experiments {
             let chart = Chart {

@@ -200,9 +200,9 @@ pub fn within(limit: &Limit, count: f64, what_to_change: &str) -> Result<(), Str
     }
 }
 
-/// Reads a UTF-8 text file of at most `max_bytes`, refusing anything that is not a regular file
-/// (a device such as `/dev/zero` would never end).
-pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
+/// Opens a regular file of at most `max_bytes` for reading, refusing anything else (a device
+/// such as `/dev/zero` would never end, a directory cannot be read).
+fn open_regular(path: &Path, max_bytes: u64) -> Result<std::io::Take<std::fs::File>> {
     let meta = std::fs::metadata(path).with_context(|| format!("reading {}", path.display()))?;
     if !meta.is_file() {
         bail!("{}: not a regular file", path.display());
@@ -214,16 +214,34 @@ pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
             meta.len()
         );
     }
-    let mut text = String::new();
-    std::fs::File::open(path)
+    Ok(std::fs::File::open(path)
         .with_context(|| format!("opening {}", path.display()))?
-        .take(max_bytes + 1)
+        .take(max_bytes.saturating_add(1)))
+}
+
+/// Reads a UTF-8 text file of at most `max_bytes`, refusing anything that is not a regular file
+/// (a device such as `/dev/zero` would never end).
+pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
+    let mut text = String::new();
+    open_regular(path, max_bytes)?
         .read_to_string(&mut text)
         .with_context(|| format!("reading {} as UTF-8 text", path.display()))?;
     if text.len() as u64 > max_bytes {
         bail!("{}: larger than {max_bytes} bytes", path.display());
     }
     Ok(text)
+}
+
+/// Reads a regular file of at most `max_bytes` as bytes (an MCAP log), like [`read_text`].
+pub fn read_bytes(path: &Path, max_bytes: u64) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    open_regular(path, max_bytes)?
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("reading {}", path.display()))?;
+    if bytes.len() as u64 > max_bytes {
+        bail!("{}: larger than {max_bytes} bytes", path.display());
+    }
+    Ok(bytes)
 }
 
 #[cfg(test)]

@@ -14,22 +14,44 @@ pub fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename. Only a
+/// regular file (or nothing) at `path` is replaced: a directory, a device such as `/dev/full`
+/// or a path without a file name (`/`) is an error, and the temporary file is removed after
+/// any error.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if !matches!(
+        path.components().next_back(),
+        Some(std::path::Component::Normal(_))
+    ) {
+        bail!("{}: not a file name to write", path.display());
+    }
+    if let Ok(meta) = std::fs::metadata(path)
+        && !meta.is_file()
+    {
+        bail!(
+            "{}: exists and is not a regular file; not replaced",
+            path.display()
+        );
+    }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating directory {}", dir.display()))?;
     }
     let tmp = temp_path(path);
-    let mut f =
-        std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    f.write_all(bytes)
-        .with_context(|| format!("writing {}", tmp.display()))?;
-    f.sync_all()
-        .with_context(|| format!("flushing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    let written = (|| {
+        let mut f =
+            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        f.write_all(bytes)
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        f.sync_all()
+            .with_context(|| format!("flushing {}", tmp.display()))?;
+        std::fs::rename(&tmp, path)
+            .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// A run's output directory, written whole: everything goes into a sibling `<dir>.partial`,
@@ -263,6 +285,27 @@ mod tests {
         std::fs::create_dir_all(&empty).expect("dir");
         first_run(&empty);
         assert_eq!(names(&empty), ["frames", "summary.json"]);
+    }
+
+    #[test]
+    fn only_a_regular_file_is_replaced_and_no_temporary_file_is_left() {
+        let s = Scratch::new("atomic");
+        let file = s.0.join("design.json");
+        write_atomic(&file, b"one").expect("new file");
+        write_atomic(&file, b"two").expect("replaced");
+        assert_eq!(std::fs::read(&file).expect("read"), b"two");
+        let dir = s.0.join("charts");
+        std::fs::create_dir_all(&dir).expect("dir");
+        for (path, expected) in [
+            (dir.clone(), "not a regular file"),
+            (PathBuf::from("/dev/null"), "not a regular file"),
+            (PathBuf::from("/"), "not a file name"),
+        ] {
+            let e = write_atomic(&path, b"x").expect_err("refused");
+            assert!(e.to_string().contains(expected), "{}: {e}", path.display());
+        }
+        assert_eq!(names(&s.0), ["charts", "design.json"]);
+        assert!(!Path::new("/dev/null.tmp").exists());
     }
 
     #[test]

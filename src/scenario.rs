@@ -577,6 +577,12 @@ impl FtcSection {
                     return Err(FieldError::new("ftc.sets", "must name at least one set"));
                 }
                 for (i, n) in names.iter().enumerate() {
+                    if names[..i].contains(n) {
+                        return Err(FieldError::new(
+                            &format!("ftc.sets[{i}]"),
+                            format!("names the set `{n}` twice"),
+                        ));
+                    }
                     if !available.contains(n) {
                         return Err(FieldError::new(
                             &format!("ftc.sets[{i}]"),

@@ -59,7 +59,7 @@ impl RunData {
     /// Rebuilds the series and summary from a `run.mcap` written by
     /// [`super::write_run_mcap`].
     pub fn from_mcap(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+        let bytes = crate::limits::read_bytes(path, u64::MAX)?;
         read_mcap(&bytes).with_context(|| format!("reading the run back from {}", path.display()))
     }
 }

@@ -74,10 +74,18 @@ impl InspectReport {
 /// Walks every record (it does not trust the summary section alone), so it
 /// also reports on files whose summary is missing.
 pub fn inspect(path: &Path) -> Result<InspectReport, LogError> {
-    let bytes = std::fs::read(path).map_err(|source| LogError::Read {
+    let read_err = |source| LogError::Read {
         path: path.to_owned(),
         source,
-    })?;
+    };
+    // Only a regular file: a device such as /dev/zero would never end.
+    if !std::fs::metadata(path).map_err(read_err)?.is_file() {
+        return Err(read_err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(read_err)?;
     let parse_err = |source| LogError::Parse {
         path: path.to_owned(),
         source,
