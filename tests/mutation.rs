@@ -792,6 +792,255 @@ fn mutation_campaign(
     c
 }
 
+/// One mutation of a JSON design file: a number made negative, zero, huge or a string; an array
+/// shortened, lengthened or emptied; a string replaced; a key dropped or an unknown key added;
+/// an object replaced by a number. Returns what was changed.
+fn mutate_json(doc: &mut serde_json::Value, rng: &mut Rng) -> String {
+    use serde_json::Value as J;
+    fn paths(v: &J, at: String, out: &mut Vec<String>) {
+        match v {
+            J::Object(o) => {
+                for (k, c) in o {
+                    let p = format!("{at}/{k}");
+                    out.push(p.clone());
+                    paths(c, p, out);
+                }
+            }
+            J::Array(a) => {
+                for (i, c) in a.iter().enumerate() {
+                    let p = format!("{at}/{i}");
+                    out.push(p.clone());
+                    paths(c, p, out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut all = Vec::new();
+    paths(doc, String::new(), &mut all);
+    let at = rng.pick(&all).clone();
+    let (parent, last) = at.rsplit_once('/').expect("a JSON pointer");
+    if rng.chance(10) {
+        if let Some(J::Object(o)) = doc.pointer_mut(parent) {
+            o.remove(last);
+        } else if let (Some(J::Array(a)), Ok(i)) = (doc.pointer_mut(parent), last.parse::<usize>())
+        {
+            a.remove(i);
+        }
+        return format!("{at}: dropped");
+    }
+    if rng.chance(5) {
+        if let Some(J::Object(o)) = doc.pointer_mut(parent) {
+            o.insert("bogus_key".into(), J::from(1.0));
+        }
+        return format!("{parent}/bogus_key: added");
+    }
+    let Some(v) = doc.pointer_mut(&at) else {
+        return String::new();
+    };
+    let new = match v {
+        J::Number(n) => {
+            let x = n.as_f64().unwrap_or(0.0);
+            match rng.below(6) {
+                0 => J::from(-x),
+                1 => J::from(0.0),
+                2 => J::from(x * 1e300),
+                3 => J::from(99),
+                4 => J::from(u64::MAX),
+                _ => J::from("1.0"),
+            }
+        }
+        J::String(_) => J::from(*rng.pick(&[
+            "",
+            "Fx9",
+            "r1x_gamma",
+            "three-tank",
+            "quadrotor",
+            "Fires",
+            "Quiet",
+            "Either",
+            "Maybe",
+            "sensor",
+            "structural",
+            "empirical",
+        ])),
+        J::Array(a) => {
+            let mut a = a.clone();
+            match rng.below(3) {
+                0 => {
+                    a.pop();
+                }
+                1 => {
+                    if let Some(x) = a.first().cloned() {
+                        a.push(x);
+                    }
+                }
+                _ => a.clear(),
+            }
+            J::Array(a)
+        }
+        J::Object(_) => {
+            if rng.chance(50) {
+                J::from(1.0)
+            } else {
+                serde_json::json!({ "sensor": 99 })
+            }
+        }
+        J::Bool(b) => J::from(!*b),
+        J::Null => J::from(0),
+    };
+    let what = format!("{at}: set to {new}");
+    *v = new;
+    what
+}
+
+/// Mutants of a design file (and of its thresholds alone, the older form) made for the
+/// three-tank scenario, each used by that scenario through `ftc.thresholds`: a rejection names
+/// the design file and the key; an accepted design runs (shortened) without a panic.
+fn design_mutants(seed: u64, mutants: usize, max_runs: usize, c: &mut Counts) {
+    let dir = std::env::temp_dir().join(format!("flatbed-mutation-design-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let base_text = flatbed::systems::find("three-tank")
+        .expect("built in")
+        .builtin_scenario()
+        .replacen("duration_s = 500.0", "duration_s = 300.0", 1);
+    let base = Scenario::from_toml(&base_text, "three-tank.toml").expect("valid");
+    let design = base
+        .system()
+        .expect("system")
+        .design(
+            &base,
+            &flatbed::design::DesignOptions {
+                calibration_seeds: 1,
+                training_seeds: 1,
+            },
+        )
+        .expect("design");
+    let full = serde_json::to_value(&design).expect("json");
+    let scenario_path = dir.join("three-tank.toml");
+    std::fs::write(
+        &scenario_path,
+        base_text.replacen(
+            "margin = 1.25",
+            "margin = 1.25\nthresholds = \"mutant.design.json\"",
+            1,
+        ),
+    )
+    .expect("write");
+    let sc = Scenario::load(&scenario_path).expect("valid");
+    let short = shortened(&sc).expect("shortened");
+    let file = dir.join("mutant.design.json");
+    let mut runs = 0;
+    for i in 0..mutants {
+        let mut rng = Rng(seed ^ 0xDE51_6E00 ^ (i as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let mut doc = if rng.chance(20) {
+            full["thresholds"].clone()
+        } else {
+            full.clone()
+        };
+        let changes: Vec<String> = (0..1 + rng.below(2))
+            .map(|_| mutate_json(&mut doc, &mut rng))
+            .collect();
+        let m = Mutant {
+            text: doc.to_string(),
+            changes: vec![Change {
+                path: "design".into(),
+                what: changes.join("; "),
+                number: None,
+            }],
+        };
+        std::fs::write(&file, &m.text).expect("write");
+        c.mutants += 1;
+        let t0 = Instant::now();
+        let out = catch_unwind(AssertUnwindSafe(|| {
+            flatbed::runner::design_for(&short, Some(&scenario_path))
+        }));
+        if t0.elapsed() > PARSE_BOUND {
+            c.slow += 1;
+            c.fail(
+                seed,
+                i,
+                &m,
+                &format!("reading the design took {:?}", t0.elapsed()),
+            );
+        }
+        let d = match out {
+            Err(_) => {
+                c.panics += 1;
+                c.fail(seed, i, &m, "reading the design panicked");
+                continue;
+            }
+            Ok(Err(e)) => {
+                c.rejected += 1;
+                let msg = format!("{e:#}");
+                if !msg.contains("mutant.design.json") || !msg.contains("key `ftc.thresholds`") {
+                    c.unlocated += 1;
+                    c.fail(
+                        seed,
+                        i,
+                        &m,
+                        &format!("design rejection names no file or key: {msg}"),
+                    );
+                }
+                if looks_like_debug(&msg) {
+                    c.run_debug_text += 1;
+                    c.fail(
+                        seed,
+                        i,
+                        &m,
+                        &format!("design rejection in Rust debug text: {msg}"),
+                    );
+                }
+                continue;
+            }
+            Ok(Ok(d)) => d,
+        };
+        c.accepted += 1;
+        if d.thresholds
+            .values
+            .iter()
+            .any(|v| !(v.is_finite() && *v > 0.0))
+        {
+            c.silently_invalid += 1;
+            c.fail(
+                seed,
+                i,
+                &m,
+                "accepted a threshold that is not a positive number",
+            );
+        }
+        if runs >= max_runs {
+            continue;
+        }
+        runs += 1;
+        c.run += 1;
+        let t0 = Instant::now();
+        let out = catch_unwind(AssertUnwindSafe(|| {
+            flatbed::runner::run(&short, &d, &mut NoRecorder).map_err(|e| format!("{e:#}"))
+        }));
+        if t0.elapsed() > RUN_BOUND {
+            c.run_slow += 1;
+            c.fail(seed, i, &m, &format!("the run took {:?}", t0.elapsed()));
+        }
+        match out {
+            Err(_) => {
+                c.run_panics += 1;
+                c.fail(seed, i, &m, "the run with the design panicked");
+            }
+            Ok(Ok(_)) => c.run_completed += 1,
+            Ok(Err(e)) => {
+                c.run_error += 1;
+                if looks_like_debug(&e) {
+                    c.run_debug_text += 1;
+                    c.fail(seed, i, &m, &format!("run error in Rust debug text: {e}"));
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 fn seed() -> u64 {
     std::env::var("FLATBED_MUTATION_SEED")
         .ok()
@@ -823,7 +1072,8 @@ fn assert_clean(c: &Counts, seed: u64) {
 #[test]
 fn mutated_shipped_files_are_rejected_with_a_location_or_run_to_a_typed_end() {
     let seed = seed();
-    let c = mutation_campaign(seed, 3000, 200, 3, 120);
+    let mut c = mutation_campaign(seed, 3000, 200, 3, 120);
+    design_mutants(seed, 300, 60, &mut c);
     assert_clean(&c, seed);
     assert!(c.run > 20, "too few accepted mutants ran: {c:?}");
 }
@@ -832,6 +1082,7 @@ fn mutated_shipped_files_are_rejected_with_a_location_or_run_to_a_typed_end() {
 #[ignore = "12,000 mutants: minutes on 2 cores; run with --ignored --nocapture for the counts"]
 fn ten_thousand_mutants() {
     let seed = seed() ^ 0x1000;
-    let c = mutation_campaign(seed, 11_500, 500, 5, 2000);
+    let mut c = mutation_campaign(seed, 11_500, 500, 5, 2000);
+    design_mutants(seed, 1000, 200, &mut c);
     assert_clean(&c, seed);
 }
