@@ -289,11 +289,9 @@ mod tests {
             u.iter().all(|v| v.is_nan()),
             "a NaN state gives a NaN command: {u}"
         );
-        assert_eq!(
-            saturate(2.0, 1.0, 0.0),
-            1.0,
-            "reversed bounds give a bound, no panic"
-        );
+        // Reversed bounds give one of them, no panic: above both, the upper one.
+        assert_eq!(saturate(2.0, 1.0, 0.0), 0.0);
+        assert_eq!(saturate(-1.0, 1.0, 0.0), 1.0);
         assert!(saturate(f64::NAN, 0.0, 1.0).is_nan());
     }
 }
