@@ -267,9 +267,12 @@ pub fn check_positive(key: &str, v: f64, max: f64, unit: &str) -> Result<(), Fie
     }
 }
 
+/// The key prefix in force and the ranges checked so far, while [`documented_ranges`] runs.
+type Collected = (String, Vec<(String, KeyRange)>);
+
 thread_local! {
     /// While [`documented_ranges`] runs: the key prefix in force and the ranges checked so far.
-    static COLLECTED: std::cell::RefCell<Option<(String, Vec<(String, KeyRange)>)>> =
+    static COLLECTED: std::cell::RefCell<Option<Collected>> =
         const { std::cell::RefCell::new(None) };
 }
 

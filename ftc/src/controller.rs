@@ -44,8 +44,8 @@ pub struct LqrController<const NX: usize, const NU: usize, const NI: usize> {
 }
 
 impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI> {
-    /// Designs the controller at the operating point (x0, u0) for sample time `dt_s` (s, finite,
-    /// > 0), with integral action on the states `integrated` (indices < NX) and input limits
+    /// Designs the controller at the operating point (x0, u0) for sample time `dt_s` (s, finite
+    /// and positive), with integral action on the states `integrated` (indices < NX) and input limits
     /// `[u_min, u_max]` (input units, finite, min ≤ max per input). Weights must be finite, Q's
     /// non-negative and R's positive. Anything else is a [`DesignError`], so that a controller
     /// that exists always saturates into a real interval.
