@@ -16,13 +16,9 @@ fn throughput(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements(runs.len() as u64));
     for jobs in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs)
-            .build()
-            .expect("thread pool");
         g.bench_function(format!("{}_runs_{jobs}_threads", runs.len()), |b| {
             b.iter(|| {
-                campaign::execute(&camp, &ths, &runs, &pool, &|row| {
+                campaign::execute(&camp, &ths, &runs, Some(jobs), &|row| {
                     std::hint::black_box(row);
                 })
                 .expect("execute")
