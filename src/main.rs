@@ -121,12 +121,14 @@ fn run(
     pictures: &artifacts::PictureArgs,
 ) -> Result<bool> {
     let sc = load_scenario(scenario)?;
+    pictures.check_frames(sc.duration_s)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
+    // Refuses a directory it must not replace before the design's work.
+    let dir = OutputDir::begin(&out_dir)?;
     if sc.ftc.thresholds.is_none() {
         eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
     }
     let design = runner::design_for(&sc, scenario)?;
-    let dir = OutputDir::begin(&out_dir)?;
     let mut records = Records::default();
     let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
     let summary = runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut csv]))?;
@@ -473,8 +475,25 @@ fn main() -> ExitCode {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(2),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_text(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// An error and its causes, outermost first, joined by `: `; a cause whose text the message
+/// before it already ends with (an error that prints its source) is not repeated.
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if text.ends_with(&c) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&c);
+    }
+    text
 }

@@ -47,13 +47,17 @@
 //! Scenario section `[car]` ([`CarConfig`]).
 
 use super::three_tank::check_weights;
-use super::{FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, Variation};
+use super::{
+    FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, Variation, check_substeps,
+};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::experiments::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
 };
-use crate::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
+use crate::scenario::{
+    FaultSection, FieldError, KeyRange, Scenario, check_positive, check_range, check_ranges,
+};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::analysis::{Candidate, SetOutputs};
@@ -228,6 +232,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
     }
 
     fn check(&self, cfg: &CarConfig, sc: &Scenario) -> Result<(), FieldError> {
+        check_ranges(&RANGES, cfg)?;
         check_positive("model.wheelbase_m", cfg.model.wheelbase_m, 100.0, "m")?;
         check_range(
             "plant_mismatch.wheelbase",
@@ -325,15 +330,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
             sc.dt_s,
             "s (at most dt_s)",
         )?;
-        if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
-            return Err(FieldError::new(
-                "plant_step_s",
-                format!(
-                    "gives more than {} integration steps per control tick",
-                    crate::limits::MAX_SUBSTEPS
-                ),
-            ));
-        }
+        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
         Ok(())
     }
 
@@ -622,6 +619,27 @@ fn reference_extremes(path: &CarPath, cfg: &CarConfig, duration_s: f64) -> Resul
     }
     Ok((steering, heading))
 }
+
+/// The documented ranges of the car's section (keys relative to `[car]`); the reference speed
+/// must also be at most `limits.speed_max_m_s`, the planned steering within
+/// `limits.steering_max_rad`, `plant_step_s` in (0, `dt_s`] and the integration steps per tick
+/// within [`crate::limits::SUBSTEPS`].
+pub const RANGES: [KeyRange; 14] = [
+    KeyRange::positive("model.wheelbase_m", 100.0, "m"),
+    KeyRange::closed("plant_mismatch.wheelbase", -0.9, 10.0, "(relative)"),
+    KeyRange::closed("trajectory.start_s", 0.0, 1e7, "s"),
+    KeyRange::closed("trajectory.from_m", -1e6, 1e6, "m"),
+    KeyRange::closed("trajectory.to_m", -1e6, 1e6, "m"),
+    KeyRange::closed("trajectory.turn_deg", -180.0, 180.0, "deg (not 0)"),
+    KeyRange::positive("trajectory.speed_m_s", 1e3, "m/s"),
+    KeyRange::positive("limits.speed_max_m_s", 1e3, "m/s"),
+    KeyRange::positive("limits.steering_max_rad", PI / 2.0 - 1e-3, "rad"),
+    KeyRange::closed("noise.position_sigma_m", 0.0, 100.0, "m"),
+    KeyRange::closed("noise.heading_sigma_rad", 0.0, 1.0, "rad"),
+    KeyRange::closed("noise.speed_sigma_m_s", 0.0, 100.0, "m/s"),
+    KeyRange::closed("noise.steering_sigma_rad", 0.0, 1.0, "rad"),
+    KeyRange::positive("plant_step_s", 10.0, "s"),
+];
 
 #[cfg(test)]
 mod tests {

@@ -35,11 +35,13 @@
 //! Scenario section `[ducted_fan]` ([`DuctedFanConfig`]).
 
 use super::three_tank::check_weights;
-use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation};
+use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_substeps};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::experiments::{DesignStage, SignatureExperiment, ThesisPlan};
-use crate::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
+use crate::scenario::{
+    FaultSection, FieldError, KeyRange, Scenario, check_positive, check_range, check_ranges,
+};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::analysis::{Candidate, SetOutputs};
@@ -181,6 +183,7 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
     }
 
     fn check(&self, cfg: &DuctedFanConfig, sc: &Scenario) -> Result<(), FieldError> {
+        check_ranges(&RANGES, cfg)?;
         let m = &cfg.model;
         for (k, v, unit) in [
             ("model.mass_x_kg", m.mass_x_kg, "kg"),
@@ -263,15 +266,7 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
             sc.dt_s,
             "s (at most dt_s)",
         )?;
-        if sc.dt_s / cfg.plant_step_s > crate::limits::MAX_SUBSTEPS {
-            return Err(FieldError::new(
-                "plant_step_s",
-                format!(
-                    "gives more than {} integration steps per control tick",
-                    crate::limits::MAX_SUBSTEPS
-                ),
-            ));
-        }
+        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
         Ok(())
     }
 
@@ -501,3 +496,30 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
         }))
     }
 }
+
+/// The documented ranges of the ducted fan's section (keys relative to `[ducted_fan]`); the
+/// reference heights must also be positive, `limits.thrust_max_n` above the weight,
+/// `plant_step_s` in (0, `dt_s`] and the integration steps per tick within
+/// [`crate::limits::SUBSTEPS`].
+pub const RANGES: [KeyRange; 20] = [
+    KeyRange::positive("model.mass_x_kg", 1e4, "kg"),
+    KeyRange::positive("model.mass_y_kg", 1e4, "kg"),
+    KeyRange::positive("model.weight_mass_kg", 1e4, "kg"),
+    KeyRange::positive("model.inertia_kg_m2", 1e4, "kg m^2"),
+    KeyRange::positive("model.arm_m", 1e4, "m"),
+    KeyRange::positive("model.g_m_s2", 1e4, "m/s^2"),
+    KeyRange::closed("plant_mismatch.mass", -0.9, 10.0, "(relative)"),
+    KeyRange::closed("plant_mismatch.inertia", -0.9, 10.0, "(relative)"),
+    KeyRange::closed("trajectory.start_s", 0.0, 1e7, "s"),
+    KeyRange::positive("trajectory.duration_s", 1e7, "s"),
+    KeyRange::closed("trajectory.x_m", -1e4, 1e4, "m"),
+    KeyRange::positive("trajectory.y_m", 1e4, "m (above the ground)"),
+    KeyRange::positive("limits.side_force_max_n", 1e6, "N"),
+    KeyRange::positive("limits.thrust_max_n", 1e6, "N (above the weight)"),
+    KeyRange::closed("noise.position_sigma_m", 0.0, 10.0, "m"),
+    KeyRange::closed("noise.angle_sigma_rad", 0.0, 1.0, "rad"),
+    KeyRange::closed("noise.velocity_sigma_m_s", 0.0, 10.0, "m/s"),
+    KeyRange::closed("noise.rate_sigma_rad_s", 0.0, 10.0, "rad/s"),
+    KeyRange::closed("noise.force_sigma_n", 0.0, 1e3, "N"),
+    KeyRange::positive("plant_step_s", 10.0, "s"),
+];

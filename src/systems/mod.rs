@@ -27,7 +27,7 @@ pub use typed::{
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::{Recorder, Signal, TargetSite};
-use crate::scenario::{FaultSection, FieldError, Scenario};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario};
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::Result;
@@ -378,6 +378,26 @@ pub struct IsolabilityStudy {
     pub mso: flatbed_ftc::analysis::StructuralAnalysis,
 }
 
+/// Checks a plant's integration step `step_s` (s) at `key` against the work limits: at most
+/// [`SUBSTEPS`](crate::limits::SUBSTEPS) steps per control tick (`dt_s / step_s`) and
+/// [`PLANT_STEPS`](crate::limits::PLANT_STEPS) per run (`duration_s / step_s`). For a system's
+/// [`FlatSystem::check`] of every step key it has.
+pub fn check_substeps(key: &str, sc: &Scenario, step_s: f64) -> Result<(), FieldError> {
+    crate::limits::within(
+        &crate::limits::SUBSTEPS,
+        sc.dt_s / step_s,
+        &format!("lengthen `{key}` or shorten `dt_s`"),
+    )
+    .and_then(|()| {
+        crate::limits::within(
+            &crate::limits::PLANT_STEPS,
+            sc.duration_s / step_s,
+            &format!("lengthen `{key}` or shorten `duration_s`"),
+        )
+    })
+    .map_err(|m| FieldError::new(key, m))
+}
+
 /// A flat system as the rest of the testbed sees it (object-safe; implemented for every
 /// [`FlatSystem`] by [`Typed`]).
 pub trait System: Send + Sync {
@@ -387,6 +407,11 @@ pub trait System: Send + Sync {
     fn builtin_scenario(&self) -> &'static str;
     /// Checks the system's part of a scenario: its section, fault targets, fidelity, sets.
     fn validate(&self, sc: &Scenario) -> Result<(), FieldError>;
+    /// The documented range of every numeric key its scenarios' validation checks by table
+    /// (full key paths, the common keys included): exactly the [`KeyRange`]s
+    /// [`check_ranges`](crate::scenario::check_ranges) applies. Bounds that depend on other
+    /// values (a level under the tank height) are checked beside these and not listed.
+    fn ranges(&self) -> Vec<(String, KeyRange)>;
     /// The residual specifications of a scenario (from its chosen sets).
     fn residual_specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>>;
     /// Makes the FTC design of a scenario on its nominal analytical model.
@@ -484,7 +509,7 @@ pub fn describe(system: &dyn System) -> Result<String> {
     let sets = sc
         .ftc
         .set_names(&info.set_names())
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", sc.name))?;
     let res: Vec<String> = specs
         .iter()
         .map(|r| {
@@ -509,12 +534,11 @@ pub fn describe(system: &dyn System) -> Result<String> {
             FaultSite::Plant(i) => format!("{} = plant {}", h.label, info.plant_targets[i].name),
         })
         .collect();
-    let _ = writeln!(
-        s,
-        "  fault hypotheses ({:?} table): {}",
-        info.table,
-        hyps.join(", ")
-    );
+    let table = match info.table {
+        TableKind::Structural => "structural",
+        TableKind::Empirical => "empirical",
+    };
+    let _ = writeln!(s, "  fault hypotheses ({table} table): {}", hyps.join(", "));
     for p in &info.plant_targets {
         let _ = writeln!(
             s,
@@ -530,5 +554,9 @@ pub fn describe(system: &dyn System) -> Result<String> {
     let _ = writeln!(s, "  mismatch keys: {}", mm.join(", "));
     let cal: Vec<&str> = info.calibration.iter().map(|v| v.name.as_str()).collect();
     let _ = writeln!(s, "  calibration variations: {}", cal.join(", "));
+    let _ = writeln!(s, "  value ranges (every number must also be finite):");
+    for (key, range) in system.ranges() {
+        let _ = writeln!(s, "    {key} ∈ {range}");
+    }
     Ok(s)
 }

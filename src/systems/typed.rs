@@ -13,7 +13,7 @@ use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::experiments::{MotionPlan, ThesisPlan};
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
-use crate::scenario::{FaultSection, FieldError, Scenario, section_key, typed};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, section_key, typed};
 use crate::scene::SceneSpec;
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
@@ -438,7 +438,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         let sets = match sc.ftc.reverse_map {
             crate::scenario::ReverseMap::HandWritten => self.sys.flat_sets(cfg),
             crate::scenario::ReverseMap::Numeric => self.sys.numeric_sets(cfg)?,
@@ -453,7 +453,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{}: key `{}`: {}", sc.name, e.key, e.message))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         Ok(derive_residuals(&self.info, &names))
     }
 
@@ -483,7 +483,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{e:?}"))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         let jets_all = self.sys.probe_jets(cfg)?;
         let mut sets: Vec<&dyn FlatSet<NX, NU, K>> = Vec::new();
         let mut jets = Vec::new();
@@ -524,7 +524,7 @@ where
             let mut profile = vec![0.0; thresholds.values.len()];
             for i in 0..seeds {
                 let mut s = nominal.clone();
-                s.seed = nominal.seed + 2000 + i;
+                s.seed = nominal.seed.wrapping_add(2000 + i);
                 s.ftc.reconfiguration = ReconfigMethod::Off;
                 s.faults.clone_from(&faults);
                 let out = self
@@ -579,7 +579,7 @@ where
         let names = sc
             .ftc
             .set_names(&info.set_names())
-            .map_err(|e| anyhow!("{e:?}"))?;
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
         Ok(RunHeader {
             system: info.id.to_string(),
             scenario: sc.name.clone(),
@@ -625,14 +625,21 @@ where
         if thresholds.len() != n {
             bail!("{} thresholds given for {n} residuals", thresholds.len());
         }
-        let planned = self.sys.reference_jets(&cfg)?;
-        let reference = reference_fn(self.sys.flat_sets(&cfg), planned);
-        let start = reference(0.0)
-            .map_err(|e| anyhow!("initial point of the reference infeasible: {e}"))?;
-        let controller = self
+        let section = section_key(self.info.id);
+        let planned = self
             .sys
-            .controller(&cfg, sc.dt_s)
-            .context("designing the LQR")?;
+            .reference_jets(&cfg)
+            .with_context(|| format!("{}: key `{section}.trajectory`", sc.name))?;
+        let reference = reference_fn(self.sys.flat_sets(&cfg), planned);
+        let start = reference(0.0).map_err(|e| {
+            anyhow!(
+                "{}: key `{section}.trajectory`: initial point of the reference infeasible: {e}",
+                sc.name
+            )
+        })?;
+        let controller = self.sys.controller(&cfg, sc.dt_s).with_context(|| {
+            format!("{}: key `{section}.controller`: designing the LQR", sc.name)
+        })?;
         let header = self.header(sc, &cfg, &specs, table, &thresholds)?;
         let mut ftc = FtcLayer::<NX, NU, K, N>::new(
             self.chosen_sets(&cfg, sc)?,
@@ -642,7 +649,7 @@ where
             sc.ftc.settings(),
             sc.dt_s,
         )
-        .context("building the FTC layer")?;
+        .with_context(|| format!("{}: key `ftc`: building the FTC layer", sc.name))?;
         if let Some(params) = decision {
             ftc.set_decision_params(params)
                 .context("installing the design's decision parameters")?;
@@ -668,7 +675,13 @@ where
         }
         let plant = self
             .sys
-            .plant(&cfg, sc.fidelity.as_str(), &start, &plant_faults)?;
+            .plant(&cfg, sc.fidelity.as_str(), &start, &plant_faults)
+            .with_context(|| {
+                format!(
+                    "{}: key `fidelity`: building the `{}` plant",
+                    sc.name, sc.fidelity
+                )
+            })?;
         let parts = LoopParts {
             plant,
             sensors,
@@ -737,11 +750,17 @@ where
         self.sys.builtin_scenario()
     }
 
+    /// The section typed and checked by the system (its ranges and cross-field rules), the
+    /// fidelity, the fault targets and the sets; then what the run would build first, so that
+    /// its failures name a key before anything runs: the reference (`<section>.trajectory`),
+    /// the controller (`<section>.controller`), the derivative estimator (`ftc.estimator`) and
+    /// the decision rule (`ftc.decision`).
     fn validate(&self, sc: &Scenario) -> Result<(), FieldError> {
         let section = section_key(self.info.id);
         let cfg: S::Config =
             typed(toml::Value::Table(sc.system.clone())).map_err(|e| e.under(&section))?;
-        self.sys.check(&cfg, sc).map_err(|e| e.under(&section))?;
+        crate::scenario::with_range_prefix(&section, || self.sys.check(&cfg, sc))
+            .map_err(|e| e.under(&section))?;
         if !self.info.has_fidelity(sc.fidelity.as_str()) {
             let names: Vec<&str> = self.info.fidelities.iter().map(|f| f.name).collect();
             return Err(FieldError::new(
@@ -768,13 +787,14 @@ where
                     return Err(FieldError::new(
                         &format!("faults[{i}]"),
                         format!(
-                            "`{}` takes {:?} steps with amplitude in [{lo}, {hi}] ({}); got a {} \
-                             {:?} fault of amplitude {amplitude}",
+                            "`{}` takes {} steps with amplitude in [{lo}, {hi}] ({}); got a {} \
+                             {} fault of amplitude {amplitude}",
                             t.name,
                             t.kind,
                             t.about,
                             f.profile_name(),
                             f.kind()
+                                .map_or_else(|| "stuck-at".to_string(), |k| k.to_string())
                         ),
                     ));
                 }
@@ -783,7 +803,35 @@ where
         sc.ftc.set_names(&self.info.set_names())?;
         scenario_hypotheses(&self.info, &sc.ftc.extra_hypotheses)
             .map_err(|m| FieldError::new("ftc.extra_hypotheses", m))?;
+        let at = |key: &str, e: String| FieldError::new(&format!("{section}.{key}"), e);
+        let planned = self
+            .sys
+            .reference_jets(&cfg)
+            .map_err(|e| at("trajectory", format!("{e:#}")))?;
+        reference_fn::<NX, NU, K>(self.sys.flat_sets(&cfg), planned)(0.0).map_err(|e| {
+            at(
+                "trajectory",
+                format!("the reference's initial point is infeasible: {e}"),
+            )
+        })?;
+        self.sys
+            .controller(&cfg, sc.dt_s)
+            .map_err(|e| at("controller", format!("designing the LQR: {e:#}")))?;
+        flatbed_ftc::DerivativeEstimator::<K, N>::new(sc.ftc.estimator, sc.dt_s)
+            .map_err(|e| FieldError::new("ftc.estimator", e.to_string()))?;
+        flatbed_ftc::Detector::new(
+            &flatbed_ftc::DecisionParams::untuned(&sc.ftc.decision),
+            sc.dt_s,
+        )
+        .map_err(|e| FieldError::new("ftc.decision", e.to_string()))?;
         Ok(())
+    }
+
+    fn ranges(&self) -> Vec<(String, KeyRange)> {
+        crate::scenario::documented_ranges(|| {
+            // The built-in scenario is valid (a test loads it), so every check runs.
+            let _ = crate::scenario::builtin(self);
+        })
     }
 
     fn residual_specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>> {
@@ -791,32 +839,8 @@ where
     }
 
     fn design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
-        let nominal = self.nominal(sc)?;
-        let cfg = self.config(&nominal)?;
-        let specs = self.specs(&nominal)?;
-        let structural = self.structural_table(&cfg, &nominal, &specs)?;
-        let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
-        let calibrated = calibration::calibrate(self, &nominal, options, names, |s| {
-            let mut columns = ResidualColumns::default();
-            let out = self
-                .simulate(s, None, None, &structural, None, &mut columns)?
-                .0;
-            Ok(FaultFreeRun {
-                exit: out.exit,
-                peak_raw: out.peak_raw,
-                columns: columns.columns,
-            })
-        })?;
-        let mut d = self.finish_design(
-            sc,
-            &nominal,
-            specs,
-            structural,
-            (calibrated.thresholds, calibrated.decision),
-            options,
-        )?;
-        d.calibration = Some(calibrated.report);
-        Ok(d)
+        self.make_design(sc, options)
+            .with_context(|| format!("{}: making the FTC design", sc.name))
     }
 
     fn design_with_thresholds(
@@ -855,7 +879,7 @@ where
         recorder: &mut dyn Recorder,
     ) -> Result<RunSummary> {
         let specs = self.specs(sc)?;
-        design.check_for(self.info.id, &specs, &sc.ftc.decision)?;
+        design.check_for(&self.info, &specs, &sc.ftc.decision)?;
         let (out, header) = self.simulate(
             sc,
             Some(&design.thresholds.values),
@@ -988,6 +1012,36 @@ impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const 
 where
     S: FlatSystem<NX, NU, K, N, NI>,
 {
+    /// [`System::design`], before its error is located.
+    fn make_design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let structural = self.structural_table(&cfg, &nominal, &specs)?;
+        let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
+        let calibrated = calibration::calibrate(self, &nominal, options, names, |s| {
+            let mut columns = ResidualColumns::default();
+            let out = self
+                .simulate(s, None, None, &structural, None, &mut columns)?
+                .0;
+            Ok(FaultFreeRun {
+                exit: out.exit,
+                peak_raw: out.peak_raw,
+                columns: columns.columns,
+            })
+        })?;
+        let mut d = self.finish_design(
+            sc,
+            &nominal,
+            specs,
+            structural,
+            (calibrated.thresholds, calibrated.decision),
+            options,
+        )?;
+        d.calibration = Some(calibrated.report);
+        Ok(d)
+    }
+
     fn finish_design(
         &self,
         sc: &Scenario,
@@ -1021,7 +1075,7 @@ where
             sets: sc
                 .ftc
                 .set_names(&self.info.set_names())
-                .map_err(|e| anyhow!("{e:?}"))?,
+                .map_err(|e| anyhow!("{}: {e}", sc.name))?,
             residual_specs: specs,
             thresholds,
             table,
