@@ -702,3 +702,36 @@ faults = [{ target = "x1", kind = "additive", amplitude = 0.08, onset_s = 250.0 
         "{md}"
     );
 }
+
+#[test]
+fn a_two_parameter_grid_is_drawn_as_heatmaps_of_false_alarms_and_detections() {
+    let d = scratch("heatmap");
+    let f = write_campaign(
+        &d,
+        r#"
+name = "grid"
+seed = 5
+
+[[plant]]
+builtin = "three-tank"
+mismatch = { az1 = [-0.1, 0.1], az3 = [-0.1, 0.1] }
+noise_seeds = 1
+faults = [{ target = "x1", kind = "additive", amplitude = 0.08, onset_s = 250.0 }]
+"#,
+    );
+    let out = d.join("out");
+    run_cli(&f, &out, &["--jobs", "2"]);
+    for chart in [
+        "false_alarm_heatmap_az1_az3.png",
+        "detection_heatmap_az1_az3.png",
+        "false_alarm_rate.png",
+    ] {
+        let p = out.join("charts").join(chart);
+        let bytes = std::fs::read(&p).unwrap_or_default();
+        assert!(
+            bytes.starts_with(b"\x89PNG"),
+            "{} is not a PNG",
+            p.display()
+        );
+    }
+}

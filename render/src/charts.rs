@@ -534,57 +534,161 @@ pub fn signature_table(t: &SignatureTable, size: (u32, u32)) -> Result<Image> {
             matrices.push(("peak |r| (threshold 1)", vals));
         }
         for (area, (label, cells)) in areas.iter().zip(&matrices) {
-            let (w, h) = area.dim_in_pixel();
-            let (w, h) = (w as i32, h as i32);
-            let left = (w / 4).clamp(60, 200);
-            let top = 64;
-            let cw = ((w - left - 16) / nc as i32).max(8);
-            let ch = ((h - top - 16) / nr as i32).clamp(8, 90);
-            let font = (ch.min(cw) / 2).clamp(10, 26);
-            area.draw(&Text::new(
-                label.to_string(),
-                (left, 8),
-                ("sans-serif", 18).into_font().color(&BLACK),
+            draw_matrix(area, label, &t.residuals, &t.faults, cells)?;
+        }
+        Ok(())
+    })
+}
+
+/// Draws one labelled matrix into `area`: `label` above, `cols` as column heads, `rows` as row
+/// heads, `cells[row][col]` as (text, background, foreground).
+fn draw_matrix(
+    area: &DrawingArea<ChartBackend<'_>, Shift>,
+    label: &str,
+    cols: &[String],
+    rows: &[String],
+    cells: &[Vec<Cell>],
+) -> Result<()> {
+    let (nr, nc) = (rows.len().max(1), cols.len().max(1));
+    let (w, h) = area.dim_in_pixel();
+    let (w, h) = (w as i32, h as i32);
+    let left = (w / 4).clamp(60, 200);
+    let top = 64;
+    let cw = ((w - left - 16) / nc as i32).max(8);
+    let ch = ((h - top - 16) / nr as i32).clamp(8, 90);
+    let font = (ch.min(cw) / 2).clamp(10, 26);
+    area.draw(&Text::new(
+        label.to_string(),
+        (left, 8),
+        ("sans-serif", 18).into_font().color(&BLACK),
+    ))
+    .map_err(chart_err)?;
+    let center = Pos::new(HPos::Center, VPos::Center);
+    for (j, name) in cols.iter().enumerate() {
+        let x = left + j as i32 * cw + cw / 2;
+        area.draw(&Text::new(
+            name.clone(),
+            (x, top - 16),
+            ("sans-serif", 15).into_font().color(&BLACK).pos(center),
+        ))
+        .map_err(chart_err)?;
+    }
+    for (i, (name, row)) in rows.iter().zip(cells).enumerate() {
+        let y = top + i as i32 * ch;
+        area.draw(&Text::new(
+            name.clone(),
+            (left - 10, y + ch / 2),
+            ("sans-serif", 15)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Right, VPos::Center)),
+        ))
+        .map_err(chart_err)?;
+        for (j, (txt, bg, fg)) in row.iter().enumerate() {
+            let x = left + j as i32 * cw;
+            area.draw(&Rectangle::new([(x, y), (x + cw, y + ch)], bg.filled()))
+                .map_err(chart_err)?;
+            area.draw(&Rectangle::new(
+                [(x, y), (x + cw, y + ch)],
+                ShapeStyle::from(WHITE).stroke_width(2),
             ))
             .map_err(chart_err)?;
-            let center = Pos::new(HPos::Center, VPos::Center);
-            for (j, name) in t.residuals.iter().enumerate() {
-                let x = left + j as i32 * cw + cw / 2;
-                area.draw(&Text::new(
-                    name.clone(),
-                    (x, top - 16),
-                    ("sans-serif", 15).into_font().color(&BLACK).pos(center),
-                ))
-                .map_err(chart_err)?;
-            }
-            for (i, (fault, row)) in t.faults.iter().zip(cells).enumerate() {
-                let y = top + i as i32 * ch;
-                area.draw(&Text::new(
-                    fault.clone(),
-                    (left - 10, y + ch / 2),
-                    ("sans-serif", 15)
-                        .into_font()
-                        .color(&BLACK)
-                        .pos(Pos::new(HPos::Right, VPos::Center)),
-                ))
-                .map_err(chart_err)?;
-                for (j, (txt, bg, fg)) in row.iter().enumerate() {
-                    let x = left + j as i32 * cw;
-                    area.draw(&Rectangle::new([(x, y), (x + cw, y + ch)], bg.filled()))
-                        .map_err(chart_err)?;
-                    area.draw(&Rectangle::new(
-                        [(x, y), (x + cw, y + ch)],
-                        ShapeStyle::from(WHITE).stroke_width(2),
-                    ))
-                    .map_err(chart_err)?;
-                    area.draw(&Text::new(
-                        txt.clone(),
-                        (x + cw / 2, y + ch / 2),
-                        ("sans-serif", font).into_font().color(fg).pos(center),
-                    ))
-                    .map_err(chart_err)?;
-                }
-            }
+            area.draw(&Text::new(
+                txt.clone(),
+                (x + cw / 2, y + ch / 2),
+                ("sans-serif", font).into_font().color(fg).pos(center),
+            ))
+            .map_err(chart_err)?;
+        }
+    }
+    Ok(())
+}
+
+/// One panel of a [`Heatmap`]: `values[row][col]` over the map's `ys` × `xs` (NaN: no runs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeatmapPanel {
+    /// Panel title (e.g. the plant and fidelity).
+    pub title: String,
+    /// `values[row][col]`, in the map's unit.
+    pub values: Vec<Vec<f64>>,
+}
+
+/// A statistic over a two-parameter grid, one panel per group, each cell printed and shaded
+/// from white (0) to red (`max`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Heatmap {
+    /// Figure title (names the statistic and its unit).
+    pub title: String,
+    /// Column axis name (the x parameter) and its values' labels.
+    pub x_name: String,
+    /// Column labels.
+    pub xs: Vec<String>,
+    /// Row axis name (the y parameter).
+    pub y_name: String,
+    /// Row labels.
+    pub ys: Vec<String>,
+    /// The panels, side by side.
+    pub panels: Vec<HeatmapPanel>,
+    /// Value shaded full red.
+    pub max: f64,
+}
+
+/// Draws a [`Heatmap`].
+pub fn heatmap(m: &Heatmap, size: (u32, u32)) -> Result<Image> {
+    let (nr, nc) = (m.ys.len(), m.xs.len());
+    if nr == 0 || nc == 0 || m.panels.is_empty() {
+        return Err(RenderError::InvalidInput("empty heatmap".into()));
+    }
+    if m.panels
+        .iter()
+        .any(|p| p.values.len() != nr || p.values.iter().any(|r| r.len() != nc))
+    {
+        return Err(RenderError::InvalidInput(format!(
+            "heatmap panels must be {nr}×{nc} ({} × {})",
+            m.y_name, m.x_name
+        )));
+    }
+    if !(m.max.is_finite() && m.max > 0.0) {
+        return Err(RenderError::InvalidInput(format!(
+            "heatmap scale must be positive, got {}",
+            m.max
+        )));
+    }
+    draw_image(size, |root| {
+        let root = root
+            .titled(&m.title, ("sans-serif", 22))
+            .map_err(chart_err)?;
+        let areas = root.split_evenly((1, m.panels.len()));
+        let rows: Vec<String> = m.ys.iter().map(|y| format!("{} {y}", m.y_name)).collect();
+        for (area, p) in areas.iter().zip(&m.panels) {
+            let cells: Vec<Vec<Cell>> = p
+                .values
+                .iter()
+                .map(|row| {
+                    row.iter()
+                        .map(|&v| {
+                            if !v.is_finite() {
+                                return (
+                                    "–".into(),
+                                    RGBColor(236, 236, 240),
+                                    RGBColor(110, 110, 110),
+                                );
+                            }
+                            let a = (v / m.max).clamp(0.0, 1.0);
+                            let mix = |c: f64| (255.0 + (c - 255.0) * a) as u8;
+                            let bg = RGBColor(mix(214.0), mix(39.0), mix(40.0));
+                            let fg = if a > 0.55 {
+                                WHITE
+                            } else {
+                                RGBColor(30, 30, 30)
+                            };
+                            (format!("{v:.0}"), bg, fg)
+                        })
+                        .collect()
+                })
+                .collect();
+            let label = format!("{}   (columns: {})", p.title, m.x_name);
+            draw_matrix(area, &label, &m.xs, &rows, &cells)?;
         }
         Ok(())
     })
@@ -593,6 +697,46 @@ pub fn signature_table(t: &SignatureTable, size: (u32, u32)) -> Result<Image> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn two_by_two(values: Vec<Vec<f64>>) -> Heatmap {
+        Heatmap {
+            title: "FAR [%]".into(),
+            x_name: "az1".into(),
+            xs: vec!["-0.1".into(), "+0.1".into()],
+            y_name: "az3".into(),
+            ys: vec!["-0.1".into(), "+0.1".into()],
+            panels: vec![HeatmapPanel {
+                title: "three-tank".into(),
+                values,
+            }],
+            max: 100.0,
+        }
+    }
+
+    #[test]
+    fn heatmap_cells_are_shaded_by_value_and_shapes_are_checked() {
+        let img = heatmap(
+            &two_by_two(vec![vec![100.0, 0.0], vec![0.0, f64::NAN]]),
+            (600, 300),
+        )
+        .expect("draws");
+        // Count strongly red pixels (the 100 % cell) and white ones: one of four cells is red.
+        let red = img
+            .rgba
+            .chunks_exact(4)
+            .filter(|p| p[0] > 190 && p[1] < 70 && p[2] < 70)
+            .count();
+        assert!(red > 2000, "the 100 % cell is red ({red} px)");
+        let all_zero = heatmap(&two_by_two(vec![vec![0.0; 2]; 2]), (600, 300)).expect("draws");
+        let red0 = all_zero
+            .rgba
+            .chunks_exact(4)
+            .filter(|p| p[0] > 190 && p[1] < 70 && p[2] < 70)
+            .count();
+        assert_eq!(red0, 0, "0 % cells stay white");
+        let err = heatmap(&two_by_two(vec![vec![0.0; 3]; 2]), (600, 300)).expect_err("shape");
+        assert!(err.to_string().contains("2×2"), "{err}");
+    }
 
     fn table(title: &str) -> SignatureTable {
         SignatureTable {

@@ -72,8 +72,8 @@ mod text;
 pub use annotations::{Annotations, Corner, LegendEntry, LegendKey};
 pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
 pub use charts::{
-    Panel, ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart,
-    residual_chart, signature_table, state_chart,
+    Heatmap, HeatmapPanel, Panel, ResidualChart, Series, SeriesStyle, Signature, SignatureTable,
+    StateChart, heatmap, residual_chart, signature_table, state_chart,
 };
 pub use color::{Color, palette};
 pub use error::{RenderError, Result};

@@ -6,7 +6,9 @@ use super::exec::ThresholdEntry;
 use super::journal::{Manifest, RunRow};
 use crate::output::write_atomic;
 use anyhow::Result;
-use flatbed_render::{Panel, Series, StateChart, palette, state_chart};
+use flatbed_render::{
+    Heatmap, HeatmapPanel, Panel, Series, StateChart, heatmap, palette, state_chart,
+};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 use std::path::Path;
@@ -752,6 +754,11 @@ fn charts(dir: &Path, rows: &[RunRow]) -> Result<()> {
         panels,
         size,
     )?;
+    for (i, a) in keys.iter().enumerate() {
+        for b in &keys[i + 1..] {
+            grid_heatmaps(&cdir, rows, a, b)?;
+        }
+    }
     if labels.is_empty() {
         return Ok(());
     }
@@ -785,6 +792,104 @@ fn charts(dir: &Path, rows: &[RunRow]) -> Result<()> {
             })
             .collect();
         draw(&cdir, file, title, &xs, panels, size)?;
+    }
+    Ok(())
+}
+
+/// The two-parameter grid over mismatch keys `a` (columns) and `b` (rows) as heatmaps, one panel
+/// per (plant, fidelity) whose runs vary both: the false-alarm rate of fault-free runs
+/// (`false_alarm_heatmap_A_B.png`) and the detection rate of faulty runs
+/// (`detection_heatmap_A_B.png`), in % per cell. Written only when some group varies both.
+fn grid_heatmaps(cdir: &Path, rows: &[RunRow], a: &str, b: &str) -> Result<()> {
+    let values = |k: &str| -> Vec<f64> {
+        let set: BTreeSet<Key> = rows
+            .iter()
+            .filter_map(|r| r.mismatch.get(k).map(|v| Key(*v)))
+            .collect();
+        set.into_iter().map(|k| k.0).collect()
+    };
+    let (xa, yb) = (values(a), values(b));
+    let groups: BTreeSet<(String, String)> = rows
+        .iter()
+        .filter(|r| r.mismatch.contains_key(a) && r.mismatch.contains_key(b))
+        .map(|r| (r.plant.clone(), r.fidelity.clone()))
+        .collect();
+    if groups.is_empty() || xa.len() < 2 || yb.len() < 2 {
+        return Ok(());
+    }
+    let label = |v: &f64| format!("{v:+.2}");
+    for (file, title, faulty, stat) in [
+        (
+            format!("false_alarm_heatmap_{a}_{b}.png"),
+            format!("False alarms of fault-free runs [%] over the {a} × {b} grid"),
+            false,
+            (|r: &RunRow| r.false_alarm) as fn(&RunRow) -> bool,
+        ),
+        (
+            format!("detection_heatmap_{a}_{b}.png"),
+            format!("Detection rate of faulty runs [%] over the {a} × {b} grid"),
+            true,
+            |r: &RunRow| r.detected,
+        ),
+    ] {
+        let panels: Vec<HeatmapPanel> = groups
+            .iter()
+            .filter_map(|(p, f)| {
+                let sel =
+                    |r: &&RunRow| r.fault.is_some() == faulty && &r.plant == p && &r.fidelity == f;
+                let values: Vec<Vec<f64>> = yb
+                    .iter()
+                    .map(|y| {
+                        xa.iter()
+                            .map(|x| {
+                                let cell: Vec<&RunRow> = rows
+                                    .iter()
+                                    .filter(sel)
+                                    .filter(|r| {
+                                        r.mismatch.get(a) == Some(x) && r.mismatch.get(b) == Some(y)
+                                    })
+                                    .collect();
+                                if cell.is_empty() {
+                                    f64::NAN
+                                } else {
+                                    100.0 * cell.iter().filter(|r| stat(r)).count() as f64
+                                        / cell.len() as f64
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect();
+                values
+                    .iter()
+                    .flatten()
+                    .any(|v| v.is_finite())
+                    .then(|| HeatmapPanel {
+                        title: format!("{p} / {f}"),
+                        values,
+                    })
+            })
+            .collect();
+        if panels.is_empty() {
+            continue;
+        }
+        let size = (
+            560 * panels.len() as u32 + 40,
+            120 + 60 * yb.len() as u32 + 40,
+        );
+        let map = Heatmap {
+            title,
+            x_name: a.to_string(),
+            xs: xa.iter().map(label).collect(),
+            y_name: b.to_string(),
+            ys: yb.iter().map(label).collect(),
+            panels,
+            max: 100.0,
+        };
+        let img = heatmap(&map, size).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        let png = img
+            .encode_png()
+            .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        write_atomic(&cdir.join(&file), &png)?;
     }
     Ok(())
 }
