@@ -55,9 +55,7 @@ use crate::design::DesignOptions;
 use crate::experiments::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
 };
-use crate::scenario::{
-    FaultSection, FieldError, KeyRange, Scenario, check_positive, check_range, check_ranges,
-};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_positive, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::analysis::{Candidate, SetOutputs};
@@ -233,20 +231,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
 
     fn check(&self, cfg: &CarConfig, sc: &Scenario) -> Result<(), FieldError> {
         check_ranges(&RANGES, cfg)?;
-        check_positive("model.wheelbase_m", cfg.model.wheelbase_m, 100.0, "m")?;
-        check_range(
-            "plant_mismatch.wheelbase",
-            cfg.plant_mismatch.wheelbase,
-            -0.9..=10.0,
-            "(relative)",
-        )?;
         let t = &cfg.trajectory;
-        check_range("trajectory.start_s", t.start_s, 0.0..=1e7, "s")?;
-        for (k, p) in [("trajectory.from_m", t.from_m), ("trajectory.to_m", t.to_m)] {
-            for (i, v) in p.iter().enumerate() {
-                check_range(&format!("{k}[{i}]"), *v, -1e6..=1e6, "m")?;
-            }
-        }
         if (t.to_m[0] - t.from_m[0]).hypot(t.to_m[1] - t.from_m[1]) < 1e-3 {
             return Err(FieldError::new(
                 "trajectory.to_m",
@@ -264,13 +249,6 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
             ));
         }
         let l = &cfg.limits;
-        check_positive("limits.speed_max_m_s", l.speed_max_m_s, 1e3, "m/s")?;
-        check_positive(
-            "limits.steering_max_rad",
-            l.steering_max_rad,
-            PI / 2.0 - 1e-3,
-            "rad",
-        )?;
         check_positive(
             "trajectory.speed_m_s",
             t.speed_m_s,
@@ -298,31 +276,6 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
                 ),
             ));
         }
-        let n = &cfg.noise;
-        check_range(
-            "noise.position_sigma_m",
-            n.position_sigma_m,
-            0.0..=100.0,
-            "m",
-        )?;
-        check_range(
-            "noise.heading_sigma_rad",
-            n.heading_sigma_rad,
-            0.0..=1.0,
-            "rad",
-        )?;
-        check_range(
-            "noise.speed_sigma_m_s",
-            n.speed_sigma_m_s,
-            0.0..=100.0,
-            "m/s",
-        )?;
-        check_range(
-            "noise.steering_sigma_rad",
-            n.steering_sigma_rad,
-            0.0..=1.0,
-            "rad",
-        )?;
         check_weights(&cfg.controller, [3, 2, 2])?;
         check_positive(
             "plant_step_s",

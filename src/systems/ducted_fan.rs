@@ -39,9 +39,7 @@ use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, 
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::experiments::{DesignStage, SignatureExperiment, ThesisPlan};
-use crate::scenario::{
-    FaultSection, FieldError, KeyRange, Scenario, check_positive, check_range, check_ranges,
-};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_positive, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::analysis::{Candidate, SetOutputs};
@@ -185,22 +183,6 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
     fn check(&self, cfg: &DuctedFanConfig, sc: &Scenario) -> Result<(), FieldError> {
         check_ranges(&RANGES, cfg)?;
         let m = &cfg.model;
-        for (k, v, unit) in [
-            ("model.mass_x_kg", m.mass_x_kg, "kg"),
-            ("model.mass_y_kg", m.mass_y_kg, "kg"),
-            ("model.weight_mass_kg", m.weight_mass_kg, "kg"),
-            ("model.inertia_kg_m2", m.inertia_kg_m2, "kg m^2"),
-            ("model.arm_m", m.arm_m, "m"),
-            ("model.g_m_s2", m.g_m_s2, "m/s^2"),
-        ] {
-            check_positive(k, v, 1e4, unit)?;
-        }
-        for (k, v) in [
-            ("plant_mismatch.mass", cfg.plant_mismatch.mass),
-            ("plant_mismatch.inertia", cfg.plant_mismatch.inertia),
-        ] {
-            check_range(k, v, -0.9..=10.0, "(relative)")?;
-        }
         let t = &cfg.trajectory;
         if ![7, 9].contains(&t.order) {
             return Err(FieldError::new(
@@ -211,23 +193,7 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
                 ),
             ));
         }
-        check_range("trajectory.start_s", t.start_s, 0.0..=1e7, "s")?;
-        check_positive("trajectory.duration_s", t.duration_s, 1e7, "s")?;
-        for (k, v) in [("trajectory.x_m", t.x_m), ("trajectory.y_m", t.y_m)] {
-            for (i, p) in v.iter().enumerate() {
-                check_range(&format!("{k}[{i}]"), *p, -1e4..=1e4, "m")?;
-            }
-        }
-        for (i, y) in t.y_m.iter().enumerate() {
-            check_positive(
-                &format!("trajectory.y_m[{i}]"),
-                *y,
-                1e4,
-                "m (above the ground)",
-            )?;
-        }
         let l = &cfg.limits;
-        check_positive("limits.side_force_max_n", l.side_force_max_n, 1e6, "N")?;
         if !(l.thrust_max_n.is_finite() && l.thrust_max_n > m.weight_n() && l.thrust_max_n <= 1e6) {
             return Err(FieldError::new(
                 "limits.thrust_max_n",
@@ -238,27 +204,6 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
                 ),
             ));
         }
-        let n = &cfg.noise;
-        check_range(
-            "noise.position_sigma_m",
-            n.position_sigma_m,
-            0.0..=10.0,
-            "m",
-        )?;
-        check_range("noise.angle_sigma_rad", n.angle_sigma_rad, 0.0..=1.0, "rad")?;
-        check_range(
-            "noise.velocity_sigma_m_s",
-            n.velocity_sigma_m_s,
-            0.0..=10.0,
-            "m/s",
-        )?;
-        check_range(
-            "noise.rate_sigma_rad_s",
-            n.rate_sigma_rad_s,
-            0.0..=10.0,
-            "rad/s",
-        )?;
-        check_range("noise.force_sigma_n", n.force_sigma_n, 0.0..=1e3, "N")?;
         check_weights(&cfg.controller, [6, 2, 2])?;
         check_positive(
             "plant_step_s",
