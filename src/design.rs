@@ -15,6 +15,19 @@ use flatbed_ftc::{ResidualSpec, SignatureTable, ThresholdSet};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// Checks that every threshold of `t` is a positive finite number, naming the residual.
+pub fn check_threshold_values(t: &ThresholdSet) -> Result<()> {
+    match t
+        .residuals
+        .iter()
+        .zip(&t.values)
+        .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+    {
+        Some((name, v)) => bail!("threshold of `{name}` must be a positive finite number, got {v}"),
+        None => Ok(()),
+    }
+}
+
 /// How the signature table was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -107,15 +120,7 @@ impl FtcDesign {
                 self.thresholds.values.len()
             );
         }
-        if let Some((name, v)) = self
-            .thresholds
-            .residuals
-            .iter()
-            .zip(&self.thresholds.values)
-            .find(|(_, v)| !(v.is_finite() && **v > 0.0))
-        {
-            bail!("threshold of `{name}` must be a positive finite number, got {v}");
-        }
+        check_threshold_values(&self.thresholds)?;
         let t = &self.table;
         if t.residuals != self.thresholds.residuals {
             bail!(
@@ -131,15 +136,11 @@ impl FtcDesign {
             flatbed_ftc::FaultSite::Actuator(l) => l < system.inputs.len(),
             flatbed_ftc::FaultSite::Plant(i) => i < system.plant_targets.len(),
         };
-        let hyps: Vec<flatbed_ftc::FaultHypothesis> = if t.faults.len() > own.len()
+        let extended = t.faults.len() > own.len()
             && t.faults[..own.len()] == own[..]
-            && t.faults[own.len()..].iter().all(site_exists)
-        {
-            t.faults.clone()
-        } else {
-            own
-        };
-        if t.faults != hyps {
+            && t.faults[own.len()..].iter().all(site_exists);
+        let hyps = if extended { &t.faults } else { &own };
+        if &t.faults != hyps {
             let labels = |h: &[flatbed_ftc::FaultHypothesis]| {
                 h.iter()
                     .map(|h| h.label.as_str())
@@ -151,7 +152,7 @@ impl FtcDesign {
                  (their labels and sites must match)",
                 labels(&t.faults),
                 system.id,
-                labels(&hyps)
+                labels(hyps)
             );
         }
         if t.cells.len() != hyps.len() {

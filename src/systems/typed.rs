@@ -861,14 +861,7 @@ where
                 self.info.id
             );
         }
-        if let Some((name, v)) = thresholds
-            .residuals
-            .iter()
-            .zip(&thresholds.values)
-            .find(|(_, v)| !(v.is_finite() && **v > 0.0))
-        {
-            bail!("the threshold of `{name}` must be a positive finite number, got {v}");
-        }
+        crate::design::check_threshold_values(&thresholds)?;
         if !sc.ftc.decision.is_fixed() {
             bail!(
                 "a thresholds-only file has no parameters for the decision rule {:?}: make the \
