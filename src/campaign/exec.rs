@@ -265,6 +265,12 @@ fn guarded(sc: &Scenario, design: &FtcDesign) -> Result<RunSummary, (String, Str
     }
 }
 
+/// Whether a run with reconfiguration `method` executes a second time with reconfiguration off
+/// (a faulty run of a campaign that compares the two).
+fn runs_without_reconfiguration(c: &Campaign, method: ReconfigMethod, faulty: bool) -> bool {
+    method != ReconfigMethod::Off && faulty && c.file.runs.compare_without_reconfiguration
+}
+
 /// Executes one run of the grid (twice for a faulty case when comparing with reconfiguration
 /// off) and makes its row. Never fails: a failed run is a row with its exit status.
 pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
@@ -306,9 +312,7 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
         }
     };
     let method = sc.ftc.reconfiguration;
-    let with_off = method != ReconfigMethod::Off
-        && truth.is_some()
-        && c.file.runs.compare_without_reconfiguration;
+    let with_off = runs_without_reconfiguration(c, method, truth.is_some());
     row.executions = match (method, with_off) {
         (ReconfigMethod::Off, _) => "off".into(),
         (_, true) => "with+off".into(),
@@ -395,12 +399,10 @@ fn execute_on(
         .iter()
         .map(|r| entry_for(ths, r).map(|t| (r, t)))
         .collect::<Result<_>>()?;
+    // The base's method: a guess for the schedule (a sweep may change the run's).
     let executions = |r: &RunSpec| {
-        let base = &c.bases[r.block];
-        let twice = base.ftc.reconfiguration != ReconfigMethod::Off
-            && r.fault.is_some()
-            && c.file.runs.compare_without_reconfiguration;
-        if twice { 2 } else { 1 }
+        let method = c.bases[r.block].ftc.reconfiguration;
+        1 + usize::from(runs_without_reconfiguration(c, method, r.fault.is_some()))
     };
     let schedule = Schedule::new(
         with_th.len(),
