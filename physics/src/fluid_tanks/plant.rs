@@ -131,8 +131,7 @@ impl FluidColumnTanks {
 
     /// The flows Q13, Q32, Q20 now (m³/s, signed: positive from the first-named tank).
     pub fn flows_m3_s(&self) -> [f64; 3] {
-        let q = self.flows(&self.x);
-        [q[0], q[1], q[2]]
+        self.flows(&self.x, &self.levels(&self.x))
     }
 
     /// The flows the pumps deliver now, m³/s.
@@ -215,9 +214,10 @@ impl FluidColumnTanks {
         q
     }
 
-    /// The pipe flows at state `x`: the column states where inertial, algebraic otherwise.
-    fn flows(&self, x: &X) -> [f64; 3] {
-        let alg = self.algebraic_flows(&self.levels(x));
+    /// The pipe flows at state `x` with levels `h` (m): the column states where inertial,
+    /// algebraic otherwise.
+    fn flows(&self, x: &X, h: &[f64; 3]) -> [f64; 3] {
+        let alg = self.algebraic_flows(h);
         [0, 1, 2].map(|j| if self.inertial[j] { x[3 + j] } else { alg[j] })
     }
 
@@ -225,7 +225,7 @@ impl FluidColumnTanks {
     fn f(&self, x: &X, u: &Vector2<f64>) -> X {
         let tp = &self.params.tank;
         let h = self.levels(x);
-        let q = self.flows(x);
+        let q = self.flows(x, &h);
         let dh = Self::heads(&h);
         let mut dx = X::zeros();
         for j in 0..3 {
