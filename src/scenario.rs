@@ -894,6 +894,16 @@ impl Scenario {
                 ),
             ));
         }
+        if self.ftc.decision_start_s >= self.duration_s {
+            return Err(FieldError::new(
+                "ftc.decision_start_s",
+                format!(
+                    "is not before the end of the run ({} s ≥ duration_s = {} s): no residual \
+                     sample would be decided on, and no threshold or alarm level could be tuned",
+                    self.ftc.decision_start_s, self.duration_s
+                ),
+            ));
+        }
         crate::limits::within(
             &crate::limits::TICKS,
             self.duration_s / self.dt_s,

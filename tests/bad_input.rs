@@ -550,6 +550,19 @@ fn infinite_margin_or_amplitude_names_the_key() {
     );
 }
 
+#[test]
+fn a_decision_start_at_or_after_the_end_of_the_run_names_its_key() {
+    // Found by the mutation harness: such runs failed while tuning, with no key.
+    let q = builtin("quadrotor");
+    let e = rejected(
+        &with(q, "decision_start_s = 2.0", "decision_start_s = 80.0"),
+        "ftc.decision_start_s",
+    );
+    assert!(e.message.contains("duration_s"), "{e}");
+    let late = with(q, "decision_start_s = 2.0", "decision_start_s = 79.9");
+    assert!(Scenario::from_toml(&late, "late.toml").is_ok());
+}
+
 // 8. A name cannot leave the output directory.
 #[test]
 fn names_that_would_escape_the_output_directory_are_rejected() {

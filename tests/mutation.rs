@@ -572,13 +572,12 @@ fn looks_like_debug(s: &str) -> bool {
 const PARSE_BOUND: Duration = Duration::from_secs(10);
 const RUN_BOUND: Duration = Duration::from_secs(60);
 
-/// A run of at most this many control ticks (and this much plant work) stands for the mutant.
+/// A run that stops 250 control ticks after `ftc.decision_start_s` (or sooner) stands for the mutant.
 fn shortened(sc: &Scenario) -> Option<Scenario> {
+    // 250 ticks of decisions: a run must go on after `ftc.decision_start_s`.
     let ticks = 250.0;
     let mut s = sc.clone();
-    if s.duration_s / s.dt_s > ticks {
-        s.duration_s = s.dt_s * ticks;
-    }
+    s.duration_s = s.duration_s.min(s.ftc.decision_start_s + s.dt_s * ticks);
     let system = flatbed::systems::find(&s.plant)?;
     Scenario::from_table(s.to_table(), &s.name, None, Some(system)).ok()
 }
