@@ -198,26 +198,32 @@ fn x_and_y_sensor_faults_on_the_rigid_body_isolate_as_themselves_with_the_full_r
 }
 
 /// A rotor loss has rows of its own (learned from its equivalent steps on thrust and torques):
-/// a 30 % loss is isolated as a rotor, no longer as a sensor or thrust fault.
+/// a 30 % loss is isolated as that rotor, no longer as a sensor or thrust fault, and opposite
+/// rotors (same thrust and yaw signature, opposite tilt) are told apart by the signs of their
+/// learned evidence profiles.
 #[test]
-fn a_rotor_loss_is_isolated_as_a_rotor_when_the_rotors_are_hypotheses() {
-    let s = rapier_scenario(|mut sc| {
-        sc.ftc.extra_hypotheses = ["rotor1", "rotor2", "rotor3", "rotor4"]
-            .map(String::from)
-            .to_vec();
-        sc.faults = vec![flatbed::scenario::FaultSection::step(
-            "rotor2",
+fn a_rotor_loss_is_isolated_as_that_rotor_when_the_rotors_are_hypotheses() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenarios/quadrotor-rapier.toml"
+    );
+    let mut sc = Scenario::load(std::path::Path::new(path)).expect("scenario");
+    sc.ftc.extra_hypotheses = ["rotor1", "rotor2", "rotor3", "rotor4"]
+        .map(String::from)
+        .to_vec();
+    sc.system().expect("system").validate(&sc).expect("valid");
+    let design = flatbed::runner::design_for(&sc, None).expect("design");
+    for rotor in 1..=4 {
+        let mut run = sc.clone();
+        run.faults = vec![flatbed::scenario::FaultSection::step(
+            &format!("rotor{rotor}"),
             flatbed_physics::FaultKind::Multiplicative,
             -0.3,
             50.0,
         )];
-        sc
-    });
-    assert!(s.exit.is_completed(), "{}", s.exit);
-    assert!(!s.false_alarm_before_onset);
-    assert!(
-        s.isolated.split('|').all(|l| l.starts_with("Fr")),
-        "isolated {}",
-        s.isolated
-    );
+        let s = flatbed::runner::run(&run, &design, &mut NoRecorder).expect("run");
+        assert!(s.exit.is_completed(), "{}", s.exit);
+        assert!(!s.false_alarm_before_onset, "rotor {rotor}");
+        assert_eq!(s.isolated, format!("Fr{rotor}"), "rotor {rotor}");
+    }
 }

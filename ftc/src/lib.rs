@@ -48,6 +48,6 @@ pub use monitor::{
     StrategyBand,
 };
 pub use residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
-pub use signature::{Expect, SignatureTable};
+pub use signature::{Expect, SignatureTable, signed_log_evidence};
 pub use thresholds::ThresholdSet;
 pub use trajectory::Polynomial;

@@ -59,7 +59,8 @@ pub enum IsolationRule {
     /// profile is nearest ([`SignatureTable::isolate_profile`], profiles from
     /// [`FtcLayer::set_isolation_profiles`]; without profiles this is `Graded`). For faults whose
     /// rows fire the same residuals but in other proportions (the quadrotor's x and y sensors
-    /// at a yaw ≠ 0, where both tilt angles carry either position).
+    /// at a yaw ≠ 0, where both tilt angles carry either position) or in other directions
+    /// (opposite rotors, whose losses tilt the vehicle opposite ways).
     Profile,
 }
 
@@ -162,6 +163,9 @@ pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: u
     fired_now: u64,
     fired_latched: u64,
     peaks_since_detection: Vec<f64>,
+    /// Per residual: the peak's evidence with the sign of its change (see
+    /// [`Detector::signed_evidence`]).
+    signed_peaks_since_detection: Vec<f64>,
     /// Per residual: the decision rule in operation, and its latest evidence.
     detectors: Vec<Detector>,
     evidence: Vec<f64>,
@@ -276,6 +280,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             fired_now: 0,
             fired_latched: 0,
             peaks_since_detection: vec![0.0; n_res],
+            signed_peaks_since_detection: vec![0.0; n_res],
             detectors,
             evidence: vec![0.0; n_res],
             profiles: Vec::new(),
@@ -360,8 +365,10 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     }
 
     /// Installs learned evidence profiles for [`IsolationRule::Profile`]: `profiles[f][r]` is
-    /// the typical ln(max(peak evidence, 1)) of residual r between detection and isolation
-    /// under hypothesis f (e.g. the mean over training runs). One row per table row, one value
+    /// the typical signed log evidence ±ln(max(peak evidence, 1)) of residual r between
+    /// detection and isolation under hypothesis f, the sign that of the peak's change
+    /// ([`signed_log_evidence`] of [`FtcLayer::signed_peaks_since_detection`]; e.g. the mean
+    /// over training runs). One row per table row, one value
     /// per residual, all finite.
     pub fn set_isolation_profiles(&mut self, profiles: &[Vec<f64>]) -> Result<(), DesignError> {
         let n_res = self.specs.len();
@@ -458,17 +465,27 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         }
         // 5. Isolation.
         if let (Some(td), None) = (self.detection_t_s, self.isolation_t_s) {
-            for (p, e) in self.peaks_since_detection.iter_mut().zip(&self.evidence) {
-                *p = p.max(*e);
+            for ((p, sp), d) in self
+                .peaks_since_detection
+                .iter_mut()
+                .zip(&mut self.signed_peaks_since_detection)
+                .zip(&self.detectors)
+            {
+                if d.evidence() > *p {
+                    *sp = d.signed_evidence();
+                }
+                *p = p.max(d.evidence());
             }
             if t_s >= td + self.settings.isolation_window_s {
                 self.isolation_t_s = Some(t_s);
                 self.isolated = match self.settings.isolation_rule {
                     IsolationRule::Binary => self.table.isolate(self.fired_latched),
                     IsolationRule::Graded => self.table.isolate_graded(&self.peaks_since_detection),
-                    IsolationRule::Profile => self
-                        .table
-                        .isolate_profile(&self.peaks_since_detection, &self.profiles),
+                    IsolationRule::Profile => self.table.isolate_profile(
+                        &self.peaks_since_detection,
+                        &self.signed_peaks_since_detection,
+                        &self.profiles,
+                    ),
                 };
             }
         }
@@ -624,6 +641,12 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     /// the isolation decision.
     pub fn peaks_since_detection(&self) -> &[f64] {
         &self.peaks_since_detection
+    }
+    /// The evidence of each residual's peak since the detection, signed by the direction of the
+    /// change behind it (+: the residual rose); its absolute value is
+    /// [`peaks_since_detection`](Self::peaks_since_detection).
+    pub fn signed_peaks_since_detection(&self) -> &[f64] {
+        &self.signed_peaks_since_detection
     }
     /// Isolation result as a bit mask over the signature table's rows.
     pub fn isolated(&self) -> u64 {

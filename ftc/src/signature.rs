@@ -174,24 +174,26 @@ impl SignatureTable {
             .fold(0u64, |m, (i, _)| m | (1 << i))
     }
 
-    /// [`isolate_graded`](Self::isolate_graded), then among the hypotheses of equal cost the
-    /// one nearest to its learned profile: `profiles[f·R + r]` (R residuals, row-major) is the
-    /// typical ln(max(peak, 1)) of residual r under hypothesis f, and the distance is
-    /// `Σ_r (ln max(peaks[r], 1) − profiles[f·R + r])²` (peaks inside their band all count as
-    /// 1, so noise below the band does not weigh). Equal distances (within 1e-9) give an
-    /// ambiguity. With `profiles` empty this is `isolate_graded`. Allocation-free.
-    pub fn isolate_profile(&self, peaks: &[f64], profiles: &[f64]) -> u64 {
+    /// [`isolate_graded`](Self::isolate_graded) on `peaks`, then among the hypotheses of equal
+    /// cost the one nearest to its learned profile: `profiles[f·R + r]` (R residuals,
+    /// row-major) is the typical [`signed_log_evidence`] of residual r's peak under hypothesis
+    /// f, and the distance is `Σ_r (signed_log_evidence(signed_peaks[r]) − profiles[f·R + r])²`
+    /// (peaks inside their band all count as 0, so noise below the band does not weigh; the
+    /// sign separates faults that move a residual in opposite directions). `signed_peaks[r]`
+    /// is ±`peaks[r]`. Equal distances (within 1e-9) give an ambiguity. With `profiles` empty
+    /// this is `isolate_graded`. Allocation-free.
+    pub fn isolate_profile(&self, peaks: &[f64], signed_peaks: &[f64], profiles: &[f64]) -> u64 {
         let graded = self.isolate_graded(peaks);
         let n_res = self.residuals.len();
         if graded.count_ones() < 2 || profiles.len() != self.faults.len() * n_res {
             return graded;
         }
         let distance = |f: usize| -> f64 {
-            peaks
+            signed_peaks
                 .iter()
                 .zip(&profiles[f * n_res..(f + 1) * n_res])
                 .map(|(p, mu)| {
-                    let d = p.max(1.0).ln() - mu;
+                    let d = signed_log_evidence(*p) - mu;
                     d * d
                 })
                 .sum()
@@ -227,6 +229,13 @@ impl SignatureTable {
             Expect::Either => "·",
         }
     }
+}
+
+/// ±ln(max(|e|, 1)) with the sign of `e`: a signed evidence (see
+/// [`Detector::signed_evidence`](crate::decision::Detector::signed_evidence)) on the scale the
+/// profile rule compares, 0 inside the band (|e| ≤ 1).
+pub fn signed_log_evidence(e: f64) -> f64 {
+    e.abs().max(1.0).ln().copysign(e)
 }
 
 /// For each flat output of `set`, whether the estimate of `measured` depends on it (any
@@ -272,4 +281,44 @@ fn output_dependence<const NX: usize, const NU: usize, const K: usize>(
         }
     }
     Ok(deps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rotor(i: usize) -> FaultHypothesis {
+        FaultHypothesis {
+            label: format!("Fr{i}"),
+            site: FaultSite::Plant(i),
+        }
+    }
+
+    #[test]
+    fn profiles_tell_apart_rows_that_fire_the_same_residuals_in_opposite_directions() {
+        // Two rotors on one arm: both fire both residuals, the second one's opposite way.
+        let table = SignatureTable {
+            faults: vec![rotor(1), rotor(3)],
+            residuals: vec!["r_thrust".into(), "r_pitch".into()],
+            cells: vec![vec![Expect::Fires; 2]; 2],
+        };
+        let profiles = [
+            signed_log_evidence(4.0),
+            signed_log_evidence(3.0),
+            signed_log_evidence(4.0),
+            signed_log_evidence(-3.0),
+        ];
+        let peaks = [3.5, 2.5];
+        assert_eq!(
+            table.isolate_graded(&peaks),
+            0b11,
+            "graded cannot separate them"
+        );
+        assert_eq!(table.isolate_profile(&peaks, &[3.5, 2.5], &profiles), 0b01);
+        assert_eq!(table.isolate_profile(&peaks, &[3.5, -2.5], &profiles), 0b10);
+        // Inside the band the sign does not count.
+        assert_eq!(signed_log_evidence(-0.7), 0.0);
+        assert_eq!(signed_log_evidence(0.7), 0.0);
+        assert_eq!(signed_log_evidence(-std::f64::consts::E), -1.0);
+    }
 }

@@ -350,3 +350,44 @@ fn tuning_rejects_what_it_cannot_guarantee() {
         "one parameter set per residual"
     );
 }
+
+#[test]
+fn every_rule_signs_its_evidence_by_the_direction_of_the_change() {
+    // Fault-free noise tunes each rule, then a step of ±20σ: the signed evidence of the step's
+    // alarm has the step's sign and the evidence's magnitude.
+    let runs = monte_carlo(40, 400, 0.5, 5);
+    for rule in rules() {
+        let params = tune(
+            &rule,
+            &runs,
+            FalseAlarmTarget {
+                per_run: 0.0,
+                margin: 1.25,
+            },
+            DT,
+        )
+        .expect("tuned");
+        for step in [20.0, -20.0] {
+            let mut d = Detector::new(&params[0], DT).expect("detector");
+            let mut noise = Noise::new(17);
+            let mut ar = Ar1::new(0.9, &mut noise);
+            for _ in 0..200 {
+                d.update(0.3 * ar.next(&mut noise));
+            }
+            let mut alarmed = false;
+            for _ in 0..400 {
+                d.update(step + 0.3 * ar.next(&mut noise));
+                if d.evidence() > 1.0 {
+                    alarmed = true;
+                    break;
+                }
+            }
+            assert!(alarmed, "{rule:?}: a {step}σ step did not alarm");
+            assert_eq!(
+                d.signed_evidence(),
+                d.evidence().copysign(step),
+                "{rule:?} step {step}"
+            );
+        }
+    }
+}

@@ -24,7 +24,7 @@ use flatbed_ftc::analysis::{
 use flatbed_ftc::decision::DecisionParams;
 use flatbed_ftc::{
     FaultSite, FlatPoint, FlatSet, FtcLayer, Jet, LqrController, Measured, Model, Polynomial,
-    ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet,
+    ReconfigMethod, ResidualSpec, SignatureTable, StrategyBand, ThresholdSet, signed_log_evidence,
 };
 use flatbed_physics::{ActuatorChain, Plant, SensorChain};
 use nalgebra::SVector;
@@ -537,8 +537,11 @@ where
                         &mut NoRecorder,
                     )?
                     .0;
-                for (v, p) in profile.iter_mut().zip(out.ftc.peaks_since_detection()) {
-                    *v += p.max(1.0).ln() / seeds as f64;
+                for (v, p) in profile
+                    .iter_mut()
+                    .zip(out.ftc.signed_peaks_since_detection())
+                {
+                    *v += signed_log_evidence(*p) / seeds as f64;
                 }
                 for (r, v) in row.iter_mut().enumerate() {
                     if out.fired_after_onset & (1 << r) != 0 {

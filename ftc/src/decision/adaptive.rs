@@ -64,6 +64,8 @@ pub(super) struct Adaptive {
     /// The followed mean m; `None` before the first sample.
     mean: Option<f64>,
     frozen: bool,
+    /// Sign of the latest deviation r − m (+1: above the band's centre).
+    direction: f64,
 }
 
 impl Adaptive {
@@ -73,6 +75,7 @@ impl Adaptive {
             inv_scale: 1.0 / p.scale,
             mean: None,
             frozen: false,
+            direction: 1.0,
         }
     }
 
@@ -81,6 +84,7 @@ impl Adaptive {
     pub(super) fn update(&mut self, r: f64, c: f64) -> f64 {
         let m = *self.mean.get_or_insert(r);
         let d = r - m;
+        self.direction = if d < 0.0 { -1.0 } else { 1.0 };
         let statistic = d.abs() * self.inv_scale;
         if statistic / c > 1.0 {
             self.frozen = true;
@@ -89,6 +93,11 @@ impl Adaptive {
             self.mean = Some(m + self.gain * d);
         }
         statistic
+    }
+
+    /// Sign of the latest deviation from the band's centre (+1: above).
+    pub(super) fn direction(&self) -> f64 {
+        self.direction
     }
 
     /// Holds m from now on.

@@ -88,6 +88,11 @@ impl Cusum {
         self.g_neg = (self.g_neg - s - self.drift).max(0.0);
         self.g_pos.max(self.g_neg)
     }
+
+    /// +1 when the upward sum g⁺ leads (the residual rose above μ₀), −1 when g⁻ does.
+    pub(super) fn direction(&self) -> f64 {
+        if self.g_pos >= self.g_neg { 1.0 } else { -1.0 }
+    }
 }
 
 #[cfg(test)]

@@ -73,6 +73,8 @@ pub(super) struct Glr {
     filled: usize,
     /// 1/(2n) for n = 1 … W (a multiplication per change time instead of a division).
     inv_two_n: Vec<f64>,
+    /// Sign of the window sum that gave the latest statistic (+1: the mean rose).
+    direction: f64,
 }
 
 impl Glr {
@@ -85,6 +87,7 @@ impl Glr {
             head: 0,
             filled: 0,
             inv_two_n: (1..=w).map(|n| 1.0 / (2.0 * n as f64)).collect(),
+            direction: 1.0,
         }
     }
 
@@ -100,6 +103,7 @@ impl Glr {
         let earlier = &earlier[earlier.len() - (self.filled - recent.len())..];
         let mut sum = 0.0;
         let mut best = 0.0f64;
+        let mut best_sum = 0.0f64;
         for (s, inv) in recent
             .iter()
             .rev()
@@ -107,9 +111,19 @@ impl Glr {
             .zip(&self.inv_two_n)
         {
             sum += s;
-            best = best.max(sum * sum * inv);
+            let stat = sum * sum * inv;
+            if stat > best {
+                best_sum = sum;
+            }
+            best = best.max(stat);
         }
+        self.direction = if best_sum < 0.0 { -1.0 } else { 1.0 };
         best
+    }
+
+    /// Sign of the change of mean behind the latest statistic (+1: up).
+    pub(super) fn direction(&self) -> f64 {
+        self.direction
     }
 }
 

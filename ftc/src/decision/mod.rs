@@ -212,6 +212,8 @@ pub struct Detector {
     level: f64,
     statistic: f64,
     evidence: f64,
+    /// +1 or −1: which way the residual moved for the latest evidence.
+    direction: f64,
 }
 
 impl Detector {
@@ -241,6 +243,7 @@ impl Detector {
             level: params.level(),
             statistic: 0.0,
             evidence: 0.0,
+            direction: 1.0,
         })
     }
 
@@ -252,6 +255,7 @@ impl Detector {
             level: threshold,
             statistic: 0.0,
             evidence: 0.0,
+            direction: 1.0,
         }
     }
 
@@ -262,11 +266,21 @@ impl Detector {
             State::Fixed => {
                 self.statistic = r.abs();
                 self.evidence = (r / self.level).abs();
+                self.direction = if r < 0.0 { -1.0 } else { 1.0 };
                 return self.evidence;
             }
-            State::Cusum(c) => self.statistic = c.update(r),
-            State::Glr(g) => self.statistic = g.update(r),
-            State::Adaptive(a) => self.statistic = a.update(r, self.level),
+            State::Cusum(c) => {
+                self.statistic = c.update(r);
+                self.direction = c.direction();
+            }
+            State::Glr(g) => {
+                self.statistic = g.update(r);
+                self.direction = g.direction();
+            }
+            State::Adaptive(a) => {
+                self.statistic = a.update(r, self.level);
+                self.direction = a.direction();
+            }
         }
         self.evidence = self.statistic / self.level;
         self.evidence
@@ -288,5 +302,12 @@ impl Detector {
     /// The latest evidence, statistic / alarm level (0 before the first sample).
     pub fn evidence(&self) -> f64 {
         self.evidence
+    }
+
+    /// The latest evidence with the sign of the change behind it: +e when the residual moved up
+    /// (fixed: r > 0; cusum: g⁺ leads; glr: the window's mean rose; adaptive: r above the
+    /// band's centre), −e when it moved down.
+    pub fn signed_evidence(&self) -> f64 {
+        self.direction * self.evidence
     }
 }
