@@ -633,12 +633,12 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
     let _ = writeln!(
         s,
         "| plant | fidelity | rule | protocol | held-out (design) | fault-free runs | false \
-         alarms | rate | upper bound | faulty runs | detected | isolated correctly | median \
-         delay |"
+         alarms | rate | upper bound | faulty runs | detected | isolated correctly | delay \
+         median / p90 / max | median RMS tracking after onset (faulty runs) |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for c in lines {
         let (n, fa) = c.fault_free;

@@ -4,8 +4,12 @@
 //! ```text
 //! d_k = r_k − m_{k−1}                          (m₀ = r₀ at the first sample, so d₀ = 0)
 //! statistic_k = |d_k| / scale;                 alarm when statistic_k > c
-//! m_k = m_{k−1} + (dt/τ)·d_k                   while not frozen
+//! m_k = m_{k−1} + max(1/(k+1), dt/τ)·d_k       while not frozen
 //! ```
+//! For the first τ/dt samples m is the running mean of the samples so far (gain 1/(k+1)), then
+//! the exponential average: started from one sample, the band's centre would carry that
+//! sample's noise for about τ, and the first departures after `decision_start_s` would be
+//! measured from it (the start-up false alarms of the first shipped design).
 //! `scale` is the fault-free spread of d: its root mean square pooled over every sample of the
 //! calibration runs, for the same τ. A bias that varies slowly compared with τ is absorbed by m
 //! (it leaves a lag error of about τ × its rate of change in d), so the rule does not need the
@@ -60,6 +64,8 @@ impl AdaptiveParams {
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Adaptive {
     gain: f64,
+    /// Samples in the mean so far (counted up to 1/gain).
+    samples: f64,
     inv_scale: f64,
     /// The followed mean m; `None` before the first sample.
     mean: Option<f64>,
@@ -72,6 +78,7 @@ impl Adaptive {
     pub(super) fn new(p: &AdaptiveParams, dt_s: f64) -> Self {
         Self {
             gain: dt_s / p.tau_s,
+            samples: 0.0,
             inv_scale: 1.0 / p.scale,
             mean: None,
             frozen: false,
@@ -90,7 +97,8 @@ impl Adaptive {
             self.frozen = true;
         }
         if !self.frozen {
-            self.mean = Some(m + self.gain * d);
+            self.samples = (self.samples + 1.0).min(1.0 / self.gain);
+            self.mean = Some(m + (1.0 / self.samples).max(self.gain) * d);
         }
         statistic
     }
@@ -122,12 +130,22 @@ mod tests {
     }
 
     #[test]
-    fn the_mean_starts_at_the_first_sample_and_moves_a_tenth_of_the_way() {
+    fn the_mean_is_the_running_mean_for_tau_over_dt_samples_then_moves_a_tenth_of_the_way() {
         let mut a = band();
         assert_eq!(a.update(3.0, 4.0), 0.0);
-        // d = 1, statistic 2, m ← 3 + 0.1.
+        // d = 1, statistic 2, m ← mean(3, 4).
         assert!((a.update(4.0, 4.0) - 2.0).abs() < 1e-12);
-        assert!((a.mean.unwrap_or(f64::NAN) - 3.1).abs() < 1e-12);
+        assert!((a.mean.unwrap_or(f64::NAN) - 3.5).abs() < 1e-12);
+        // Ten samples (τ/dt) in all: m is their mean.
+        let rest = [2.0, 5.0, 3.0, 4.0, 3.5, 2.5, 3.0, 4.0];
+        for r in rest {
+            a.update(r, 4.0);
+        }
+        let mean = (3.0 + 4.0 + rest.iter().sum::<f64>()) / 10.0;
+        assert!((a.mean.unwrap_or(f64::NAN) - mean).abs() < 1e-12);
+        // From then on the exponential average with gain dt/τ = 0.1.
+        a.update(mean + 1.0, 4.0);
+        assert!((a.mean.unwrap_or(f64::NAN) - (mean + 0.1)).abs() < 1e-12);
     }
 
     #[test]
