@@ -46,7 +46,7 @@ fn scene(p: &[Vec<Vec3>]) -> QuadScene<'_> {
             Quat::from_rotation_z(k as f32),
             palette(k),
         );
-        v.arm_length = 0.45;
+        v.size = 0.45;
         s.vehicles.push(v);
         s.markers.push(Marker::fault_onset(run[800]));
         s.markers.push(Marker::fault_isolated(run[900]));

@@ -123,7 +123,7 @@ fn main() {
     };
     for k in 0..3 {
         let mut v = Vehicle::new(p[k + 1][100 * k], Quat::IDENTITY, palette(k));
-        v.arm_length = 0.45;
+        v.size = 0.45;
         veh.vehicles.push(v);
     }
     time("vehicles", &mut r, &veh);

@@ -62,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let yaw = dir.y.atan2(dir.x);
         let att = Quat::from_rotation_z(yaw) * Quat::from_rotation_y(0.25);
         let mut v = Vehicle::new(p, att, palette(k));
-        v.arm_length = 0.45;
+        v.size = 0.45;
         scene.vehicles.push(v);
     }
     scene.markers.push(Marker::fault_onset(runs[1][k_fault]));
@@ -114,7 +114,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|(i, p)| *p + Vec3::new(0.0, 0.0, 0.02 * (i as f32 * 0.05).sin()))
         .collect();
     let mut v = Vehicle::new(short_run[200], Quat::from_rotation_z(0.3), palette(0));
-    v.arm_length = Vehicle::legible_arm_length(Bounds::new(short_ref[0], short_ref[200]));
+    v.size = Vehicle::legible_arm_length(Bounds::new(short_ref[0], short_ref[200]));
     let mut short = QuadScene {
         vehicles: vec![v],
         paths: vec![

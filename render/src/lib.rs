@@ -25,7 +25,8 @@
 //!
 //! # Frames and units
 //! * World frame: **x forward, y left, z up**, metres; the ground is the plane z = 0.
-//! * Vehicle attitude: `world_from_body` quaternion (body x forward, y left, z up).
+//! * Vehicle attitude: `world_from_body` quaternion (body x forward, y left, z up). A
+//!   [`Vehicle`] is drawn as a quadrotor, a car or a planar ducted fan ([`VehicleShape`]).
 //! * [`Color`] is **linear** RGBA in 0..=1; build it from sRGB bytes with [`Color::srgb`].
 //!   Images are 8-bit **sRGB** RGBA, rows from the top.
 //! * Line widths and marker sizes are in **pixels**; everything else in metres.
@@ -79,7 +80,10 @@ pub use color::{Color, palette};
 pub use error::{RenderError, Result};
 pub use frames::FrameWriter;
 pub use image::Image;
-pub use quad::{Grid, GridExtent, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle};
+pub use quad::{
+    Grid, GridExtent, GridPlane, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle,
+    VehicleShape, WALL_AZIMUTH_DEG, WALL_ELEVATION_DEG,
+};
 pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};
 pub use tanks::{PumpId, TankComponent, TankGeometry, TankId, TankScene};
 

@@ -238,3 +238,166 @@ impl MeshData {
         q
     }
 }
+
+/// A box from corner `lo` to corner `hi` (model units) painted `paint`, appended to `m`.
+fn push_box(m: &mut MeshData, lo: Vec3, hi: Vec3, paint: Paint) {
+    m.append(
+        &MeshData::cube(paint),
+        Mat4::from_scale_rotation_translation(hi - lo, Quat::IDENTITY, 0.5 * (lo + hi)),
+    );
+}
+
+/// Cylinder of `radius` around +z from `z0` to `z1` at (x, y) (model units), appended to `m`.
+fn push_cylinder(m: &mut MeshData, at: [f32; 2], radius: f32, z: [f32; 2], paint: Paint) {
+    m.append(
+        &MeshData::cylinder(28, paint),
+        Mat4::from_scale_rotation_translation(
+            Vec3::new(radius, radius, z[1] - z[0]),
+            Quat::IDENTITY,
+            Vec3::new(at[0], at[1], z[0]),
+        ),
+    );
+}
+
+/// Light paint: white, mostly replaced by the instance colour (a lighter shade of it).
+const LIGHT: Paint = Paint {
+    color: [1.0, 1.0, 1.0],
+    tint: 0.55,
+};
+/// Dark paint: the instance colour far darkened.
+const DARK: Paint = Paint {
+    color: [0.05, 0.05, 0.06],
+    tint: 0.25,
+};
+/// Untinted white: nose marks.
+const WHITE: Paint = Paint {
+    color: [0.95, 0.95, 0.95],
+    tint: 0.0,
+};
+
+impl MeshData {
+    /// A car body without its wheels, in units of the wheelbase: body frame x forward, y left,
+    /// z up, origin on the ground under the middle of the rear axle (the front axle is at
+    /// x = 1). Axle height [`CAR_WHEEL_RADIUS`], track 2·[`CAR_HALF_TRACK`]. The body takes
+    /// the instance colour; dark windows all round; a white stripe on the bonnet and white
+    /// headlights mark +x, red tail lights −x.
+    pub fn car_body() -> Self {
+        let glass = Paint {
+            color: [0.10, 0.12, 0.16],
+            tint: 0.0,
+        };
+        let red = Paint {
+            color: [0.8, 0.05, 0.04],
+            tint: 0.0,
+        };
+        let mut m = Self::default();
+        let b = |x: [f32; 2], y: f32, z: [f32; 2]| {
+            (Vec3::new(x[0], -y, z[0]), Vec3::new(x[1], y, z[1]))
+        };
+        for (x, y, z, paint) in [
+            // Chassis, cabin, windows (a dark band slightly outside the cabin).
+            ([-0.32, 1.34], CAR_HALF_TRACK, [0.12, 0.36], INSTANCE),
+            ([0.0, 0.85], 0.29, [0.36, 0.56], INSTANCE),
+            ([-0.006, 0.856], 0.296, [0.385, 0.53], glass),
+            // Bonnet stripe and headlights (+x), tail lights (−x).
+            ([0.9, 1.3], 0.06, [0.355, 0.368], WHITE),
+        ] {
+            let (lo, hi) = b(x, y, z);
+            push_box(&mut m, lo, hi, paint);
+        }
+        for side in [-1.0f32, 1.0] {
+            let y = |a: f32, c: f32| [side * a, side * c];
+            for (x, paint) in [([1.33, 1.352], WHITE), ([-0.342, -0.31], red)] {
+                let [y0, y1] = y(0.2, 0.31);
+                push_box(
+                    &mut m,
+                    Vec3::new(x[0], y0.min(y1), 0.26),
+                    Vec3::new(x[1], y0.max(y1), 0.32),
+                    paint,
+                );
+            }
+        }
+        m
+    }
+
+    /// A wheel of radius 1 and width 1 turning about the y axis, centred at the origin: a
+    /// dark tyre and a light hub showing on both faces.
+    pub fn wheel() -> Self {
+        let hub = Paint {
+            color: [0.62, 0.64, 0.68],
+            tint: 0.0,
+        };
+        let mut m = Self::default();
+        let axis_y = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+        for (r, w, paint) in [(1.0, 1.0, DARK), (0.55, 1.04, hub)] {
+            m.append(
+                &Self::cylinder(28, paint),
+                Mat4::from_scale_rotation_translation(
+                    Vec3::new(r, r, w),
+                    axis_y,
+                    Vec3::new(0.0, -0.5 * w, 0.0),
+                ),
+            );
+        }
+        m
+    }
+
+    /// A planar ducted fan in units of the distance between its two duct axes: body frame x
+    /// out of the plane of motion, y along the wing, z along the thrust; origin at the
+    /// centre of mass. A pod with a white nose at +x, a wing to two ducts at y = ±0.5 (the +y
+    /// duct light, the −y duct dark, each with a dark fan disc on top) and a thrust vane
+    /// below the pod; the pod and wing take the instance colour.
+    pub fn ducted_fan() -> Self {
+        let mut m = Self::default();
+        m.append(
+            &Self::sphere(10, 20, INSTANCE),
+            Mat4::from_scale_rotation_translation(
+                Vec3::new(0.15, 0.14, 0.16),
+                Quat::IDENTITY,
+                Vec3::ZERO,
+            ),
+        );
+        push_box(
+            &mut m,
+            Vec3::new(-0.06, -0.5, -0.025),
+            Vec3::new(0.06, 0.5, 0.025),
+            INSTANCE,
+        );
+        push_box(
+            &mut m,
+            Vec3::new(0.1, -0.05, -0.05),
+            Vec3::new(0.2, 0.05, 0.05),
+            WHITE,
+        );
+        let vane = Paint {
+            color: [0.2, 0.2, 0.22],
+            tint: 0.1,
+        };
+        push_box(
+            &mut m,
+            Vec3::new(-0.015, -0.015, -0.3),
+            Vec3::new(0.015, 0.015, -0.1),
+            vane,
+        );
+        push_box(
+            &mut m,
+            Vec3::new(-0.06, -0.09, -0.4),
+            Vec3::new(0.06, 0.09, -0.3),
+            vane,
+        );
+        for (y, paint) in [(0.5, LIGHT), (-0.5, DARK)] {
+            push_cylinder(&mut m, [0.0, y], FAN_DUCT_RADIUS, [-0.12, 0.14], paint);
+            push_cylinder(&mut m, [0.0, y], 0.8 * FAN_DUCT_RADIUS, [0.14, 0.152], DARK);
+        }
+        m
+    }
+}
+
+/// Wheel radius of [`MeshData::car_body`], in wheelbases.
+pub(crate) const CAR_WHEEL_RADIUS: f32 = 0.15;
+/// Wheel width of the car, in wheelbases.
+pub(crate) const CAR_WHEEL_WIDTH: f32 = 0.1;
+/// Half the track (distance between the wheel centres across the car), in wheelbases.
+pub(crate) const CAR_HALF_TRACK: f32 = 0.34;
+/// Duct radius of [`MeshData::ducted_fan`], in duct spacings.
+const FAN_DUCT_RADIUS: f32 = 0.17;

@@ -2,56 +2,166 @@
 
 use std::borrow::Cow;
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{Mat4, Quat, Vec3, Vec3Swizzles};
 
 use crate::annotations::{Annotations, Corner, Placed, nice_ceil, tick_text};
 use crate::camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG};
 use crate::color::{Color, palette};
 use crate::error::Result;
 use crate::image::Image;
+use crate::mesh::{CAR_HALF_TRACK, CAR_WHEEL_RADIUS, CAR_WHEEL_WIDTH};
 use crate::overlay::{Overlay, Rect};
 use crate::renderer::{
     DrawList, Frame, LineInstance, MarkerInstance, MeshInstance, MeshKind, RenderSize, Renderer,
 };
 
-/// One quadrotor to draw.
+/// What a vehicle looks like. Every shape is drawn in its body frame (x forward, y left,
+/// z up) scaled by [`Vehicle::size`], with a white mark at +x.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VehicleShape {
+    /// An X-configuration quadrotor; origin at the hub (centre of mass), `size` = arm length
+    /// (hub to rotor axis). The front rotors are light, the rear ones dark, a white nose
+    /// marks +x.
+    Quadrotor,
+    /// A car; origin on the ground under the middle of the rear axle, `size` = wheelbase
+    /// (the front axle is at +x·size). Four wheels (the front pair steered), white
+    /// headlights and a white stripe on the bonnet at +x, red tail lights at −x.
+    Car {
+        /// Angle of the front wheels from the body x axis, about body z (positive: turning
+        /// left), rad.
+        steering_rad: f32,
+    },
+    /// A planar ducted fan; origin at the centre of mass, `size` = distance between the two
+    /// duct axes (along body y), thrust along body +z. A pod with a white nose at +x (out of
+    /// the plane of motion when it moves in the body y–z plane), a wing to the two ducts
+    /// (+y light, −y dark) and a thrust vane below the pod.
+    DuctedFan,
+}
+
+impl VehicleShape {
+    /// Centre and half extents of the box holding the model, body frame, in units of `size`.
+    fn model_box(self) -> (Vec3, Vec3) {
+        match self {
+            Self::Quadrotor => (Vec3::ZERO, Vec3::new(1.1, 1.1, 0.3)),
+            Self::Car { .. } => (Vec3::new(0.51, 0.0, 0.285), Vec3::new(0.85, 0.4, 0.285)),
+            Self::DuctedFan => (Vec3::new(0.0, 0.0, -0.12), Vec3::new(0.2, 0.68, 0.28)),
+        }
+    }
+
+    /// Radius of a ball around the model box centre that holds the model, in units of
+    /// `size` (the quadrotor's 1.4 includes room for its rotor discs).
+    fn reach(self) -> f32 {
+        match self {
+            Self::Quadrotor => 1.4,
+            _ => self.model_box().1.length(),
+        }
+    }
+
+    /// A drawn size (m, see [`Vehicle::size`]) that keeps this shape as legible among paths
+    /// spanning `bounds` as a quadrotor of arm [`Vehicle::legible_arm_length`]: the same
+    /// reach (model radius) in the world.
+    pub fn legible_size(self, bounds: Bounds) -> f32 {
+        Vehicle::legible_arm_length(bounds) * Self::Quadrotor.reach() / self.reach()
+    }
+}
+
+/// One vehicle to draw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vehicle {
-    /// Position of the body origin (centre of mass) in the world frame (m).
+    /// Position of the body origin in the world frame (m): the centre of mass of a quadrotor
+    /// or ducted fan, the ground point under the middle of a car's rear axle.
     pub position: Vec3,
     /// Attitude: rotation taking body-frame vectors (x forward, y left, z up) to world.
     pub world_from_body: Quat,
-    /// Body colour. The front rotors are light, the rear ones dark, and a white nose
-    /// marks +x of the body.
+    /// Body colour (the parts named in [`VehicleShape`] are lighter or darker shades).
     pub color: Color,
-    /// Hub-to-rotor-axis distance (m) of the drawn model (default 0.2 m). Set it larger
-    /// than the physical arm to make small vehicles readable in a large scene.
-    pub arm_length: f32,
+    /// What is drawn (default [`VehicleShape::Quadrotor`]).
+    pub shape: VehicleShape,
+    /// Reference length of the drawn model (m), as [`VehicleShape`] defines it per shape:
+    /// arm length (default 0.2 m), wheelbase, duct spacing. Set it larger than the physical
+    /// value to make small vehicles readable in a large scene
+    /// ([`VehicleShape::legible_size`]).
+    pub size: f32,
 }
 
 impl Vehicle {
-    /// A vehicle at `position` with attitude `world_from_body`, colour `color`, arm 0.2 m.
+    /// A quadrotor at `position` with attitude `world_from_body`, colour `color`, arm 0.2 m.
     pub fn new(position: Vec3, world_from_body: Quat, color: Color) -> Self {
         Self {
             position,
             world_from_body,
             color,
-            arm_length: 0.2,
+            shape: VehicleShape::Quadrotor,
+            size: 0.2,
         }
     }
 
-    /// A drawn arm length (m) that keeps a vehicle legible among paths spanning `bounds`:
-    /// 1/11 of the diagonal of `bounds`, at least 0.2 m.
+    /// This vehicle drawn as `shape` with reference length `size` (m).
+    pub fn with_shape(mut self, shape: VehicleShape, size: f32) -> Self {
+        self.shape = shape;
+        self.size = size;
+        self
+    }
+
+    /// A drawn arm length (m) that keeps a quadrotor legible among paths spanning `bounds`:
+    /// 1/11 of the diagonal of `bounds`, at least 0.2 m (other shapes:
+    /// [`VehicleShape::legible_size`]).
     pub fn legible_arm_length(bounds: Bounds) -> f32 {
         ((bounds.max - bounds.min).length() / 11.0).max(0.2)
     }
 
     fn world_from_model(&self) -> Mat4 {
         Mat4::from_scale_rotation_translation(
-            Vec3::splat(self.arm_length),
+            Vec3::splat(self.size),
             self.world_from_body.normalize(),
             self.position,
         )
+    }
+
+    /// Centre of the drawn model in the world (m).
+    pub fn centre(&self) -> Vec3 {
+        self.world_from_model()
+            .transform_point3(self.shape.model_box().0)
+    }
+
+    /// Radius of a ball around [`Vehicle::centre`] holding the drawn model (m).
+    pub fn reach(&self) -> f32 {
+        self.shape.reach() * self.size
+    }
+
+    /// Height of the top of the drawn model's box (m, world z).
+    fn top(&self) -> f32 {
+        let (c, h) = self.shape.model_box();
+        let m = self.world_from_model();
+        Bounds::new(c - h, c + h)
+            .corners()
+            .iter()
+            .map(|p| m.transform_point3(*p).z)
+            .fold(f32::MIN, f32::max)
+    }
+
+    /// Appends the model's meshes (opaque, lit) to `list`.
+    fn push_meshes(&self, list: &mut DrawList) {
+        let m = self.world_from_model();
+        let inst = |m: Mat4| MeshInstance::new(m, self.color, 0.0);
+        match self.shape {
+            VehicleShape::Quadrotor => list.opaque.push((MeshKind::Quadrotor, inst(m))),
+            VehicleShape::DuctedFan => list.opaque.push((MeshKind::DuctedFan, inst(m))),
+            VehicleShape::Car { steering_rad } => {
+                list.opaque.push((MeshKind::CarBody, inst(m)));
+                let wheel = Vec3::new(CAR_WHEEL_RADIUS, CAR_WHEEL_WIDTH, CAR_WHEEL_RADIUS);
+                for (x, steer) in [(0.0, 0.0), (1.0, steering_rad)] {
+                    for y in [-CAR_HALF_TRACK, CAR_HALF_TRACK] {
+                        let at = Mat4::from_scale_rotation_translation(
+                            wheel,
+                            Quat::from_rotation_z(steer),
+                            Vec3::new(x, y, CAR_WHEEL_RADIUS),
+                        );
+                        list.opaque.push((MeshKind::Wheel, inst(m * at)));
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -181,11 +291,34 @@ impl Marker {
     }
 }
 
-/// The ground grid at z = 0.
+/// The plane the grid lies in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GridPlane {
+    /// The ground z = 0, with x and y labelled along its two edges nearer the camera and a
+    /// z scale standing at a side corner; vehicles above it get a shadow and a drop line.
+    Ground,
+    /// The vertical plane x = `x` (m), from the ground (z = 0) up, with y labelled along its
+    /// bottom edge and z along its left edge (as seen); no ground is drawn. For vehicles
+    /// moving in that plane: the auto camera looks at it from +x, a little from the side
+    /// and above ([`WALL_AZIMUTH_DEG`], [`WALL_ELEVATION_DEG`]).
+    Wall {
+        /// x of the plane (m).
+        x: f32,
+    },
+}
+
+/// Azimuth (deg, from +x towards +y) of the auto camera looking at a [`GridPlane::Wall`].
+pub const WALL_AZIMUTH_DEG: f32 = -15.0;
+/// Elevation (deg above the horizon) of the auto camera looking at a [`GridPlane::Wall`].
+pub const WALL_ELEVATION_DEG: f32 = 10.0;
+
+/// The grid: on the ground at z = 0 (default) or on a vertical wall.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grid {
-    /// Draw the ground and grid at all (default true).
+    /// Draw the ground (or wall) and grid at all (default true).
     pub visible: bool,
+    /// The plane of the grid (default [`GridPlane::Ground`]).
+    pub plane: GridPlane,
     /// Spacing of the thin lines (m), or `None` (default) for 1, 2 or 5 × 10ⁿ m giving
     /// about eight cells across the scene.
     pub spacing: Option<f32>,
@@ -196,7 +329,7 @@ pub struct Grid {
     /// [`QuadScene::grid_extent`]); set it (with [`QuadScene::camera`]) to keep the grid
     /// still over a frame sequence.
     pub extent: Option<GridExtent>,
-    /// Ground colour.
+    /// Ground (or wall) colour.
     pub ground: Color,
     /// Thin line colour.
     pub minor: Color,
@@ -208,6 +341,7 @@ impl Default for Grid {
     fn default() -> Self {
         Self {
             visible: true,
+            plane: GridPlane::Ground,
             spacing: None,
             major_every: None,
             extent: None,
@@ -218,42 +352,53 @@ impl Default for Grid {
     }
 }
 
-/// The ground grid as drawn: rectangle, line spacing and the height of the z scale.
+/// The grid as drawn: plane, rectangle, line spacing and the height of the z scale.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridExtent {
-    /// Smallest x and y of the ground rectangle (m).
+    /// The plane of the rectangle.
+    pub plane: GridPlane,
+    /// Smallest in-plane coordinates of the rectangle (m): x and y on the ground, y and z on
+    /// a wall.
     pub min: [f32; 2],
-    /// Largest x and y of the ground rectangle (m).
+    /// Largest in-plane coordinates of the rectangle (m), as `min`.
     pub max: [f32; 2],
     /// Spacing of the thin lines (m).
     pub spacing: f32,
     /// Every `major_every`-th line (counted from 0 m) is strong.
     pub major_every: u32,
-    /// Top of the vertical z scale drawn with the labels (m).
+    /// Top of the vertical z scale drawn with the labels on the ground (m); on a wall its
+    /// top edge, `max[1]`.
     pub z_top: f32,
 }
 
 impl GridExtent {
+    /// World point of in-plane coordinates (u, v): (x, y) on the ground, (y, z) on a wall.
+    fn at(&self, u: f32, v: f32) -> Vec3 {
+        match self.plane {
+            GridPlane::Ground => Vec3::new(u, v, 0.0),
+            GridPlane::Wall { x } => Vec3::new(x, u, v),
+        }
+    }
+
     fn centre(&self) -> Vec3 {
-        Vec3::new(
+        self.at(
             0.5 * (self.min[0] + self.max[0]),
             0.5 * (self.min[1] + self.max[1]),
-            0.0,
         )
     }
 
-    /// The four ground corners.
+    /// The four corners.
     fn corners(&self) -> [Vec3; 4] {
-        let ([x0, y0], [x1, y1]) = (self.min, self.max);
+        let ([u0, v0], [u1, v1]) = (self.min, self.max);
         [
-            Vec3::new(x0, y0, 0.0),
-            Vec3::new(x1, y0, 0.0),
-            Vec3::new(x0, y1, 0.0),
-            Vec3::new(x1, y1, 0.0),
+            self.at(u0, v0),
+            self.at(u1, v0),
+            self.at(u0, v1),
+            self.at(u1, v1),
         ]
     }
 
-    /// Horizontal size (m): the longer side of the rectangle.
+    /// Size (m): the longer side of the rectangle.
     fn size(&self) -> f32 {
         (self.max[0] - self.min[0]).max(self.max[1] - self.min[1])
     }
@@ -312,13 +457,18 @@ impl QuadScene<'_> {
             .chain(self.markers.iter().map(|m| m.position));
         let mut b = Bounds::from_points(pts);
         for v in &self.vehicles {
-            let r = Vec3::splat(1.6 * v.arm_length);
-            let vb = Bounds::new(v.position - r, v.position + r);
+            let r = Vec3::splat(1.6 / 1.4 * v.reach());
+            let vb = Bounds::new(v.centre() - r, v.centre() + r);
             b = Some(b.map_or(vb, |b| b.union(vb)));
         }
         let b = b.unwrap_or(Bounds::new(Vec3::splat(-1.0), Vec3::splat(1.0)));
         let b = b.including(Vec3::new(b.min.x, b.min.y, 0.0));
         b.including(Vec3::new(b.max.x, b.max.y, 0.0))
+    }
+
+    /// Whether the ground (not a wall) is drawn.
+    fn ground_visible(&self) -> bool {
+        self.grid.visible && self.grid.plane == GridPlane::Ground
     }
 
     /// The camera used for an image of `size`: [`QuadScene::camera`] or the auto framing.
@@ -328,7 +478,8 @@ impl QuadScene<'_> {
     /// picture with a margin. The view is from [`FRAMING_ELEVATION_DEG`] above; its azimuth
     /// is [`FRAMING_AZIMUTH_DEG`] unless the scene is clearly elongated on the ground,
     /// then the 3/4 view (60° off the long axis) nearest to it, so a straight flight is
-    /// seen from the side at an angle, not along its length.
+    /// seen from the side at an angle, not along its length. A scene on a
+    /// [`GridPlane::Wall`] is seen from [`WALL_AZIMUTH_DEG`] and [`WALL_ELEVATION_DEG`].
     pub fn resolved_camera(&self, size: RenderSize) -> Camera {
         if let Some(c) = self.camera {
             return c;
@@ -341,29 +492,39 @@ impl QuadScene<'_> {
         }
         pts.extend(self.markers.iter().map(|m| m.position));
         for v in &self.vehicles {
-            let r = 1.4 * v.arm_length;
-            for c in Bounds::new(v.position - Vec3::splat(r), v.position + Vec3::splat(r)).corners()
-            {
-                pts.push(c);
+            let (c, r) = (v.centre(), v.reach());
+            pts.extend(Bounds::new(c - Vec3::splat(r), c + Vec3::splat(r)).corners());
+            if self.grid.plane == GridPlane::Ground {
+                pts.push(Vec3::new(c.x, c.y, 0.0));
             }
-            pts.push(Vec3::new(v.position.x, v.position.y, 0.0));
         }
         if pts.is_empty() {
             pts.extend(self.bounds().corners());
         }
-        let azimuth = three_quarter_azimuth_deg(&pts);
-        let fit = |pts: &[Vec3]| {
-            Camera::framing_points(pts, size.aspect(), azimuth, FRAMING_ELEVATION_DEG)
+        let (azimuth, elevation) = match self.grid.plane {
+            GridPlane::Ground => (three_quarter_azimuth_deg(&pts), FRAMING_ELEVATION_DEG),
+            GridPlane::Wall { .. } => (WALL_AZIMUTH_DEG, WALL_ELEVATION_DEG),
         };
+        let fit = |pts: &[Vec3]| Camera::framing_points(pts, size.aspect(), azimuth, elevation);
         if !(self.grid.visible && self.annotations.labels) {
+            return fit(&pts);
+        }
+        let e = self.grid_extent();
+        let room = 0.06 * e.size();
+        if let GridPlane::Wall { .. } = e.plane {
+            // Room below the bottom edge (y labels) and beside both side edges (z labels).
+            for p in e.corners() {
+                pts.push(p);
+                pts.push(p - Vec3::Z * room);
+                pts.push(p + Vec3::Y * room);
+                pts.push(p - Vec3::Y * room);
+            }
             return fit(&pts);
         }
         // The labelled ground, with room for the labels outside the edges facing the
         // camera, then (once the camera tells which corner carries it) the z scale.
-        let e = self.grid_extent();
-        let (az, el) = (azimuth.to_radians(), FRAMING_ELEVATION_DEG.to_radians());
+        let (az, el) = (azimuth.to_radians(), elevation.to_radians());
         let back = Vec3::new(az.cos() * el.cos(), az.sin() * el.cos(), el.sin());
-        let room = 0.06 * e.size();
         let c = e.centre();
         for p in e.corners() {
             // Room across each edge facing the camera (those carry the labels).
@@ -419,12 +580,12 @@ impl QuadScene<'_> {
         );
         for v in &self.vehicles {
             for d in [Vec3::ZERO, Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z] {
-                if let Some(s) = project(v.position + d * 1.3 * v.arm_length) {
+                if let Some(s) = project(v.centre() + d * (1.3 / 1.4) * v.reach()) {
                     pts.push((s, 10.0));
                 }
             }
         }
-        if self.grid.visible && self.annotations.labels {
+        if self.ground_visible() && self.annotations.labels {
             let ax = AxesLayout::new(self, camera, size);
             for k in 0..=4 {
                 let z = ax.extent.z_top * k as f32 / 4.0;
@@ -452,13 +613,19 @@ impl QuadScene<'_> {
 
     /// The grid as drawn: [`Grid::extent`], or the scene bounds plus a 4 % margin, with
     /// lines at multiples of [`Grid::spacing`] (auto: 1, 2 or 5 × 10ⁿ m, about eight cells
-    /// across) and a z scale reaching just above the highest path point or vehicle.
+    /// across) and a z scale reaching just above the highest path point or vehicle. A wall
+    /// spans the bounds in y and from the ground (or the lowest point, if below it) to just
+    /// above the highest point.
     pub fn grid_extent(&self) -> GridExtent {
         if let Some(e) = self.grid.extent {
             return e;
         }
         let b = self.bounds();
-        let size = (b.max - b.min).truncate().max_element().max(0.1);
+        let (lo, hi) = match self.grid.plane {
+            GridPlane::Ground => (b.min.truncate(), b.max.truncate()),
+            GridPlane::Wall { .. } => (b.min.yz(), b.max.yz()),
+        };
+        let size = (hi - lo).max_element().max(0.1);
         let spacing = self
             .grid
             .spacing
@@ -469,45 +636,56 @@ impl QuadScene<'_> {
             if (mantissa - 5.0).abs() < 0.5 { 2 } else { 5 }
         });
         let margin = 0.04 * size;
-        // Highest point of the content: paths, markers, vehicle hubs and rotors.
+        // Highest point of the content: paths, markers, vehicle tops.
         let z_max = self
             .paths
             .iter()
             .flat_map(|p| p.points.iter())
             .chain(self.markers.iter().map(|m| &m.position))
             .map(|p| p.z)
-            .chain(
-                self.vehicles
-                    .iter()
-                    .map(|v| v.position.z + 0.3 * v.arm_length),
-            )
+            .chain(self.vehicles.iter().map(Vehicle::top))
             .filter(|z| z.is_finite())
             .fold(0.0f32, f32::max);
+        let z_top = (z_max + margin).max(spacing);
+        let (min, max) = match self.grid.plane {
+            GridPlane::Ground => (
+                [b.min.x - margin, b.min.y - margin],
+                [b.max.x + margin, b.max.y + margin],
+            ),
+            GridPlane::Wall { .. } => {
+                let z0 = if b.min.z < 0.0 { b.min.z - margin } else { 0.0 };
+                ([b.min.y - margin, z0], [b.max.y + margin, z_top])
+            }
+        };
         GridExtent {
-            min: [b.min.x - margin, b.min.y - margin],
-            max: [b.max.x + margin, b.max.y + margin],
+            plane: self.grid.plane,
+            min,
+            max,
             spacing,
             major_every: major_every.max(1),
-            z_top: (z_max + margin).max(spacing),
+            z_top,
         }
     }
 
     fn fill(&self, list: &mut DrawList, camera: &Camera, size: RenderSize) {
         list.clear = Some(self.background);
         let view_proj = camera.view_proj(size.aspect());
-        let axes = (self.grid.visible && self.annotations.labels)
-            .then(|| AxesLayout::new(self, camera, size));
+        let axes = (self.grid.visible && self.annotations.labels).then(|| {
+            let e = self.grid_extent();
+            match e.plane {
+                GridPlane::Ground => Axes::Ground(AxesLayout::new(self, camera, size)),
+                GridPlane::Wall { .. } => Axes::Wall(WallAxes::new(e, camera, size)),
+            }
+        });
         if self.grid.visible {
             self.fill_grid(list, view_proj, axes.as_ref());
         }
         self.annotate(&mut list.labels, camera, size, axes.as_ref());
         for v in &self.vehicles {
-            list.opaque.push((
-                MeshKind::Quadrotor,
-                MeshInstance::new(v.world_from_model(), v.color, 0.0),
-            ));
+            v.push_meshes(list);
+            let ground = self.ground_visible() && v.position.z > 0.0;
             // A thin drop line from the vehicle to its shadow shows its height.
-            if self.grid.visible && v.position.z > 0.0 {
+            if ground {
                 let foot = Vec3::new(v.position.x, v.position.y, 0.0);
                 list.lines.push(LineInstance::new(
                     foot,
@@ -520,8 +698,8 @@ impl QuadScene<'_> {
                 ));
             }
             // Soft shadow disc on the ground under the vehicle.
-            if self.grid.visible && v.position.z > 0.0 {
-                let r = 1.3 * v.arm_length;
+            if ground {
+                let r = (1.3 / 1.4) * v.reach();
                 list.backdrop.push((
                     MeshKind::Cylinder,
                     MeshInstance::new(
@@ -665,28 +843,36 @@ impl QuadScene<'_> {
         }
     }
 
-    fn fill_grid(&self, list: &mut DrawList, view_proj: Mat4, axes: Option<&AxesLayout>) {
+    fn fill_grid(&self, list: &mut DrawList, view_proj: Mat4, axes: Option<&Axes>) {
         let g = &self.grid;
         let e = self.grid_extent();
         let ([x0, y0], [x1, y1]) = (e.min, e.max);
-        let centre = Vec3::new(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0);
+        let centre = e.centre();
         // The plane's two triangles share a diagonal. Where that crosses the near plane,
         // clipping can leave a crack of single pixels along it (visible at 1 sample), so
         // the plane is turned by 90° when the other diagonal stays further in front of
         // the camera (turning swaps which corners the shared edge joins).
-        let depth = |x: f32, y: f32| (view_proj * Vec3::new(x, y, 0.0).extend(1.0)).w;
+        let depth = |u: f32, v: f32| (view_proj * e.at(u, v).extend(1.0)).w;
         let main_diag = depth(x0, y0).min(depth(x1, y1));
         let other_diag = depth(x1, y0).min(depth(x0, y1));
+        // The plane mesh lies in the model's x–y plane; on a wall, model x, y, z are world
+        // y, z, x.
+        let to_plane = match e.plane {
+            GridPlane::Ground => Quat::IDENTITY,
+            GridPlane::Wall { .. } => {
+                Quat::from_mat3(&glam::Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X))
+            }
+        };
         let plane = if main_diag >= other_diag {
             Mat4::from_scale_rotation_translation(
                 Vec3::new(x1 - x0, y1 - y0, 1.0),
-                Quat::IDENTITY,
+                to_plane,
                 centre,
             )
         } else {
             Mat4::from_scale_rotation_translation(
                 Vec3::new(y1 - y0, x1 - x0, 1.0),
-                Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
+                to_plane * Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
                 centre,
             )
         };
@@ -709,46 +895,44 @@ impl QuadScene<'_> {
             ((lo + eps) / step).ceil() as i64..=((hi - eps) / step).floor() as i64
         };
         for i in inner(x0, x1) {
-            let x = i as f32 * step;
-            line(Vec3::new(x, y0, 0.0), Vec3::new(x, y1, 0.0), i);
+            let u = i as f32 * step;
+            line(e.at(u, y0), e.at(u, y1), i);
         }
         for j in inner(y0, y1) {
-            let y = j as f32 * step;
-            line(Vec3::new(x0, y, 0.0), Vec3::new(x1, y, 0.0), j);
+            let v = j as f32 * step;
+            line(e.at(x0, v), e.at(x1, v), j);
         }
         let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)];
         for w in corners.windows(2) {
-            let (a, b) = (
-                Vec3::new(w[0].0, w[0].1, 0.0),
-                Vec3::new(w[1].0, w[1].1, 0.0),
-            );
-            line(a, b, 0);
+            line(e.at(w[0].0, w[0].1), e.at(w[1].0, w[1].1), 0);
         }
-        // World axes at the origin (x red, y green), 1 m long, if the origin is on the grid.
+        // World axes at the origin (x red, y green, z blue; those in the plane), 1 m long,
+        // if the origin is on the grid.
         if (x0..=x1).contains(&0.0) && (y0..=y1).contains(&0.0) {
             let l = step.max(1.0);
-            let z = Vec3::ZERO;
-            list.under_lines.push(LineInstance::new(
-                z,
-                0.0,
-                Vec3::X * l,
-                0.0,
-                Color::srgb(210, 50, 50),
-                3.0,
-                [0.0, 0.0],
-            ));
-            list.under_lines.push(LineInstance::new(
-                z,
-                0.0,
-                Vec3::Y * l,
-                0.0,
-                Color::srgb(40, 160, 60),
-                3.0,
-                [0.0, 0.0],
-            ));
+            let o = e.at(0.0, 0.0);
+            let red = Color::srgb(210, 50, 50);
+            let green = Color::srgb(40, 160, 60);
+            let blue = Color::srgb(40, 90, 200);
+            let pair = match e.plane {
+                GridPlane::Ground => [(Vec3::X, red), (Vec3::Y, green)],
+                GridPlane::Wall { .. } => [(Vec3::Y, green), (Vec3::Z, blue)],
+            };
+            for (d, c) in pair {
+                list.under_lines.push(LineInstance::new(
+                    o,
+                    0.0,
+                    o + d * l,
+                    0.0,
+                    c,
+                    3.0,
+                    [0.0, 0.0],
+                ));
+            }
         }
-        // The z scale: a vertical line at a side corner with a tick at every line spacing.
-        if let Some(ax) = axes {
+        // The z scale (ground): a vertical line at a side corner with a tick at every line
+        // spacing.
+        if let Some(Axes::Ground(ax)) = axes {
             let top = ax.z_corner + Vec3::Z * e.z_top;
             let w = 2.0;
             list.under_lines.push(LineInstance::new(
@@ -782,13 +966,7 @@ impl QuadScene<'_> {
     }
 
     /// Records the legend and the axis labels into `o`.
-    fn annotate(
-        &self,
-        o: &mut Overlay,
-        camera: &Camera,
-        size: RenderSize,
-        axes: Option<&AxesLayout>,
-    ) {
+    fn annotate(&self, o: &mut Overlay, camera: &Camera, size: RenderSize, axes: Option<&Axes>) {
         let a = &self.annotations;
         let em = a.em(size.height);
         let mut placed = Placed::default();
@@ -800,14 +978,90 @@ impl QuadScene<'_> {
             a.draw_legend(o, r, em);
             placed.reserve(r);
         }
-        if let Some(ax) = axes {
-            ax.label(o, camera, size, em, &mut placed);
+        match axes {
+            Some(Axes::Ground(ax)) => ax.label(o, camera, size, em, &mut placed),
+            Some(Axes::Wall(ax)) => ax.label(o, camera, size, em, &mut placed),
+            None => {}
         }
     }
 }
 
 /// Length of the major ticks of the z scale, in line spacings.
 const Z_TICK_MAJOR: f32 = 0.3;
+
+/// Where the scale labels go, for the grid's plane.
+#[derive(Debug, Clone, Copy)]
+enum Axes {
+    Ground(AxesLayout),
+    Wall(WallAxes),
+}
+
+/// Where the scale labels of a wall grid go, for one camera: y values below its bottom
+/// edge, z values beside its side edge on the left of the picture.
+#[derive(Debug, Clone, Copy)]
+struct WallAxes {
+    extent: GridExtent,
+    /// y of the edge carrying the z labels, and the outward y direction (±1).
+    z_edge_y: f32,
+    z_out: f32,
+}
+
+impl WallAxes {
+    fn new(extent: GridExtent, camera: &Camera, size: RenderSize) -> Self {
+        let ([y0, z0], [y1, _]) = (extent.min, extent.max);
+        let screen_x = |y: f32| {
+            camera
+                .project(extent.at(y, z0), size.width, size.height)
+                .map_or(f32::MAX, |s| s.x)
+        };
+        let (z_edge_y, z_out) = if screen_x(y0) <= screen_x(y1) {
+            (y0, -1.0)
+        } else {
+            (y1, 1.0)
+        };
+        Self {
+            extent,
+            z_edge_y,
+            z_out,
+        }
+    }
+
+    /// Writes the tick labels and axis titles (metres) into `o`.
+    fn label(
+        &self,
+        o: &mut Overlay,
+        camera: &Camera,
+        size: RenderSize,
+        em: f32,
+        placed: &mut Placed,
+    ) {
+        let e = &self.extent;
+        let room = 0.05 * e.size();
+        let y_ticks = |v: f32| e.at(v, e.min[1]);
+        let z_ticks = |v: f32| e.at(self.z_edge_y, v);
+        let axes = [
+            Axis {
+                title: "y [m]",
+                range: [e.min[0], e.max[0]],
+                step: e.spacing,
+                at: &y_ticks,
+                out: -Vec3::Z * room,
+                title_at_end: false,
+            },
+            Axis {
+                title: "z [m]",
+                range: [e.min[1], e.max[1]],
+                step: e.spacing,
+                at: &z_ticks,
+                out: Vec3::Y * self.z_out * room,
+                title_at_end: true,
+            },
+        ];
+        for axis in axes {
+            axis.label(o, camera, size, em, placed);
+        }
+    }
+}
 
 /// Where the scale labels of the ground grid go, for one camera: along the two ground
 /// edges nearer the camera (x values along a y edge, y values along an x edge), and a z
@@ -1098,7 +1352,7 @@ mod tests {
         let path = climb();
         let size = RenderSize::HD;
         let mut v = Vehicle::new(path[300], Quat::IDENTITY, palette(0));
-        v.arm_length = Vehicle::legible_arm_length(Bounds::new(path[0], path[300]));
+        v.size = Vehicle::legible_arm_length(Bounds::new(path[0], path[300]));
         let scene = QuadScene {
             vehicles: vec![v],
             paths: vec![Polyline::reference(&path[..])],

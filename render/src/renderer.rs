@@ -52,8 +52,11 @@ pub(crate) enum MeshKind {
     Cylinder = 2,
     Sphere = 3,
     Quadrotor = 4,
+    CarBody = 5,
+    Wheel = 6,
+    DuctedFan = 7,
 }
-const MESH_KINDS: usize = 5;
+const MESH_KINDS: usize = 8;
 
 /// Per-instance data of a mesh: model matrix, normal matrix, colour, params.
 #[repr(C)]
@@ -616,6 +619,9 @@ impl Renderer {
             MeshKind::Cylinder,
             MeshKind::Sphere,
             MeshKind::Quadrotor,
+            MeshKind::CarBody,
+            MeshKind::Wheel,
+            MeshKind::DuctedFan,
         ] {
             let m = match kind {
                 MeshKind::Plane => MeshData::plane(INSTANCE),
@@ -623,6 +629,9 @@ impl Renderer {
                 MeshKind::Cylinder => MeshData::cylinder(48, INSTANCE),
                 MeshKind::Sphere => MeshData::sphere(12, 24, INSTANCE),
                 MeshKind::Quadrotor => MeshData::quadrotor(),
+                MeshKind::CarBody => MeshData::car_body(),
+                MeshKind::Wheel => MeshData::wheel(),
+                MeshKind::DuctedFan => MeshData::ducted_fan(),
             };
             debug_assert_eq!(kind as usize, meshes.len());
             meshes.push(MeshRange {

@@ -57,7 +57,7 @@ fn vehicle_colour_appears_at_its_projection_and_background_elsewhere() {
     let Some(mut r) = renderer(size) else { return };
     let pos = Vec3::new(2.0, -1.0, 1.5);
     let mut v = Vehicle::new(pos, Quat::from_rotation_z(0.3), Color::srgb(230, 0, 230));
-    v.arm_length = 0.3;
+    v.size = 0.3;
     let scene = QuadScene {
         vehicles: vec![v],
         grid: no_grid(),
@@ -166,7 +166,7 @@ fn full_scene(points: &[Vec<Vec3>]) -> QuadScene<'_> {
             Quat::from_rotation_z(0.2 * k as f32),
             palette(k),
         );
-        v.arm_length = 0.4;
+        v.size = 0.4;
         scene.vehicles.push(v);
     }
     scene

@@ -1,19 +1,18 @@
 //! Pictures of a recorded run: `trajectory.png` (wgpu), `charts/*.png` (plotters, CPU) and
 //! the frame sequence `frames/frame_NNNNNN.png`.
 
-use super::mcap_run::{scene_states, world_from_body};
 use super::{
-    ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, PlantView, RunData,
-    TRAJECTORY_FILE,
+    ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, RunData, TRAJECTORY_FILE,
 };
+use crate::scene::{Body, SceneSpec};
 use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Bounds, Color, Image, LegendEntry, Marker, Panel, PumpId, QuadScene, RenderError, RenderSize,
-    Renderer, ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart,
-    TankComponent, TankId, TankScene, Vehicle, palette, residual_chart, signature_table,
-    state_chart,
+    Bounds, Color, GridPlane, Image, LegendEntry, Marker, Panel, PumpId, QuadScene, RenderError,
+    RenderSize, Renderer, ResidualChart, Series, SeriesStyle, Signature, SignatureTable,
+    StateChart, TankComponent, TankId, TankScene, Vehicle, VehicleShape, palette, residual_chart,
+    signature_table, state_chart,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -68,11 +67,8 @@ pub fn write_pictures(
         eprintln!("note: the run recorded no ticks; skipping {TRAJECTORY_FILE} and frames");
         return Ok(report);
     }
-    // A scene the 3D pictures cannot draw yet is skipped like a missing adapter.
-    match scene_states(&data.header)
-        .map_err(|e| e.to_string())
-        .and_then(|_| trajectory_renderer(args.size, 4))
-    {
+    // A run without a 3D scene is skipped like a missing adapter.
+    match drawable(&data.header).and_then(|()| trajectory_renderer(args.size, 4)) {
         Ok(mut r) => {
             let path = dir.join(TRAJECTORY_FILE);
             let image = render_final(&mut r, data)?;
@@ -312,15 +308,28 @@ fn highlight_components(header: &crate::record::RunHeader, mask: u64) -> Vec<Tan
         .collect()
 }
 
+/// Whether the 3D pictures can draw a run with this header, or why not.
+fn drawable(header: &crate::record::RunHeader) -> Result<(), String> {
+    if header.scene == SceneSpec::None {
+        return Err(format!("system `{}` has no 3D scene", header.system));
+    }
+    header
+        .scene
+        .check_indices(header.states.len(), header.inputs.len())
+        .map_err(|e| format!("system `{}`: {e}", header.system))
+}
+
 /// Recorded columns the 3D scenes need, as plain vectors.
 struct SceneData {
-    plant: PlantView,
+    scene: SceneSpec,
     t: Vec<f64>,
-    /// Tanks: true levels, reference levels. Quadrotor: true positions, reference positions.
+    /// Tanks: true levels, reference levels. Vehicle: true and reference world x, y, z (m).
     truth: Vec<Vec<f64>>,
     reference: Vec<Vec<f64>>,
-    /// Quadrotor attitude (ψ, θ, φ) per tick.
-    attitude: Vec<[f64; 3]>,
+    /// Vehicle: world_from_body per tick (true states).
+    attitude: Vec<Quat>,
+    /// Vehicle: steering angle per tick (applied input, rad), empty without steering.
+    steering: Vec<f64>,
     isolation_t: Option<f64>,
     onset_t: Option<f64>,
     /// The isolated fault's label (e.g. "Fx5"), empty if none.
@@ -330,38 +339,71 @@ struct SceneData {
 
 impl SceneData {
     fn new(data: &RunData) -> Result<Self> {
-        let plant = data.plant()?;
-        let scene = scene_states(&data.header)?;
-        let names: Vec<&str> = scene
-            .iter()
-            .take(3)
-            .map(|&k| data.header.states[k].name.as_str())
-            .collect();
-        let get = |p: &str| -> Result<Vec<Vec<f64>>> {
-            names
-                .iter()
-                .map(|s| data.column(&format!("{p}{s}")))
-                .collect()
-        };
-        let attitude = if plant == PlantView::Quadrotor {
-            let col =
-                |i: usize| data.column(&format!("true_{}", data.header.states[scene[i]].name));
-            let (a, b, c) = (col(3)?, col(4)?, col(5)?);
-            a.iter()
-                .zip(&b)
-                .zip(&c)
-                .map(|((a, b), c)| [*a, *b, *c])
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let highlight = highlight_components(&data.header, final_isolated(data));
+        drawable(&data.header).map_err(anyhow::Error::msg)?;
+        let h = &data.header;
+        let state_col =
+            |prefix: &str, k: usize| data.column(&format!("{prefix}{}", h.states[k].name));
+        let t = data.column("t_s")?;
+        let (mut truth, mut reference, mut attitude, mut steering) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        match &h.scene {
+            SceneSpec::None => {}
+            SceneSpec::Tanks { levels, .. } => {
+                for &k in levels {
+                    truth.push(state_col("true_", k)?);
+                    reference.push(state_col("ref_", k)?);
+                }
+            }
+            SceneSpec::Vehicle {
+                position,
+                attitude: att,
+                steering: steer,
+                ..
+            } => {
+                // The true and reference state columns the scene reads, by state index.
+                let mut cols: Vec<Option<[Vec<f64>; 2]>> = vec![None; h.states.len()];
+                for c in position {
+                    if let crate::scene::Coord::State(k) = *c {
+                        cols[k] = Some([state_col("true_", k)?, state_col("ref_", k)?]);
+                    }
+                }
+                for k in att.states() {
+                    cols[k] = Some([state_col("true_", k)?, state_col("ref_", k)?]);
+                }
+                let cols = &cols;
+                let at = |g: usize, i: usize| {
+                    move |k: usize| cols[k].as_ref().map_or(f64::NAN, |c| c[g][i])
+                };
+                for g in 0..2 {
+                    let xyz: Vec<Vec<f64>> = position
+                        .iter()
+                        .map(|c| (0..t.len()).map(|i| c.value(at(g, i))).collect())
+                        .collect();
+                    if g == 0 {
+                        truth = xyz;
+                    } else {
+                        reference = xyz;
+                    }
+                }
+                attitude = (0..t.len())
+                    .map(|i| {
+                        let q = att.world_from_body(at(0, i));
+                        Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32)
+                    })
+                    .collect();
+                if let Some(u) = steer {
+                    steering = data.column(&format!("applied_{}", h.inputs[*u].name))?;
+                }
+            }
+        }
+        let highlight = highlight_components(h, final_isolated(data));
         Ok(Self {
-            plant,
-            t: data.column("t_s")?,
-            truth: get("true_")?,
-            reference: get("ref_")?,
+            scene: h.scene.clone(),
+            t,
+            truth,
+            reference,
             attitude,
+            steering,
             isolation_t: data.summary.isolation_t_s,
             onset_t: data.summary.fault_onset_s,
             isolated: data.summary.isolated.clone(),
@@ -410,38 +452,66 @@ impl SceneData {
     }
 }
 
-/// The quadrotor scene pieces that do not change between frames.
+/// The vehicle scene pieces that do not change between frames.
 struct QuadParts {
     reference: Vec<Vec3>,
     run: Vec<Vec3>,
-    arm_length: f32,
+    body: Body,
+    /// Drawn reference length (m, [`Vehicle::size`]): the body's own, or larger to stay
+    /// legible in the scene.
+    size: f32,
+    /// The grid's plane: a wall at x for a vehicle moving in a vertical y–z plane (fixed x,
+    /// z a state), else the ground.
+    plane: GridPlane,
     onset: Option<(usize, Vec3)>,
     isolation: Option<(usize, Vec3)>,
 }
 
 impl QuadParts {
-    fn new(d: &SceneData) -> Self {
+    fn new(d: &SceneData) -> Result<Self> {
+        let SceneSpec::Vehicle {
+            body,
+            position,
+            size_m,
+            ..
+        } = d.scene
+        else {
+            bail!("not a vehicle scene");
+        };
         let reference = SceneData::points(&d.reference);
         let run = SceneData::points(&d.truth);
         let b = Bounds::from_points(reference.iter().chain(&run).copied())
             .unwrap_or(Bounds::new(Vec3::splat(-1.0), Vec3::splat(1.0)));
-        let arm_length = Vehicle::legible_arm_length(b);
+        // `size_m` as the render shape measures it (a quadrotor: its arm, half of size_m).
+        let own = match body {
+            Body::Quadrotor => 0.5 * size_m,
+            Body::Car | Body::DuctedFan => size_m,
+        } as f32;
+        let size = own.max(shape(body, 0.0).legible_size(b));
+        let plane = match position {
+            [
+                crate::scene::Coord::Fixed(x),
+                _,
+                crate::scene::Coord::State(_),
+            ] => GridPlane::Wall { x: x as f32 },
+            _ => GridPlane::Ground,
+        };
         let at = |t: Option<f64>| {
             let k = d.tick_at(t?)?;
             Some((k, run[k]))
         };
-        Self {
+        Ok(Self {
             onset: at(d.onset_t),
             isolation: at(d.isolation_t),
             reference,
             run,
-            arm_length,
-        }
+            body,
+            size,
+            plane,
+        })
     }
 
     fn scene(&self, d: &SceneData, k: usize) -> QuadScene<'_> {
-        let [psi, theta, phi] = d.attitude[k];
-        let q = world_from_body(psi, theta, phi);
         let mut markers = Vec::new();
         if let Some((ko, p)) = self.onset
             && ko <= k
@@ -453,12 +523,9 @@ impl QuadParts {
         {
             markers.push(Marker::fault_isolated(p));
         }
-        let mut vehicle = Vehicle::new(
-            self.run[k],
-            Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32),
-            palette(0),
-        );
-        vehicle.arm_length = self.arm_length;
+        let steering = d.steering.get(k).copied().unwrap_or(0.0) as f32;
+        let vehicle = Vehicle::new(self.run[k], d.attitude[k], palette(0))
+            .with_shape(shape(self.body, steering), self.size);
         let paths = vec![
             Polyline::reference(&self.reference[..]),
             Polyline::run(&self.run[..=k], 0),
@@ -482,8 +549,18 @@ impl QuadParts {
             markers,
             ..Default::default()
         };
+        scene.grid.plane = self.plane;
         scene.annotations.legend = legend;
         scene
+    }
+}
+
+/// The render shape of a body, with the car's front wheels at `steering_rad`.
+fn shape(body: Body, steering_rad: f32) -> VehicleShape {
+    match body {
+        Body::Quadrotor => VehicleShape::Quadrotor,
+        Body::Car => VehicleShape::Car { steering_rad },
+        Body::DuctedFan => VehicleShape::DuctedFan,
     }
 }
 
@@ -491,8 +568,8 @@ impl QuadParts {
 fn render_final(r: &mut Renderer, data: &RunData) -> Result<Image> {
     let d = SceneData::new(data)?;
     let last = d.rows() - 1;
-    Ok(match d.plant {
-        PlantView::ThreeTank => {
+    Ok(match d.scene {
+        SceneSpec::Tanks { .. } => {
             let mut s = d.tank_scene(last);
             // The final picture shows the isolated component whenever there was a decision.
             if d.isolation_t.is_some() {
@@ -500,10 +577,11 @@ fn render_final(r: &mut Renderer, data: &RunData) -> Result<Image> {
             }
             r.render_tanks(&s)?
         }
-        PlantView::Quadrotor => {
-            let parts = QuadParts::new(&d);
+        SceneSpec::Vehicle { .. } => {
+            let parts = QuadParts::new(&d)?;
             r.render_quad(&parts.scene(&d, last))?
         }
+        SceneSpec::None => bail!("system `{}` has no 3D scene", data.header.system),
     })
 }
 
@@ -564,7 +642,10 @@ pub fn write_frames(
     }
     bar.set_prefix("rendering");
 
-    let quad = (d.plant == PlantView::Quadrotor).then(|| QuadParts::new(&d));
+    let quad = match d.scene {
+        SceneSpec::Vehicle { .. } => Some(QuadParts::new(&d)?),
+        SceneSpec::Tanks { .. } | SceneSpec::None => None,
+    };
     // A fixed camera and grid for the whole sequence: framed on the full run.
     let (camera, grid_extent, legend_corner) = match &quad {
         Some(q) => {

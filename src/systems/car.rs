@@ -452,6 +452,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
             ],
             attitude: Attitude::Yaw(idx::THETA),
             size_m: cfg.model.wheelbase_m,
+            steering: Some(idx::PHI),
         }
     }
 

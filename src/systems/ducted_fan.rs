@@ -393,6 +393,7 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
             ],
             attitude: Attitude::Roll(idx::THETA),
             size_m: 0.5,
+            steering: None,
         }
     }
 

@@ -596,6 +596,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
                 phi: idx::PHI,
             },
             size_m: 0.5,
+            steering: None,
         }
     }
 
