@@ -2,7 +2,8 @@
 //! `run.mcap` and the charts; the MCAP holds one message per tick on every per-tick topic
 //! over 0 … duration and the run's seed and version; the same seed gives the same payloads;
 //! `flatbed inspect` lists the topics; `flatbed render` redraws the pictures from the
-//! table or from `run.mcap` alone, and the two sources agree.
+//! table or from `run.mcap` alone, and the two sources agree; the car and the ducted fan get
+//! their 3D picture and frames too.
 //!
 //! Assertions on `trajectory.png` and frames are skipped, with a message, on machines
 //! without a graphics adapter.
@@ -373,6 +374,83 @@ fn render_redraws_from_the_table_and_from_the_mcap_alone() -> Result<()> {
         "render of an empty directory succeeded"
     );
     ensure!(String::from_utf8_lossy(&bad.stderr).contains("run.mcap"));
+    Ok(())
+}
+
+/// Width, height and RGBA bytes of a PNG file.
+fn decode_png(path: &Path) -> Result<(u32, u32, Vec<u8>)> {
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info()?;
+    let mut buf = vec![0; reader.output_buffer_size().context("PNG size")?];
+    let info = reader.next_frame(&mut buf)?;
+    ensure!(
+        info.color_type == png::ColorType::Rgba,
+        "{}: not RGBA",
+        path.display()
+    );
+    buf.truncate(info.buffer_size());
+    Ok((info.width, info.height, buf))
+}
+
+/// Share of pixels (0..=1) that differ by more than 30 in some channel.
+fn changed_share(a: &[u8], b: &[u8]) -> f64 {
+    let n = a
+        .chunks_exact(4)
+        .zip(b.chunks_exact(4))
+        .filter(|(p, q)| (0..3).any(|i| p[i].abs_diff(q[i]) > 30))
+        .count();
+    n as f64 / (a.len() / 4) as f64
+}
+
+#[test]
+fn car_and_ducted_fan_runs_write_trajectory_png_and_frames_that_follow_the_vehicle() -> Result<()> {
+    for (scenario, duration_s) in [("car", 10), ("ducted-fan", 20)] {
+        let tmp = TestDir::new(scenario)?;
+        let file = format!(
+            "{}/assets/scenarios/{scenario}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let dir = tmp.path().join("run");
+        let d = dir.to_str().context("temp dir")?;
+        let out = flatbed_ok(&[
+            "run", &file, "--out", d, "--frames", "--fps", "1", "--size", "480x270",
+        ])?;
+        if no_adapter(&out) {
+            continue;
+        }
+        let err = String::from_utf8_lossy(&out.stderr);
+        ensure!(
+            !err.contains("skipping trajectory.png") && !err.contains("skipping frames"),
+            "{scenario}: {err}"
+        );
+        let (w, h, rgba) = decode_png(&dir.join("trajectory.png"))?;
+        ensure!(
+            (w, h) == (480, 270),
+            "{scenario}: trajectory.png is {w}×{h}"
+        );
+        // Not blank: the grid, paths and vehicle cover a good part of the picture.
+        let background = rgba
+            .chunks_exact(4)
+            .filter(|p| p[0] > 240 && p[1] > 240 && p[2] > 240)
+            .count();
+        ensure!(
+            background < rgba.len() / 4 * 4 / 5,
+            "{scenario}: {background} of {} pixels are background",
+            rgba.len() / 4
+        );
+        // One frame per simulated second, and the vehicle moves between the first and last.
+        let frames = dir.join("frames");
+        let n = std::fs::read_dir(&frames)?.count();
+        ensure!(n == duration_s + 1, "{scenario}: {n} frames");
+        let (_, _, first) = decode_png(&frames.join("frame_000001.png"))?;
+        let (_, _, last) = decode_png(&frames.join(format!("frame_{:06}.png", duration_s + 1)))?;
+        let share = changed_share(&first, &last);
+        ensure!(
+            share > 0.005,
+            "{scenario}: first and last frames differ in only {:.2} % of the pixels",
+            100.0 * share
+        );
+    }
     Ok(())
 }
 

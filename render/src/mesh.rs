@@ -327,9 +327,13 @@ impl MeshData {
             color: [0.62, 0.64, 0.68],
             tint: 0.0,
         };
+        let tyre = Paint {
+            color: [0.03, 0.03, 0.035],
+            tint: 0.0,
+        };
         let mut m = Self::default();
         let axis_y = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
-        for (r, w, paint) in [(1.0, 1.0, DARK), (0.55, 1.04, hub)] {
+        for (r, w, paint) in [(1.0, 1.0, tyre), (0.55, 1.04, hub)] {
             m.append(
                 &Self::cylinder(28, paint),
                 Mat4::from_scale_rotation_translation(

@@ -307,6 +307,18 @@ pub enum GridPlane {
     },
 }
 
+impl GridPlane {
+    /// A direction towards the light (world) that lights what the auto camera sees of this
+    /// plane's scenes from the front, above and one side: from above-front-right of the
+    /// ground view ([`QuadScene`]'s default), from +x, −y and above for a wall.
+    pub fn light_dir(self) -> Vec3 {
+        match self {
+            Self::Ground => Vec3::new(-0.35, -0.5, 1.0),
+            Self::Wall { .. } => Vec3::new(0.6, -0.5, 0.9),
+        }
+    }
+}
+
 /// Azimuth (deg, from +x towards +y) of the auto camera looking at a [`GridPlane::Wall`].
 pub const WALL_AZIMUTH_DEG: f32 = -15.0;
 /// Elevation (deg above the horizon) of the auto camera looking at a [`GridPlane::Wall`].
@@ -421,7 +433,8 @@ pub struct QuadScene<'a> {
     pub camera: Option<Camera>,
     /// Sky colour.
     pub background: Color,
-    /// Direction towards the light (world), default from above-front-right.
+    /// Direction towards the light (world), default from above-front-right of the ground
+    /// view ([`GridPlane::light_dir`] gives one for each plane).
     pub light_dir: Vec3,
     /// Ambient fraction 0..=1 of the lighting (default 0.35).
     pub ambient: f32,
@@ -439,7 +452,7 @@ impl Default for QuadScene<'_> {
             grid: Grid::default(),
             camera: None,
             background: Color::srgb(246, 247, 250),
-            light_dir: Vec3::new(-0.35, -0.5, 1.0),
+            light_dir: GridPlane::Ground.light_dir(),
             ambient: 0.35,
             annotations: Annotations::default(),
         }
@@ -1383,6 +1396,71 @@ mod tests {
             "{e:?}"
         );
         assert!(e.z_top >= 3.0 && e.z_top < 3.5, "z scale to {}", e.z_top);
+    }
+
+    #[test]
+    fn a_wall_scene_is_seen_from_plus_x_with_its_labelled_wall_and_path_in_the_picture() {
+        // A planar move in the y–z plane x = 0, (y, z) = (0, 1) → (1, 2), like the ducted fan.
+        let path: Vec<Vec3> = (0..=100)
+            .map(|i| Vec3::new(0.0, i as f32 / 100.0, 1.0 + i as f32 / 100.0))
+            .collect();
+        let size = RenderSize::HD;
+        let fan = Vehicle::new(path[100], Quat::IDENTITY, palette(0))
+            .with_shape(VehicleShape::DuctedFan, 0.5);
+        let mut scene = QuadScene {
+            vehicles: vec![fan],
+            paths: vec![Polyline::reference(&path[..])],
+            ..Default::default()
+        };
+        scene.grid.plane = GridPlane::Wall { x: 0.0 };
+        let cam = scene.resolved_camera(size);
+        assert!(
+            cam.eye.x > 1.0,
+            "camera at {} is not on the +x side",
+            cam.eye
+        );
+        let e = scene.grid_extent();
+        assert_eq!(e.plane, GridPlane::Wall { x: 0.0 });
+        // The wall stands on the ground and holds the path and the vehicle.
+        assert_eq!(e.min[1], 0.0);
+        assert!(e.min[0] < 0.0 && e.max[0] > 1.3 && e.max[1] > 2.1, "{e:?}");
+        let px = |p: Vec3| cam.project(p, size.width, size.height).expect("in front");
+        for p in e.corners().into_iter().chain([path[0], path[100]]) {
+            let s = px(p);
+            assert!(
+                s.x > 10.0 && s.x < 1270.0 && s.y > 10.0 && s.y < 710.0,
+                "{p} at {s} is not inside the picture"
+            );
+        }
+        // +y to the right, +z up.
+        assert!(px(path[100]).x > px(path[0]).x + 100.0);
+        assert!(px(path[100]).y < px(path[0]).y - 100.0);
+        // The z labels go on the edge at the left of the picture.
+        let ax = WallAxes::new(e, &cam, size);
+        assert_eq!((ax.z_edge_y, ax.z_out), (e.min[0], -1.0));
+    }
+
+    #[test]
+    fn shapes_get_the_quadrotor_reach_when_sized_legibly() {
+        let b = Bounds::new(Vec3::ZERO, Vec3::new(5.0, 5.0, 1.0));
+        let quad_reach = 1.4 * Vehicle::legible_arm_length(b);
+        for shape in [
+            VehicleShape::Quadrotor,
+            VehicleShape::Car { steering_rad: 0.0 },
+            VehicleShape::DuctedFan,
+        ] {
+            let v = Vehicle::new(Vec3::ZERO, Quat::IDENTITY, palette(0))
+                .with_shape(shape, shape.legible_size(b));
+            assert!(
+                (v.reach() - quad_reach).abs() < 1e-5,
+                "{shape:?}: {}",
+                v.reach()
+            );
+        }
+        // A car's model sits on the ground ahead of its rear axle.
+        let car = Vehicle::new(Vec3::ZERO, Quat::IDENTITY, palette(0))
+            .with_shape(VehicleShape::Car { steering_rad: 0.0 }, 2.0);
+        assert!(car.centre().x > 0.9 && car.centre().z > 0.0 && car.top() > 1.0);
     }
 
     #[test]

@@ -527,3 +527,184 @@ fn frame_writer_files_match_single_renders_labels_included() {
     assert!(err.to_string().contains("missing"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Screen position of body point `body` (model units, scaled by the vehicle's size).
+fn body_px(cam: &flatbed_render::Camera, v: &Vehicle, body: Vec3, size: RenderSize) -> GlamVec2 {
+    cam.project(
+        v.position + v.world_from_body * (body * v.size),
+        size.width,
+        size.height,
+    )
+    .expect("in front of the camera")
+}
+
+type GlamVec2 = flatbed_render::glam::Vec2;
+
+/// Pixels that differ by more than `tol` in some channel, as (x, y).
+fn changed(a: &Image, b: &Image, tol: u8) -> Vec<(u32, u32)> {
+    (0..a.height)
+        .flat_map(|y| (0..a.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            let (p, q) = (a.pixel(x, y).expect("in"), b.pixel(x, y).expect("in"));
+            (0..3).any(|i| p[i].abs_diff(q[i]) > tol)
+        })
+        .collect()
+}
+
+#[test]
+fn car_body_appears_at_its_projection_and_only_the_front_wheels_turn_with_the_steering() {
+    use flatbed_render::VehicleShape;
+    let size = RenderSize::new(640, 480);
+    let Some(mut r) = renderer(size) else { return };
+    let magenta = Color::srgb(230, 0, 230);
+    let car = |steering_rad: f32| {
+        Vehicle::new(
+            Vec3::new(1.0, 2.0, 0.0),
+            Quat::from_rotation_z(0.4),
+            magenta,
+        )
+        .with_shape(VehicleShape::Car { steering_rad }, 2.5)
+    };
+    let scene = |v: Vehicle| QuadScene {
+        vehicles: vec![v],
+        grid: no_grid(),
+        paths: vec![Polyline::new(
+            vec![Vec3::new(-4.0, -3.0, 0.0), Vec3::new(8.0, 7.0, 0.0)],
+            Color::srgba(0, 0, 0, 0),
+        )],
+        ..Default::default()
+    };
+    let straight = scene(car(0.0));
+    let cam = straight.resolved_camera(size);
+    let img = r.render_quad(&straight).expect("render");
+    let v = car(0.0);
+    let is_body = |c: [u8; 4]| c[0] > 90 && c[2] > 90 && c[1] < 60;
+    // The bonnet (ahead of the cabin, on top of the chassis) and the cabin roof.
+    for p in [Vec3::new(1.1, 0.2, 0.36), Vec3::new(0.4, 0.0, 0.56)] {
+        let s = body_px(&cam, &v, p, size);
+        assert!(any_near(&img, s.x, s.y, 3, is_body), "no car body at {s}");
+    }
+    // Nothing drawn far from the car.
+    let far = body_px(&cam, &v, Vec3::new(-2.0, 0.0, 0.0), size);
+    assert!(
+        !any_near(&img, far.x, far.y, 6, is_body),
+        "body colour at {far}"
+    );
+    // The tyres of the two wheels on the camera's side (the car's right, −y): dark pixels
+    // within a wheel radius of their outer faces.
+    let tyre = |c: [u8; 4]| c.iter().take(3).all(|&k| k < 80);
+    let wheel_px = |x: f32| {
+        let c = body_px(&cam, &v, Vec3::new(x, -0.39, 0.15), size);
+        let top = body_px(&cam, &v, Vec3::new(x, -0.39, 0.3), size);
+        (c, (top - c).length())
+    };
+    for x in [0.0, 1.0] {
+        let (c, radius) = wheel_px(x);
+        assert!(radius > 8.0, "wheel only {radius} px in radius");
+        assert!(
+            any_near(&img, c.x, c.y, radius as i32, tyre),
+            "no tyre near {c} (wheel at x = {x} wheelbases)"
+        );
+    }
+    // Steering moves pixels at the front wheels only.
+    let steered = r
+        .render_quad(&QuadScene {
+            camera: Some(cam),
+            ..scene(car(0.5))
+        })
+        .expect("render");
+    let moved = changed(&img, &steered, 40);
+    assert!(moved.len() > 30, "only {} pixels changed", moved.len());
+    let (front, radius) = wheel_px(1.0);
+    let (rear, _) = wheel_px(0.0);
+    let front_left = body_px(&cam, &v, Vec3::new(1.0, 0.39, 0.15), size);
+    for &(x, y) in &moved {
+        let p = GlamVec2::new(x as f32, y as f32);
+        let d = (p - front).length().min((p - front_left).length());
+        assert!(
+            d < 2.5 * radius,
+            "pixel ({x}, {y}) changed {d} px from the front wheels"
+        );
+        assert!(
+            (p - rear).length() > radius,
+            "rear wheel changed at ({x}, {y})"
+        );
+    }
+}
+
+#[test]
+fn ducted_fan_on_a_wall_shows_its_pod_and_both_ducts_and_tilts_with_its_roll() {
+    use flatbed_render::{GridPlane, VehicleShape};
+    let size = RenderSize::new(640, 480);
+    let Some(mut r) = renderer(size) else { return };
+    let magenta = Color::srgb(230, 0, 230);
+    let fan = |roll: f32| {
+        Vehicle::new(
+            Vec3::new(0.0, 1.0, 2.0),
+            Quat::from_rotation_x(roll),
+            magenta,
+        )
+        .with_shape(VehicleShape::DuctedFan, 0.5)
+    };
+    let path: Vec<Vec3> = (0..=100)
+        .map(|i| Vec3::new(0.0, i as f32 / 100.0, 1.0 + i as f32 / 100.0))
+        .collect();
+    let scene = |v: Vehicle| {
+        let mut s = QuadScene {
+            vehicles: vec![v],
+            paths: vec![Polyline::new(&path[..], Color::srgb(0, 200, 0))],
+            ..Default::default()
+        };
+        s.grid.plane = GridPlane::Wall { x: 0.0 };
+        s.light_dir = s.grid.plane.light_dir();
+        s
+    };
+    let level = scene(fan(0.0));
+    let cam = level.resolved_camera(size);
+    // Seen from +x: +y runs to the right, +z up.
+    let o = cam.project(Vec3::ZERO, 640, 480).expect("front");
+    let y1 = cam.project(Vec3::Y, 640, 480).expect("front");
+    let z1 = cam.project(Vec3::Z, 640, 480).expect("front");
+    assert!(y1.x > o.x + 50.0 && z1.y < o.y - 50.0, "{o} {y1} {z1}");
+    let img = r.render_quad(&level).expect("render");
+    let v = fan(0.0);
+    let is_pod = |c: [u8; 4]| c[0] > 90 && c[2] > 90 && c[1] < 60;
+    // The light duct (+y): the body colour mixed with white; the dark one (−y): darkened.
+    let is_light = |c: [u8; 4]| c[0] > 170 && c[2] > 170 && c[1] > 70 && c[1] + 40 < c[0];
+    let is_dark = |c: [u8; 4]| c[0] < 150 && c[1] < 60 && c[0] > c[1] + 20;
+    let check = |img: &Image, v: &Vehicle, what: &str| {
+        let pod = body_px(&cam, v, Vec3::new(0.0, 0.0, -0.1), size);
+        assert!(
+            any_near(img, pod.x, pod.y, 2, is_pod),
+            "{what}: no pod at {pod}"
+        );
+        let light = body_px(&cam, v, Vec3::new(0.17, 0.5, 0.0), size);
+        assert!(
+            any_near(img, light.x, light.y, 2, is_light),
+            "{what}: no light duct at {light}"
+        );
+        let dark = body_px(&cam, v, Vec3::new(0.17, -0.5, 0.0), size);
+        assert!(
+            any_near(img, dark.x, dark.y, 2, is_dark),
+            "{what}: no dark duct at {dark}"
+        );
+        assert!(light.x > dark.x, "{what}: the +y duct is not on the right");
+    };
+    check(&img, &v, "level");
+    // Rolled by 0.6 rad the ducts move (the +y duct down, towards −y... up on the right
+    // side turned): found at their new projections, and the picture changes.
+    let tilted = fan(0.6);
+    let img2 = r
+        .render_quad(&QuadScene {
+            camera: Some(cam),
+            ..scene(tilted)
+        })
+        .expect("render");
+    check(&img2, &tilted, "rolled");
+    let moved = changed(&img, &img2, 40).len();
+    assert!(moved > 200, "only {moved} pixels changed with the roll");
+    // The light duct rose: a positive roll tilts the thrust towards −y, lifting the +y duct.
+    let before = body_px(&cam, &v, Vec3::new(0.0, 0.5, 0.0), size);
+    let after = body_px(&cam, &tilted, Vec3::new(0.0, 0.5, 0.0), size);
+    assert!(after.y < before.y - 5.0, "{before} → {after}");
+}

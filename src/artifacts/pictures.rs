@@ -550,6 +550,7 @@ impl QuadParts {
             ..Default::default()
         };
         scene.grid.plane = self.plane;
+        scene.light_dir = self.plane.light_dir();
         scene.annotations.legend = legend;
         scene
     }
