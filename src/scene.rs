@@ -197,7 +197,15 @@ mod tests {
             steering: Some(1),
         };
         assert_eq!(s.check_indices(3, 2), Ok(()));
-        assert!(s.check_indices(2, 2).unwrap_err().contains("state 2"));
-        assert!(s.check_indices(3, 1).unwrap_err().contains("input 1"));
+        assert!(
+            s.check_indices(2, 2)
+                .expect_err("state 2 is out of range")
+                .contains("state 2")
+        );
+        assert!(
+            s.check_indices(3, 1)
+                .expect_err("input 1 is out of range")
+                .contains("input 1")
+        );
     }
 }
