@@ -367,9 +367,9 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     /// Installs learned evidence profiles for [`IsolationRule::Profile`]: `profiles[f][r]` is
     /// the typical signed log evidence ±ln(max(peak evidence, 1)) of residual r between
     /// detection and isolation under hypothesis f, the sign that of the peak's change
-    /// ([`signed_log_evidence`] of [`FtcLayer::signed_peaks_since_detection`]; e.g. the mean
-    /// over training runs). One row per table row, one value
-    /// per residual, all finite.
+    /// ([`signed_log_evidence`](crate::signed_log_evidence) of
+    /// [`FtcLayer::signed_peaks_since_detection`]; e.g. the mean over training runs). One row
+    /// per table row, one value per residual, all finite.
     pub fn set_isolation_profiles(&mut self, profiles: &[Vec<f64>]) -> Result<(), DesignError> {
         let n_res = self.specs.len();
         if profiles.len() != self.table.faults.len()
