@@ -72,10 +72,16 @@ pub struct FtcDesign {
     pub table: SignatureTable,
     /// How the table was obtained.
     pub table_kind: TableKind,
-    /// For a learned table: per row and residual, the mean over the training runs of
-    /// ln(max(peak evidence between detection and isolation, 1)), for
-    /// `ftc.isolation_rule = "profile"`. Absent for structural tables.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// For a learned table: per row and residual, the mean over the training runs of the
+    /// signed log evidence ±ln(max(peak evidence between detection and isolation, 1))
+    /// (`flatbed_ftc::signed_log_evidence`), for `ftc.isolation_rule = "profile"`. Absent for
+    /// structural tables. Its file key is `signed_profiles`: files whose unsigned `profiles`
+    /// predate the signed rule are refused by name rather than misread.
+    #[serde(
+        default,
+        rename = "signed_profiles",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub profiles: Option<Vec<Vec<f64>>>,
     /// The decision rule and its tuned per-residual parameters, for a rule other than the
     /// thesis' `fixed` (whose parameters are the thresholds). Absent for `fixed`.
@@ -262,6 +268,14 @@ impl DesignFile {
         let json: serde_json::Value =
             serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
         if json.get("system").is_some() {
+            if json.get("profiles").is_some() {
+                bail!(
+                    "{}: key `profiles`: unsigned isolation profiles of an older flatbed, which \
+                     the signed profile rule would misread; make the design again with \
+                     `flatbed thresholds`",
+                    path.display()
+                );
+            }
             let d: FtcDesign = serde_path_to_error::deserialize(&json)
                 .map_err(|e| anyhow!("{}: key `{}`: {}", path.display(), e.path(), e.inner()))?;
             Ok(Self::Design(d))

@@ -637,6 +637,50 @@ fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_
     );
 }
 
+// 9. A design file with the unsigned isolation profiles of an older flatbed is refused by key,
+//    not read as signed profiles.
+#[test]
+fn a_design_with_unsigned_profiles_of_an_older_version_is_refused_by_key() {
+    let dir = TestDir::new("design-profiles");
+    let q = with(
+        builtin("quadrotor"),
+        "duration_s = 80.0",
+        "duration_s = 8.0",
+    );
+    let q = Scenario::from_toml(&q, "q.toml").expect("valid");
+    let design = q
+        .system()
+        .expect("system")
+        .design(
+            &q,
+            &flatbed::design::DesignOptions {
+                calibration_seeds: 1,
+                training_seeds: 1,
+            },
+        )
+        .expect("design");
+    let file = dir.0.join("quad.design.json");
+    design.save(&file).expect("saved");
+    let text = std::fs::read_to_string(&file).expect("read");
+    assert!(
+        text.contains("\"signed_profiles\""),
+        "learned table without profiles"
+    );
+    assert!(flatbed::design::DesignFile::load(&file).is_ok());
+    let old = dir.file(
+        "old.design.json",
+        &text.replace("\"signed_profiles\"", "\"profiles\""),
+    );
+    let e = format!(
+        "{:#}",
+        flatbed::design::DesignFile::load(&old).expect_err("refused")
+    );
+    assert!(
+        e.contains("old.design.json") && e.contains("key `profiles`") && e.contains("older"),
+        "{e}"
+    );
+}
+
 // 9. A design file of the right system whose table or residuals do not fit it (edited by hand,
 //    or from another version) is rejected in words; a fault site outside the system used to
 //    panic in the run.
