@@ -2,6 +2,7 @@
 //! wgpu pictures (`trajectory.png`, frames) and the Foxglove scene in `run.mcap` are both built
 //! from it and the recorded states.
 
+use flatbed_render::glam::DQuat;
 use serde::{Deserialize, Serialize};
 
 /// Where a coordinate of the drawn body comes from.
@@ -73,4 +74,24 @@ pub enum SceneSpec {
         /// Tank height, m.
         height_m: f64,
     },
+}
+
+/// `world_from_body` of Z-Y-X Euler angles as the quadrotor model defines them (rad):
+/// Rz(ψ)·Rx(−φ)·Ry(−θ) in the world frame (x forward, y left, z up).
+pub fn world_from_body(psi: f64, theta: f64, phi: f64) -> DQuat {
+    DQuat::from_rotation_z(psi) * DQuat::from_rotation_x(-phi) * DQuat::from_rotation_y(-theta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn level_attitude_is_identity_and_yaw_turns_about_world_z() {
+        let q = world_from_body(0.0, 0.0, 0.0);
+        assert!((q.w - 1.0).abs() < 1e-15);
+        let q = world_from_body(std::f64::consts::FRAC_PI_2, 0.0, 0.0);
+        let nose = q * flatbed_render::glam::DVec3::X;
+        assert!((nose - flatbed_render::glam::DVec3::Y).length() < 1e-12);
+    }
 }

@@ -29,9 +29,8 @@ use crate::mcap_log::foxglove::{
     Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion, SceneEntityDeletionType,
     SceneUpdate, SpherePrimitive, TextPrimitive, Vector3,
 };
-use crate::mcap_log::{
-    ChannelId, ExitStatus, FlatField, FrameTransform, LogLevel, McapLogger, Time, seconds_to_nanos,
-};
+use crate::mcap_log::foxglove::{FrameTransform, Time};
+use crate::mcap_log::{ChannelId, ExitStatus, FlatField, LogLevel, McapLogger, seconds_to_nanos};
 use crate::scenario::Scenario;
 use crate::summary::ExitStatus as LoopExit;
 use anyhow::{Context, Result};

@@ -93,6 +93,24 @@ pub enum LogError {
         /// How many channels the logger has.
         channel_count: usize,
     },
+    /// A Foxglove SDK type has no schema.
+    #[error("the message type of topic {topic} has no schema")]
+    NoSchema {
+        /// The topic.
+        topic: String,
+    },
+    /// A Foxglove SDK message could not be encoded.
+    #[error("cannot encode message {sequence} on {topic} at t = {log_time_ns} ns: {message}")]
+    Encode {
+        /// The topic.
+        topic: String,
+        /// Sequence number the message would have had.
+        sequence: u32,
+        /// Its log time, ns.
+        log_time_ns: u64,
+        /// The encoder's error.
+        message: String,
+    },
     /// A message could not be serialised to JSON.
     #[error("cannot serialise message {sequence} on {topic} at t = {log_time_ns} ns: {source}")]
     Serialize {

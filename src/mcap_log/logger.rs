@@ -1,11 +1,12 @@
-//! [`McapLogger`]: one MCAP file per run, JSON messages stamped with simulation time.
+//! [`McapLogger`]: one MCAP file per run, messages (JSON flat records, Foxglove SDK types in
+//! protobuf) stamped with simulation time.
 
 use super::error::LogError;
-use super::foxglove::{FrameTransform, Log, LogLevel, SceneUpdate, Time};
 use super::schema::{
-    FlatField, FlatSchemaProblem, JSON_MESSAGE_ENCODING, JSON_SCHEMA_ENCODING, WellKnownSchema,
-    flat_record_schema,
+    FlatField, FlatSchemaProblem, JSON_MESSAGE_ENCODING, JSON_SCHEMA_ENCODING, flat_record_schema,
 };
+use foxglove::Encode;
+use foxglove::messages::{Log, Timestamp, log::Level as LogLevel};
 use mcap::records::{MessageHeader, Metadata};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
@@ -100,7 +101,8 @@ struct ChannelState {
     last_log_time_ns: Option<u64>,
 }
 
-/// Writes one MCAP file of JSON messages, stamped with **simulation time**.
+/// Writes one MCAP file of JSON flat records and Foxglove SDK messages, stamped with
+/// **simulation time**.
 ///
 /// The file is written to `<final name>.tmp` and renamed to its final name by
 /// [`finish`](Self::finish), so a file with the final name is always complete.
@@ -197,6 +199,58 @@ impl McapLogger {
                 source,
             });
         }
+        self.add_channel_with(
+            topic,
+            schema_name,
+            JSON_SCHEMA_ENCODING,
+            schema_json.as_bytes(),
+            JSON_MESSAGE_ENCODING,
+        )
+    }
+
+    /// Adds a channel for a message type of the Foxglove SDK (a well-known schema such as
+    /// `foxglove.SceneUpdate`, protobuf-encoded), e.g.
+    /// `add_encoded_channel::<FrameTransform>("/tf")`. The schema is the SDK's.
+    pub fn add_encoded_channel<M: Encode>(&mut self, topic: &str) -> Result<ChannelId, LogError> {
+        let schema = M::get_schema().ok_or_else(|| LogError::NoSchema {
+            topic: topic.to_owned(),
+        })?;
+        self.add_channel_with(
+            topic,
+            &schema.name,
+            &schema.encoding,
+            &schema.data,
+            &M::get_message_encoding(),
+        )
+    }
+
+    /// Adds a channel for a hand-written well-known JSON type (to be removed).
+    pub fn add_foxglove_channel<M: super::schema::WellKnownSchema>(
+        &mut self,
+        topic: &str,
+    ) -> Result<ChannelId, LogError> {
+        let schema = M::json_schema().to_string();
+        self.add_json_channel(topic, M::SCHEMA_NAME, &schema)
+    }
+
+    /// Adds a hand-written `foxglove.FrameTransform` channel (to be removed).
+    pub fn add_frame_transform_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
+        self.add_foxglove_channel::<super::foxglove::FrameTransform>(topic)
+    }
+
+    /// Adds a hand-written `foxglove.SceneUpdate` channel (to be removed).
+    pub fn add_scene_update_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
+        self.add_foxglove_channel::<super::foxglove::SceneUpdate>(topic)
+    }
+
+    fn add_channel_with(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema_encoding: &str,
+        schema_data: &[u8],
+        message_encoding: &str,
+    ) -> Result<ChannelId, LogError> {
         if self.topics.contains_key(topic) {
             return Err(LogError::DuplicateTopic {
                 path: self.temp_path.clone(),
@@ -205,7 +259,7 @@ impl McapLogger {
         }
         let schema_id = self
             .writer
-            .add_schema(schema_name, JSON_SCHEMA_ENCODING, schema_json.as_bytes())
+            .add_schema(schema_name, schema_encoding, schema_data)
             .map_err(|source| LogError::Schema {
                 path: self.temp_path.clone(),
                 topic: topic.to_owned(),
@@ -214,7 +268,7 @@ impl McapLogger {
             })?;
         let mcap_id = self
             .writer
-            .add_channel(schema_id, topic, JSON_MESSAGE_ENCODING, &BTreeMap::new())
+            .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
             .map_err(|source| LogError::Channel {
                 path: self.temp_path.clone(),
                 topic: topic.to_owned(),
@@ -229,31 +283,6 @@ impl McapLogger {
         });
         self.topics.insert(topic.to_owned(), id);
         Ok(id)
-    }
-
-    /// Adds a channel for a Foxglove well-known message type, e.g.
-    /// `add_foxglove_channel::<FrameTransform>("/tf")`.
-    pub fn add_foxglove_channel<M: WellKnownSchema>(
-        &mut self,
-        topic: &str,
-    ) -> Result<ChannelId, LogError> {
-        let schema = M::json_schema().to_string();
-        self.add_json_channel(topic, M::SCHEMA_NAME, &schema)
-    }
-
-    /// Adds a `foxglove.FrameTransform` channel (e.g. `/tf`, parent `world`).
-    pub fn add_frame_transform_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
-        self.add_foxglove_channel::<FrameTransform>(topic)
-    }
-
-    /// Adds a `foxglove.SceneUpdate` channel (e.g. `/scene`) for the 3D panel.
-    pub fn add_scene_update_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
-        self.add_foxglove_channel::<SceneUpdate>(topic)
-    }
-
-    /// Adds a `foxglove.Log` channel (e.g. [`LOG_TOPIC`]) for the Log panel.
-    pub fn add_log_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
-        self.add_foxglove_channel::<Log>(topic)
     }
 
     /// Adds a channel of flat records: JSON objects with exactly `fields`
@@ -293,12 +322,51 @@ impl McapLogger {
         log_time_ns: u64,
         message: &T,
     ) -> Result<(), LogError> {
-        let channel_count = self.channels.len();
-        let Some(state) = self.channels.get_mut(channel.0) else {
+        let sequence = self.check_time(channel, log_time_ns)?;
+        self.scratch.clear();
+        if let Err(source) = serde_json::to_writer(&mut self.scratch, message) {
+            return Err(LogError::Serialize {
+                topic: self.channels[channel.0].topic.clone(),
+                sequence,
+                log_time_ns,
+                source,
+            });
+        }
+        self.write_scratch(channel, log_time_ns)
+    }
+
+    /// Writes a message of a Foxglove SDK type (see
+    /// [`add_encoded_channel`](Self::add_encoded_channel)) on `channel` at simulation time
+    /// `log_time_ns`, as [`log`](Self::log) does for JSON.
+    pub fn log_encoded<M: Encode>(
+        &mut self,
+        channel: ChannelId,
+        log_time_ns: u64,
+        message: &M,
+    ) -> Result<(), LogError> {
+        let sequence = self.check_time(channel, log_time_ns)?;
+        self.scratch.clear();
+        if let Some(n) = message.encoded_len() {
+            self.scratch.reserve(n);
+        }
+        if let Err(e) = message.encode(&mut self.scratch) {
+            return Err(LogError::Encode {
+                topic: self.channels[channel.0].topic.clone(),
+                sequence,
+                log_time_ns,
+                message: e.to_string(),
+            });
+        }
+        self.write_scratch(channel, log_time_ns)
+    }
+
+    /// The next sequence number of `channel`, if `log_time_ns` may be written there.
+    fn check_time(&self, channel: ChannelId, log_time_ns: u64) -> Result<u32, LogError> {
+        let Some(state) = self.channels.get(channel.0) else {
             return Err(LogError::UnknownChannel {
                 path: self.temp_path.clone(),
                 channel: channel.0,
-                channel_count,
+                channel_count: self.channels.len(),
             });
         };
         if let Some(previous_ns) = state.last_log_time_ns
@@ -310,16 +378,14 @@ impl McapLogger {
                 log_time_ns,
             });
         }
+        Ok(state.next_sequence)
+    }
+
+    /// Writes the encoded message in `scratch` on a channel [`check_time`](Self::check_time)
+    /// accepted.
+    fn write_scratch(&mut self, channel: ChannelId, log_time_ns: u64) -> Result<(), LogError> {
+        let state = &mut self.channels[channel.0];
         let sequence = state.next_sequence;
-        self.scratch.clear();
-        serde_json::to_writer(&mut self.scratch, message).map_err(|source| {
-            LogError::Serialize {
-                topic: state.topic.clone(),
-                sequence,
-                log_time_ns,
-                source,
-            }
-        })?;
         let header = MessageHeader {
             channel_id: state.mcap_id,
             sequence,
@@ -375,17 +441,17 @@ impl McapLogger {
     ) -> Result<(), LogError> {
         let channel = match self.channel(LOG_TOPIC) {
             Some(c) => c,
-            None => self.add_log_channel(LOG_TOPIC)?,
+            None => self.add_encoded_channel::<Log>(LOG_TOPIC)?,
         };
         let log = Log {
-            timestamp: Time::from_nanos(log_time_ns),
-            level,
+            timestamp: Some(timestamp(log_time_ns)),
+            level: level as i32,
             message: message.to_owned(),
             name: "flatbed".to_owned(),
             file: String::new(),
             line: 0,
         };
-        self.log(channel, log_time_ns, &log)
+        self.log_encoded(channel, log_time_ns, &log)
     }
 
     /// Ends the log with its exit status, then [`finish`](Self::finish)es it.
@@ -439,6 +505,13 @@ impl McapLogger {
         })?;
         Ok(self.final_path)
     }
+}
+
+/// A Foxglove timestamp of `ns` nanoseconds of simulation time.
+pub fn timestamp(ns: u64) -> Timestamp {
+    // Seconds of simulation time fit u32 for any run the limits allow (136 years).
+    let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
+    Timestamp::new(sec, (ns % 1_000_000_000) as u32)
 }
 
 /// Simulation seconds to nanoseconds, rounded; negative or NaN gives 0, huge saturates.

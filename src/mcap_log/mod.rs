@@ -65,10 +65,10 @@ mod logger;
 pub mod schema;
 
 pub use error::LogError;
-pub use foxglove::{FrameTransform, Log, LogLevel, SceneUpdate, Time};
+pub use ::foxglove::messages::log::Level as LogLevel;
 pub use inspect::{InspectReport, MetadataRecord, TopicInfo, inspect};
 pub use logger::{
     ChannelId, ChunkCompression, EXIT_STATUS_SCHEMA, EXIT_STATUS_TOPIC, ExitStatus, LOG_TOPIC,
-    LoggerOptions, McapLogger, PROFILE, seconds_to_nanos, temp_path_for,
+    LoggerOptions, McapLogger, PROFILE, seconds_to_nanos, temp_path_for, timestamp,
 };
 pub use schema::{FieldKind, FlatField, WellKnownSchema, flat_record_schema};

@@ -39,6 +39,16 @@ pub struct Events {
     pub fired_after_onset: u64,
 }
 
+/// Largest |normalised residual| per residual from the decision start on, split at the first
+/// fault onset (as the loop's summary accumulates them).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Peaks {
+    /// Before the onset (every tick without a fault), dimensionless.
+    pub before_onset: Vec<f64>,
+    /// At and after the onset, dimensionless.
+    pub after_onset: Vec<f64>,
+}
+
 impl Records {
     /// Empty records of a run.
     pub fn new(header: RunHeader) -> Self {
@@ -226,6 +236,71 @@ impl Records {
             }
         }
         e
+    }
+
+    /// Hands the header and every recorded tick to `recorder`, as the run did (its
+    /// [`finish`](Recorder::finish) is the caller's, with the run's summary).
+    pub fn replay_into(&self, recorder: &mut dyn Recorder) -> Result<()> {
+        recorder.start(&self.header)?;
+        let (nx, nu, nr) = (self.nx(), self.nu(), self.nr());
+        let (mut res, mut norm, mut thr) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
+        for i in 0..self.rows() {
+            let row = self.row(i);
+            let state = |g: usize| &row[self.state_col(g, 0)..self.state_col(g, 0) + nx];
+            let input = |g: usize| &row[self.input_col(g, 0)..self.input_col(g, 0) + nu];
+            for r in 0..nr {
+                res[r] = row[self.residual_col(r, 0)];
+                norm[r] = row[self.residual_col(r, 1)];
+                thr[r] = row[self.residual_col(r, 2)];
+            }
+            recorder.tick(&Tick {
+                t_s: row[0],
+                x_true: state(0),
+                y: state(1),
+                x_used: state(2),
+                x_ref: state(3),
+                u_cmd: input(0),
+                u_applied: input(1),
+                u_ff: input(2),
+                residuals: &res,
+                normalised: &norm,
+                thresholds: &thr,
+                fired: self.fired_at(i),
+                isolated: self.isolated_at(i),
+                reconfigured: self.reconfigured_at(i),
+            })?;
+        }
+        Ok(())
+    }
+
+    /// The normalised residuals' peaks, read back from the ticks.
+    pub fn peaks(&self) -> Peaks {
+        let nr = self.nr();
+        let mut p = Peaks {
+            before_onset: vec![0.0; nr],
+            after_onset: vec![0.0; nr],
+        };
+        let onset = self.header.first_fault_onset_s();
+        for row in 0..self.rows() {
+            let t = self.row(row)[0];
+            if t < self.header.decision_start_s {
+                continue;
+            }
+            let peaks = if onset.is_some_and(|o| t >= o) {
+                &mut p.after_onset
+            } else {
+                &mut p.before_onset
+            };
+            for (i, peak) in peaks.iter_mut().enumerate() {
+                *peak = f64::max(*peak, self.normalised_at(row, i).abs());
+            }
+        }
+        p
+    }
+
+    /// Time of the last tick, s (0 without ticks).
+    pub fn t_end_s(&self) -> f64 {
+        self.rows().checked_sub(1).map_or(0.0, |i| self.row(i)[0])
     }
 
     /// Appends one row of values (CSV reading).

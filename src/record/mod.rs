@@ -9,10 +9,14 @@
 //! ```
 
 mod csv;
+pub mod mcap;
+mod mcap_scene;
 mod memory;
 
 pub use csv::{CsvRecorder, read_csv};
-pub use memory::{Events, Records};
+pub use mcap::McapRecorder;
+pub(crate) use mcap::highlight_tanks;
+pub use memory::{Events, Peaks, Records};
 
 use crate::scenario::{FaultSection, Fidelity};
 use crate::scene::SceneSpec;
