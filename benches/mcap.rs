@@ -1,15 +1,15 @@
-//! Writing `run.mcap` of the default quadrotor and three-tank runs: the live recorder with the
-//! Foxglove SDK's protobuf types (`McapRecorder`, fed the recorded ticks) beside the
-//! hand-written JSON writer that rebuilt the file after the run (`write_run_mcap`). Prints
-//! the file sizes once; criterion reports the medians.
+//! Writing `run.mcap` of the default quadrotor and three-tank runs with the live recorder
+//! (`McapRecorder`: flat JSON records, the Foxglove SDK's protobuf types for `/scene`, `/tf`,
+//! `/log`), fed the recorded ticks. Prints the file sizes once; criterion reports the times.
+//!
+//! ARCHITECTURE.md records these numbers beside the hand-written JSON writer they replaced.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use flatbed::artifacts::{RunData, exit_status_record, write_run_mcap};
 use flatbed::record::{McapRecorder, Recorder, Records};
 use flatbed::scenario;
 use flatbed::systems;
 
-fn mcap_writers(c: &mut Criterion) {
+fn mcap_writer(c: &mut Criterion) {
     let mut g = c.benchmark_group("run_mcap");
     g.sample_size(10);
     let dir = std::env::temp_dir().join(format!("flatbed-bench-mcap-{}", std::process::id()));
@@ -20,33 +20,20 @@ fn mcap_writers(c: &mut Criterion) {
         let design = flatbed::runner::design_for(&sc, None).expect("design");
         let mut records = Records::default();
         let summary = flatbed::runner::run(&sc, &design, &mut records).expect("run");
-        let data = RunData::of_run(&summary, &records).expect("data");
-        let exit = exit_status_record(&summary.exit, summary.t_end_s);
-        let (sdk, hand) = (dir.join(format!("{id}-sdk.mcap")), dir.join(format!("{id}-json.mcap")));
-        let write_sdk = || {
-            let mut r = McapRecorder::new(&sdk, &sc);
+        let path = dir.join(format!("{id}.mcap"));
+        let write = || {
+            let mut r = McapRecorder::new(&path, &sc);
             records.replay_into(&mut r).expect("ticks");
             r.finish(&summary).expect("finish");
         };
-        let write_hand = || {
-            write_run_mcap(&hand, &data, &sc, &design.thresholds, &exit).expect("write");
-        };
-        write_sdk();
-        write_hand();
-        let kb = |p: &std::path::Path| std::fs::metadata(p).map_or(0, |m| m.len()) as f64 / 1e3;
-        eprintln!(
-            "{id}: {} ticks; run.mcap {:.1} kB (SDK, protobuf) vs {:.1} kB (hand-written JSON)",
-            records.rows(),
-            kb(&sdk),
-            kb(&hand)
-        );
-        let name = id.replace('-', "_");
-        g.bench_function(format!("{name}_sdk_live"), |b| b.iter(write_sdk));
-        g.bench_function(format!("{name}_json_after"), |b| b.iter(write_hand));
+        write();
+        let kb = std::fs::metadata(&path).map_or(0, |m| m.len()) as f64 / 1e3;
+        eprintln!("{id}: {} ticks; run.mcap {kb:.1} kB", records.rows());
+        g.bench_function(id.replace('-', "_"), |b| b.iter(write));
     }
     g.finish();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, mcap_writers);
+criterion_group!(benches, mcap_writer);
 criterion_main!(benches);

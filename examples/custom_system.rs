@@ -322,8 +322,7 @@ pub fn run_example(out: &Path) -> Result<RunSummary> {
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
-    let data = flatbed::artifacts::RunData::of_run(&summary, &records)?;
-    flatbed::artifacts::write_charts(out, &data)?;
+    flatbed::artifacts::write_charts(out, &records)?;
     Ok(summary)
 }
 

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand};
 use flatbed::design::DesignOptions;
 use flatbed::experiments::{self, Reproduction};
 use flatbed::output::{OutputDir, write_atomic};
-use flatbed::record::{CsvRecorder, Records, Tee};
+use flatbed::record::{CsvRecorder, McapRecorder, Records, Tee};
 use flatbed::scenario::{Fidelity, Scenario};
 use flatbed::{artifacts, runner, scenario, systems};
 use std::path::{Path, PathBuf};
@@ -131,7 +131,12 @@ fn run(
     let design = runner::design_for(&sc, scenario)?;
     let mut records = Records::default();
     let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
-    let summary = runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut csv]))?;
+    let mut mcap = McapRecorder::new(&dir.path().join(artifacts::MCAP_FILE), &sc);
+    let summary = runner::run(
+        &sc,
+        &design,
+        &mut Tee(vec![&mut records, &mut csv, &mut mcap]),
+    )?;
     write_atomic(
         &dir.path().join("thresholds.json"),
         serde_json::to_string_pretty(&design.thresholds)?.as_bytes(),
@@ -141,7 +146,7 @@ fn run(
         &dir.path().join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
-    artifacts::write_run_outputs(dir.path(), &sc, &summary, &records, &design, pictures)?;
+    artifacts::write_pictures(dir.path(), &records, pictures, false)?;
     dir.commit()?;
     println!(
         "{}: {} at t = {:.1} s; detected {}, isolated {}, reconfigured {}",

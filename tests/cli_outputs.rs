@@ -8,8 +8,11 @@
 //! without a graphics adapter.
 
 use anyhow::{Context, Result, bail, ensure};
-use flatbed::artifacts::RunData;
-use flatbed::mcap_log::inspect;
+use flatbed::artifacts::replay;
+use flatbed::mcap_log::{LogLevel, inspect};
+use flatbed::record::Records;
+use foxglove::messages::Log;
+use prost::Message as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -149,6 +152,20 @@ fn messages(path: &Path) -> Result<Vec<(String, u64, Vec<u8>)>> {
     Ok(out)
 }
 
+/// The same header and the same values in every row (bit for bit; non-finite values, which
+/// both files write as NaN/null, count as equal).
+fn same_records(a: &Records, b: &Records) -> Result<()> {
+    ensure!(a.header == b.header, "the headers differ");
+    ensure!(a.rows() == b.rows(), "{} vs {} rows", a.rows(), b.rows());
+    for i in 0..a.rows() {
+        for (j, (x, y)) in a.row(i).iter().zip(b.row(i)).enumerate() {
+            let same = x.to_bits() == y.to_bits() || (!x.is_finite() && !y.is_finite());
+            ensure!(same, "row {i}, value {j}: {x} vs {y}");
+        }
+    }
+    Ok(())
+}
+
 #[test]
 fn run_writes_every_output_and_the_mcap_has_one_message_per_tick() -> Result<()> {
     let (dir, out) = shared_run()?;
@@ -227,10 +244,7 @@ fn run_writes_every_output_and_the_mcap_has_one_message_per_tick() -> Result<()>
     let log: Vec<String> = msgs
         .iter()
         .filter(|(t, _, _)| t == "/log")
-        .map(|(_, _, d)| {
-            let v: serde_json::Value = serde_json::from_slice(d)?;
-            Ok(v["message"].as_str().unwrap_or_default().to_string())
-        })
+        .map(|(_, _, d)| Ok(Log::decode(d.as_slice())?.message))
         .collect::<Result<_>>()?;
     for needle in [
         "fault injected",
@@ -327,22 +341,10 @@ fn render_redraws_from_the_table_and_from_the_mcap_alone() -> Result<()> {
         ensure!(dir.join("trajectory.png").is_file());
     }
 
-    // The MCAP holds the same series as the table.
-    let from_csv = RunData::load_dir(&dir)?;
-    let from_mcap = RunData::from_mcap(&dir.join("run.mcap"))?;
-    ensure!(from_csv.series.columns == from_mcap.series.columns);
-    ensure!(from_csv.series.rows() == from_mcap.series.rows());
-    for (i, (a, b)) in from_csv
-        .series
-        .data
-        .iter()
-        .zip(&from_mcap.series.data)
-        .enumerate()
-    {
-        let same = (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-9 * a.abs().max(1.0);
-        ensure!(same, "value {i}: {a} from the table, {b} from the MCAP");
-    }
-    ensure!(from_csv.summary == from_mcap.summary);
+    // The MCAP holds the same typed records as the table.
+    let from_csv = replay::load_dir(&dir)?;
+    let from_mcap = replay::read_mcap(&dir.join("run.mcap"))?;
+    same_records(&from_csv, &from_mcap)?;
 
     std::fs::remove_file(dir.join("timeseries.csv"))?;
     std::fs::remove_file(dir.join("summary.json"))?;
@@ -422,10 +424,17 @@ fn a_failed_run_still_ends_its_mcap_with_the_exit_status() -> Result<()> {
     let errors = msgs
         .iter()
         .filter(|(t, _, _)| t == "/log")
-        .filter_map(|(_, _, d)| serde_json::from_slice::<serde_json::Value>(d).ok())
-        .filter(|v| v["level"] == 4)
+        .map(|(_, _, d)| Log::decode(d.as_slice()))
+        .collect::<Result<Vec<_>, _>>()?
+        .iter()
+        .filter(|l| l.level == LogLevel::Error as i32)
         .count();
     ensure!(errors == 1, "expected one ERROR log line, got {errors}");
+    // The failed run's log is complete: the records it holds are the table's, to the last tick.
+    let from_mcap = replay::read_mcap(&out_dir.join("run.mcap"))?;
+    let from_csv = replay::load_dir(&out_dir)?;
+    same_records(&from_csv, &from_mcap)?;
+    ensure!(!out_dir.join("run.mcap.tmp").exists());
     for c in CHARTS {
         ensure!(
             out_dir.join("charts").join(c).is_file(),

@@ -1,18 +1,23 @@
 //! MCAP log invariants: what is written is what the reader gets back, every
-//! payload validates against the JSON schema stored with its channel, the same
-//! data gives the same bytes, and a log is only visible under its final name
-//! once finished — also after a run that ended badly.
+//! payload validates against the schema stored with its channel (flat records
+//! against their JSON schema; Foxglove SDK messages decode as the protobuf type
+//! the stored descriptor names and re-encode to the same bytes), the same data
+//! gives the same bytes, and a log is only visible under its final name once
+//! finished — also after a run that ended badly.
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
-use flatbed::mcap_log::foxglove::{
-    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, Duration, KeyValuePair, LinePrimitive,
-    LineType, ModelPrimitive, Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion,
-    SceneEntityDeletionType, SpherePrimitive, TextPrimitive, TriangleListPrimitive, Vector3,
-};
 use flatbed::mcap_log::{
-    ChunkCompression, EXIT_STATUS_TOPIC, ExitStatus, FlatField, FrameTransform, LOG_TOPIC,
-    LogError, LogLevel, LoggerOptions, McapLogger, SceneUpdate, Time, inspect, temp_path_for,
+    ChunkCompression, EXIT_STATUS_TOPIC, ExitStatus, FlatField, LOG_TOPIC, LogError, LogLevel,
+    LoggerOptions, McapLogger, inspect, temp_path_for, timestamp,
 };
+use foxglove::Encode;
+use foxglove::messages::{
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, Duration, FrameTransform,
+    KeyValuePair, LinePrimitive, Log, ModelPrimitive, Point3, Pose, Quaternion, SceneEntity,
+    SceneEntityDeletion, SceneUpdate, SpherePrimitive, TextPrimitive, TriangleListPrimitive,
+    Vector3, line_primitive, scene_entity_deletion,
+};
+use prost::Message as _;
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -77,16 +82,31 @@ struct Decision {
 const DT_NS: u64 = 10_000_000; // 100 Hz
 const TICKS: u64 = 50;
 
+fn v3(x: f64, y: f64, z: f64) -> Option<Vector3> {
+    Some(Vector3 { x, y, z })
+}
+
+fn identity() -> Option<Quaternion> {
+    Some(Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    })
+}
+
+/// A scene with one of every primitive.
 fn full_scene(t_ns: u64, k: u64) -> SceneUpdate {
-    let pose = Pose {
-        position: Vector3 {
-            x: 0.0,
-            y: 0.0,
-            z: 1.0,
-        },
-        orientation: Quaternion::IDENTITY,
-    };
-    let red = Color::rgb(1.0, 0.0, 0.0);
+    let pose = Some(Pose {
+        position: v3(0.0, 0.0, 1.0),
+        orientation: identity(),
+    });
+    let red = Some(Color {
+        r: 1.0,
+        g: 0.0,
+        b: 0.0,
+        a: 1.0,
+    });
     let points: Vec<Point3> = (0..=k)
         .map(|i| Point3 {
             x: i as f64 * 0.1,
@@ -96,15 +116,15 @@ fn full_scene(t_ns: u64, k: u64) -> SceneUpdate {
         .collect();
     SceneUpdate {
         deletions: vec![SceneEntityDeletion {
-            timestamp: Time::from_nanos(t_ns),
-            kind: SceneEntityDeletionType::MatchingId,
+            timestamp: Some(timestamp(t_ns)),
+            r#type: scene_entity_deletion::Type::MatchingId as i32,
             id: "old".into(),
         }],
         entities: vec![SceneEntity {
-            timestamp: Time::from_nanos(t_ns),
+            timestamp: Some(timestamp(t_ns)),
             frame_id: "world".into(),
             id: "quad".into(),
-            lifetime: Duration::ZERO,
+            lifetime: Some(Duration::new(0, 0)),
             frame_locked: false,
             metadata: vec![KeyValuePair {
                 key: "kind".into(),
@@ -120,39 +140,27 @@ fn full_scene(t_ns: u64, k: u64) -> SceneUpdate {
             }],
             cubes: vec![CubePrimitive {
                 pose,
-                size: Vector3 {
-                    x: 0.2,
-                    y: 0.2,
-                    z: 0.05,
-                },
+                size: v3(0.2, 0.2, 0.05),
                 color: red,
             }],
             spheres: vec![SpherePrimitive {
                 pose,
-                size: Vector3 {
-                    x: 0.1,
-                    y: 0.1,
-                    z: 0.1,
-                },
+                size: v3(0.1, 0.1, 0.1),
                 color: red,
             }],
             cylinders: vec![CylinderPrimitive {
                 pose,
-                size: Vector3 {
-                    x: 0.1,
-                    y: 0.1,
-                    z: 0.02,
-                },
+                size: v3(0.1, 0.1, 0.02),
                 bottom_scale: 1.0,
                 top_scale: 1.0,
                 color: red,
             }],
             lines: vec![LinePrimitive {
-                kind: LineType::LineStrip,
-                pose: Pose::default(),
+                r#type: line_primitive::Type::LineStrip as i32,
+                pose: Some(Pose::default()),
                 thickness: 2.0,
                 scale_invariant: true,
-                colors: vec![red; points.len()],
+                colors: vec![red.unwrap_or_default(); points.len()],
                 indices: (0..points.len() as u32).collect(),
                 points,
                 color: red,
@@ -174,16 +182,12 @@ fn full_scene(t_ns: u64, k: u64) -> SceneUpdate {
             }],
             models: vec![ModelPrimitive {
                 pose,
-                scale: Vector3 {
-                    x: 1.0,
-                    y: 1.0,
-                    z: 1.0,
-                },
+                scale: v3(1.0, 1.0, 1.0),
                 color: red,
                 override_color: false,
                 url: "package://flatbed/quad.glb".into(),
                 media_type: String::new(),
-                data: String::new(),
+                data: Vec::new().into(),
             }],
         }],
     }
@@ -201,8 +205,8 @@ fn write_run(
 ) -> Result<(PathBuf, Written)> {
     let mut written = Written::new();
     let mut log = McapLogger::create_with(path, options)?;
-    let tf = log.add_frame_transform_channel("/tf")?;
-    let scene = log.add_scene_update_channel("/scene")?;
+    let tf = log.add_encoded_channel::<FrameTransform>("/tf")?;
+    let scene = log.add_encoded_channel::<SceneUpdate>("/scene")?;
     let state =
         log.add_flat_record_channel("/state/true", "flatbed.QuadState", &quad_state_fields())?;
     let residuals = log.add_flat_record_channel(
@@ -249,15 +253,15 @@ fn write_run(
             },
         )?;
         written.entry("/state/true".into()).or_default().push(t_ns);
-        log.log(
+        log.log_encoded(
             tf,
             t_ns,
             &FrameTransform {
-                timestamp: Time::from_nanos(t_ns),
+                timestamp: Some(timestamp(t_ns)),
                 parent_frame_id: "world".into(),
                 child_frame_id: "base_link".into(),
-                translation: Vector3 { x: 0.0, y: 0.0, z },
-                rotation: Quaternion::IDENTITY,
+                translation: v3(0.0, 0.0, z),
+                rotation: identity(),
             },
         )?;
         written.entry("/tf".into()).or_default().push(t_ns);
@@ -276,7 +280,7 @@ fn write_run(
         log.log(residuals, t_ns, &res)?;
         written.entry("/residuals".into()).or_default().push(t_ns);
         if k % 10 == 0 {
-            log.log(scene, t_ns, &full_scene(t_ns, k))?;
+            log.log_encoded(scene, t_ns, &full_scene(t_ns, k))?;
             written.entry("/scene".into()).or_default().push(t_ns);
             let d = Decision {
                 fault_detected: k > 20,
@@ -318,6 +322,53 @@ fn ok_exit() -> ExitStatus {
 /// One message of a file: (topic, sequence, log time, publish time, payload).
 type Row = (String, u32, u64, u64, Vec<u8>);
 
+/// Checks a protobuf payload on `topic`: the stored schema is the SDK's descriptor of the type
+/// it names, and the payload decodes as that type and re-encodes to the same bytes.
+fn check_protobuf(topic: &str, schema: &mcap::Schema<'_>, payload: &[u8]) -> Result<()> {
+    fn same<M: Encode + prost::Message + Default>(
+        topic: &str,
+        schema: &mcap::Schema<'_>,
+        payload: &[u8],
+    ) -> Result<()> {
+        let sdk = M::get_schema().ok_or_else(|| anyhow!("{topic}: the SDK type has no schema"))?;
+        ensure!(
+            schema.encoding == "protobuf" && schema.encoding == sdk.encoding,
+            "{topic}: schema encoding {}",
+            schema.encoding
+        );
+        ensure!(
+            schema.data.as_ref() == sdk.data.as_ref(),
+            "{topic}: the stored {} descriptor differs from the SDK's",
+            schema.name
+        );
+        let descriptors = prost_types::FileDescriptorSet::decode(schema.data.as_ref())
+            .with_context(|| format!("{topic}: the schema is not a FileDescriptorSet"))?;
+        let short = schema.name.rsplit('.').next().unwrap_or_default();
+        ensure!(
+            descriptors
+                .file
+                .iter()
+                .flat_map(|f| &f.message_type)
+                .any(|m| m.name() == short),
+            "{topic}: the descriptor set does not define {}",
+            schema.name
+        );
+        let m = M::decode(payload).with_context(|| format!("{topic}: not a {}", schema.name))?;
+        ensure!(
+            m.encode_to_vec() == payload,
+            "{topic}: {} does not re-encode to the same bytes",
+            schema.name
+        );
+        Ok(())
+    }
+    match schema.name.as_str() {
+        "foxglove.FrameTransform" => same::<FrameTransform>(topic, schema, payload),
+        "foxglove.SceneUpdate" => same::<SceneUpdate>(topic, schema, payload),
+        "foxglove.Log" => same::<Log>(topic, schema, payload),
+        other => bail!("{topic}: unexpected protobuf schema {other}"),
+    }
+}
+
 /// Reads every message, validating each payload against its channel's schema.
 fn read_and_validate(path: &Path) -> Result<Vec<Row>> {
     let bytes = std::fs::read(path)?;
@@ -326,46 +377,47 @@ fn read_and_validate(path: &Path) -> Result<Vec<Row>> {
     for m in mcap::MessageStream::new(&bytes)? {
         let m = m?;
         let topic = m.channel.topic.clone();
-        ensure!(
-            m.channel.message_encoding == "json",
-            "{topic}: encoding {}",
-            m.channel.message_encoding
-        );
         let schema = m
             .channel
             .schema
             .as_ref()
             .ok_or_else(|| anyhow!("{topic} has no schema"))?;
-        ensure!(
-            schema.encoding == "jsonschema",
-            "{topic}: schema encoding {}",
-            schema.encoding
-        );
-        if !validators.contains_key(&topic) {
-            let schema_json: Value = serde_json::from_slice(&schema.data)?;
-            ensure!(
-                schema_json["title"] == schema.name.as_str(),
-                "{topic}: schema title differs from its name"
-            );
-            let v = jsonschema::validator_for(&schema_json)
-                .map_err(|e| anyhow!("{topic}: bad schema: {e}"))?;
-            validators.insert(topic.clone(), v);
-        }
-        let payload: Value = serde_json::from_slice(&m.data)
-            .with_context(|| format!("{topic} seq {}: not JSON", m.sequence))?;
-        let validator = validators
-            .get(&topic)
-            .ok_or_else(|| anyhow!("no validator for {topic}"))?;
-        let errors: Vec<String> = validator
-            .iter_errors(&payload)
-            .map(|e| format!("{e} at {}", e.instance_path()))
-            .collect();
-        if !errors.is_empty() {
-            bail!(
-                "{topic} seq {} does not validate against {}: {errors:?}",
-                m.sequence,
-                schema.name
-            );
+        match m.channel.message_encoding.as_str() {
+            "protobuf" => check_protobuf(&topic, schema, &m.data)?,
+            "json" => {
+                ensure!(
+                    schema.encoding == "jsonschema",
+                    "{topic}: schema encoding {}",
+                    schema.encoding
+                );
+                if !validators.contains_key(&topic) {
+                    let schema_json: Value = serde_json::from_slice(&schema.data)?;
+                    ensure!(
+                        schema_json["title"] == schema.name.as_str(),
+                        "{topic}: schema title differs from its name"
+                    );
+                    let v = jsonschema::validator_for(&schema_json)
+                        .map_err(|e| anyhow!("{topic}: bad schema: {e}"))?;
+                    validators.insert(topic.clone(), v);
+                }
+                let payload: Value = serde_json::from_slice(&m.data)
+                    .with_context(|| format!("{topic} seq {}: not JSON", m.sequence))?;
+                let validator = validators
+                    .get(&topic)
+                    .ok_or_else(|| anyhow!("no validator for {topic}"))?;
+                let errors: Vec<String> = validator
+                    .iter_errors(&payload)
+                    .map(|e| format!("{e} at {}", e.instance_path()))
+                    .collect();
+                if !errors.is_empty() {
+                    bail!(
+                        "{topic} seq {} does not validate against {}: {errors:?}",
+                        m.sequence,
+                        schema.name
+                    );
+                }
+            }
+            other => bail!("{topic}: message encoding {other}"),
         }
         rows.push((
             topic,
@@ -411,7 +463,12 @@ fn round_trip_every_message_validates_and_counts_and_times_match() -> Result<()>
         assert_eq!(info.message_count, times.len() as u64, "{topic}");
         assert_eq!(info.first_log_time_ns, times.first().copied());
         assert_eq!(info.last_log_time_ns, times.last().copied());
-        assert_eq!(info.schema_encoding, "jsonschema");
+        let encoding = if topic.starts_with("/tf") || topic == "/scene" || topic == LOG_TOPIC {
+            "protobuf"
+        } else {
+            "jsonschema"
+        };
+        assert_eq!(info.schema_encoding, encoding, "{topic}");
     }
     assert_eq!(report.topics.len(), written.len());
     assert_eq!(report.start_time_ns, Some(0));
@@ -431,7 +488,8 @@ fn round_trip_every_message_validates_and_counts_and_times_match() -> Result<()>
     println!("{shown}");
     for needle in [
         "/tf",
-        "foxglove.SceneUpdate [jsonschema]",
+        "foxglove.SceneUpdate [protobuf]",
+        "flatbed.ExitStatus [jsonschema]",
         "scenario:",
         "seed = 42",
         "mass = 1.0 # kg",
@@ -547,12 +605,12 @@ fn log_after_failed_run_is_valid_and_ends_with_exit_status() -> Result<()> {
     let log_lines = rows
         .iter()
         .filter(|r| r.0 == LOG_TOPIC)
-        .map(|r| serde_json::from_slice::<Value>(&r.4))
+        .map(|r| Log::decode(r.4.as_slice()))
         .collect::<Result<Vec<_>, _>>()?;
     let last_log = log_lines.last().ok_or_else(|| anyhow!("no /log message"))?;
-    assert_eq!(last_log["level"], 4, "ERROR level");
+    assert_eq!(last_log.level, LogLevel::Error as i32, "ERROR level");
     assert_eq!(
-        last_log["message"],
+        last_log.message,
         "diverged: |z| = 1e6 m > 100 m at t = 0.49 s"
     );
     assert_eq!(written[LOG_TOPIC].len(), 2);
@@ -643,36 +701,49 @@ fn inspect_reports_missing_file_with_its_path() -> Result<()> {
 }
 
 #[test]
-fn schemas_reject_misspelt_fields_and_unknown_enum_values() -> Result<()> {
-    use flatbed::mcap_log::WellKnownSchema;
-    let scene =
-        jsonschema::validator_for(&SceneUpdate::json_schema()).map_err(|e| anyhow!("{e}"))?;
-    let good = serde_json::to_value(full_scene(0, 3))?;
-    assert!(scene.is_valid(&good), "a full scene validates");
-    let mut misspelt = good.clone();
-    let line = &mut misspelt["entities"][0]["lines"][0];
-    let thickness = line["thickness"].take();
-    if let Value::Object(m) = line {
-        m.remove("thickness");
-        m.insert("thicknes".into(), thickness);
+fn checks_reject_misspelt_flat_fields_and_foreign_or_broken_protobuf() -> Result<()> {
+    let fields = quad_state_fields();
+    let schema = flatbed::mcap_log::flat_record_schema("flatbed.QuadState", &fields)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let flat = jsonschema::validator_for(&schema).map_err(|e| anyhow!("{e}"))?;
+    let mut state = serde_json::to_value(QuadState {
+        t: 0.0,
+        x: 0.0,
+        y: 0.0,
+        z: 1.0,
+        qx: 0.0,
+        qy: 0.0,
+        qz: 0.0,
+        qw: 1.0,
+    })?;
+    assert!(flat.is_valid(&state), "a flat record validates");
+    if let Value::Object(m) = &mut state {
+        let z = m.remove("z").unwrap_or_default();
+        m.insert("zz".into(), z);
     }
-    assert!(!scene.is_valid(&misspelt), "a misspelt field is rejected");
-    let mut bad_enum = good;
-    bad_enum["entities"][0]["lines"][0]["type"] = 3.into();
-    assert!(!scene.is_valid(&bad_enum), "LineType 3 is rejected");
+    assert!(!flat.is_valid(&state), "a misspelt field is rejected");
 
-    let log = jsonschema::validator_for(&flatbed::mcap_log::Log::json_schema())
-        .map_err(|e| anyhow!("{e}"))?;
-    let mut entry = serde_json::to_value(flatbed::mcap_log::Log::default())?;
-    assert!(log.is_valid(&entry));
-    entry["level"] = 6.into();
-    assert!(!log.is_valid(&entry), "LogLevel 6 is rejected");
-
-    let tf =
-        jsonschema::validator_for(&FrameTransform::json_schema()).map_err(|e| anyhow!("{e}"))?;
-    let mut t = serde_json::to_value(FrameTransform::default())?;
-    assert!(tf.is_valid(&t));
-    t["timestamp"]["nsec"] = 1_000_000_000u64.into();
-    assert!(!tf.is_valid(&t), "nsec above 999 999 999 is rejected");
+    let scene_schema = SceneUpdate::get_schema().ok_or_else(|| anyhow!("no schema"))?;
+    let stored = mcap::Schema {
+        id: 1,
+        name: scene_schema.name.clone(),
+        encoding: scene_schema.encoding.clone(),
+        data: scene_schema.data.clone(),
+    };
+    let good = full_scene(0, 3).encode_to_vec();
+    check_protobuf("/scene", &stored, &good)?;
+    ensure!(
+        check_protobuf("/scene", &stored, &good[..good.len() - 3]).is_err(),
+        "a truncated SceneUpdate is rejected"
+    );
+    let tf_schema = FrameTransform::get_schema().ok_or_else(|| anyhow!("no schema"))?;
+    let wrong = mcap::Schema {
+        data: tf_schema.data.clone(),
+        ..stored
+    };
+    ensure!(
+        check_protobuf("/scene", &wrong, &good).is_err(),
+        "a SceneUpdate channel with the FrameTransform descriptor is rejected"
+    );
     Ok(())
 }

@@ -1,14 +1,11 @@
-//! The outputs people look at after a run: `run.mcap` (Foxglove), `trajectory.png`,
-//! `charts/*.png` and, on request, an image sequence `frames/frame_000001.png …`.
-//!
-//! Everything here works from recorded data only — a [`RunData`] (the per-tick
-//! [`TimeSeries`] plus the fields of `summary.json` that pictures need) — so `flatbed render`
-//! can redraw a finished run without simulating it again, from `timeseries.csv` +
-//! `summary.json` or from `run.mcap` alone ([`replay`]).
+//! The outputs people look at after a run: `trajectory.png`, `charts/*.png` and, on request,
+//! an image sequence `frames/frame_000001.png …`, drawn from a run's typed [`Records`](crate::record::Records); and
+//! reading a run back ([`replay`]) from `timeseries.csv` + `summary.json` or from `run.mcap`
+//! alone, so `flatbed render` can redraw a finished run without simulating it again.
 //!
 //! | file | written by | content |
 //! |---|---|---|
-//! | `run.mcap` | [`write_run_mcap`] | flat JSON topics per tick, `/log` events, `/scene`, `/tf` (quadrotor), metadata |
+//! | `run.mcap` | [`crate::record::McapRecorder`], during the run | flat JSON topics per tick, `/log` events, `/scene`, `/tf` (vehicles), metadata |
 //! | `trajectory.png` | [`write_pictures`] | final 3D scene (needs a wgpu adapter; skipped with one line if there is none) |
 //! | `charts/residuals.png` | [`write_pictures`] | normalised residuals with the ±1 band, onset and detection lines |
 //! | `charts/states.png` | [`write_pictures`] | true, measured and used states against the reference |
@@ -18,39 +15,31 @@
 //! Every file is written under a temporary name and renamed when complete.
 //!
 //! ```no_run
-//! use flatbed::artifacts::{self, PictureArgs, RunData};
-//! use flatbed::record::Records;
+//! use flatbed::artifacts::{self, PictureArgs, replay};
+//! use flatbed::record::{McapRecorder, Records, Tee};
 //! # fn main() -> anyhow::Result<()> {
 //! let sc = flatbed::scenario::builtin(flatbed::systems::find("three-tank").expect("built in"))?;
 //! let design = flatbed::runner::design_for(&sc, None)?;
-//! let mut records = Records::default();
-//! let summary = flatbed::runner::run(&sc, &design, &mut records)?;
 //! let out = std::path::Path::new("out/three-tank");
-//! std::fs::create_dir_all(out)?;
-//! std::fs::write(out.join("summary.json"), serde_json::to_string(&summary)?)?;
-//! artifacts::write_run_outputs(out, &sc, &summary, &records, &design, &PictureArgs::default())?;
-//! let again = RunData::load_dir(out)?; // what `flatbed render` does (here from run.mcap)
-//! assert_eq!(again.series.rows(), records.rows());
+//! let mut records = Records::default();
+//! let mut mcap = McapRecorder::new(&out.join(artifacts::MCAP_FILE), &sc);
+//! flatbed::runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut mcap]))?;
+//! artifacts::write_pictures(out, &records, &PictureArgs::default(), false)?;
+//! // What `flatbed render` does without the table: the same records from run.mcap alone.
+//! let again = replay::read_mcap(&out.join(artifacts::MCAP_FILE))?;
+//! assert_eq!(again.rows(), records.rows());
 //! # Ok(())
 //! # }
 //! ```
 
-mod mcap_run;
 mod pictures;
 pub mod replay;
 
-pub use mcap_run::{exit_status_record, write_run_mcap};
 pub use pictures::{
     PictureReport, frame_times, trajectory_renderer, write_charts, write_frames, write_pictures,
 };
 
-use crate::design::FtcDesign;
-use crate::record::{Records, RunHeader};
-use crate::scenario::Scenario;
-use crate::scene::SceneSpec;
-use crate::summary::RunSummary;
-use anyhow::{Context, Result, bail};
-use serde::Deserialize;
+use anyhow::Result;
 use std::path::Path;
 use std::time::Instant;
 
@@ -64,193 +53,6 @@ pub const CHARTS_DIR: &str = "charts";
 pub const FRAMES_DIR: &str = "frames";
 /// What to install when no graphics adapter exists (Debian/Ubuntu packages).
 pub const ADAPTER_HINT: &str = "mesa-vulkan-drivers libvulkan1";
-
-/// Columns recorded per tick, as a row-major table with their names (the layout of
-/// `timeseries.csv`, see [`Records`]).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct TimeSeries {
-    /// Column names.
-    pub columns: Vec<String>,
-    /// Row-major values.
-    pub data: Vec<f64>,
-}
-
-impl TimeSeries {
-    /// The table of some records.
-    pub fn of(records: &Records) -> Self {
-        Self {
-            columns: records.columns(),
-            data: records.iter_rows().flatten().copied().collect(),
-        }
-    }
-
-    /// Number of rows.
-    pub fn rows(&self) -> usize {
-        if self.columns.is_empty() {
-            0
-        } else {
-            self.data.len() / self.columns.len()
-        }
-    }
-
-    /// Index of a column by name.
-    pub fn column_index(&self, name: &str) -> Option<usize> {
-        self.columns.iter().position(|c| c == name)
-    }
-
-    /// One column's values.
-    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let i = self.column_index(name)?;
-        let n = self.columns.len();
-        Some(self.data.chunks_exact(n).map(|r| r[i]).collect())
-    }
-}
-
-/// How a recorded run is drawn, from its header's scene.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlantView {
-    /// Tanks with levels and pumps.
-    ThreeTank,
-    /// A vehicle in space.
-    Quadrotor,
-}
-
-impl PlantView {
-    /// The view of a header's scene, if it has one.
-    pub fn of(header: &RunHeader) -> Result<Self> {
-        match header.scene {
-            SceneSpec::Tanks { .. } => Ok(Self::ThreeTank),
-            SceneSpec::Vehicle { .. } => Ok(Self::Quadrotor),
-            SceneSpec::None => bail!("system `{}` has no 3D scene", header.system),
-        }
-    }
-}
-
-/// The fields of `summary.json` the outputs use. Unknown fields are ignored and missing
-/// ones default, so summaries of newer or older versions still load.
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
-#[serde(default)]
-pub struct SummaryView {
-    /// Scenario name.
-    pub scenario: String,
-    /// Seed.
-    pub seed: u64,
-    /// Exit status as serialised (`{"status": "completed"}`, …).
-    pub exit: serde_json::Value,
-    /// Time reached, s.
-    pub t_end_s: f64,
-    /// Residual names.
-    pub residuals: Vec<String>,
-    /// Threshold per residual, residual units.
-    pub thresholds: Vec<f64>,
-    /// Earliest injected fault onset, s.
-    pub fault_onset_s: Option<f64>,
-    /// First firing, s.
-    pub detection_t_s: Option<f64>,
-    /// Isolation decision time, s.
-    pub isolation_t_s: Option<f64>,
-    /// Isolated fault label (`"Fx2"`, `"Fx1|Fx3"`, `"none"`).
-    pub isolated: String,
-    /// Residuals that fired after the onset.
-    pub fired_after_onset: Vec<String>,
-    /// max |r|/threshold before the onset.
-    pub peak_normalized_before_onset: Vec<f64>,
-    /// max |r|/threshold after the onset.
-    pub peak_normalized_after_onset: Vec<f64>,
-    /// Reconfiguration in force at the end, as serialised.
-    pub reconfiguration: Option<serde_json::Value>,
-}
-
-impl SummaryView {
-    /// The view of a summary as JSON.
-    pub fn from_value(json: &serde_json::Value) -> Result<Self> {
-        Self::deserialize(json).context("reading the run summary")
-    }
-
-    /// The exit status name (`completed`, `plant_failed`, …).
-    pub fn exit_name(&self) -> &str {
-        self.exit
-            .get("status")
-            .and_then(|s| s.as_str())
-            .unwrap_or("unknown")
-    }
-}
-
-/// One finished run as recorded: its header, the per-tick table and the summary fields.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunData {
-    /// What the run is.
-    pub header: RunHeader,
-    /// Per-tick records (columns as in `timeseries.csv`).
-    pub series: TimeSeries,
-    /// The summary fields the outputs use.
-    pub summary: SummaryView,
-    /// The whole summary as JSON (stored in `run.mcap` as the `summary` metadata record).
-    pub summary_json: serde_json::Value,
-}
-
-impl RunData {
-    /// The data of a run that just ended.
-    pub fn of_run(summary: &RunSummary, records: &Records) -> Result<Self> {
-        let summary_json = serde_json::to_value(summary).context("serialising the summary")?;
-        Ok(Self {
-            header: records.header.clone(),
-            series: TimeSeries::of(records),
-            summary: SummaryView::from_value(&summary_json)?,
-            summary_json,
-        })
-    }
-
-    /// The typed records (header and ticks).
-    pub fn records(&self) -> Result<Records> {
-        let r = Records::new(self.header.clone());
-        if self.series.columns != r.columns() {
-            bail!("the recorded columns do not match the run's header");
-        }
-        Records::from_rows(self.header.clone(), self.series.data.clone())
-    }
-
-    /// How the run is drawn.
-    pub fn plant(&self) -> Result<PlantView> {
-        PlantView::of(&self.header)
-    }
-
-    /// State names.
-    pub fn states(&self) -> Vec<String> {
-        self.header.states.iter().map(|s| s.name.clone()).collect()
-    }
-
-    /// Input names.
-    pub fn inputs(&self) -> Vec<String> {
-        self.header.inputs.iter().map(|s| s.name.clone()).collect()
-    }
-
-    /// Residual names.
-    pub fn residuals(&self) -> Vec<String> {
-        self.header
-            .residuals
-            .iter()
-            .map(|r| r.name.clone())
-            .collect()
-    }
-
-    /// Unit of a state, for labels.
-    pub fn state_unit(&self, state: &str) -> String {
-        self.header
-            .states
-            .iter()
-            .find(|s| s.name == state)
-            .map(|s| s.unit.clone())
-            .unwrap_or_default()
-    }
-
-    /// A column, or an error naming it.
-    pub fn column(&self, name: &str) -> Result<Vec<f64>> {
-        self.series
-            .column(name)
-            .with_context(|| format!("the recorded series has no column `{name}`"))
-    }
-}
 
 /// Options of the picture outputs, shared by `flatbed run` and `flatbed render`.
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -353,36 +155,13 @@ pub fn parse_size(s: &str) -> Result<FrameSize, String> {
     })
 }
 
-/// Writes `run.mcap`, `trajectory.png`, the charts and (with `--frames`) the frames of a
-/// finished run into `out_dir`, printing one line per skipped or slow step on stderr.
-pub fn write_run_outputs(
-    out_dir: &Path,
-    sc: &Scenario,
-    summary: &RunSummary,
-    records: &Records,
-    design: &FtcDesign,
-    pictures: &PictureArgs,
-) -> Result<PictureReport> {
-    pictures.check_frames(summary.t_end_s)?;
-    let data = RunData::of_run(summary, records)?;
-    let exit = exit_status_record(&summary.exit, summary.t_end_s);
-    write_run_mcap(
-        &out_dir.join(MCAP_FILE),
-        &data,
-        sc,
-        &design.thresholds,
-        &exit,
-    )?;
-    write_pictures(out_dir, &data, pictures, false)
-}
-
 /// `flatbed render DIR`: redraws the pictures of a finished run from its recorded data.
 /// Returns whether everything requested was written.
 pub fn render_dir(dir: &Path, pictures: &PictureArgs) -> Result<bool> {
     let start = Instant::now();
-    let data = RunData::load_dir(dir)?;
-    pictures.check_frames(data.summary.t_end_s)?;
-    let report = write_pictures(dir, &data, pictures, true)?;
+    let records = replay::load_dir(dir)?;
+    pictures.check_frames(records.t_end_s())?;
+    let report = write_pictures(dir, &records, pictures, true)?;
     println!(
         "rendered {} chart(s){}{} into {} in {:.1} s",
         report.charts.len(),

@@ -1,11 +1,9 @@
 //! Pictures of a recorded run: `trajectory.png` (wgpu), `charts/*.png` (plotters, CPU) and
 //! the frame sequence `frames/frame_NNNNNN.png`.
 
-use super::mcap_run::{scene_states, world_from_body};
-use super::{
-    ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, PlantView, RunData,
-    TRAJECTORY_FILE,
-};
+use super::{ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, TRAJECTORY_FILE};
+use crate::record::{Records, RunHeader};
+use crate::scene::{Attitude, Coord, SceneSpec, world_from_body};
 use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
 use flatbed_render::glam::{Quat, Vec3};
@@ -56,7 +54,7 @@ pub fn trajectory_renderer(size: FrameSize, samples: u32) -> Result<Renderer, St
 /// written (`flatbed render --frames` has nothing else to do).
 pub fn write_pictures(
     dir: &Path,
-    data: &RunData,
+    data: &Records,
     args: &PictureArgs,
     frames_required: bool,
 ) -> Result<PictureReport> {
@@ -64,7 +62,7 @@ pub fn write_pictures(
         charts: write_charts(dir, data)?,
         ..Default::default()
     };
-    if data.series.rows() == 0 {
+    if data.rows() == 0 {
         eprintln!("note: the run recorded no ticks; skipping {TRAJECTORY_FILE} and frames");
         return Ok(report);
     }
@@ -111,20 +109,23 @@ pub fn write_pictures(
     Ok(report)
 }
 
-fn onset_detection(data: &RunData) -> (Option<f64>, Option<f64>) {
-    (data.summary.fault_onset_s, data.summary.detection_t_s)
+fn onset_detection(data: &Records) -> (Option<f64>, Option<f64>) {
+    (
+        data.header.first_fault_onset_s(),
+        data.events().detection_t_s,
+    )
 }
 
 /// Writes `charts/residuals.png`, `charts/states.png` and `charts/signature.png`.
-pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
+pub fn write_charts(dir: &Path, data: &Records) -> Result<Vec<PathBuf>> {
     let charts = dir.join(CHARTS_DIR);
-    if data.series.rows() < 2 {
+    if data.rows() < 2 {
         eprintln!("note: fewer than two recorded ticks; skipping the charts");
         return Ok(Vec::new());
     }
-    let t = data.column("t_s")?;
+    let t = data.t();
     let (onset, detection) = onset_detection(data);
-    let name = &data.summary.scenario;
+    let name = &data.header.scenario;
     let mut written = Vec::new();
     std::fs::create_dir_all(&charts)
         .with_context(|| format!("creating directory {}", charts.display()))?;
@@ -135,19 +136,18 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
         Ok(())
     };
 
-    let residuals = data.residuals();
+    let residuals: Vec<String> = data
+        .header
+        .residuals
+        .iter()
+        .map(|r| r.name.clone())
+        .collect();
     if !residuals.is_empty() {
         let series = residuals
             .iter()
             .enumerate()
-            .map(|(i, r)| {
-                Ok(Series::new(
-                    r,
-                    data.column(&format!("{r}_norm"))?,
-                    palette(i),
-                ))
-            })
-            .collect::<Result<Vec<_>>>()?;
+            .map(|(i, r)| Series::new(r, data.normalised(i), palette(i)))
+            .collect();
         let mut chart = ResidualChart::new(
             format!("{name}: residuals / threshold (detection outside ±1)"),
             &t,
@@ -159,30 +159,26 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
         save("residuals.png", residual_chart(&chart, (1280, h))?)?;
     }
 
-    let panels = chart_states(data)
-        .iter()
-        .map(|s| {
-            let unit = data.state_unit(s);
-            let mut meas = Series::new("measured", data.column(&format!("meas_{s}"))?, {
-                Color::srgb(170, 170, 170)
-            });
+    let panels: Vec<Panel> = chart_states(&data.header)
+        .into_iter()
+        .map(|k| {
+            let s = &data.header.states[k];
+            let mut meas = Series::new("measured", data.measured(k), Color::srgb(170, 170, 170));
             meas.width = 1;
-            let used = Series::new("used by controller", data.column(&format!("used_{s}"))?, {
-                palette(1)
-            })
-            .with_style(SeriesStyle::Dotted);
-            Ok(Panel {
-                title: state_title(s),
-                y_label: format!("{s} [{unit}]"),
+            let used = Series::new("used by controller", data.used(k), palette(1))
+                .with_style(SeriesStyle::Dotted);
+            Panel {
+                title: state_title(&s.name),
+                y_label: format!("{} [{}]", s.name, s.unit),
                 series: vec![
                     meas,
                     used,
-                    Series::new("true", data.column(&format!("true_{s}"))?, palette(0)),
-                    Series::reference("reference", data.column(&format!("ref_{s}"))?),
+                    Series::new("true", data.true_state(k), palette(0)),
+                    Series::reference("reference", data.reference(k)),
                 ],
-            })
+            }
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect();
     if !panels.is_empty() {
         let h = (90 + 220 * panels.len() as u32).clamp(400, 2400);
         let mut chart = StateChart::new(format!("{name}: states and reference"), &t, panels);
@@ -194,16 +190,15 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
     if !residuals.is_empty() {
         save(
             "signature.png",
-            signature_table(&run_signature(data, &residuals)?, (1280, 240))?,
+            signature_table(&run_signature(data, &residuals), (1280, 240))?,
         )?;
     }
     Ok(written)
 }
 
-/// States drawn in `states.png`: those whose sensors are monitored (the fault hypotheses'
-/// sensors), in state order; every state when none is.
-fn chart_states(data: &RunData) -> Vec<String> {
-    let h = &data.header;
+/// States drawn in `states.png` (indices): those whose sensors are monitored (the fault
+/// hypotheses' sensors), in state order; every state when none is.
+fn chart_states(h: &RunHeader) -> Vec<usize> {
     let mut monitored: Vec<usize> = h
         .hypotheses
         .iter()
@@ -215,12 +210,9 @@ fn chart_states(data: &RunData) -> Vec<String> {
     monitored.sort_unstable();
     monitored.dedup();
     if monitored.is_empty() {
-        return data.states();
+        return (0..h.states.len()).collect();
     }
     monitored
-        .iter()
-        .map(|&k| h.states[k].name.clone())
-        .collect()
 }
 
 /// A state's panel title: its name, in Greek where the name spells a Greek letter.
@@ -235,60 +227,54 @@ fn state_title(s: &str) -> String {
 
 /// The run's fired pattern after the onset (all ticks if no fault was injected) as a
 /// one-row signature matrix, with the peak normalised residuals beside it.
-fn run_signature(data: &RunData, residuals: &[String]) -> Result<SignatureTable> {
-    let s = &data.summary;
-    let (fired, peaks, when) = if s.fault_onset_s.is_some() {
-        let fired: Vec<bool> = residuals
-            .iter()
-            .map(|r| s.fired_after_onset.contains(r))
-            .collect();
-        (fired, &s.peak_normalized_after_onset, "after the onset")
-    } else {
-        let mask = data
-            .column("fired_mask")?
-            .iter()
-            .fold(0u64, |m, v| m | *v as u64);
-        let fired = (0..residuals.len()).map(|i| mask & (1 << i) != 0).collect();
+fn run_signature(data: &Records, residuals: &[String]) -> SignatureTable {
+    let h = &data.header;
+    let events = data.events();
+    let peaks = data.peaks();
+    let (mask, peaks, when) = if h.first_fault_onset_s().is_some() {
         (
-            fired,
-            &s.peak_normalized_before_onset,
-            "(no fault injected)",
+            events.fired_after_onset,
+            peaks.after_onset,
+            "after the onset",
         )
+    } else {
+        let mask = (0..data.rows()).fold(0u64, |m, i| m | data.fired_at(i));
+        (mask, peaks.before_onset, "(no fault injected)")
     };
-    let row_name = format!(
-        "this run → {}",
-        if s.isolated.is_empty() {
-            "?"
-        } else {
-            &s.isolated
-        }
-    );
-    Ok(SignatureTable {
-        title: format!("{}: residuals fired {when}", s.scenario),
-        faults: vec![row_name],
+    let last = data
+        .rows()
+        .checked_sub(1)
+        .map_or(0, |i| data.isolated_at(i));
+    SignatureTable {
+        title: format!("{}: residuals fired {when}", h.scenario),
+        faults: vec![format!("this run → {}", h.isolated_label(last))],
         residuals: residuals.to_vec(),
         cells: vec![
-            fired
-                .iter()
-                .map(|f| if *f { Signature::One } else { Signature::Zero })
+            (0..residuals.len())
+                .map(|i| {
+                    if mask & (1 << i) != 0 {
+                        Signature::One
+                    } else {
+                        Signature::Zero
+                    }
+                })
                 .collect(),
         ],
-        peaks: (peaks.len() == residuals.len()).then(|| vec![peaks.clone()]),
-    })
+        peaks: (peaks.len() == residuals.len()).then(|| vec![peaks]),
+    }
 }
 
 /// The last isolation mask of a run.
-fn final_isolated(data: &RunData) -> u64 {
-    data.series
-        .column("isolated_mask")
-        .and_then(|c| c.last().copied())
-        .map_or(0, |v| v as u64)
+fn final_isolated(data: &Records) -> u64 {
+    data.rows()
+        .checked_sub(1)
+        .map_or(0, |i| data.isolated_at(i))
 }
 
 /// The tank components of an isolation mask: the level sensor of an isolated sensor fault, the
 /// pump of an isolated actuator fault.
-fn highlight_components(header: &crate::record::RunHeader, mask: u64) -> Vec<TankComponent> {
-    let crate::scene::SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
+fn highlight_components(header: &RunHeader, mask: u64) -> Vec<TankComponent> {
+    let SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
         return Vec::new();
     };
     let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
@@ -314,7 +300,8 @@ fn highlight_components(header: &crate::record::RunHeader, mask: u64) -> Vec<Tan
 
 /// Recorded columns the 3D scenes need, as plain vectors.
 struct SceneData {
-    plant: PlantView,
+    /// A vehicle (true) or the tanks (false).
+    vehicle: bool,
     t: Vec<f64>,
     /// Tanks: true levels, reference levels. Quadrotor: true positions, reference positions.
     truth: Vec<Vec<f64>>,
@@ -329,24 +316,17 @@ struct SceneData {
 }
 
 impl SceneData {
-    fn new(data: &RunData) -> Result<Self> {
-        let plant = data.plant()?;
+    fn new(data: &Records) -> Result<Self> {
+        let vehicle = matches!(data.header.scene, SceneSpec::Vehicle { .. });
         let scene = scene_states(&data.header)?;
-        let names: Vec<&str> = scene
-            .iter()
-            .take(3)
-            .map(|&k| data.header.states[k].name.as_str())
-            .collect();
-        let get = |p: &str| -> Result<Vec<Vec<f64>>> {
-            names
-                .iter()
-                .map(|s| data.column(&format!("{p}{s}")))
-                .collect()
-        };
-        let attitude = if plant == PlantView::Quadrotor {
-            let col =
-                |i: usize| data.column(&format!("true_{}", data.header.states[scene[i]].name));
-            let (a, b, c) = (col(3)?, col(4)?, col(5)?);
+        let truth = scene.iter().take(3).map(|&k| data.true_state(k)).collect();
+        let reference = scene.iter().take(3).map(|&k| data.reference(k)).collect();
+        let attitude = if vehicle {
+            let (a, b, c) = (
+                data.true_state(scene[3]),
+                data.true_state(scene[4]),
+                data.true_state(scene[5]),
+            );
             a.iter()
                 .zip(&b)
                 .zip(&c)
@@ -355,17 +335,17 @@ impl SceneData {
         } else {
             Vec::new()
         };
-        let highlight = highlight_components(&data.header, final_isolated(data));
+        let last = final_isolated(data);
         Ok(Self {
-            plant,
-            t: data.column("t_s")?,
-            truth: get("true_")?,
-            reference: get("ref_")?,
+            vehicle,
+            t: data.t(),
+            truth,
+            reference,
             attitude,
-            isolation_t: data.summary.isolation_t_s,
-            onset_t: data.summary.fault_onset_s,
-            isolated: data.summary.isolated.clone(),
-            highlight,
+            isolation_t: data.events().isolation_t_s,
+            onset_t: data.header.first_fault_onset_s(),
+            isolated: data.header.isolated_label(last),
+            highlight: highlight_components(&data.header, last),
         })
     }
 
@@ -488,11 +468,11 @@ impl QuadParts {
 }
 
 /// The final scene of the run.
-fn render_final(r: &mut Renderer, data: &RunData) -> Result<Image> {
+fn render_final(r: &mut Renderer, data: &Records) -> Result<Image> {
     let d = SceneData::new(data)?;
     let last = d.rows() - 1;
-    Ok(match d.plant {
-        PlantView::ThreeTank => {
+    Ok(if !d.vehicle {
+        {
             let mut s = d.tank_scene(last);
             // The final picture shows the isolated component whenever there was a decision.
             if d.isolation_t.is_some() {
@@ -500,11 +480,29 @@ fn render_final(r: &mut Renderer, data: &RunData) -> Result<Image> {
             }
             r.render_tanks(&s)?
         }
-        PlantView::Quadrotor => {
-            let parts = QuadParts::new(&d);
-            r.render_quad(&parts.scene(&d, last))?
-        }
+    } else {
+        let parts = QuadParts::new(&d);
+        r.render_quad(&parts.scene(&d, last))?
     })
+}
+
+/// The states the 3D pictures read: tank levels, or a vehicle's x, y, z, ψ, θ, φ.
+fn scene_states(header: &RunHeader) -> Result<Vec<usize>> {
+    match &header.scene {
+        SceneSpec::Tanks { levels, .. } => Ok(levels.to_vec()),
+        SceneSpec::Vehicle {
+            position: [Coord::State(x), Coord::State(y), Coord::State(z)],
+            attitude: Attitude::EulerZyx { psi, theta, phi },
+            ..
+        } => Ok(vec![*x, *y, *z, *psi, *theta, *phi]),
+        SceneSpec::Vehicle { body, .. } => bail!(
+            "3D pictures are not available for `{}` yet: the wgpu scene draws vehicles whose \
+             x, y, z and Z-Y-X Euler angles are all states, and this {body:?} scene has a fixed \
+             coordinate or a single-angle attitude; the charts are written",
+            header.system
+        ),
+        SceneSpec::None => bail!("system `{}` has no 3D scene", header.system),
+    }
 }
 
 /// Video times of the frames: t_j = j·speed/fps, j = 0, 1, … while t_j ≤ `t_end_s`.
@@ -542,7 +540,7 @@ fn remove_stale_frames(dir: &Path) -> Result<()> {
 /// Labels and PNG encoding run on other threads while the next frames render.
 pub fn write_frames(
     dir: &Path,
-    data: &RunData,
+    data: &Records,
     args: &PictureArgs,
     renderer: &mut Renderer,
 ) -> Result<usize> {
@@ -564,7 +562,7 @@ pub fn write_frames(
     }
     bar.set_prefix("rendering");
 
-    let quad = (d.plant == PlantView::Quadrotor).then(|| QuadParts::new(&d));
+    let quad = d.vehicle.then(|| QuadParts::new(&d));
     // A fixed camera and grid for the whole sequence: framed on the full run.
     let (camera, grid_extent, legend_corner) = match &quad {
         Some(q) => {

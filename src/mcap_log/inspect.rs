@@ -1,7 +1,6 @@
 //! [`inspect`]: a summary of an MCAP file (topics, schemas, counts, time range, metadata).
 
 use super::error::LogError;
-use super::foxglove::NANOS_PER_SEC;
 use mcap::records::Record;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
@@ -179,7 +178,7 @@ pub fn inspect(path: &Path) -> Result<InspectReport, LogError> {
 
 /// Nanoseconds as seconds for display.
 fn secs(ns: u64) -> f64 {
-    ns as f64 / NANOS_PER_SEC as f64
+    ns as f64 * 1e-9
 }
 
 fn fmt_range(f: &mut fmt::Formatter<'_>, first: Option<u64>, last: Option<u64>) -> fmt::Result {

@@ -224,25 +224,6 @@ impl McapLogger {
         )
     }
 
-    /// Adds a channel for a hand-written well-known JSON type (to be removed).
-    pub fn add_foxglove_channel<M: super::schema::WellKnownSchema>(
-        &mut self,
-        topic: &str,
-    ) -> Result<ChannelId, LogError> {
-        let schema = M::json_schema().to_string();
-        self.add_json_channel(topic, M::SCHEMA_NAME, &schema)
-    }
-
-    /// Adds a hand-written `foxglove.FrameTransform` channel (to be removed).
-    pub fn add_frame_transform_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
-        self.add_foxglove_channel::<super::foxglove::FrameTransform>(topic)
-    }
-
-    /// Adds a hand-written `foxglove.SceneUpdate` channel (to be removed).
-    pub fn add_scene_update_channel(&mut self, topic: &str) -> Result<ChannelId, LogError> {
-        self.add_foxglove_channel::<super::foxglove::SceneUpdate>(topic)
-    }
-
     fn add_channel_with(
         &mut self,
         topic: &str,

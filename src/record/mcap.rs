@@ -402,7 +402,11 @@ impl Live {
         let t = k.t_s;
         let t_ns = seconds_to_nanos(t);
         let log = &mut self.log;
-        for (msg, v) in self.states.iter_mut().zip([k.x_true, k.y, k.x_used, k.x_ref]) {
+        for (msg, v) in self
+            .states
+            .iter_mut()
+            .zip([k.x_true, k.y, k.x_used, k.x_ref])
+        {
             msg.floats(v);
             msg.write(log, t_ns)?;
         }
@@ -610,7 +614,15 @@ mod tests {
     fn strides_publish_at_most_the_rate_and_never_zero() {
         assert_eq!(stride(0.01, 4.0), 25);
         assert_eq!(stride(0.01, 100.0), 1);
-        assert_eq!(stride(0.5, 100.0), 1, "slower ticks than the rate: every tick");
-        assert_eq!(stride(0.0, 4.0), 1, "a zero sample time does not divide by zero");
+        assert_eq!(
+            stride(0.5, 100.0),
+            1,
+            "slower ticks than the rate: every tick"
+        );
+        assert_eq!(
+            stride(0.0, 4.0),
+            1,
+            "a zero sample time does not divide by zero"
+        );
     }
 }

@@ -12,8 +12,7 @@ use flatbed_render::{TankGeometry, TankId};
 use foxglove::messages::{
     ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, Duration, FrameTransform,
     KeyValuePair, LinePrimitive, Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion,
-    SceneUpdate, SpherePrimitive, TextPrimitive, Vector3, line_primitive,
-    scene_entity_deletion,
+    SceneUpdate, SpherePrimitive, TextPrimitive, Vector3, line_primitive, scene_entity_deletion,
 };
 
 /// Frame of the vehicle body.
@@ -79,7 +78,11 @@ impl VehicleSpec {
             Coord::State(k) => x[k],
             Coord::Fixed(v) => v,
         };
-        DVec3::new(c(self.position[0]), c(self.position[1]), c(self.position[2]))
+        DVec3::new(
+            c(self.position[0]),
+            c(self.position[1]),
+            c(self.position[2]),
+        )
     }
 
     fn attitude(&self, x: &[f64]) -> DQuat {
@@ -259,7 +262,11 @@ impl SceneBuilder {
                     cylinder(
                         pose(cx, cy, height_m / 2.0),
                         v3(d, d, height_m),
-                        if faulty { Color { a: 0.45, ..RED } } else { GREY },
+                        if faulty {
+                            Color { a: 0.45, ..RED }
+                        } else {
+                            GREY
+                        },
                     ),
                 ];
                 if reference.is_finite() {
@@ -275,7 +282,11 @@ impl SceneBuilder {
                     font_size: 14.0,
                     scale_invariant: true,
                     color: Some(if faulty { RED } else { DARK }),
-                    text: format!("T{} {} = {level:.3} m", i + 1, self.header.states[levels[i]].name),
+                    text: format!(
+                        "T{} {} = {level:.3} m",
+                        i + 1,
+                        self.header.states[levels[i]].name
+                    ),
                 }];
                 e
             })
@@ -418,6 +429,9 @@ fn ducted_fan(e: &mut SceneEntity, s: f64) {
         .collect();
     let mut thrust = heading(0.5 * s);
     // The arrow points along +x; turn it to body +z.
-    thrust.pose = pose_q(DVec3::ZERO, DQuat::from_rotation_y(-std::f64::consts::FRAC_PI_2));
+    thrust.pose = pose_q(
+        DVec3::ZERO,
+        DQuat::from_rotation_y(-std::f64::consts::FRAC_PI_2),
+    );
     e.arrows = vec![thrust];
 }
