@@ -41,7 +41,6 @@ use crate::summary::{ExitStatus as LoopExit, RunSummary};
 use anyhow::{Context, Result};
 use flatbed_ftc::ReconfigMethod;
 use flatbed_physics::FaultProfile;
-use flatbed_render::TankId;
 use foxglove::messages::{FrameTransform, SceneUpdate};
 use serde::ser::{Serialize, SerializeMap, Serializer};
 use std::collections::BTreeMap;
@@ -583,27 +582,6 @@ impl Drop for McapRecorder {
             let _ = std::fs::remove_file(temp_path_for(&self.path));
         }
     }
-}
-
-/// The tanks to highlight for an isolation mask: the tank of an isolated level sensor, or the
-/// tank an isolated pump feeds.
-pub(crate) fn highlight_tanks(header: &RunHeader, mask: u64) -> Vec<TankId> {
-    use crate::scene::SceneSpec;
-    let SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
-        return Vec::new();
-    };
-    let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
-    header
-        .hypotheses
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| mask & (1 << i) != 0)
-        .filter_map(|(_, h)| match h.site {
-            flatbed_ftc::FaultSite::Sensor(k) => levels.iter().position(|&l| l == k).map(tank),
-            flatbed_ftc::FaultSite::Actuator(l) => pumps.iter().position(|&p| p == l).map(tank),
-            flatbed_ftc::FaultSite::Plant(_) => None,
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -231,7 +231,7 @@ impl SceneBuilder {
     fn tanks(&self, levels: [usize; 3], height_m: f64, t_ns: u64) -> Vec<SceneEntity> {
         let g = TankGeometry::default();
         let d = 2.0 * g.radius();
-        let highlight = super::highlight_tanks(&self.header, self.isolated);
+        let highlight = highlight_tanks(&self.header, self.isolated);
         let cylinder = |pose, size, color| CylinderPrimitive {
             pose,
             size: Some(size),
@@ -434,4 +434,24 @@ fn ducted_fan(e: &mut SceneEntity, s: f64) {
         DQuat::from_rotation_y(-std::f64::consts::FRAC_PI_2),
     );
     e.arrows = vec![thrust];
+}
+
+/// The tanks to highlight for an isolation mask: the tank of an isolated level sensor, or the
+/// tank an isolated pump feeds.
+fn highlight_tanks(header: &RunHeader, mask: u64) -> Vec<TankId> {
+    let SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
+        return Vec::new();
+    };
+    let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
+    header
+        .hypotheses
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| mask & (1 << i) != 0)
+        .filter_map(|(_, h)| match h.site {
+            flatbed_ftc::FaultSite::Sensor(k) => levels.iter().position(|&l| l == k).map(tank),
+            flatbed_ftc::FaultSite::Actuator(l) => pumps.iter().position(|&p| p == l).map(tank),
+            flatbed_ftc::FaultSite::Plant(_) => None,
+        })
+        .collect()
 }

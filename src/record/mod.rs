@@ -15,7 +15,6 @@ mod memory;
 
 pub use csv::{CsvRecorder, read_csv};
 pub use mcap::McapRecorder;
-pub(crate) use mcap::highlight_tanks;
 pub use memory::{Events, Peaks, Records};
 
 use crate::scenario::{FaultSection, Fidelity};
