@@ -101,12 +101,13 @@ fn full_scene(t_ns: u64, k: u64) -> SceneUpdate {
         position: v3(0.0, 0.0, 1.0),
         orientation: identity(),
     });
-    let red = Some(Color {
+    let red_color = Color {
         r: 1.0,
         g: 0.0,
         b: 0.0,
         a: 1.0,
-    });
+    };
+    let red = Some(red_color);
     let points: Vec<Point3> = (0..=k)
         .map(|i| Point3 {
             x: i as f64 * 0.1,
@@ -160,7 +161,7 @@ fn full_scene(t_ns: u64, k: u64) -> SceneUpdate {
                 pose: Some(Pose::default()),
                 thickness: 2.0,
                 scale_invariant: true,
-                colors: vec![red.unwrap_or_default(); points.len()],
+                colors: vec![red_color; points.len()],
                 indices: (0..points.len() as u32).collect(),
                 points,
                 color: red,

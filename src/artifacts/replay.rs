@@ -144,10 +144,9 @@ fn records_of_mcap(bytes: &[u8]) -> Result<Records> {
     let mut records = Records::new(header);
     let h = &records.header;
     let mut data = Vec::with_capacity(rows * records.width());
-    for k in 0..rows {
+    for (k, &(log_ns, _)) in topics[0].iter().enumerate() {
         // The loop's tick times are k·dt; the log time (whole ns) must agree.
         let t = k as f64 * h.dt_s;
-        let log_ns = topics[0][k].0;
         if log_ns.abs_diff(crate::mcap_log::seconds_to_nanos(t)) > 1 {
             bail!(
                 "{TOPIC_STATE_TRUE} message {k} is logged at {log_ns} ns, tick {k} of dt = {} s is \
