@@ -3,15 +3,15 @@
 
 use super::{ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, TRAJECTORY_FILE};
 use crate::record::{Records, RunHeader};
-use crate::scene::{Attitude, Coord, SceneSpec, world_from_body};
+use crate::scene::{Body, SceneSpec};
 use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Bounds, Color, Image, LegendEntry, Marker, Panel, PumpId, QuadScene, RenderError, RenderSize,
-    Renderer, ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart,
-    TankComponent, TankId, TankScene, Vehicle, palette, residual_chart, signature_table,
-    state_chart,
+    Bounds, Color, GridPlane, Image, LegendEntry, Marker, Panel, PumpId, QuadScene, RenderError,
+    RenderSize, Renderer, ResidualChart, Series, SeriesStyle, Signature, SignatureTable,
+    StateChart, TankComponent, TankId, TankScene, Vehicle, VehicleShape, palette, residual_chart,
+    signature_table, state_chart,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -66,11 +66,8 @@ pub fn write_pictures(
         eprintln!("note: the run recorded no ticks; skipping {TRAJECTORY_FILE} and frames");
         return Ok(report);
     }
-    // A scene the 3D pictures cannot draw yet is skipped like a missing adapter.
-    match scene_states(&data.header)
-        .map_err(|e| e.to_string())
-        .and_then(|_| trajectory_renderer(args.size, 4))
-    {
+    // A run without a 3D scene is skipped like a missing adapter.
+    match drawable(&data.header).and_then(|()| trajectory_renderer(args.size, 4)) {
         Ok(mut r) => {
             let path = dir.join(TRAJECTORY_FILE);
             let image = render_final(&mut r, data)?;
@@ -241,13 +238,12 @@ fn run_signature(data: &Records, residuals: &[String]) -> SignatureTable {
         let mask = (0..data.rows()).fold(0u64, |m, i| m | data.fired_at(i));
         (mask, peaks.before_onset, "(no fault injected)")
     };
-    let last = data
-        .rows()
-        .checked_sub(1)
-        .map_or(0, |i| data.isolated_at(i));
     SignatureTable {
         title: format!("{}: residuals fired {when}", h.scenario),
-        faults: vec![format!("this run → {}", h.isolated_label(last))],
+        faults: vec![format!(
+            "this run → {}",
+            h.isolated_label(final_isolated(data))
+        )],
         residuals: residuals.to_vec(),
         cells: vec![
             (0..residuals.len())
@@ -274,7 +270,7 @@ fn final_isolated(data: &Records) -> u64 {
 /// The tank components of an isolation mask: the level sensor of an isolated sensor fault, the
 /// pump of an isolated actuator fault.
 fn highlight_components(header: &RunHeader, mask: u64) -> Vec<TankComponent> {
-    let SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
+    let crate::scene::SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
         return Vec::new();
     };
     let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
@@ -298,16 +294,28 @@ fn highlight_components(header: &RunHeader, mask: u64) -> Vec<TankComponent> {
         .collect()
 }
 
+/// Whether the 3D pictures can draw a run with this header, or why not.
+fn drawable(header: &RunHeader) -> Result<(), String> {
+    if header.scene == SceneSpec::None {
+        return Err(format!("system `{}` has no 3D scene", header.system));
+    }
+    header
+        .scene
+        .check_indices(header.states.len(), header.inputs.len())
+        .map_err(|e| format!("system `{}`: {e}", header.system))
+}
+
 /// Recorded columns the 3D scenes need, as plain vectors.
 struct SceneData {
-    /// A vehicle (true) or the tanks (false).
-    vehicle: bool,
+    scene: SceneSpec,
     t: Vec<f64>,
-    /// Tanks: true levels, reference levels. Quadrotor: true positions, reference positions.
+    /// Tanks: true levels, reference levels. Vehicle: true and reference world x, y, z (m).
     truth: Vec<Vec<f64>>,
     reference: Vec<Vec<f64>>,
-    /// Quadrotor attitude (ψ, θ, φ) per tick.
-    attitude: Vec<[f64; 3]>,
+    /// Vehicle: world_from_body per tick (true states).
+    attitude: Vec<Quat>,
+    /// Vehicle: steering angle per tick (applied input, rad), empty without steering.
+    steering: Vec<f64>,
     isolation_t: Option<f64>,
     onset_t: Option<f64>,
     /// The isolated fault's label (e.g. "Fx5"), empty if none.
@@ -317,35 +325,74 @@ struct SceneData {
 
 impl SceneData {
     fn new(data: &Records) -> Result<Self> {
-        let vehicle = matches!(data.header.scene, SceneSpec::Vehicle { .. });
-        let scene = scene_states(&data.header)?;
-        let truth = scene.iter().take(3).map(|&k| data.true_state(k)).collect();
-        let reference = scene.iter().take(3).map(|&k| data.reference(k)).collect();
-        let attitude = if vehicle {
-            let (a, b, c) = (
-                data.true_state(scene[3]),
-                data.true_state(scene[4]),
-                data.true_state(scene[5]),
-            );
-            a.iter()
-                .zip(&b)
-                .zip(&c)
-                .map(|((a, b), c)| [*a, *b, *c])
-                .collect()
-        } else {
-            Vec::new()
-        };
+        drawable(&data.header).map_err(anyhow::Error::msg)?;
+        let h = &data.header;
+        let t = data.t();
+        let (mut truth, mut reference, mut attitude, mut steering) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        match &h.scene {
+            SceneSpec::None => {}
+            SceneSpec::Tanks { levels, .. } => {
+                for &k in levels {
+                    truth.push(data.true_state(k));
+                    reference.push(data.reference(k));
+                }
+            }
+            SceneSpec::Vehicle {
+                position,
+                attitude: att,
+                steering: steer,
+                ..
+            } => {
+                // The true and reference state columns the scene reads, by state index.
+                let mut cols: Vec<Option<[Vec<f64>; 2]>> = vec![None; h.states.len()];
+                for c in position {
+                    if let crate::scene::Coord::State(k) = *c {
+                        cols[k] = Some([data.true_state(k), data.reference(k)]);
+                    }
+                }
+                for k in att.states() {
+                    cols[k] = Some([data.true_state(k), data.reference(k)]);
+                }
+                let cols = &cols;
+                let at = |g: usize, i: usize| {
+                    move |k: usize| cols[k].as_ref().map_or(f64::NAN, |c| c[g][i])
+                };
+                for g in 0..2 {
+                    let xyz: Vec<Vec<f64>> = position
+                        .iter()
+                        .map(|c| (0..t.len()).map(|i| c.value(at(g, i))).collect())
+                        .collect();
+                    if g == 0 {
+                        truth = xyz;
+                    } else {
+                        reference = xyz;
+                    }
+                }
+                attitude = (0..t.len())
+                    .map(|i| {
+                        let q = att.world_from_body(at(0, i));
+                        Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32)
+                    })
+                    .collect();
+                if let Some(u) = steer {
+                    steering = data.applied(*u);
+                }
+            }
+        }
         let last = final_isolated(data);
+        let highlight = highlight_components(h, last);
         Ok(Self {
-            vehicle,
-            t: data.t(),
+            scene: h.scene.clone(),
+            t,
             truth,
             reference,
             attitude,
+            steering,
             isolation_t: data.events().isolation_t_s,
-            onset_t: data.header.first_fault_onset_s(),
-            isolated: data.header.isolated_label(last),
-            highlight: highlight_components(&data.header, last),
+            onset_t: h.first_fault_onset_s(),
+            isolated: h.isolated_label(last),
+            highlight,
         })
     }
 
@@ -390,38 +437,66 @@ impl SceneData {
     }
 }
 
-/// The quadrotor scene pieces that do not change between frames.
+/// The vehicle scene pieces that do not change between frames.
 struct QuadParts {
     reference: Vec<Vec3>,
     run: Vec<Vec3>,
-    arm_length: f32,
+    body: Body,
+    /// Drawn reference length (m, [`Vehicle::size`]): the body's own, or larger to stay
+    /// legible in the scene.
+    size: f32,
+    /// The grid's plane: a wall at x for a vehicle moving in a vertical y–z plane (fixed x,
+    /// z a state), else the ground.
+    plane: GridPlane,
     onset: Option<(usize, Vec3)>,
     isolation: Option<(usize, Vec3)>,
 }
 
 impl QuadParts {
-    fn new(d: &SceneData) -> Self {
+    fn new(d: &SceneData) -> Result<Self> {
+        let SceneSpec::Vehicle {
+            body,
+            position,
+            size_m,
+            ..
+        } = d.scene
+        else {
+            bail!("not a vehicle scene");
+        };
         let reference = SceneData::points(&d.reference);
         let run = SceneData::points(&d.truth);
         let b = Bounds::from_points(reference.iter().chain(&run).copied())
             .unwrap_or(Bounds::new(Vec3::splat(-1.0), Vec3::splat(1.0)));
-        let arm_length = Vehicle::legible_arm_length(b);
+        // `size_m` as the render shape measures it (a quadrotor: its arm, half of size_m).
+        let own = match body {
+            Body::Quadrotor => 0.5 * size_m,
+            Body::Car | Body::DuctedFan => size_m,
+        } as f32;
+        let size = own.max(shape(body, 0.0).legible_size(b));
+        let plane = match position {
+            [
+                crate::scene::Coord::Fixed(x),
+                _,
+                crate::scene::Coord::State(_),
+            ] => GridPlane::Wall { x: x as f32 },
+            _ => GridPlane::Ground,
+        };
         let at = |t: Option<f64>| {
             let k = d.tick_at(t?)?;
             Some((k, run[k]))
         };
-        Self {
+        Ok(Self {
             onset: at(d.onset_t),
             isolation: at(d.isolation_t),
             reference,
             run,
-            arm_length,
-        }
+            body,
+            size,
+            plane,
+        })
     }
 
     fn scene(&self, d: &SceneData, k: usize) -> QuadScene<'_> {
-        let [psi, theta, phi] = d.attitude[k];
-        let q = world_from_body(psi, theta, phi);
         let mut markers = Vec::new();
         if let Some((ko, p)) = self.onset
             && ko <= k
@@ -433,12 +508,9 @@ impl QuadParts {
         {
             markers.push(Marker::fault_isolated(p));
         }
-        let mut vehicle = Vehicle::new(
-            self.run[k],
-            Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32),
-            palette(0),
-        );
-        vehicle.arm_length = self.arm_length;
+        let steering = d.steering.get(k).copied().unwrap_or(0.0) as f32;
+        let vehicle = Vehicle::new(self.run[k], d.attitude[k], palette(0))
+            .with_shape(shape(self.body, steering), self.size);
         let paths = vec![
             Polyline::reference(&self.reference[..]),
             Polyline::run(&self.run[..=k], 0),
@@ -462,8 +534,19 @@ impl QuadParts {
             markers,
             ..Default::default()
         };
+        scene.grid.plane = self.plane;
+        scene.light_dir = self.plane.light_dir();
         scene.annotations.legend = legend;
         scene
+    }
+}
+
+/// The render shape of a body, with the car's front wheels at `steering_rad`.
+fn shape(body: Body, steering_rad: f32) -> VehicleShape {
+    match body {
+        Body::Quadrotor => VehicleShape::Quadrotor,
+        Body::Car => VehicleShape::Car { steering_rad },
+        Body::DuctedFan => VehicleShape::DuctedFan,
     }
 }
 
@@ -471,8 +554,8 @@ impl QuadParts {
 fn render_final(r: &mut Renderer, data: &Records) -> Result<Image> {
     let d = SceneData::new(data)?;
     let last = d.rows() - 1;
-    Ok(if !d.vehicle {
-        {
+    Ok(match d.scene {
+        SceneSpec::Tanks { .. } => {
             let mut s = d.tank_scene(last);
             // The final picture shows the isolated component whenever there was a decision.
             if d.isolation_t.is_some() {
@@ -480,29 +563,12 @@ fn render_final(r: &mut Renderer, data: &Records) -> Result<Image> {
             }
             r.render_tanks(&s)?
         }
-    } else {
-        let parts = QuadParts::new(&d);
-        r.render_quad(&parts.scene(&d, last))?
+        SceneSpec::Vehicle { .. } => {
+            let parts = QuadParts::new(&d)?;
+            r.render_quad(&parts.scene(&d, last))?
+        }
+        SceneSpec::None => bail!("system `{}` has no 3D scene", data.header.system),
     })
-}
-
-/// The states the 3D pictures read: tank levels, or a vehicle's x, y, z, ψ, θ, φ.
-fn scene_states(header: &RunHeader) -> Result<Vec<usize>> {
-    match &header.scene {
-        SceneSpec::Tanks { levels, .. } => Ok(levels.to_vec()),
-        SceneSpec::Vehicle {
-            position: [Coord::State(x), Coord::State(y), Coord::State(z)],
-            attitude: Attitude::EulerZyx { psi, theta, phi },
-            ..
-        } => Ok(vec![*x, *y, *z, *psi, *theta, *phi]),
-        SceneSpec::Vehicle { body, .. } => bail!(
-            "3D pictures are not available for `{}` yet: the wgpu scene draws vehicles whose \
-             x, y, z and Z-Y-X Euler angles are all states, and this {body:?} scene has a fixed \
-             coordinate or a single-angle attitude; the charts are written",
-            header.system
-        ),
-        SceneSpec::None => bail!("system `{}` has no 3D scene", header.system),
-    }
 }
 
 /// Video times of the frames: t_j = j·speed/fps, j = 0, 1, … while t_j ≤ `t_end_s`.
@@ -562,7 +628,10 @@ pub fn write_frames(
     }
     bar.set_prefix("rendering");
 
-    let quad = d.vehicle.then(|| QuadParts::new(&d));
+    let quad = match d.scene {
+        SceneSpec::Vehicle { .. } => Some(QuadParts::new(&d)?),
+        SceneSpec::Tanks { .. } | SceneSpec::None => None,
+    };
     // A fixed camera and grid for the whole sequence: framed on the full run.
     let (camera, grid_extent, legend_corner) = match &quad {
         Some(q) => {

@@ -6,7 +6,7 @@
 
 use super::{RunHeader, Tick};
 use crate::mcap_log::timestamp;
-use crate::scene::{Attitude, Body, Coord, SceneSpec, world_from_body};
+use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use flatbed_render::glam::{DQuat, DVec3};
 use flatbed_render::{TankGeometry, TankId};
 use foxglove::messages::{
@@ -70,27 +70,18 @@ struct VehicleSpec {
     position: [Coord; 3],
     attitude: Attitude,
     size_m: f64,
+    /// The input holding a car's steering angle, rad.
+    steering: Option<usize>,
 }
 
 impl VehicleSpec {
     fn position(&self, x: &[f64]) -> DVec3 {
-        let c = |c: Coord| match c {
-            Coord::State(k) => x[k],
-            Coord::Fixed(v) => v,
-        };
-        DVec3::new(
-            c(self.position[0]),
-            c(self.position[1]),
-            c(self.position[2]),
-        )
+        let [a, b, c] = self.position.map(|c| c.value(|k| x[k]));
+        DVec3::new(a, b, c)
     }
 
     fn attitude(&self, x: &[f64]) -> DQuat {
-        match self.attitude {
-            Attitude::EulerZyx { psi, theta, phi } => world_from_body(x[psi], x[theta], x[phi]),
-            Attitude::Yaw(k) => DQuat::from_rotation_z(x[k]),
-            Attitude::Roll(k) => DQuat::from_rotation_x(x[k]),
-        }
+        self.attitude.world_from_body(|k| x[k])
     }
 }
 
@@ -113,6 +104,8 @@ pub struct SceneBuilder {
     x_ref: Vec<f64>,
     t_s: f64,
     isolated: u64,
+    /// The latest applied steering angle, rad (0 without steering).
+    steering_rad: f64,
     ref_path: Vec<Point3>,
     run_path: Vec<Point3>,
     onset_s: Option<f64>,
@@ -133,11 +126,13 @@ impl SceneBuilder {
                 position,
                 attitude,
                 size_m,
+                steering,
             } => Kind::Vehicle(VehicleSpec {
                 body,
                 position,
                 attitude,
                 size_m,
+                steering,
             }),
         };
         Some(Self {
@@ -149,6 +144,7 @@ impl SceneBuilder {
             x_ref: Vec::new(),
             t_s: 0.0,
             isolated: 0,
+            steering_rad: 0.0,
             ref_path: Vec::new(),
             run_path: Vec::new(),
             onset_s: header.first_fault_onset_s(),
@@ -171,6 +167,10 @@ impl SceneBuilder {
         self.t_s = tick.t_s;
         self.isolated = tick.isolated;
         if let Kind::Vehicle(v) = self.kind {
+            self.steering_rad = v
+                .steering
+                .and_then(|u| tick.u_applied.get(u).copied())
+                .unwrap_or(0.0);
             let here = v.position(&self.x);
             if self.onset_at.is_none() && self.onset_s.is_some_and(|t| tick.t_s >= t) {
                 self.onset_at = Some(here);
@@ -325,7 +325,7 @@ impl SceneBuilder {
         let mut vehicle = Self::entity("vehicle", BODY_FRAME, t_ns);
         match v.body {
             Body::Quadrotor => quadrotor(&mut vehicle),
-            Body::Car => car(&mut vehicle, v.size_m),
+            Body::Car => car(&mut vehicle, v.size_m, self.steering_rad),
             Body::DuctedFan => ducted_fan(&mut vehicle, v.size_m),
         }
         vec![paths, events, vehicle]
@@ -381,9 +381,9 @@ fn quadrotor(e: &mut SceneEntity) {
 }
 
 /// A car of wheelbase `l` m: the body (1.4 l × 0.6 l × 0.25 l) on four wheels (radius
-/// 0.18 l, axes along body y), rear axle at the body origin (the kinematic car's reference
-/// point), and the heading arrow.
-fn car(e: &mut SceneEntity, l: f64) {
+/// 0.18 l, axes along body y; the front pair turned by `steering_rad` about body z), rear axle
+/// at the body origin (the kinematic car's reference point), and the heading arrow.
+fn car(e: &mut SceneEntity, l: f64, steering_rad: f64) {
     let r = 0.18 * l;
     let track = 0.6 * l;
     e.cubes = vec![cube(
@@ -393,12 +393,13 @@ fn car(e: &mut SceneEntity, l: f64) {
         BLUE,
     )];
     let axle = DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2);
+    let steered = DQuat::from_rotation_z(steering_rad) * axle;
     e.cylinders = [(0.0, 1.0), (0.0, -1.0), (l, 1.0), (l, -1.0)]
         .iter()
         .map(|&(x, side)| {
             cylinder(
                 DVec3::new(x, side * 0.5 * (track + 0.12 * l), r),
-                axle,
+                if x > 0.0 { steered } else { axle },
                 v3(2.0 * r, 2.0 * r, 0.12 * l),
                 DARK,
             )
