@@ -1,9 +1,8 @@
 //! Pictures of a recorded run: `trajectory.png` (wgpu), `charts/*.png` (plotters, CPU) and
 //! the frame sequence `frames/frame_NNNNNN.png`.
 
-use super::{
-    ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, RunData, TRAJECTORY_FILE,
-};
+use super::{ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, TRAJECTORY_FILE};
+use crate::record::{Records, RunHeader};
 use crate::scene::{Body, SceneSpec};
 use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
@@ -55,7 +54,7 @@ pub fn trajectory_renderer(size: FrameSize, samples: u32) -> Result<Renderer, St
 /// written (`flatbed render --frames` has nothing else to do).
 pub fn write_pictures(
     dir: &Path,
-    data: &RunData,
+    data: &Records,
     args: &PictureArgs,
     frames_required: bool,
 ) -> Result<PictureReport> {
@@ -63,7 +62,7 @@ pub fn write_pictures(
         charts: write_charts(dir, data)?,
         ..Default::default()
     };
-    if data.series.rows() == 0 {
+    if data.rows() == 0 {
         eprintln!("note: the run recorded no ticks; skipping {TRAJECTORY_FILE} and frames");
         return Ok(report);
     }
@@ -107,20 +106,23 @@ pub fn write_pictures(
     Ok(report)
 }
 
-fn onset_detection(data: &RunData) -> (Option<f64>, Option<f64>) {
-    (data.summary.fault_onset_s, data.summary.detection_t_s)
+fn onset_detection(data: &Records) -> (Option<f64>, Option<f64>) {
+    (
+        data.header.first_fault_onset_s(),
+        data.events().detection_t_s,
+    )
 }
 
 /// Writes `charts/residuals.png`, `charts/states.png` and `charts/signature.png`.
-pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
+pub fn write_charts(dir: &Path, data: &Records) -> Result<Vec<PathBuf>> {
     let charts = dir.join(CHARTS_DIR);
-    if data.series.rows() < 2 {
+    if data.rows() < 2 {
         eprintln!("note: fewer than two recorded ticks; skipping the charts");
         return Ok(Vec::new());
     }
-    let t = data.column("t_s")?;
+    let t = data.t();
     let (onset, detection) = onset_detection(data);
-    let name = &data.summary.scenario;
+    let name = &data.header.scenario;
     let mut written = Vec::new();
     std::fs::create_dir_all(&charts)
         .with_context(|| format!("creating directory {}", charts.display()))?;
@@ -131,19 +133,18 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
         Ok(())
     };
 
-    let residuals = data.residuals();
+    let residuals: Vec<String> = data
+        .header
+        .residuals
+        .iter()
+        .map(|r| r.name.clone())
+        .collect();
     if !residuals.is_empty() {
         let series = residuals
             .iter()
             .enumerate()
-            .map(|(i, r)| {
-                Ok(Series::new(
-                    r,
-                    data.column(&format!("{r}_norm"))?,
-                    palette(i),
-                ))
-            })
-            .collect::<Result<Vec<_>>>()?;
+            .map(|(i, r)| Series::new(r, data.normalised(i), palette(i)))
+            .collect();
         let mut chart = ResidualChart::new(
             format!("{name}: residuals / threshold (detection outside ±1)"),
             &t,
@@ -155,30 +156,26 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
         save("residuals.png", residual_chart(&chart, (1280, h))?)?;
     }
 
-    let panels = chart_states(data)
-        .iter()
-        .map(|s| {
-            let unit = data.state_unit(s);
-            let mut meas = Series::new("measured", data.column(&format!("meas_{s}"))?, {
-                Color::srgb(170, 170, 170)
-            });
+    let panels: Vec<Panel> = chart_states(&data.header)
+        .into_iter()
+        .map(|k| {
+            let s = &data.header.states[k];
+            let mut meas = Series::new("measured", data.measured(k), Color::srgb(170, 170, 170));
             meas.width = 1;
-            let used = Series::new("used by controller", data.column(&format!("used_{s}"))?, {
-                palette(1)
-            })
-            .with_style(SeriesStyle::Dotted);
-            Ok(Panel {
-                title: state_title(s),
-                y_label: format!("{s} [{unit}]"),
+            let used = Series::new("used by controller", data.used(k), palette(1))
+                .with_style(SeriesStyle::Dotted);
+            Panel {
+                title: state_title(&s.name),
+                y_label: format!("{} [{}]", s.name, s.unit),
                 series: vec![
                     meas,
                     used,
-                    Series::new("true", data.column(&format!("true_{s}"))?, palette(0)),
-                    Series::reference("reference", data.column(&format!("ref_{s}"))?),
+                    Series::new("true", data.true_state(k), palette(0)),
+                    Series::reference("reference", data.reference(k)),
                 ],
-            })
+            }
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect();
     if !panels.is_empty() {
         let h = (90 + 220 * panels.len() as u32).clamp(400, 2400);
         let mut chart = StateChart::new(format!("{name}: states and reference"), &t, panels);
@@ -190,16 +187,15 @@ pub fn write_charts(dir: &Path, data: &RunData) -> Result<Vec<PathBuf>> {
     if !residuals.is_empty() {
         save(
             "signature.png",
-            signature_table(&run_signature(data, &residuals)?, (1280, 240))?,
+            signature_table(&run_signature(data, &residuals), (1280, 240))?,
         )?;
     }
     Ok(written)
 }
 
-/// States drawn in `states.png`: those whose sensors are monitored (the fault hypotheses'
-/// sensors), in state order; every state when none is.
-fn chart_states(data: &RunData) -> Vec<String> {
-    let h = &data.header;
+/// States drawn in `states.png` (indices): those whose sensors are monitored (the fault
+/// hypotheses' sensors), in state order; every state when none is.
+fn chart_states(h: &RunHeader) -> Vec<usize> {
     let mut monitored: Vec<usize> = h
         .hypotheses
         .iter()
@@ -211,12 +207,9 @@ fn chart_states(data: &RunData) -> Vec<String> {
     monitored.sort_unstable();
     monitored.dedup();
     if monitored.is_empty() {
-        return data.states();
+        return (0..h.states.len()).collect();
     }
     monitored
-        .iter()
-        .map(|&k| h.states[k].name.clone())
-        .collect()
 }
 
 /// A state's panel title: its name, in Greek where the name spells a Greek letter.
@@ -231,59 +224,52 @@ fn state_title(s: &str) -> String {
 
 /// The run's fired pattern after the onset (all ticks if no fault was injected) as a
 /// one-row signature matrix, with the peak normalised residuals beside it.
-fn run_signature(data: &RunData, residuals: &[String]) -> Result<SignatureTable> {
-    let s = &data.summary;
-    let (fired, peaks, when) = if s.fault_onset_s.is_some() {
-        let fired: Vec<bool> = residuals
-            .iter()
-            .map(|r| s.fired_after_onset.contains(r))
-            .collect();
-        (fired, &s.peak_normalized_after_onset, "after the onset")
-    } else {
-        let mask = data
-            .column("fired_mask")?
-            .iter()
-            .fold(0u64, |m, v| m | *v as u64);
-        let fired = (0..residuals.len()).map(|i| mask & (1 << i) != 0).collect();
+fn run_signature(data: &Records, residuals: &[String]) -> SignatureTable {
+    let h = &data.header;
+    let events = data.events();
+    let peaks = data.peaks();
+    let (mask, peaks, when) = if h.first_fault_onset_s().is_some() {
         (
-            fired,
-            &s.peak_normalized_before_onset,
-            "(no fault injected)",
+            events.fired_after_onset,
+            peaks.after_onset,
+            "after the onset",
         )
+    } else {
+        let mask = (0..data.rows()).fold(0u64, |m, i| m | data.fired_at(i));
+        (mask, peaks.before_onset, "(no fault injected)")
     };
-    let row_name = format!(
-        "this run → {}",
-        if s.isolated.is_empty() {
-            "?"
-        } else {
-            &s.isolated
-        }
-    );
-    Ok(SignatureTable {
-        title: format!("{}: residuals fired {when}", s.scenario),
-        faults: vec![row_name],
+    SignatureTable {
+        title: format!("{}: residuals fired {when}", h.scenario),
+        faults: vec![format!(
+            "this run → {}",
+            h.isolated_label(final_isolated(data))
+        )],
         residuals: residuals.to_vec(),
         cells: vec![
-            fired
-                .iter()
-                .map(|f| if *f { Signature::One } else { Signature::Zero })
+            (0..residuals.len())
+                .map(|i| {
+                    if mask & (1 << i) != 0 {
+                        Signature::One
+                    } else {
+                        Signature::Zero
+                    }
+                })
                 .collect(),
         ],
-        peaks: (peaks.len() == residuals.len()).then(|| vec![peaks.clone()]),
-    })
+        peaks: (peaks.len() == residuals.len()).then(|| vec![peaks]),
+    }
 }
 
 /// The last isolation mask of a run.
-fn final_isolated(data: &RunData) -> u64 {
-    data.series
-        .column("isolated_mask")
-        .and_then(|c| c.last().copied())
-        .map_or(0, |v| v as u64)
+fn final_isolated(data: &Records) -> u64 {
+    data.rows()
+        .checked_sub(1)
+        .map_or(0, |i| data.isolated_at(i))
 }
 
 /// The tank components of an isolation mask: the level sensor of an isolated sensor fault, the
 /// pump of an isolated actuator fault.
-fn highlight_components(header: &crate::record::RunHeader, mask: u64) -> Vec<TankComponent> {
+fn highlight_components(header: &RunHeader, mask: u64) -> Vec<TankComponent> {
     let crate::scene::SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
         return Vec::new();
     };
@@ -309,7 +295,7 @@ fn highlight_components(header: &crate::record::RunHeader, mask: u64) -> Vec<Tan
 }
 
 /// Whether the 3D pictures can draw a run with this header, or why not.
-fn drawable(header: &crate::record::RunHeader) -> Result<(), String> {
+fn drawable(header: &RunHeader) -> Result<(), String> {
     if header.scene == SceneSpec::None {
         return Err(format!("system `{}` has no 3D scene", header.system));
     }
@@ -338,20 +324,18 @@ struct SceneData {
 }
 
 impl SceneData {
-    fn new(data: &RunData) -> Result<Self> {
+    fn new(data: &Records) -> Result<Self> {
         drawable(&data.header).map_err(anyhow::Error::msg)?;
         let h = &data.header;
-        let state_col =
-            |prefix: &str, k: usize| data.column(&format!("{prefix}{}", h.states[k].name));
-        let t = data.column("t_s")?;
+        let t = data.t();
         let (mut truth, mut reference, mut attitude, mut steering) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         match &h.scene {
             SceneSpec::None => {}
             SceneSpec::Tanks { levels, .. } => {
                 for &k in levels {
-                    truth.push(state_col("true_", k)?);
-                    reference.push(state_col("ref_", k)?);
+                    truth.push(data.true_state(k));
+                    reference.push(data.reference(k));
                 }
             }
             SceneSpec::Vehicle {
@@ -364,11 +348,11 @@ impl SceneData {
                 let mut cols: Vec<Option<[Vec<f64>; 2]>> = vec![None; h.states.len()];
                 for c in position {
                     if let crate::scene::Coord::State(k) = *c {
-                        cols[k] = Some([state_col("true_", k)?, state_col("ref_", k)?]);
+                        cols[k] = Some([data.true_state(k), data.reference(k)]);
                     }
                 }
                 for k in att.states() {
-                    cols[k] = Some([state_col("true_", k)?, state_col("ref_", k)?]);
+                    cols[k] = Some([data.true_state(k), data.reference(k)]);
                 }
                 let cols = &cols;
                 let at = |g: usize, i: usize| {
@@ -392,11 +376,12 @@ impl SceneData {
                     })
                     .collect();
                 if let Some(u) = steer {
-                    steering = data.column(&format!("applied_{}", h.inputs[*u].name))?;
+                    steering = data.applied(*u);
                 }
             }
         }
-        let highlight = highlight_components(h, final_isolated(data));
+        let last = final_isolated(data);
+        let highlight = highlight_components(h, last);
         Ok(Self {
             scene: h.scene.clone(),
             t,
@@ -404,9 +389,9 @@ impl SceneData {
             reference,
             attitude,
             steering,
-            isolation_t: data.summary.isolation_t_s,
-            onset_t: data.summary.fault_onset_s,
-            isolated: data.summary.isolated.clone(),
+            isolation_t: data.events().isolation_t_s,
+            onset_t: h.first_fault_onset_s(),
+            isolated: h.isolated_label(last),
             highlight,
         })
     }
@@ -566,7 +551,7 @@ fn shape(body: Body, steering_rad: f32) -> VehicleShape {
 }
 
 /// The final scene of the run.
-fn render_final(r: &mut Renderer, data: &RunData) -> Result<Image> {
+fn render_final(r: &mut Renderer, data: &Records) -> Result<Image> {
     let d = SceneData::new(data)?;
     let last = d.rows() - 1;
     Ok(match d.scene {
@@ -621,7 +606,7 @@ fn remove_stale_frames(dir: &Path) -> Result<()> {
 /// Labels and PNG encoding run on other threads while the next frames render.
 pub fn write_frames(
     dir: &Path,
-    data: &RunData,
+    data: &Records,
     args: &PictureArgs,
     renderer: &mut Renderer,
 ) -> Result<usize> {
