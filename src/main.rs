@@ -146,8 +146,11 @@ fn run(
         &dir.path().join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
-    artifacts::write_pictures(dir.path(), &records, pictures, false)?;
+    let report = artifacts::write_pictures(dir.path(), &records, pictures, false)?;
     dir.commit()?;
+    if let Some(line) = report.frames_line(&out_dir, pictures.fps) {
+        eprintln!("{line}");
+    }
     println!(
         "{}: {} at t = {:.1} s; detected {}, isolated {}, reconfigured {}",
         sc.name,

@@ -425,6 +425,13 @@ fn car_and_ducted_fan_runs_write_trajectory_png_and_frames_that_follow_the_vehic
             !err.contains("skipping trajectory.png") && !err.contains("skipping frames"),
             "{scenario}: {err}"
         );
+        // The frames are named where they end up, not in the run's temporary directory.
+        let frames_dir = dir.join("frames");
+        ensure!(
+            err.contains(&format!("frames in {}", frames_dir.display()))
+                && !err.contains(".partial"),
+            "{scenario}: {err}"
+        );
         let (w, h, rgba) = decode_png(&dir.join("trajectory.png"))?;
         ensure!(
             (w, h) == (480, 270),

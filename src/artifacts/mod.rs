@@ -162,6 +162,9 @@ pub fn render_dir(dir: &Path, pictures: &PictureArgs) -> Result<bool> {
     let records = replay::load_dir(dir)?;
     pictures.check_frames(records.t_end_s())?;
     let report = write_pictures(dir, &records, pictures, true)?;
+    if let Some(line) = report.frames_line(dir, pictures.fps) {
+        eprintln!("{line}");
+    }
     println!(
         "rendered {} chart(s){}{} into {} in {:.1} s",
         report.charts.len(),

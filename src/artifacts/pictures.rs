@@ -32,6 +32,25 @@ pub struct PictureReport {
     pub skipped_3d: Option<String>,
 }
 
+impl PictureReport {
+    /// The line people read about the frames, naming them where they end up: `run_dir` is the
+    /// run's final directory (a run writes into `<dir>.partial` and renames it when complete),
+    /// `fps` the video rate. `None` without frames.
+    pub fn frames_line(&self, run_dir: &Path, fps: u32) -> Option<String> {
+        (self.frames > 0).then(|| {
+            let frames = run_dir.join(FRAMES_DIR);
+            format!(
+                "{} frames in {} ({:.1} frames/s); video: ffmpeg -framerate {fps} -i \
+                 {}/frame_%06d.png -pix_fmt yuv420p run.mp4",
+                self.frames,
+                frames.display(),
+                self.frames_per_s,
+                frames.display()
+            )
+        })
+    }
+}
+
 fn render_size(s: FrameSize) -> RenderSize {
     RenderSize::new(s.width, s.height)
 }
@@ -91,16 +110,6 @@ pub fn write_pictures(
             report.frames = write_frames(dir, data, args, &mut r)?;
             let secs = start.elapsed().as_secs_f64();
             report.frames_per_s = report.frames as f64 / secs.max(1e-9);
-            let frames = dir.join(FRAMES_DIR);
-            eprintln!(
-                "{} frames in {} ({:.1} frames/s); video: ffmpeg -framerate {} -i {}/frame_%06d.png \
-                 -pix_fmt yuv420p run.mp4",
-                report.frames,
-                frames.display(),
-                report.frames_per_s,
-                args.fps,
-                frames.display()
-            );
         }
     }
     Ok(report)
