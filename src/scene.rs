@@ -2,7 +2,9 @@
 //! wgpu pictures (`trajectory.png`, frames) and the Foxglove scene in `run.mcap` are both built
 //! from it and the recorded states.
 
+use flatbed_ftc::{FaultHypothesis, FaultSite};
 use flatbed_render::glam::DQuat;
+use flatbed_render::{PumpId, TankComponent, TankId};
 use serde::{Deserialize, Serialize};
 
 /// Where a coordinate of the drawn body comes from.
@@ -122,6 +124,35 @@ pub enum SceneSpec {
 }
 
 impl SceneSpec {
+    /// The parts of a tank scene that the hypotheses set in `mask` name (bit f: hypothesis f):
+    /// the level sensor of an isolated sensor fault, the pump of an isolated actuator fault.
+    /// Empty for other scenes and for plant targets.
+    pub fn isolated_tank_parts(
+        &self,
+        hypotheses: &[FaultHypothesis],
+        mask: u64,
+    ) -> Vec<TankComponent> {
+        let SceneSpec::Tanks { levels, pumps, .. } = self else {
+            return Vec::new();
+        };
+        hypotheses
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| mask & (1 << i) != 0)
+            .filter_map(|(_, h)| match h.site {
+                FaultSite::Sensor(k) => levels
+                    .iter()
+                    .position(|&l| l == k)
+                    .map(|i| TankComponent::LevelSensor(TankId::ALL[i])),
+                FaultSite::Actuator(l) => pumps
+                    .iter()
+                    .position(|&p| p == l)
+                    .map(|i| TankComponent::Pump([PumpId::P1, PumpId::P2][i])),
+                FaultSite::Plant(_) => None,
+            })
+            .collect()
+    }
+
     /// Checks that every state and input the scene reads exists in a run with `states` states
     /// and `inputs` inputs (a header loaded from a file may not match), naming the first that
     /// does not.
@@ -163,6 +194,36 @@ impl SceneSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_isolation_names_the_level_sensor_or_pump_of_its_hypotheses_and_nothing_else() {
+        let hyp = |label: &str, site| FaultHypothesis {
+            label: label.into(),
+            site,
+        };
+        // Tank 3's level is state 2, pump 2 is input 1.
+        let scene = SceneSpec::Tanks {
+            levels: [0, 1, 2],
+            pumps: [0, 1],
+            height_m: 0.62,
+        };
+        let hyps = [
+            hyp("Fx3", FaultSite::Sensor(2)),
+            hyp("Fu2", FaultSite::Actuator(1)),
+            hyp("Fr1", FaultSite::Plant(0)),
+        ];
+        assert_eq!(
+            scene.isolated_tank_parts(&hyps, 0b111),
+            [
+                TankComponent::LevelSensor(TankId::T3),
+                TankComponent::Pump(PumpId::P2)
+            ]
+        );
+        assert!(scene.isolated_tank_parts(&hyps, 0).is_empty());
+        assert!(SceneSpec::None.isolated_tank_parts(&hyps, 0b11).is_empty());
+        // A pump is highlighted in Foxglove as the tank it feeds.
+        assert_eq!(TankComponent::Pump(PumpId::P2).tank(), TankId::T2);
+    }
 
     #[test]
     fn a_roll_tilts_the_body_z_axis_towards_minus_y_and_a_yaw_turns_x_towards_y() {

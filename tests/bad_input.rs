@@ -597,10 +597,8 @@ fn names_that_would_escape_the_output_directory_are_rejected() {
     assert!(e.contains("e.toml: line 1: key `name`"), "{e}");
 }
 
-// 9. A design file is checked by system and residual names.
-#[test]
-fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_key() {
-    let dir = TestDir::new("design");
+/// A short quadrotor scenario's design, saved as `quad.design.json` in `dir`.
+fn quadrotor_design_file(dir: &TestDir) -> PathBuf {
     let q = with(
         builtin("quadrotor"),
         "duration_s = 80.0",
@@ -620,10 +618,19 @@ fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_
         .expect("design");
     let file = dir.0.join("quad.design.json");
     design.save(&file).expect("saved");
+    file
+}
+
+// 9. A design file is checked by system and residual names.
+#[test]
+fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_key() {
+    let dir = TestDir::new("design");
+    let file = quadrotor_design_file(&dir);
+    let name = file.file_name().and_then(|n| n.to_str()).expect("name");
     let text = with(
         builtin("three-tank"),
         "margin = 1.25",
-        "margin = 1.25\nthresholds = \"quad.design.json\"",
+        &format!("margin = 1.25\nthresholds = \"{name}\""),
     );
     let path = dir.file("tanks.toml", &text);
     let sc = Scenario::load(&path).expect("valid scenario");
@@ -642,25 +649,7 @@ fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_
 #[test]
 fn a_design_with_unsigned_profiles_of_an_older_version_is_refused_by_key() {
     let dir = TestDir::new("design-profiles");
-    let q = with(
-        builtin("quadrotor"),
-        "duration_s = 80.0",
-        "duration_s = 8.0",
-    );
-    let q = Scenario::from_toml(&q, "q.toml").expect("valid");
-    let design = q
-        .system()
-        .expect("system")
-        .design(
-            &q,
-            &flatbed::design::DesignOptions {
-                calibration_seeds: 1,
-                training_seeds: 1,
-            },
-        )
-        .expect("design");
-    let file = dir.0.join("quad.design.json");
-    design.save(&file).expect("saved");
+    let file = quadrotor_design_file(&dir);
     let text = std::fs::read_to_string(&file).expect("read");
     assert!(
         text.contains("\"signed_profiles\""),

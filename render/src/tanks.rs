@@ -74,6 +74,17 @@ pub enum TankComponent {
     Tank(TankId),
 }
 
+impl TankComponent {
+    /// The tank this component belongs to (a pump: the tank it feeds).
+    pub fn tank(self) -> TankId {
+        match self {
+            TankComponent::LevelSensor(t) | TankComponent::Tank(t) => t,
+            TankComponent::Pump(PumpId::P1) => TankId::T1,
+            TankComponent::Pump(PumpId::P2) => TankId::T2,
+        }
+    }
+}
+
 /// Tank dimensions. Defaults are the DTS200: height 0.62 m, cross-section 0.0154 m²
 /// (a cylinder of radius ≈ 0.070 m).
 #[derive(Debug, Clone, Copy, PartialEq)]

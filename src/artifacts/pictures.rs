@@ -8,9 +8,9 @@ use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Bounds, Color, GridPlane, Image, LegendEntry, Marker, Panel, PumpId, QuadScene, RenderError,
+    Bounds, Color, GridPlane, Image, LegendEntry, Marker, Panel, QuadScene, RenderError,
     RenderSize, Renderer, ResidualChart, Series, SeriesStyle, Signature, SignatureTable,
-    StateChart, TankComponent, TankId, TankScene, Vehicle, VehicleShape, palette, residual_chart,
+    StateChart, TankComponent, TankScene, Vehicle, VehicleShape, palette, residual_chart,
     signature_table, state_chart,
 };
 use indicatif::{ProgressBar, ProgressStyle};
@@ -276,33 +276,6 @@ fn final_isolated(data: &Records) -> u64 {
         .map_or(0, |i| data.isolated_at(i))
 }
 
-/// The tank components of an isolation mask: the level sensor of an isolated sensor fault, the
-/// pump of an isolated actuator fault.
-fn highlight_components(header: &RunHeader, mask: u64) -> Vec<TankComponent> {
-    let crate::scene::SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
-        return Vec::new();
-    };
-    let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
-    let pump = |i: usize| [PumpId::P1, PumpId::P2][i];
-    header
-        .hypotheses
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| mask & (1 << i) != 0)
-        .filter_map(|(_, h)| match h.site {
-            flatbed_ftc::FaultSite::Sensor(k) => levels
-                .iter()
-                .position(|&l| l == k)
-                .map(|i| TankComponent::LevelSensor(tank(i))),
-            flatbed_ftc::FaultSite::Actuator(l) => pumps
-                .iter()
-                .position(|&p| p == l)
-                .map(|i| TankComponent::Pump(pump(i))),
-            flatbed_ftc::FaultSite::Plant(_) => None,
-        })
-        .collect()
-}
-
 /// Whether the 3D pictures can draw a run with this header, or why not.
 fn drawable(header: &RunHeader) -> Result<(), String> {
     if header.scene == SceneSpec::None {
@@ -390,7 +363,7 @@ impl SceneData {
             }
         }
         let last = final_isolated(data);
-        let highlight = highlight_components(h, last);
+        let highlight = h.scene.isolated_tank_parts(&h.hypotheses, last);
         Ok(Self {
             scene: h.scene.clone(),
             t,

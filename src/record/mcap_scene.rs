@@ -8,7 +8,7 @@ use super::{RunHeader, Tick};
 use crate::mcap_log::timestamp;
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use flatbed_render::glam::{DQuat, DVec3};
-use flatbed_render::{TankGeometry, TankId};
+use flatbed_render::{TankComponent, TankGeometry, TankId};
 use foxglove::messages::{
     ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, Duration, FrameTransform,
     KeyValuePair, LinePrimitive, Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion,
@@ -231,7 +231,13 @@ impl SceneBuilder {
     fn tanks(&self, levels: [usize; 3], height_m: f64, t_ns: u64) -> Vec<SceneEntity> {
         let g = TankGeometry::default();
         let d = 2.0 * g.radius();
-        let highlight = highlight_tanks(&self.header, self.isolated);
+        let highlight: Vec<TankId> = self
+            .header
+            .scene
+            .isolated_tank_parts(&self.header.hypotheses, self.isolated)
+            .into_iter()
+            .map(TankComponent::tank)
+            .collect();
         let cylinder = |pose, size, color| CylinderPrimitive {
             pose,
             size: Some(size),
@@ -435,24 +441,4 @@ fn ducted_fan(e: &mut SceneEntity, s: f64) {
         DQuat::from_rotation_y(-std::f64::consts::FRAC_PI_2),
     );
     e.arrows = vec![thrust];
-}
-
-/// The tanks to highlight for an isolation mask: the tank of an isolated level sensor, or the
-/// tank an isolated pump feeds.
-fn highlight_tanks(header: &RunHeader, mask: u64) -> Vec<TankId> {
-    let SceneSpec::Tanks { levels, pumps, .. } = header.scene else {
-        return Vec::new();
-    };
-    let tank = |i: usize| [TankId::T1, TankId::T2, TankId::T3][i];
-    header
-        .hypotheses
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| mask & (1 << i) != 0)
-        .filter_map(|(_, h)| match h.site {
-            flatbed_ftc::FaultSite::Sensor(k) => levels.iter().position(|&l| l == k).map(tank),
-            flatbed_ftc::FaultSite::Actuator(l) => pumps.iter().position(|&p| p == l).map(tank),
-            flatbed_ftc::FaultSite::Plant(_) => None,
-        })
-        .collect()
 }
