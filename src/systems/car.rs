@@ -48,7 +48,8 @@
 
 use super::three_tank::check_weights;
 use super::{
-    FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, Variation, check_substeps,
+    FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, Variation,
+    check_plant_step,
 };
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
@@ -277,13 +278,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
             ));
         }
         check_weights(&cfg.controller, [3, 2, 2])?;
-        check_positive(
-            "plant_step_s",
-            cfg.plant_step_s,
-            sc.dt_s,
-            "s (at most dt_s)",
-        )?;
-        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
+        check_plant_step("plant_step_s", sc, cfg.plant_step_s)?;
         Ok(())
     }
 

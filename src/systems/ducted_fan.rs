@@ -35,11 +35,11 @@
 //! Scenario section `[ducted_fan]` ([`DuctedFanConfig`]).
 
 use super::three_tank::check_weights;
-use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_substeps};
+use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_plant_step};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::experiments::{DesignStage, SignatureExperiment, ThesisPlan};
-use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_positive, check_ranges};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::analysis::{Candidate, SetOutputs};
@@ -205,13 +205,7 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
             ));
         }
         check_weights(&cfg.controller, [6, 2, 2])?;
-        check_positive(
-            "plant_step_s",
-            cfg.plant_step_s,
-            sc.dt_s,
-            "s (at most dt_s)",
-        )?;
-        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
+        check_plant_step("plant_step_s", sc, cfg.plant_step_s)?;
         Ok(())
     }
 

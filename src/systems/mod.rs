@@ -378,6 +378,13 @@ pub struct IsolabilityStudy {
     pub mso: flatbed_ftc::analysis::StructuralAnalysis,
 }
 
+/// Checks the model plant's integration step `step_s` (s) at `key`: positive, at most the
+/// control sample time `dt_s`, and within the work limits of [`check_substeps`].
+pub fn check_plant_step(key: &str, sc: &Scenario, step_s: f64) -> Result<(), FieldError> {
+    crate::scenario::check_positive(key, step_s, sc.dt_s, "s (at most dt_s)")?;
+    check_substeps(key, sc, step_s)
+}
+
 /// Checks a plant's integration step `step_s` (s) at `key` against the work limits: at most
 /// [`SUBSTEPS`](crate::limits::SUBSTEPS) steps per control tick (`dt_s / step_s`) and
 /// [`PLANT_STEPS`](crate::limits::PLANT_STEPS) per run (`duration_s / step_s`). For a system's

@@ -8,18 +8,16 @@
 //!
 //! Scenario section `[quadrotor]` ([`QuadrotorConfig`]).
 
-use super::check_substeps;
 use super::three_tank::check_weights;
 use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed, Variation};
+use super::{check_plant_step, check_substeps};
 use crate::closed_loop::StateCheck;
 use crate::design::{DesignOptions, TableKind};
 use crate::experiments::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, StrategyExperiment,
     ThesisPlan,
 };
-use crate::scenario::{
-    FaultSection, FieldError, KeyRange, Scenario, check_positive, check_range, check_ranges,
-};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_range, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::analysis::{
@@ -358,13 +356,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             )?;
         }
         check_weights(&cfg.controller, [12, 3, 4])?;
-        check_positive(
-            "plant_step_s",
-            cfg.plant_step_s,
-            sc.dt_s,
-            "s (at most dt_s)",
-        )?;
-        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
+        check_plant_step("plant_step_s", sc, cfg.plant_step_s)?;
         if sc.fidelity.as_str() == "rapier" {
             check_substeps("rapier.physics_dt_s", sc, cfg.rapier.physics_dt_s)?;
         }

@@ -8,15 +8,17 @@
 //! rest-to-rest move of x1 and x3), `controller` (LQR weights), `noise`, `plant_step_s`,
 //! `fluid_column` (the higher-fidelity plant's own parameters).
 
-use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_substeps};
+use super::{
+    FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_plant_step,
+    check_substeps,
+};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::experiments::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
 };
 use crate::scenario::{
-    FaultSection, FieldError, FlatCase, KeyRange, Scenario, check_positive, check_range,
-    check_ranges,
+    FaultSection, FieldError, FlatCase, KeyRange, Scenario, check_range, check_ranges,
 };
 use crate::scene::SceneSpec;
 use anyhow::{Result, anyhow, bail};
@@ -165,13 +167,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
             }
         }
         check_weights(&cfg.controller, [3, 2, 2])?;
-        check_positive(
-            "plant_step_s",
-            cfg.plant_step_s,
-            sc.dt_s,
-            "s (at most dt_s)",
-        )?;
-        check_substeps("plant_step_s", sc, cfg.plant_step_s)?;
+        check_plant_step("plant_step_s", sc, cfg.plant_step_s)?;
         if sc.fidelity.as_str() == "fluid-column" {
             check_substeps("fluid_column.max_step_s", sc, cfg.fluid_column.max_step_s)?;
             // Short, wide pipes or small orifices shorten the plant's step further.
