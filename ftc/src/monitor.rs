@@ -472,9 +472,9 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 .zip(&self.detectors)
             {
                 if d.evidence() > *p {
+                    *p = d.evidence();
                     *sp = d.signed_evidence();
                 }
-                *p = p.max(d.evidence());
             }
             if t_s >= td + self.settings.isolation_window_s {
                 self.isolation_t_s = Some(t_s);

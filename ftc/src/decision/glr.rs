@@ -113,9 +113,9 @@ impl Glr {
             sum += s;
             let stat = sum * sum * inv;
             if stat > best {
+                best = stat;
                 best_sum = sum;
             }
-            best = best.max(stat);
         }
         self.direction = if best_sum < 0.0 { -1.0 } else { 1.0 };
         best
