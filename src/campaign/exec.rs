@@ -272,7 +272,8 @@ fn runs_without_reconfiguration(c: &Campaign, method: ReconfigMethod, faulty: bo
 }
 
 /// Executes one run of the grid (twice for a faulty case when comparing with reconfiguration
-/// off) and makes its row. Never fails: a failed run is a row with its exit status.
+/// off, unless the first run never switched: then the second would repeat it tick for tick)
+/// and makes its row. Never fails: a failed run is a row with its exit status.
 pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
     let system = c.bases[run.block].system().ok();
     let truth = run
@@ -318,6 +319,9 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
         (_, true) => "with+off".into(),
         (_, false) => "with".into(),
     };
+    // The reconfiguration method acts only through the switch (`FtcLayer::tick`, step 6): a
+    // run in which it never switched is also the run with reconfiguration off.
+    let mut off_equals_with = None;
     match guarded(&sc, design) {
         Ok(s) => {
             (row.exit, row.exit_detail) = exit_name(&s.exit);
@@ -341,6 +345,9 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
                 }
             }
             let rms = tracking_rms(&s);
+            if s.reconfiguration.is_none() {
+                off_equals_with = Some((row.exit.clone(), rms));
+            }
             if method == ReconfigMethod::Off {
                 row.rms_without = rms;
             } else {
@@ -352,7 +359,11 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
             row.exit_detail = detail;
         }
     }
-    if with_off {
+    if with_off && let Some((exit, rms)) = off_equals_with.take() {
+        // No switch happened: the run with reconfiguration off is this run, tick for tick.
+        row.exit_without = Some(exit);
+        row.rms_without = rms;
+    } else if with_off {
         let mut off = sc.clone();
         off.ftc.reconfiguration = ReconfigMethod::Off;
         match guarded(&off, design) {
