@@ -9,8 +9,13 @@
 //! 6. actuators saturate u_k and apply actuator faults;
 //! 7. one [`Tick`] goes to the recorder; peaks and tracking errors are accumulated;
 //! 8. the plant advances by dt and its validity is checked.
+//!
+//! A campaign comparing runs with and without reconfiguration runs both at once
+//! ([`run_and_without_reconfiguration`]): the run is copied whole (plant, chains, controller,
+//! FTC layer, sums) in the tick of its first switch, after step 3, and the copy goes on with
+//! the measurement in place of the reconfigured signal, as the run without would have.
 
-use crate::record::{Recorder, RunHeader, Tick};
+use crate::record::{NoRecorder, Recorder, RunHeader, Tick};
 use crate::summary::{ExitStatus, TrackingSums};
 use anyhow::Result;
 use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
@@ -60,6 +65,7 @@ pub struct LoopParts<
 }
 
 /// What a run produced, before it is summarised.
+#[derive(Clone)]
 pub struct LoopOutcome<const NX: usize, const NU: usize, const K: usize, const N: usize> {
     /// How it ended.
     pub exit: ExitStatus,
@@ -86,56 +92,181 @@ pub struct LoopOutcome<const NX: usize, const NU: usize, const K: usize, const N
 /// Runs the closed loop, handing the header and every tick to `recorder` (whose `finish` the
 /// caller calls with the summary).
 pub fn run<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>(
-    mut p: LoopParts<NX, NU, K, N, NI>,
+    p: LoopParts<NX, NU, K, N, NI>,
     header: &RunHeader,
     recorder: &mut dyn Recorder,
 ) -> Result<LoopOutcome<NX, NU, K, N>> {
+    Ok(run_forking(p, header, recorder, false)?.0)
+}
+
+/// Runs the closed loop as [`run`] does and, beside it, the same run with reconfiguration off
+/// (not recorded): forked in the tick of the first switch, so the two share everything before
+/// it. The second outcome is `None` when the run never switched: it is then also the run
+/// without reconfiguration, tick for tick.
+pub fn run_and_without_reconfiguration<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>(
+    p: LoopParts<NX, NU, K, N, NI>,
+    header: &RunHeader,
+    recorder: &mut dyn Recorder,
+) -> Result<(LoopOutcome<NX, NU, K, N>, Option<LoopOutcome<NX, NU, K, N>>)> {
+    run_forking(p, header, recorder, true)
+}
+
+/// What every branch of a run shares: the reference, the checks and the clock.
+struct Shared<'a, const NX: usize, const NU: usize> {
+    reference: &'a Reference<NX, NU>,
+    check: &'a StateCheck<NX>,
+    dt_s: f64,
+    steps: usize,
+    decision_start_s: f64,
+    fault_onset_s: Option<f64>,
+    position_states: &'a [usize],
+}
+
+/// What a branch of a run owns: the plant, the chains, the controller and what it has
+/// accumulated. A clone goes on exactly as the original.
+#[derive(Clone)]
+struct Branch<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize> {
+    plant: Box<dyn Plant<NX, NU>>,
+    sensors: SensorChain<NX>,
+    input_meter: SensorChain<NU>,
+    actuators: ActuatorChain<NU>,
+    controller: LqrController<NX, NU, NI>,
+    out: LoopOutcome<NX, NU, K, N>,
+    /// The last commands (what the input meters read in the next tick).
+    u_cmd: SVector<f64, NU>,
+}
+
+/// Steps 1–3 of a tick: what the FTC layer was given and handed on.
+#[derive(Clone, Copy)]
+struct Sensed<const NX: usize> {
+    x_true: SVector<f64, NX>,
+    y: SVector<f64, NX>,
+    x_used: SVector<f64, NX>,
+}
+
+/// How a tick left the run.
+enum Next {
+    Continue,
+    /// The run ended at this time, s.
+    Ended(f64),
+}
+
+fn run_forking<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>(
+    p: LoopParts<NX, NU, K, N, NI>,
+    header: &RunHeader,
+    recorder: &mut dyn Recorder,
+    fork: bool,
+) -> Result<(LoopOutcome<NX, NU, K, N>, Option<LoopOutcome<NX, NU, K, N>>)> {
     recorder.start(header)?;
     let nres = p.ftc.specs().len();
-    let steps = (p.duration_s / p.dt_s).round() as usize;
-    let mut out = LoopOutcome {
-        exit: ExitStatus::Completed,
-        peak_before_onset: vec![0.0; nres],
-        peak_after_onset: vec![0.0; nres],
-        peak_raw: vec![0.0; nres],
-        fired_after_onset: 0,
-        fired_before_onset: 0,
-        t_end_s: 0.0,
-        tracking: TrackingSums::new(NX),
-        plant_report: PlantReport::default(),
-        ftc: p.ftc,
+    let shared = Shared {
+        reference: &p.reference,
+        check: &p.check,
+        dt_s: p.dt_s,
+        steps: (p.duration_s / p.dt_s).round() as usize,
+        decision_start_s: p.ftc.settings().decision_start_s,
+        fault_onset_s: p.fault_onset_s,
+        position_states: &p.position_states,
     };
-    let decision_start = out.ftc.settings().decision_start_s;
-    let mut u_cmd = match (p.reference)(0.0) {
+    let mut main = Branch {
+        plant: p.plant,
+        sensors: p.sensors,
+        input_meter: p.input_meter,
+        actuators: p.actuators,
+        controller: p.controller,
+        out: LoopOutcome {
+            exit: ExitStatus::Completed,
+            peak_before_onset: vec![0.0; nres],
+            peak_after_onset: vec![0.0; nres],
+            peak_raw: vec![0.0; nres],
+            fired_after_onset: 0,
+            fired_before_onset: 0,
+            t_end_s: 0.0,
+            tracking: TrackingSums::new(NX),
+            plant_report: PlantReport::default(),
+            ftc: p.ftc,
+        },
+        u_cmd: SVector::zeros(),
+    };
+    main.u_cmd = match (shared.reference)(0.0) {
         Ok(r) => r.u,
         Err(error) => {
-            out.exit = ExitStatus::ReferenceFailed { t_s: 0.0, error };
-            out.plant_report = p.plant.report();
-            return Ok(out);
+            main.out.exit = ExitStatus::ReferenceFailed { t_s: 0.0, error };
+            main.out.plant_report = main.plant.report();
+            return Ok((main.out, None));
         }
     };
-    let y0 = p.sensors.measure(&p.plant.sensed_state(), 0.0);
-    out.ftc.reset(&y0, &u_cmd);
-    let mut t = 0.0;
-    for k in 0..=steps {
-        t = k as f64 * p.dt_s;
-        let x_true = p.plant.state();
-        let y = p.sensors.measure(&p.plant.sensed_state(), t);
-        let u_m = p.input_meter.measure(&u_cmd, t);
-        let x_used = out.ftc.tick(t, &y, &u_m);
-        let reference = match (p.reference)(t) {
+    let y0 = main.sensors.measure(&main.plant.sensed_state(), 0.0);
+    main.out.ftc.reset(&y0, &main.u_cmd);
+    let mut twin = None;
+    let mut k = 0;
+    let t_end = loop {
+        let sensed = main.sense(&shared, k);
+        if fork
+            && twin.is_none()
+            && let Some(ftc) = main.out.ftc.without_reconfiguration(&sensed.y)
+        {
+            let mut off = main.clone();
+            off.out.ftc = ftc;
+            let x_used = sensed.y;
+            twin = Some((off, k, Sensed { x_used, ..sensed }));
+        }
+        if let Next::Ended(t) = main.act(&shared, k, &sensed, recorder)? {
+            break t;
+        }
+        k += 1;
+    };
+    let twin = match twin {
+        Some((off, k_fork, sensed)) => Some(off.run_from(&shared, k_fork, sensed)?),
+        None => None,
+    };
+    Ok((main.finish(t_end), twin))
+}
+
+impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+    Branch<NX, NU, K, N, NI>
+{
+    /// Steps 1–3 of tick `k`.
+    fn sense(&mut self, shared: &Shared<NX, NU>, k: usize) -> Sensed<NX> {
+        let t = k as f64 * shared.dt_s;
+        let x_true = self.plant.state();
+        let y = self.sensors.measure(&self.plant.sensed_state(), t);
+        let u_m = self.input_meter.measure(&self.u_cmd, t);
+        let x_used = self.out.ftc.tick(t, &y, &u_m);
+        Sensed { x_true, y, x_used }
+    }
+
+    /// Steps 4–8 of tick `k` on what steps 1–3 gave.
+    fn act(
+        &mut self,
+        shared: &Shared<NX, NU>,
+        k: usize,
+        sensed: &Sensed<NX>,
+        recorder: &mut dyn Recorder,
+    ) -> Result<Next> {
+        let t = k as f64 * shared.dt_s;
+        let out = &mut self.out;
+        let reference = match (shared.reference)(t) {
             Ok(r) => r,
             Err(error) => {
                 out.exit = ExitStatus::ReferenceFailed { t_s: t, error };
-                break;
+                return Ok(Next::Ended(t));
             }
         };
-        u_cmd = p.controller.step(&x_used, &reference.x, &reference.u);
-        let u_applied = p.actuators.apply(&u_cmd, t);
+        self.u_cmd = self
+            .controller
+            .step(&sensed.x_used, &reference.x, &reference.u);
+        let u_applied = self.actuators.apply(&self.u_cmd, t);
 
-        let after = p.fault_onset_s.is_some_and(|on| t >= on);
+        let after = shared.fault_onset_s.is_some_and(|on| t >= on);
         let ftc = &out.ftc;
-        if t >= decision_start {
+        if t >= shared.decision_start_s {
             let peaks = if after {
                 &mut out.peak_after_onset
             } else {
@@ -154,17 +285,21 @@ pub fn run<const NX: usize, const NU: usize, const K: usize, const N: usize, con
             }
         }
         out.tracking.add(
-            x_true.iter().zip(reference.x.iter()).map(|(a, b)| a - b),
+            sensed
+                .x_true
+                .iter()
+                .zip(reference.x.iter())
+                .map(|(a, b)| a - b),
             after,
-            &p.position_states,
+            shared.position_states,
         );
         recorder.tick(&Tick {
             t_s: t,
-            x_true: x_true.as_slice(),
-            y: y.as_slice(),
-            x_used: x_used.as_slice(),
+            x_true: sensed.x_true.as_slice(),
+            y: sensed.y.as_slice(),
+            x_used: sensed.x_used.as_slice(),
             x_ref: reference.x.as_slice(),
-            u_cmd: u_cmd.as_slice(),
+            u_cmd: self.u_cmd.as_slice(),
             u_applied: u_applied.as_slice(),
             u_ff: reference.u.as_slice(),
             residuals: ftc.residuals(),
@@ -174,20 +309,41 @@ pub fn run<const NX: usize, const NU: usize, const K: usize, const N: usize, con
             isolated: ftc.isolated(),
             reconfigured: ftc.reconfiguration().is_some(),
         })?;
-        if k == steps {
-            break;
+        if k == shared.steps {
+            return Ok(Next::Ended(t));
         }
-        if let Err(failure) = p
+        if let Err(failure) = self
             .plant
-            .step(&u_applied, p.dt_s)
-            .and_then(|()| (p.check)(&p.plant.state(), t + p.dt_s))
+            .step(&u_applied, shared.dt_s)
+            .and_then(|()| (shared.check)(&self.plant.state(), t + shared.dt_s))
         {
             out.exit = ExitStatus::PlantFailed(failure);
-            t += p.dt_s;
-            break;
+            return Ok(Next::Ended(t + shared.dt_s));
         }
+        Ok(Next::Continue)
     }
-    out.t_end_s = t;
-    out.plant_report = p.plant.report();
-    Ok(out)
+
+    /// Finishes tick `k` from what steps 1–3 gave, then runs the ticks after it (unrecorded).
+    fn run_from(
+        mut self,
+        shared: &Shared<NX, NU>,
+        mut k: usize,
+        mut sensed: Sensed<NX>,
+    ) -> Result<LoopOutcome<NX, NU, K, N>> {
+        let t_end = loop {
+            if let Next::Ended(t) = self.act(shared, k, &sensed, &mut NoRecorder)? {
+                break t;
+            }
+            k += 1;
+            sensed = self.sense(shared, k);
+        };
+        Ok(self.finish(t_end))
+    }
+
+    /// The outcome of a run that ended at `t_end_s`.
+    fn finish(mut self, t_end_s: f64) -> LoopOutcome<NX, NU, K, N> {
+        self.out.t_end_s = t_end_s;
+        self.out.plant_report = self.plant.report();
+        self.out
+    }
 }

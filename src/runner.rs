@@ -42,3 +42,13 @@ pub fn design_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<FtcDesi
 pub fn run(sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
     sc.system()?.run(sc, design, recorder)
 }
+
+/// Runs a scenario with a design (unrecorded) and the same run with reconfiguration off,
+/// forked at its first switch; the second summary is `None` when the run never switched, as it
+/// is then also the run without reconfiguration.
+pub fn run_and_without_reconfiguration(
+    sc: &Scenario,
+    design: &FtcDesign,
+) -> Result<(RunSummary, Option<RunSummary>)> {
+    sc.system()?.run_and_without_reconfiguration(sc, design)
+}

@@ -29,6 +29,7 @@ use crate::residuals::{FaultSite, Measured, ResidualSpec};
 use crate::signature::SignatureTable;
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// How the controller is handed a fault-free signal after an isolated sensor fault.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -140,9 +141,11 @@ pub struct FaultEstimate {
 }
 
 /// Flatness-based FTC for a model with `NX` states and `NU` inputs, jets of `K` entries and
-/// estimators with `N` states (`N − K` low-pass sections).
+/// estimators with `N` states (`N − K` low-pass sections). A clone goes on exactly as the
+/// original (its flat sets, which hold no state, are shared).
+#[derive(Clone)]
 pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: usize> {
-    sets: Vec<Box<dyn FlatSet<NX, NU, K>>>,
+    sets: Arc<[Box<dyn FlatSet<NX, NU, K>>]>,
     /// Per set and output: the state the output is identically equal to, if any.
     plain_outputs: Vec<[Option<usize>; NU]>,
     /// Per set: which states its outputs read.
@@ -257,7 +260,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 .iter()
                 .map(|_| std::array::from_fn(|_| est.clone()))
                 .collect(),
-            sets,
+            sets: sets.into(),
             plain_outputs,
             set_reads,
             specs,
@@ -655,6 +658,19 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     /// The reconfiguration in force, if any.
     pub fn reconfiguration(&self) -> Option<Reconfiguration> {
         self.reconfig
+    }
+    /// A copy of this layer as it would be with reconfiguration off from the start, made in the
+    /// tick in which this layer first switched (its last [`tick`](Self::tick), on the
+    /// measurement `y`). The method acts only through the switch, and before it both layers are
+    /// one: the copy differs in having no reconfiguration and, for this tick, handing `y` itself
+    /// on to the controller. `None` if this layer has not switched.
+    pub fn without_reconfiguration(&self, y: &SVector<f64, NX>) -> Option<Self> {
+        self.reconfig?;
+        let mut off = self.clone();
+        off.settings.reconfiguration = ReconfigMethod::Off;
+        off.reconfig = None;
+        off.x_used = *y;
+        Some(off)
     }
     /// The strategy chosen for an isolated sensor fault.
     pub fn strategy(&self) -> Option<Strategy> {

@@ -38,7 +38,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> AnalyticalPlant<M, NX, 
     }
 }
 
-impl<M: Model<NX, NU> + Send, const NX: usize, const NU: usize> Plant<NX, NU>
+impl<M: Model<NX, NU> + Send + Clone, const NX: usize, const NU: usize> Plant<NX, NU>
     for AnalyticalPlant<M, NX, NU>
 {
     fn step(&mut self, u: &SVector<f64, NU>, dt_s: f64) -> Result<(), PlantFailure> {

@@ -246,11 +246,14 @@ fn tracking_rms(s: &RunSummary) -> Option<f64> {
     Some(m.sqrt())
 }
 
-/// Runs one scenario, turning errors and panics into an exit status.
+/// Runs one scenario (unrecorded), turning errors and panics into an exit status.
 fn guarded(sc: &Scenario, design: &FtcDesign) -> Result<RunSummary, (String, String)> {
-    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        crate::runner::run(sc, design, &mut NoRecorder)
-    }));
+    guard(|| crate::runner::run(sc, design, &mut NoRecorder))
+}
+
+/// Calls `f`, turning its errors and panics into an exit status.
+fn guard<T>(f: impl FnOnce() -> Result<T>) -> Result<T, (String, String)> {
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
     match r {
         Ok(Ok(s)) => Ok(s),
         Ok(Err(e)) => Err(("error".into(), format!("{e:#}"))),
@@ -271,9 +274,8 @@ fn runs_without_reconfiguration(c: &Campaign, method: ReconfigMethod, faulty: bo
     method != ReconfigMethod::Off && faulty && c.file.runs.compare_without_reconfiguration
 }
 
-/// Executes one run of the grid (twice for a faulty case when comparing with reconfiguration
-/// off, unless the first run never switched: then the second would repeat it tick for tick)
-/// and makes its row. Never fails: a failed run is a row with its exit status.
+/// Executes one run of the grid (for a faulty case when comparing with reconfiguration off,
+/// with the run without reconfiguration forked from it at its first switch) and makes its row. Never fails: a failed run is a row with its exit status.
 pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
     let system = c.bases[run.block].system().ok();
     let truth = run
@@ -319,11 +321,16 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
         (_, true) => "with+off".into(),
         (_, false) => "with".into(),
     };
-    // The reconfiguration method acts only through the switch (`FtcLayer::tick`, step 6): a
-    // run in which it never switched is also the run with reconfiguration off.
-    let mut off_equals_with = None;
-    match guarded(&sc, design) {
-        Ok(s) => {
+    // The run with reconfiguration off is forked from this one in the tick of its first switch;
+    // a run that never switched is also the run without reconfiguration (the method acts only
+    // through the switch).
+    let runs = if with_off {
+        guard(|| crate::runner::run_and_without_reconfiguration(&sc, design))
+    } else {
+        guarded(&sc, design).map(|s| (s, None))
+    };
+    match runs {
+        Ok((s, off)) => {
             (row.exit, row.exit_detail) = exit_name(&s.exit);
             row.detection_t_s = s.detection_t_s;
             row.isolated = s.isolated.clone();
@@ -345,33 +352,33 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
                 }
             }
             let rms = tracking_rms(&s);
-            if s.reconfiguration.is_none() {
-                off_equals_with = Some((row.exit.clone(), rms));
-            }
             if method == ReconfigMethod::Off {
                 row.rms_without = rms;
             } else {
                 row.rms_with = rms;
             }
+            if with_off {
+                (row.exit_without, row.rms_without) = match off {
+                    Some(o) => (Some(exit_name(&o.exit).0), tracking_rms(&o)),
+                    None => (Some(row.exit.clone()), rms),
+                };
+            }
         }
         Err((exit, detail)) => {
             row.exit = exit;
             row.exit_detail = detail;
-        }
-    }
-    if with_off && let Some((exit, rms)) = off_equals_with.take() {
-        // No switch happened: the run with reconfiguration off is this run, tick for tick.
-        row.exit_without = Some(exit);
-        row.rms_without = rms;
-    } else if with_off {
-        let mut off = sc.clone();
-        off.ftc.reconfiguration = ReconfigMethod::Off;
-        match guarded(&off, design) {
-            Ok(s) => {
-                row.rms_without = tracking_rms(&s);
-                row.exit_without = Some(exit_name(&s.exit).0);
+            if with_off {
+                // Nothing to fork from: the run without reconfiguration on its own.
+                let mut off = sc.clone();
+                off.ftc.reconfiguration = ReconfigMethod::Off;
+                match guarded(&off, design) {
+                    Ok(s) => {
+                        row.rms_without = tracking_rms(&s);
+                        row.exit_without = Some(exit_name(&s.exit).0);
+                    }
+                    Err((exit, _)) => row.exit_without = Some(exit),
+                }
             }
-            Err((exit, _)) => row.exit_without = Some(exit),
         }
     }
     row

@@ -437,6 +437,14 @@ pub trait System: Send + Sync {
         design: &FtcDesign,
         recorder: &mut dyn Recorder,
     ) -> Result<RunSummary>;
+    /// Runs a scenario with a design (unrecorded) and beside it the same run with
+    /// reconfiguration off, forked at the first switch; the second summary is `None` when the
+    /// run never switched (it is then also the run without reconfiguration).
+    fn run_and_without_reconfiguration(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+    ) -> Result<(RunSummary, Option<RunSummary>)>;
     /// The thesis' experiments on this system, if it has any.
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
     /// The planned motion the thesis shows for this system (car: Figs. 1.3/1.4), if any.

@@ -752,6 +752,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
 }
 /// The Rapier quadrotor with loss-of-effectiveness faults of single rotors switched on at their
 /// onset: (rotor, onset s, remaining effectiveness).
+#[derive(Clone)]
 struct RotorFaults {
     inner: RapierQuadrotor,
     faults: Vec<(usize, f64, f64)>,

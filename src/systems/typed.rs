@@ -621,6 +621,19 @@ where
         profiles: Option<&[Vec<f64>]>,
         recorder: &mut dyn Recorder,
     ) -> Result<(LoopOutcome<NX, NU, K, N>, RunHeader)> {
+        let (parts, header) = self.loop_parts(sc, thresholds, decision, table, profiles)?;
+        Ok((closed_loop::run(parts, &header, recorder)?, header))
+    }
+
+    /// The closed loop of one scenario (see [`simulate`](Self::simulate)), and its header.
+    fn loop_parts(
+        &self,
+        sc: &Scenario,
+        thresholds: Option<&[f64]>,
+        decision: Option<&[DecisionParams]>,
+        table: &SignatureTable,
+        profiles: Option<&[Vec<f64>]>,
+    ) -> Result<(LoopParts<NX, NU, K, N, NI>, RunHeader)> {
         let cfg = self.config(sc)?;
         let specs = self.specs(sc)?;
         let n = specs.len();
@@ -699,7 +712,7 @@ where
             fault_onset_s: sc.first_fault_onset_s(),
             position_states: self.sys.position_states(),
         };
-        Ok((closed_loop::run(parts, &header, recorder)?, header))
+        Ok((parts, header))
     }
 
     fn summarize(out: &LoopOutcome<NX, NU, K, N>, header: RunHeader) -> RunSummary {
@@ -895,6 +908,26 @@ where
         let summary = Self::summarize(&out, header);
         recorder.finish(&summary)?;
         Ok(summary)
+    }
+
+    fn run_and_without_reconfiguration(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+    ) -> Result<(RunSummary, Option<RunSummary>)> {
+        let specs = self.specs(sc)?;
+        design.check_for(&self.info, &specs, &sc.ftc.decision)?;
+        let (parts, header) = self.loop_parts(
+            sc,
+            Some(&design.thresholds.values),
+            design.decision_params(),
+            &design.table,
+            design.profiles.as_deref(),
+        )?;
+        let (with, off) =
+            closed_loop::run_and_without_reconfiguration(parts, &header, &mut NoRecorder)?;
+        let off = off.map(|o| Self::summarize(&o, header.clone()));
+        Ok((Self::summarize(&with, header), off))
     }
 
     fn thesis(&self, base: &Scenario) -> Result<Option<ThesisPlan>> {

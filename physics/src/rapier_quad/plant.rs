@@ -61,6 +61,40 @@ pub struct RapierQuadrotor {
     failure: Option<PlantFailure>,
 }
 
+/// A copy that goes on exactly as the original: every Rapier set is copied, and the physics
+/// pipeline (workspace buffers only, rebuilt at every step) is a new one.
+impl Clone for RapierQuadrotor {
+    fn clone(&self) -> Self {
+        Self {
+            params: self.params.clone(),
+            mixer: self.mixer.clone(),
+            rotor_positions: self.rotor_positions,
+            bodies: self.bodies.clone(),
+            colliders: self.colliders.clone(),
+            pipeline: PhysicsPipeline::new(),
+            islands: self.islands.clone(),
+            broad_phase: self.broad_phase.clone(),
+            narrow_phase: self.narrow_phase.clone(),
+            impulse_joints: self.impulse_joints.clone(),
+            multibody_joints: self.multibody_joints.clone(),
+            soft_bodies: self.soft_bodies.clone(),
+            ccd: self.ccd.clone(),
+            integration: self.integration,
+            gravity: self.gravity,
+            body: self.body,
+            frame_collider: self.frame_collider,
+            ground_collider: self.ground_collider,
+            rotor_speed_rad_s: self.rotor_speed_rad_s,
+            rotor_effectiveness: self.rotor_effectiveness,
+            gust_m_s: self.gust_m_s,
+            gust_noise: self.gust_noise.clone(),
+            t_s: self.t_s,
+            vz_before: self.vz_before,
+            failure: self.failure.clone(),
+        }
+    }
+}
+
 impl std::fmt::Debug for RapierQuadrotor {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RapierQuadrotor")
