@@ -72,10 +72,11 @@ pub struct FtcDesign {
     pub table: SignatureTable,
     /// How the table was obtained.
     pub table_kind: TableKind,
-    /// For a learned table: per row and residual, the mean over the training runs of the
+    /// For a learned table, or a structural one with `ftc.isolation_rule = "profile"` or
+    /// `"nearest-profile"`: per row and residual, the mean over the training runs of the
     /// signed log evidence ±ln(max(peak evidence between detection and isolation, 1))
-    /// (`flatbed_ftc::signed_log_evidence`), for `ftc.isolation_rule = "profile"`. Absent for
-    /// structural tables. Its file key is `signed_profiles`: files whose unsigned `profiles`
+    /// (`flatbed_ftc::signed_log_evidence`). Absent otherwise. Its file key is
+    /// `signed_profiles`: files whose unsigned `profiles`
     /// predate the signed rule are refused by name rather than misread.
     #[serde(
         default,

@@ -190,3 +190,34 @@ fn box_calibration_reports_a_held_out_false_alarm_rate_in_the_design_file() {
     }
     let _ = std::fs::remove_file(&path);
 }
+
+/// At a corner of the ±20 % box where az3 is off opposite to az1, the loop's reaction to an
+/// x1 bias pushes β's r1u just past its adaptive band: the graded match names Fx3, whose row
+/// expects that residual at full strength; the nearest learned profile (the shipped
+/// fluid-column scenario's rule) names Fx1. The design keeps the structural table and learns
+/// the profiles beside it.
+#[test]
+fn the_nearest_profile_isolates_x1_where_the_graded_match_names_x3() {
+    use flatbed::record::NoRecorder;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenarios/three-tank-fluid-column.toml");
+    let mut sc = flatbed::scenario::Scenario::load(&path).expect("shipped scenario");
+    assert_eq!(sc.ftc.isolation_rule, flatbed_ftc::IsolationRule::NearestProfile);
+    let system = sc.system().expect("system");
+    for (key, v) in [("az1", 0.2), ("az2", 0.2), ("az3", -0.2)] {
+        sc = flatbed::campaign::apply_point(system, &sc, key, v).expect("mismatch");
+    }
+    sc.fidelity = Fidelity::analytical();
+    let nearest = flatbed::runner::design_for(&sc, Some(&path)).expect("design");
+    let structural = nearest.table.clone();
+    assert!(nearest.profiles.is_some(), "profiles learned for the rule");
+    let s = flatbed::runner::run(&sc, &nearest, &mut NoRecorder).expect("run");
+    assert_eq!(s.isolated, "Fx1");
+    let mut graded = sc.clone();
+    graded.ftc.isolation_rule = flatbed_ftc::IsolationRule::Graded;
+    let design = flatbed::runner::design_for(&graded, Some(&path)).expect("design");
+    assert_eq!(design.table, structural, "the same structural table");
+    assert!(design.profiles.is_none());
+    let s = flatbed::runner::run(&graded, &design, &mut NoRecorder).expect("run");
+    assert_eq!(s.isolated, "Fx3");
+}

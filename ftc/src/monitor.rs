@@ -63,6 +63,19 @@ pub enum IsolationRule {
     /// at a yaw ≠ 0, where both tilt angles carry either position) or in other directions
     /// (opposite rotors, whose losses tilt the vehicle opposite ways).
     Profile,
+    /// The hypothesis whose learned evidence profile is nearest, among all of them
+    /// ([`SignatureTable::isolate_nearest_profile`]; without profiles this is `Graded`). For
+    /// plants that are not the model, where the loop's reaction to a fault pushes a residual
+    /// its row says is quiet just past the band.
+    NearestProfile,
+}
+
+impl IsolationRule {
+    /// Whether the rule uses learned evidence profiles (the design learns them from training
+    /// runs of each hypothesis' fault).
+    pub fn uses_profiles(self) -> bool {
+        matches!(self, Self::Profile | Self::NearestProfile)
+    }
 }
 
 /// Settings of the FTC layer's decision and reconfiguration stages.
@@ -485,6 +498,11 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                     IsolationRule::Binary => self.table.isolate(self.fired_latched),
                     IsolationRule::Graded => self.table.isolate_graded(&self.peaks_since_detection),
                     IsolationRule::Profile => self.table.isolate_profile(
+                        &self.peaks_since_detection,
+                        &self.signed_peaks_since_detection,
+                        &self.profiles,
+                    ),
+                    IsolationRule::NearestProfile => self.table.isolate_nearest_profile(
                         &self.peaks_since_detection,
                         &self.signed_peaks_since_detection,
                         &self.profiles,

@@ -179,30 +179,70 @@ impl SignatureTable {
     /// row-major) is the typical [`signed_log_evidence`] of residual r's peak under hypothesis
     /// f, and the distance is `Σ_r (signed_log_evidence(signed_peaks[r]) − profiles[f·R + r])²`
     /// (peaks inside their band all count as 0, so noise below the band does not weigh; the
-    /// sign separates faults that move a residual in opposite directions). `signed_peaks[r]`
-    /// is ±`peaks[r]`. Equal distances (within 1e-9) give an ambiguity. With `profiles` empty
-    /// this is `isolate_graded`. Allocation-free.
+    /// sign separates faults that move a residual in opposite directions). A sensor or actuator
+    /// fault may have either sign and its profile was learned at one, so such a hypothesis is
+    /// also compared with its mirror image (the profile negated; the nearer counts); a plant
+    /// fault (a rotor's loss) has one direction and is not. `signed_peaks[r]` is ±`peaks[r]`.
+    /// Equal distances (within 1e-9) give an ambiguity. With `profiles` empty this is
+    /// `isolate_graded`. Allocation-free.
     pub fn isolate_profile(&self, peaks: &[f64], signed_peaks: &[f64], profiles: &[f64]) -> u64 {
         let graded = self.isolate_graded(peaks);
         let n_res = self.residuals.len();
         if graded.count_ones() < 2 || profiles.len() != self.faults.len() * n_res {
             return graded;
         }
-        let distance = |f: usize| -> f64 {
-            signed_peaks
-                .iter()
-                .zip(&profiles[f * n_res..(f + 1) * n_res])
-                .map(|(p, mu)| {
-                    let d = signed_log_evidence(*p) - mu;
-                    d * d
-                })
-                .sum()
-        };
+        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles);
         let candidates = || (0..self.faults.len()).filter(|f| graded & (1 << f) != 0);
         let best = candidates().map(distance).fold(f64::INFINITY, f64::min);
         candidates()
             .filter(|&f| distance(f) <= best + 1e-9)
             .fold(0u64, |m, f| m | (1 << f))
+    }
+
+    /// Isolates by the nearest learned profile among all hypotheses (a nearest-centroid rule on
+    /// the signed ln-evidence; `profiles` and the distance as in
+    /// [`isolate_profile`](Self::isolate_profile), mirror images included). The table's cells
+    /// enter only through the training runs that learned the
+    /// profiles, so a residual that crosses its band through the loop's reaction to the fault
+    /// costs its ln-evidence, not a broken cell: under a plant that is not the model the
+    /// reaction can push a residual the row says is quiet just past its band, and the graded
+    /// rule then prefers a row that expects that residual at full strength. Returns 0 when no
+    /// residual exceeded its band; with `profiles` empty this is `isolate_graded`.
+    /// Allocation-free.
+    pub fn isolate_nearest_profile(
+        &self,
+        peaks: &[f64],
+        signed_peaks: &[f64],
+        profiles: &[f64],
+    ) -> u64 {
+        let n_res = self.residuals.len();
+        if profiles.len() != self.faults.len() * n_res {
+            return self.isolate_graded(peaks);
+        }
+        if !peaks.iter().any(|p| *p > 1.0) {
+            return 0;
+        }
+        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles);
+        let best = (0..self.faults.len())
+            .map(distance)
+            .fold(f64::INFINITY, f64::min);
+        (0..self.faults.len())
+            .filter(|&f| distance(f) <= best + 1e-9)
+            .fold(0u64, |m, f| m | (1 << f))
+    }
+
+    /// Hypothesis `f`'s [`profile_distance`] from `signed_peaks`: to its learned profile, or
+    /// for a sensor or actuator fault (either sign) to the nearer of it and its mirror image.
+    fn profile_distance(&self, f: usize, signed_peaks: &[f64], profiles: &[f64]) -> f64 {
+        let n_res = self.residuals.len();
+        let profile = &profiles[f * n_res..][..n_res];
+        let as_learned = profile_distance(signed_peaks, profile, 1.0);
+        match self.faults[f].site {
+            FaultSite::Sensor(_) | FaultSite::Actuator(_) => {
+                as_learned.min(profile_distance(signed_peaks, profile, -1.0))
+            }
+            FaultSite::Plant(_) => as_learned,
+        }
     }
 
     /// The label of an isolation result: `"Fx2"`, `"Fx1|Fx3"`, or `"none"`.
@@ -229,6 +269,19 @@ impl SignatureTable {
             Expect::Either => "·",
         }
     }
+}
+
+/// Σ_r (signed_log_evidence(signed_peaks[r]) − sign·profile[r])²: how far the signed peaks
+/// since a detection are from one hypothesis' learned profile (`sign` −1: its mirror image).
+fn profile_distance(signed_peaks: &[f64], profile: &[f64], sign: f64) -> f64 {
+    signed_peaks
+        .iter()
+        .zip(profile)
+        .map(|(p, mu)| {
+            let d = signed_log_evidence(*p) - sign * mu;
+            d * d
+        })
+        .sum()
 }
 
 /// ±ln(max(|e|, 1)) with the sign of `e`: a signed evidence (see
@@ -320,5 +373,73 @@ mod tests {
         assert_eq!(signed_log_evidence(-0.7), 0.0);
         assert_eq!(signed_log_evidence(0.7), 0.0);
         assert_eq!(signed_log_evidence(-std::f64::consts::E), -1.0);
+    }
+
+    fn sensor(k: usize) -> FaultHypothesis {
+        FaultHypothesis {
+            label: format!("Fx{}", k + 1),
+            site: FaultSite::Sensor(k),
+        }
+    }
+
+    /// The three-tank's x1 and x3 rows: x3's also expects r3 and r4, which x1's says are quiet.
+    fn x1_x3_table() -> SignatureTable {
+        let (q, f) = (Expect::Quiet, Expect::Fires);
+        SignatureTable {
+            faults: vec![sensor(0), sensor(2)],
+            residuals: ["r1", "r2", "r3", "r4"].map(String::from).to_vec(),
+            cells: vec![vec![f, f, q, q], vec![f, f, f, f]],
+        }
+    }
+
+    #[test]
+    fn the_nearest_profile_forgives_a_quiet_cell_just_past_its_band() {
+        let table = x1_x3_table();
+        // Learned: x1 leaves r3, r4 inside their bands; x3 drives them far out.
+        let profiles = [
+            [6.0, 4.0, 0.5, 0.5].map(signed_log_evidence),
+            [6.0, 4.0, 8.0, -8.0].map(signed_log_evidence),
+        ]
+        .concat();
+        // An x1 fault on a mismatched plant: r3 just past its band, r4 just inside.
+        let peaks = [6.0, 4.0, 1.4, 0.7];
+        let signed = [6.0, 4.0, 1.4, -0.7];
+        assert_eq!(table.isolate_graded(&peaks), 0b10, "graded names x3");
+        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &profiles), 0b01);
+        // A real x3 fault stays x3.
+        let x3 = [6.0, 4.0, 7.0, -9.0];
+        assert_eq!(
+            table.isolate_nearest_profile(&x3.map(f64::abs), &x3, &profiles),
+            0b10
+        );
+        // Nothing past a band, nothing isolated; no profiles, the graded rule.
+        assert_eq!(table.isolate_nearest_profile(&[0.9; 4], &[0.9; 4], &profiles), 0);
+        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &[]), 0b10);
+    }
+
+    #[test]
+    fn a_sensor_fault_of_the_other_sign_matches_its_mirror_image_a_rotor_loss_does_not() {
+        // Two rows that fire both residuals, the second the other way in r2 (opposite rotors).
+        let profiles = [4.0, 3.0, 4.0, -3.0].map(signed_log_evidence);
+        let both = vec![vec![Expect::Fires; 2]; 2];
+        let residuals = vec!["r1".to_string(), "r2".to_string()];
+        let sensors = SignatureTable {
+            faults: vec![sensor(0), sensor(1)],
+            residuals: residuals.clone(),
+            cells: both.clone(),
+        };
+        let rotors = SignatureTable {
+            faults: vec![rotor(1), rotor(3)],
+            residuals,
+            cells: both,
+        };
+        // The first row's fault at the opposite sign of its training fault.
+        let (peaks, signed) = ([4.0, 3.0], [-4.0, -3.0]);
+        assert_eq!(sensors.isolate_nearest_profile(&peaks, &signed, &profiles), 0b01);
+        assert_eq!(sensors.isolate_profile(&peaks, &signed, &profiles), 0b01);
+        // A rotor only loses thrust: its mirror is no candidate, and the row nearer the
+        // pattern as it is wins.
+        assert_eq!(rotors.isolate_nearest_profile(&peaks, &signed, &profiles), 0b10);
+        assert_eq!(rotors.isolate_profile(&peaks, &signed, &profiles), 0b10);
     }
 }

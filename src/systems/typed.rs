@@ -1089,21 +1089,29 @@ where
         (thresholds, decision): (ThresholdSet, Option<DecisionDesign>),
         options: &DesignOptions,
     ) -> Result<FtcDesign> {
+        let learn = || {
+            let onset = sc
+                .first_fault_onset_s()
+                .unwrap_or_else(|| self.sys.training_onset_s());
+            let params = decision.as_ref().map(|d| d.params.as_slice());
+            self.empirical_table(
+                nominal,
+                onset,
+                &thresholds,
+                params,
+                &structural,
+                options.training_seeds,
+            )
+        };
+        // A structural table keeps its cells; a rule that reads profiles still needs them.
         let (table, profiles) = match self.info.table {
+            TableKind::Structural if sc.ftc.isolation_rule.uses_profiles() => {
+                let (_, profiles) = learn()?;
+                (structural, Some(profiles))
+            }
             TableKind::Structural => (structural, None),
             TableKind::Empirical => {
-                let onset = sc
-                    .first_fault_onset_s()
-                    .unwrap_or_else(|| self.sys.training_onset_s());
-                let params = decision.as_ref().map(|d| d.params.as_slice());
-                let (table, profiles) = self.empirical_table(
-                    nominal,
-                    onset,
-                    &thresholds,
-                    params,
-                    &structural,
-                    options.training_seeds,
-                )?;
+                let (table, profiles) = learn()?;
                 (table, Some(profiles))
             }
         };
