@@ -87,17 +87,32 @@ fn rules() -> Vec<(DecisionRule, Option<Vec<DecisionParams>>)> {
 #[test]
 fn a_tick_does_not_allocate() {
     for (rule, params) in rules() {
-        let allocations = count_allocations(rule, params.as_deref());
+        let allocations = count_allocations(rule, params.as_deref(), IsolationRule::Graded);
         assert_eq!(
             allocations, 0,
             "{rule:?}: heap allocations during 2000 ticks"
         );
     }
+    for isolation in [
+        IsolationRule::Binary,
+        IsolationRule::Profile,
+        IsolationRule::NearestProfile,
+    ] {
+        let allocations = count_allocations(DecisionRule::Fixed, None, isolation);
+        assert_eq!(
+            allocations, 0,
+            "{isolation:?}: heap allocations during 2000 ticks"
+        );
+    }
 }
 
-/// Allocations during 2000 ticks with the rule, through detection, isolation and
-/// reconfiguration.
-fn count_allocations(rule: DecisionRule, params: Option<&[DecisionParams]>) -> usize {
+/// Allocations during 2000 ticks with the decision and isolation rules, through detection,
+/// isolation and reconfiguration (profiles installed for the rules that read them).
+fn count_allocations(
+    rule: DecisionRule,
+    params: Option<&[DecisionParams]>,
+    isolation: IsolationRule,
+) -> usize {
     let p = ThreeTankParams::default();
     let sets: Vec<Box<dyn FlatSet<3, 2, 3>>> = vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
     let spec = |n: &str, set, m| ResidualSpec {
@@ -137,7 +152,7 @@ fn count_allocations(rule: DecisionRule, params: Option<&[DecisionParams]>) -> u
         isolation_window_s: 1.0,
         reconfiguration: ReconfigMethod::FlatEstimate,
         blend_s: 1.0,
-        isolation_rule: IsolationRule::Graded,
+        isolation_rule: isolation,
         decision: rule,
     };
     let mut ftc =
@@ -146,6 +161,10 @@ fn count_allocations(rule: DecisionRule, params: Option<&[DecisionParams]>) -> u
     if let Some(params) = params {
         ftc.set_decision_params(params)
             .expect("parameters for the rule");
+    }
+    if isolation.uses_profiles() {
+        ftc.set_isolation_profiles(&[vec![1.0, 1.0, 1.0], vec![1.0, 0.0, 1.0]])
+            .expect("profiles");
     }
     let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");
     ftc.reset(&ss.x, &ss.u);
