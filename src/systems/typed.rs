@@ -625,6 +625,24 @@ where
         Ok((closed_loop::run(parts, &header, recorder)?, header))
     }
 
+    /// The closed loop of a scenario with a design (checked against the scenario's system,
+    /// residuals and decision rule), and its header.
+    fn designed_loop(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+    ) -> Result<(LoopParts<NX, NU, K, N, NI>, RunHeader)> {
+        let specs = self.specs(sc)?;
+        design.check_for(&self.info, &specs, &sc.ftc.decision)?;
+        self.loop_parts(
+            sc,
+            Some(&design.thresholds.values),
+            design.decision_params(),
+            &design.table,
+            design.profiles.as_deref(),
+        )
+    }
+
     /// The closed loop of one scenario (see [`simulate`](Self::simulate)), and its header.
     fn loop_parts(
         &self,
@@ -895,16 +913,8 @@ where
         design: &FtcDesign,
         recorder: &mut dyn Recorder,
     ) -> Result<RunSummary> {
-        let specs = self.specs(sc)?;
-        design.check_for(&self.info, &specs, &sc.ftc.decision)?;
-        let (out, header) = self.simulate(
-            sc,
-            Some(&design.thresholds.values),
-            design.decision_params(),
-            &design.table,
-            design.profiles.as_deref(),
-            recorder,
-        )?;
+        let (parts, header) = self.designed_loop(sc, design)?;
+        let out = closed_loop::run(parts, &header, recorder)?;
         let summary = Self::summarize(&out, header);
         recorder.finish(&summary)?;
         Ok(summary)
@@ -915,15 +925,7 @@ where
         sc: &Scenario,
         design: &FtcDesign,
     ) -> Result<(RunSummary, Option<RunSummary>)> {
-        let specs = self.specs(sc)?;
-        design.check_for(&self.info, &specs, &sc.ftc.decision)?;
-        let (parts, header) = self.loop_parts(
-            sc,
-            Some(&design.thresholds.values),
-            design.decision_params(),
-            &design.table,
-            design.profiles.as_deref(),
-        )?;
+        let (parts, header) = self.designed_loop(sc, design)?;
         let (with, off) =
             closed_loop::run_and_without_reconfiguration(parts, &header, &mut NoRecorder)?;
         let off = off.map(|o| Self::summarize(&o, header.clone()));
