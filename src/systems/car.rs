@@ -46,7 +46,7 @@
 //!
 //! Scenario section `[car]` ([`CarConfig`]).
 
-use super::three_tank::check_weights;
+use super::check_weights;
 use super::{
     FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, Variation,
     check_plant_step,

@@ -34,7 +34,7 @@
 //!
 //! Scenario section `[ducted_fan]` ([`DuctedFanConfig`]).
 
-use super::three_tank::check_weights;
+use super::check_weights;
 use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_plant_step};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;

@@ -27,11 +27,12 @@ pub use typed::{
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::{Recorder, Signal, TargetSite};
-use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario};
+use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_ranges};
 use crate::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::Result;
-use flatbed_ftc::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
+use flatbed_ftc::{FaultHypothesis, FaultSite, LqrWeights, Measured, ResidualSpec};
+use serde::Serialize;
 use std::sync::OnceLock;
 
 /// The system `flatbed run` uses without a scenario file.
@@ -403,6 +404,39 @@ pub fn check_substeps(key: &str, sc: &Scenario, step_s: f64) -> Result<(), Field
         )
     })
     .map_err(|m| FieldError::new(key, m))
+}
+
+/// The ranges of LQR weights (each element): Q's entries non-negative, R's positive.
+const WEIGHT_RANGES: [KeyRange; 3] = [
+    KeyRange::closed("controller.q_state", 0.0, 1e15, ""),
+    KeyRange::closed("controller.q_integral", 0.0, 1e15, ""),
+    KeyRange::positive("controller.r_input", 1e15, ""),
+];
+
+/// Checks LQR weights: `[states, integrators, inputs]` entries, each in its
+/// [`WEIGHT_RANGES`] range.
+pub(crate) fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), FieldError> {
+    for ((key, v), n) in [
+        ("controller.q_state", &w.q_state),
+        ("controller.q_integral", &w.q_integral),
+        ("controller.r_input", &w.r_input),
+    ]
+    .into_iter()
+    .zip(sizes)
+    {
+        if v.len() != n {
+            return Err(FieldError::new(
+                key,
+                format!("needs {n} entries, got {}", v.len()),
+            ));
+        }
+    }
+    /// The weights where the ranges' keys find them.
+    #[derive(Serialize)]
+    struct Section<'a> {
+        controller: &'a LqrWeights,
+    }
+    check_ranges(&WEIGHT_RANGES, &Section { controller: w })
 }
 
 /// A flat system as the rest of the testbed sees it (object-safe; implemented for every

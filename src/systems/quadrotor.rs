@@ -8,7 +8,7 @@
 //!
 //! Scenario section `[quadrotor]` ([`QuadrotorConfig`]).
 
-use super::three_tank::check_weights;
+use super::check_weights;
 use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed, Variation};
 use super::{check_plant_step, check_substeps};
 use crate::closed_loop::StateCheck;

@@ -10,7 +10,7 @@
 
 use super::{
     FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_plant_step,
-    check_substeps,
+    check_substeps, check_weights,
 };
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
@@ -558,36 +558,3 @@ pub const RANGES: [KeyRange; 24] = [
     KeyRange::closed("fluid_column.max_step_s", 1e-6, 10.0, "s"),
     KeyRange::closed("fluid_column.volume_table_intervals", 10.0, 1e6, ""),
 ];
-
-/// The ranges of LQR weights (each element): Q's entries non-negative, R's positive.
-pub(crate) const WEIGHT_RANGES: [KeyRange; 3] = [
-    KeyRange::closed("controller.q_state", 0.0, 1e15, ""),
-    KeyRange::closed("controller.q_integral", 0.0, 1e15, ""),
-    KeyRange::positive("controller.r_input", 1e15, ""),
-];
-
-/// Checks LQR weights: `[states, integrators, inputs]` entries, each in its
-/// [`WEIGHT_RANGES`] range.
-pub(crate) fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), FieldError> {
-    for ((key, v), n) in [
-        ("controller.q_state", &w.q_state),
-        ("controller.q_integral", &w.q_integral),
-        ("controller.r_input", &w.r_input),
-    ]
-    .into_iter()
-    .zip(sizes)
-    {
-        if v.len() != n {
-            return Err(FieldError::new(
-                key,
-                format!("needs {n} entries, got {}", v.len()),
-            ));
-        }
-    }
-    /// The weights where the ranges' keys find them.
-    #[derive(Serialize)]
-    struct Section<'a> {
-        controller: &'a LqrWeights,
-    }
-    check_ranges(&WEIGHT_RANGES, &Section { controller: w })
-}
