@@ -333,10 +333,16 @@ fn render_redraws_from_the_table_and_from_the_mcap_alone() -> Result<()> {
     };
 
     remove()?;
+    // A picture the render does not draw goes with the old `charts/` it sat in, which the
+    // new one replaces whole; nothing is left of the staging directory.
+    let stale = dir.join("charts").join("stale.png");
+    std::fs::write(&stale, b"old")?;
     let out = flatbed_ok(&["render", d])?;
     for p in &pictures {
         ensure!(p.is_file(), "{} not redrawn from the table", p.display());
     }
+    ensure!(!stale.exists(), "a stale chart survived the render");
+    ensure!(!dir.join(".render.partial").exists());
     let with_3d = !no_adapter(&out);
     if with_3d {
         ensure!(dir.join("trajectory.png").is_file());

@@ -39,7 +39,7 @@ pub use pictures::{
     PictureReport, frame_times, trajectory_renderer, write_charts, write_frames, write_pictures,
 };
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::path::Path;
 use std::time::Instant;
 
@@ -157,11 +157,29 @@ pub fn parse_size(s: &str) -> Result<FrameSize, String> {
 
 /// `flatbed render DIR`: redraws the pictures of a finished run from its recorded data.
 /// Returns whether everything requested was written.
+///
+/// The pictures are drawn into `DIR/.render.partial` and moved over the old ones only when all
+/// are written, each top-level entry (`trajectory.png`, `charts/`, `frames/`) replacing its
+/// namesake whole: a render that fails (no adapter for `--frames`, a full disk) leaves the old
+/// pictures as they were.
 pub fn render_dir(dir: &Path, pictures: &PictureArgs) -> Result<bool> {
     let start = Instant::now();
     let records = replay::load_dir(dir)?;
     pictures.check_frames(records.t_end_s())?;
-    let report = write_pictures(dir, &records, pictures, true)?;
+    let staging = dir.join(RENDER_STAGING_DIR);
+    remove_if_present(&staging)?;
+    std::fs::create_dir(&staging)
+        .with_context(|| format!("creating directory {}", staging.display()))?;
+    let report = match write_pictures(&staging, &records, pictures, true) {
+        Ok(r) => r,
+        Err(e) => {
+            remove_if_present(&staging)?;
+            return Err(e);
+        }
+    };
+    move_entries_over(&staging, dir)?;
+    std::fs::remove_dir(&staging)
+        .with_context(|| format!("removing directory {}", staging.display()))?;
     if let Some(line) = report.frames_line(dir, pictures.fps) {
         eprintln!("{line}");
     }
@@ -182,6 +200,35 @@ pub fn render_dir(dir: &Path, pictures: &PictureArgs) -> Result<bool> {
         start.elapsed().as_secs_f64()
     );
     Ok(true)
+}
+
+/// Where `flatbed render DIR` draws before it moves the pictures into `DIR`.
+const RENDER_STAGING_DIR: &str = ".render.partial";
+
+/// Removes `path` (a file or a whole directory) if it exists.
+fn remove_if_present(path: &Path) -> Result<()> {
+    let removed = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_dir() => std::fs::remove_dir_all(path),
+        Ok(_) => std::fs::remove_file(path),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => Err(e),
+    };
+    removed.with_context(|| format!("removing {}", path.display()))
+}
+
+/// Moves every top-level entry of `from` into `to`, each replacing its namesake whole.
+fn move_entries_over(from: &Path, to: &Path) -> Result<()> {
+    let entries =
+        std::fs::read_dir(from).with_context(|| format!("reading directory {}", from.display()))?;
+    for entry in entries {
+        let entry = entry.with_context(|| format!("reading directory {}", from.display()))?;
+        let target = to.join(entry.file_name());
+        remove_if_present(&target)?;
+        std::fs::rename(entry.path(), &target).with_context(|| {
+            format!("moving {} to {}", entry.path().display(), target.display())
+        })?;
+    }
+    Ok(())
 }
 
 /// `flatbed inspect FILE.mcap`: prints the report of [`crate::mcap_log::inspect`].
