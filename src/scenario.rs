@@ -515,7 +515,9 @@ pub struct FtcSection {
     /// Blend time of the reconfiguration switch, s. Default 0 (the thesis' hard switch).
     #[serde(default)]
     pub blend_s: f64,
-    /// Isolation rule: `graded` (default) or `binary` (the thesis' fixed-threshold pattern).
+    /// Isolation rule: `graded` (default), `binary` (the thesis' fixed-threshold pattern),
+    /// `profile` (graded, ties broken by learned evidence profiles) or `nearest-profile` (the
+    /// nearest learned profile among all hypotheses); see [`IsolationRule`].
     #[serde(default)]
     pub isolation_rule: IsolationRule,
     /// Decision rule of every residual: `{ rule = "fixed" }` (default: the thesis' fixed
