@@ -230,6 +230,10 @@ pub struct RunSummary {
     pub isolated: String,
     /// Isolation result as a bit mask over the header's hypotheses.
     pub isolated_mask: u64,
+    /// Per residual, the evidence the isolation rule matched: the peak evidence (> 1: past the
+    /// decision rule's band) between detection and isolation, with the sign of the residual's
+    /// change (`FtcLayer::signed_peaks_since_detection`; all 0 without a detection).
+    pub isolation_evidence: Vec<f64>,
     /// Residuals that fired after the onset.
     pub fired_after_onset: Vec<String>,
     /// The same as a bit mask over the residuals.

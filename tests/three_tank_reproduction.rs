@@ -220,4 +220,12 @@ fn the_nearest_profile_isolates_x1_where_the_graded_match_names_x3() {
     assert!(design.profiles.is_none());
     let s = flatbed::runner::run(&graded, &design, &mut NoRecorder).expect("run");
     assert_eq!(s.isolated, "Fx3");
+    // The evidence both rules matched: r1u_β just past its band, r2u_β inside it.
+    let evidence = |name: &str| {
+        let i = s.residuals.iter().position(|r| r == name).expect("residual");
+        s.isolation_evidence[i].abs()
+    };
+    assert!((1.0..3.0).contains(&evidence("r1u_beta")), "{:?}", s.isolation_evidence);
+    assert!(evidence("r2u_beta") < 1.0, "{:?}", s.isolation_evidence);
+    assert!(evidence("r1x_alpha") > 3.0 && evidence("r1u_alpha") > 3.0);
 }

@@ -752,6 +752,7 @@ where
             isolation_t_s: out.ftc.isolation_t_s(),
             isolated: out.ftc.table().label(out.ftc.isolated()),
             isolated_mask: out.ftc.isolated(),
+            isolation_evidence: out.ftc.signed_peaks_since_detection().to_vec(),
             fired_after_onset: header.residual_names(out.fired_after_onset),
             fired_after_onset_mask: out.fired_after_onset,
             false_alarm_before_onset: out.fired_before_onset != 0,
