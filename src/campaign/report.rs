@@ -619,6 +619,19 @@ fn bound(k: usize, n: usize) -> String {
         .map_or_else(|_| "–".into(), |b| format!("{:.1} %", 100.0 * b))
 }
 
+/// A success rate k/n with its one-sided Clopper–Pearson lower bound at
+/// [`crate::calibration::CONFIDENCE`]: `"100.0 % (≥ 99.3 %)"`; `"–"` without runs.
+fn rate_with_lower_bound(k: usize, n: usize) -> String {
+    if n == 0 {
+        return "–".into();
+    }
+    let misses = n.saturating_sub(k);
+    match flatbed_ftc::decision::clopper_pearson_upper(misses, n, crate::calibration::CONFIDENCE) {
+        Ok(upper) => format!("{} (≥ {:.1} %)", rate(k, n), 100.0 * (1.0 - upper)),
+        Err(_) => rate(k, n),
+    }
+}
+
 /// Writes the comparison table.
 fn comparison_md(s: &mut String, lines: &[Comparison]) {
     let _ = writeln!(s, "\n## Comparison of the designs\n");
@@ -626,8 +639,8 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
         s,
         "Per block (base scenario) and fidelity, every run of its grid: false alarms on \
          fault-free runs with the one-sided {:.0} % Clopper–Pearson upper bound; detection and \
-         correct isolation over the faulty runs; the design's own rate on its held-out \
-         calibration runs (box protocol).\n",
+         correct isolation over the faulty runs with their lower bounds; the design's own rate \
+         on its held-out calibration runs (box protocol).\n",
         100.0 * crate::calibration::CONFIDENCE
     );
     let _ = writeln!(
@@ -661,8 +674,8 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
             ),
             rate(fa, n),
             if n == 0 { "–".into() } else { bound(fa, n) },
-            rate(det, m),
-            rate(iso, m),
+            rate_with_lower_bound(det, m),
+            rate_with_lower_bound(iso, m),
             secs(c.median_delay_s),
             secs(c.p90_delay_s),
             secs(c.max_delay_s),
@@ -909,4 +922,19 @@ fn draw(
         .encode_png()
         .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     write_atomic(&cdir.join(file), &png)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn success_rates_carry_their_lower_bound() {
+        // No miss in n runs: the bound is 0.05^(1/n).
+        assert_eq!(rate_with_lower_bound(300, 300), "100.0 % (≥ 99.0 %)");
+        assert_eq!(rate_with_lower_bound(405, 405), "100.0 % (≥ 99.3 %)");
+        // One miss in ten: P(X ≤ 1 | 10, 0.394) = 0.05.
+        assert_eq!(rate_with_lower_bound(9, 10), "90.0 % (≥ 60.6 %)");
+        assert_eq!(rate_with_lower_bound(0, 0), "–");
+    }
 }
