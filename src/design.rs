@@ -84,6 +84,16 @@ pub struct FtcDesign {
         skip_serializing_if = "Option::is_none"
     )]
     pub profiles: Option<Vec<Vec<f64>>>,
+    /// The same learned at the other sign of each sensor and actuator hypothesis' training
+    /// fault (a plant fault's row is its own profile: it has one direction). File key
+    /// `signed_profiles_opposite`; absent in older files, where the profiles' mirror images
+    /// stand in (see `flatbed_ftc::SignatureTable::isolate_profile`).
+    #[serde(
+        default,
+        rename = "signed_profiles_opposite",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub opposite_profiles: Option<Vec<Vec<f64>>>,
     /// The decision rule and its tuned per-residual parameters, for a rule other than the
     /// thesis' `fixed` (whose parameters are the thresholds). Absent for `fixed`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -95,7 +105,24 @@ pub struct FtcDesign {
     pub calibration: Option<CalibrationReport>,
 }
 
+/// A design's learned isolation profiles (see [`FtcDesign::profiles`]).
+#[derive(Debug, Clone, Copy)]
+pub struct IsolationProfiles<'a> {
+    /// Per hypothesis and residual, at the sign of the training fault.
+    pub learned: &'a [Vec<f64>],
+    /// The same at the other sign (`None`: mirror images stand in).
+    pub opposite: Option<&'a [Vec<f64>]>,
+}
+
 impl FtcDesign {
+    /// The learned isolation profiles, if the design has them.
+    pub fn isolation_profiles(&self) -> Option<IsolationProfiles<'_>> {
+        self.profiles.as_deref().map(|learned| IsolationProfiles {
+            learned,
+            opposite: self.opposite_profiles.as_deref(),
+        })
+    }
+
     /// Checks that this design fits a system (its id and fault hypotheses, the rows of the
     /// signature table) and the residuals a scenario needs (names, sets and measured signals,
     /// the table's columns and the thresholds); the error says what differs, in words.
@@ -184,15 +211,25 @@ impl FtcDesign {
                 specs.len()
             );
         }
-        if let Some(p) = &self.profiles
-            && (p.len() != self.table.faults.len() || p.iter().any(|row| row.len() != specs.len()))
-        {
-            bail!(
-                "the isolation profiles have {} rows, the signature table {}, each needs {} values",
-                p.len(),
-                self.table.faults.len(),
-                specs.len()
-            );
+        for (key, rows) in [
+            ("signed_profiles", &self.profiles),
+            ("signed_profiles_opposite", &self.opposite_profiles),
+        ] {
+            if let Some(p) = rows
+                && (p.len() != self.table.faults.len()
+                    || p.iter().any(|row| row.len() != specs.len()))
+            {
+                bail!(
+                    "key `{key}`: the isolation profiles have {} rows, the signature table {}, \
+                     each needs {} values",
+                    p.len(),
+                    self.table.faults.len(),
+                    specs.len()
+                );
+            }
+        }
+        if self.opposite_profiles.is_some() && self.profiles.is_none() {
+            bail!("key `signed_profiles_opposite` without `signed_profiles`");
         }
         Ok(())
     }

@@ -670,6 +670,14 @@ impl FaultSection {
         }
     }
 
+    /// The same fault at the other sign (see [`FaultProfile::opposite`]).
+    pub fn opposite(&self) -> Self {
+        Self {
+            target: self.target.clone(),
+            profile: self.profile.opposite(),
+        }
+    }
+
     /// Onset, s.
     pub fn onset_s(&self) -> f64 {
         self.profile.onset_s

@@ -670,6 +670,33 @@ fn a_design_with_unsigned_profiles_of_an_older_version_is_refused_by_key() {
     );
 }
 
+// 9. A design file whose opposite-sign profiles do not fit its table is rejected by key.
+#[test]
+fn a_design_whose_opposite_profiles_do_not_fit_its_table_is_rejected_by_key() {
+    let dir = TestDir::new("design-opposite");
+    let file = quadrotor_design_file(&dir);
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).expect("read")).expect("json");
+    let rows = json["signed_profiles_opposite"]
+        .as_array_mut()
+        .expect("a learned table has opposite-sign profiles");
+    rows.pop();
+    let edited = dir.file("opposite.design.json", &json.to_string());
+    let system = flatbed::systems::find("quadrotor").expect("built in");
+    let sc = flatbed::scenario::builtin(system).expect("built-in scenario");
+    let specs = system.residual_specs(&sc).expect("specs");
+    let flatbed::design::DesignFile::Design(d) =
+        flatbed::design::DesignFile::load(&edited).expect("loads")
+    else {
+        panic!("a whole design was saved");
+    };
+    let e = format!("{:#}", d.check(system.info(), &specs).expect_err("rejected"));
+    assert!(
+        e.contains("key `signed_profiles_opposite`") && e.contains("rows"),
+        "{e}"
+    );
+}
+
 // 9. A design file of the right system whose table or residuals do not fit it (edited by hand,
 //    or from another version) is rejected in words; a fault site outside the system used to
 //    panic in the run.

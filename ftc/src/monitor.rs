@@ -187,6 +187,8 @@ pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: u
     evidence: Vec<f64>,
     /// Learned ln-evidence profiles, `[hypothesis × residual]` row-major (empty: none).
     profiles: Vec<f64>,
+    /// The same learned at the other sign of each training fault (empty: mirror images).
+    opposite_profiles: Vec<f64>,
     dt_s: f64,
     detection_t_s: Option<f64>,
     isolation_t_s: Option<f64>,
@@ -300,6 +302,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             detectors,
             evidence: vec![0.0; n_res],
             profiles: Vec::new(),
+            opposite_profiles: Vec::new(),
             dt_s,
             detection_t_s: None,
             isolation_t_s: None,
@@ -380,19 +383,28 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         Ok(())
     }
 
-    /// Installs learned evidence profiles for [`IsolationRule::Profile`]: `profiles[f][r]` is
-    /// the typical signed log evidence ±ln(max(peak evidence, 1)) of residual r between
-    /// detection and isolation under hypothesis f, the sign that of the peak's change
+    /// Installs learned evidence profiles for [`IsolationRule::Profile`] and
+    /// [`IsolationRule::NearestProfile`]: `profiles[f][r]` is the typical signed log evidence
+    /// ±ln(max(peak evidence, 1)) of residual r between detection and isolation under
+    /// hypothesis f, the sign that of the peak's change
     /// ([`signed_log_evidence`](crate::signed_log_evidence) of
-    /// [`FtcLayer::signed_peaks_since_detection`]; e.g. the mean over training runs). One row
-    /// per table row, one value per residual, all finite.
-    pub fn set_isolation_profiles(&mut self, profiles: &[Vec<f64>]) -> Result<(), DesignError> {
+    /// [`FtcLayer::signed_peaks_since_detection`]; e.g. the mean over training runs), and
+    /// `opposite[f][r]` the same at the other sign of the training fault (`None`: the mirror
+    /// image stands in for sensors and actuators; see [`SignatureTable::isolate_profile`]).
+    /// One row per table row, one value per residual, all finite.
+    pub fn set_isolation_profiles(
+        &mut self,
+        profiles: &[Vec<f64>],
+        opposite: Option<&[Vec<f64>]>,
+    ) -> Result<(), DesignError> {
         let n_res = self.specs.len();
-        if profiles.len() != self.table.faults.len()
-            || profiles
-                .iter()
-                .any(|row| row.len() != n_res || row.iter().any(|v| !v.is_finite()))
-        {
+        let fits = |rows: &[Vec<f64>]| {
+            rows.len() == self.table.faults.len()
+                && rows
+                    .iter()
+                    .all(|row| row.len() == n_res && row.iter().all(|v| v.is_finite()))
+        };
+        if !fits(profiles) || opposite.is_some_and(|o| !fits(o)) {
             return Err(DesignError::InvalidParameter {
                 name: "isolation profiles",
                 value: profiles.len() as f64,
@@ -400,6 +412,12 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             });
         }
         self.profiles = profiles.iter().flatten().copied().collect();
+        self.opposite_profiles = opposite
+            .unwrap_or_default()
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
         Ok(())
     }
 
@@ -501,11 +519,13 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                         &self.peaks_since_detection,
                         &self.signed_peaks_since_detection,
                         &self.profiles,
+                        &self.opposite_profiles,
                     ),
                     IsolationRule::NearestProfile => self.table.isolate_nearest_profile(
                         &self.peaks_since_detection,
                         &self.signed_peaks_since_detection,
                         &self.profiles,
+                        &self.opposite_profiles,
                     ),
                 };
             }

@@ -180,18 +180,26 @@ impl SignatureTable {
     /// f, and the distance is `Σ_r (signed_log_evidence(signed_peaks[r]) − profiles[f·R + r])²`
     /// (peaks inside their band all count as 0, so noise below the band does not weigh; the
     /// sign separates faults that move a residual in opposite directions). A sensor or actuator
-    /// fault may have either sign and its profile was learned at one, so such a hypothesis is
-    /// also compared with its mirror image (the profile negated; the nearer counts); a plant
-    /// fault (a rotor's loss) has one direction and is not. `signed_peaks[r]` is ±`peaks[r]`.
-    /// Equal distances (within 1e-9) give an ambiguity. With `profiles` empty this is
-    /// `isolate_graded`. Allocation-free.
-    pub fn isolate_profile(&self, peaks: &[f64], signed_peaks: &[f64], profiles: &[f64]) -> u64 {
+    /// fault may have either sign, so each hypothesis is also compared with `opposite[f·R + r]`,
+    /// its profile learned at the other sign of its training fault, and the nearer counts (a
+    /// plant fault, a rotor's loss, has one direction: its opposite row is its own profile).
+    /// With `opposite` empty a sensor or actuator hypothesis is compared with its mirror image
+    /// (the profile negated) instead, which is right for residuals odd in the fault. Equal
+    /// distances (within 1e-9) give an ambiguity. `signed_peaks[r]` is ±`peaks[r]`. With
+    /// `profiles` empty this is `isolate_graded`. Allocation-free.
+    pub fn isolate_profile(
+        &self,
+        peaks: &[f64],
+        signed_peaks: &[f64],
+        profiles: &[f64],
+        opposite: &[f64],
+    ) -> u64 {
         let graded = self.isolate_graded(peaks);
         let n_res = self.residuals.len();
         if graded.count_ones() < 2 || profiles.len() != self.faults.len() * n_res {
             return graded;
         }
-        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles);
+        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles, opposite);
         let candidates = || (0..self.faults.len()).filter(|f| graded & (1 << f) != 0);
         let best = candidates().map(distance).fold(f64::INFINITY, f64::min);
         candidates()
@@ -201,7 +209,7 @@ impl SignatureTable {
 
     /// Isolates by the nearest learned profile among all hypotheses (a nearest-centroid rule on
     /// the signed ln-evidence; `profiles` and the distance as in
-    /// [`isolate_profile`](Self::isolate_profile), mirror images included). The table's cells
+    /// [`isolate_profile`](Self::isolate_profile), opposite profiles included). The table's cells
     /// enter only through the training runs that learned the
     /// profiles, so a residual that crosses its band through the loop's reaction to the fault
     /// costs its ln-evidence, not a broken cell: under a plant that is not the model the
@@ -214,6 +222,7 @@ impl SignatureTable {
         peaks: &[f64],
         signed_peaks: &[f64],
         profiles: &[f64],
+        opposite: &[f64],
     ) -> u64 {
         let n_res = self.residuals.len();
         if profiles.len() != self.faults.len() * n_res {
@@ -222,7 +231,7 @@ impl SignatureTable {
         if !peaks.iter().any(|p| *p > 1.0) {
             return 0;
         }
-        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles);
+        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles, opposite);
         let best = (0..self.faults.len())
             .map(distance)
             .fold(f64::INFINITY, f64::min);
@@ -231,12 +240,26 @@ impl SignatureTable {
             .fold(0u64, |m, f| m | (1 << f))
     }
 
-    /// Hypothesis `f`'s [`profile_distance`] from `signed_peaks`: to its learned profile, or
-    /// for a sensor or actuator fault (either sign) to the nearer of it and its mirror image.
-    fn profile_distance(&self, f: usize, signed_peaks: &[f64], profiles: &[f64]) -> f64 {
+    /// Hypothesis `f`'s [`profile_distance`] from `signed_peaks`: to the nearer of its learned
+    /// profile and its opposite-sign profile (`opposite`, or without it for a sensor or
+    /// actuator fault the mirror image; a plant fault has one direction).
+    fn profile_distance(
+        &self,
+        f: usize,
+        signed_peaks: &[f64],
+        profiles: &[f64],
+        opposite: &[f64],
+    ) -> f64 {
         let n_res = self.residuals.len();
         let profile = &profiles[f * n_res..][..n_res];
         let as_learned = profile_distance(signed_peaks, profile, 1.0);
+        if opposite.len() == profiles.len() {
+            return as_learned.min(profile_distance(
+                signed_peaks,
+                &opposite[f * n_res..][..n_res],
+                1.0,
+            ));
+        }
         match self.faults[f].site {
             FaultSite::Sensor(_) | FaultSite::Actuator(_) => {
                 as_learned.min(profile_distance(signed_peaks, profile, -1.0))
@@ -367,8 +390,8 @@ mod tests {
             0b11,
             "graded cannot separate them"
         );
-        assert_eq!(table.isolate_profile(&peaks, &[3.5, 2.5], &profiles), 0b01);
-        assert_eq!(table.isolate_profile(&peaks, &[3.5, -2.5], &profiles), 0b10);
+        assert_eq!(table.isolate_profile(&peaks, &[3.5, 2.5], &profiles, &[]), 0b01);
+        assert_eq!(table.isolate_profile(&peaks, &[3.5, -2.5], &profiles, &[]), 0b10);
         // Inside the band the sign does not count.
         assert_eq!(signed_log_evidence(-0.7), 0.0);
         assert_eq!(signed_log_evidence(0.7), 0.0);
@@ -405,16 +428,16 @@ mod tests {
         let peaks = [6.0, 4.0, 1.4, 0.7];
         let signed = [6.0, 4.0, 1.4, -0.7];
         assert_eq!(table.isolate_graded(&peaks), 0b10, "graded names x3");
-        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &profiles), 0b01);
+        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b01);
         // A real x3 fault stays x3.
         let x3 = [6.0, 4.0, 7.0, -9.0];
         assert_eq!(
-            table.isolate_nearest_profile(&x3.map(f64::abs), &x3, &profiles),
+            table.isolate_nearest_profile(&x3.map(f64::abs), &x3, &profiles, &[]),
             0b10
         );
         // Nothing past a band, nothing isolated; no profiles, the graded rule.
-        assert_eq!(table.isolate_nearest_profile(&[0.9; 4], &[0.9; 4], &profiles), 0);
-        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &[]), 0b10);
+        assert_eq!(table.isolate_nearest_profile(&[0.9; 4], &[0.9; 4], &profiles, &[]), 0);
+        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &[], &[]), 0b10);
     }
 
     #[test]
@@ -435,11 +458,20 @@ mod tests {
         };
         // The first row's fault at the opposite sign of its training fault.
         let (peaks, signed) = ([4.0, 3.0], [-4.0, -3.0]);
-        assert_eq!(sensors.isolate_nearest_profile(&peaks, &signed, &profiles), 0b01);
-        assert_eq!(sensors.isolate_profile(&peaks, &signed, &profiles), 0b01);
+        assert_eq!(sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b01);
+        assert_eq!(sensors.isolate_profile(&peaks, &signed, &profiles, &[]), 0b01);
         // A rotor only loses thrust: its mirror is no candidate, and the row nearer the
         // pattern as it is wins.
-        assert_eq!(rotors.isolate_nearest_profile(&peaks, &signed, &profiles), 0b10);
-        assert_eq!(rotors.isolate_profile(&peaks, &signed, &profiles), 0b10);
+        assert_eq!(rotors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b10);
+        assert_eq!(rotors.isolate_profile(&peaks, &signed, &profiles, &[]), 0b10);
+        // A residual even in the fault (the thrust a tilt needs) does not flip with its sign:
+        // the learned opposite profile says so, and the mirror would not.
+        let opposite = [-4.0, 3.0, -4.0, -3.0].map(signed_log_evidence);
+        let signed = [-4.0, 3.0];
+        assert_eq!(sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b10);
+        assert_eq!(
+            sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &opposite),
+            0b01
+        );
     }
 }

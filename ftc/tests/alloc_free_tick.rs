@@ -163,7 +163,10 @@ fn count_allocations(
             .expect("parameters for the rule");
     }
     if isolation.uses_profiles() {
-        ftc.set_isolation_profiles(&[vec![1.0, 1.0, 1.0], vec![1.0, 0.0, 1.0]])
+        ftc.set_isolation_profiles(
+            &[vec![1.0, 1.0, 1.0], vec![1.0, 0.0, 1.0]],
+            Some(&[vec![-1.0, 1.0, -1.0], vec![-1.0, 0.0, -1.0]]),
+        )
             .expect("profiles");
     }
     let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");

@@ -10,7 +10,7 @@ use super::{
 };
 use crate::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
-use crate::design::{DesignOptions, FtcDesign, TableKind};
+use crate::design::{DesignOptions, FtcDesign, IsolationProfiles, TableKind};
 use crate::experiments::{MotionPlan, ThesisPlan};
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, section_key, typed};
@@ -337,6 +337,23 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
         .collect()
 }
 
+/// Evidence profiles learned from training runs: per hypothesis and residual, at the sign of
+/// the training fault and at the other sign (see `Typed::empirical_table`).
+#[derive(Debug, Default)]
+struct LearnedProfiles {
+    profiles: Vec<Vec<f64>>,
+    opposite: Vec<Vec<f64>>,
+}
+
+/// What every training run of a design shares (see `Typed::empirical_table`).
+struct Training<'a> {
+    nominal: &'a Scenario,
+    thresholds: &'a ThresholdSet,
+    decision: Option<&'a [DecisionParams]>,
+    structural: &'a SignatureTable,
+    seeds: u64,
+}
+
 /// A [`FlatSystem`] seen as a [`System`].
 pub struct Typed<
     S,
@@ -503,7 +520,10 @@ where
     /// the thesis' fault of a sensor or actuator) injected in training runs (seeds
     /// `base + 2000 + i`) with reconfiguration off and the design's decision rule in force
     /// (`decision`: tuned parameters of a statistical rule; `None`: the thresholds); a cell is
-    /// `1`/`0` when the residual fired in all/none of the runs, `·` otherwise.
+    /// `1`/`0` when the residual fired in all/none of the runs, `·` otherwise. Beside it the
+    /// evidence profiles of those runs and, for sensor and actuator hypotheses, of runs with
+    /// the training fault at the other sign (same seeds; a plant fault's opposite row is its
+    /// own profile).
     fn empirical_table(
         &self,
         nominal: &Scenario,
@@ -512,48 +532,76 @@ where
         decision: Option<&[DecisionParams]>,
         structural: &SignatureTable,
         seeds: u64,
-    ) -> Result<(SignatureTable, Vec<Vec<f64>>)> {
+    ) -> Result<(SignatureTable, LearnedProfiles)> {
         let cfg = self.config(nominal)?;
         let hyps = structural.faults.clone();
         let mut fired = Vec::new();
-        let mut profiles = Vec::new();
+        let mut learned = LearnedProfiles::default();
+        let training = Training {
+            nominal,
+            thresholds,
+            decision,
+            structural,
+            seeds,
+        };
         for h in &hyps {
             let target = hypothesis_target(&self.info, h);
             let faults = self.sys.training_faults(&cfg, nominal, &target, onset_s)?;
-            let mut row = vec![0.0; thresholds.values.len()];
-            let mut profile = vec![0.0; thresholds.values.len()];
-            for i in 0..seeds {
-                let mut s = nominal.clone();
-                s.seed = nominal.seed.wrapping_add(2000 + i);
-                s.ftc.reconfiguration = ReconfigMethod::Off;
-                s.faults.clone_from(&faults);
-                let out = self
-                    .simulate(
-                        &s,
-                        Some(&thresholds.values),
-                        decision,
-                        structural,
-                        None,
-                        &mut NoRecorder,
-                    )?
-                    .0;
-                for (v, p) in profile
-                    .iter_mut()
-                    .zip(out.ftc.signed_peaks_since_detection())
-                {
-                    *v += signed_log_evidence(*p) / seeds as f64;
+            let (row, profile) = self.training_runs(&training, &faults)?;
+            let opposite = match h.site {
+                FaultSite::Plant(_) => profile.clone(),
+                FaultSite::Sensor(_) | FaultSite::Actuator(_) => {
+                    let other: Vec<FaultSection> =
+                        faults.iter().map(FaultSection::opposite).collect();
+                    self.training_runs(&training, &other)?.1
                 }
-                for (r, v) in row.iter_mut().enumerate() {
-                    if out.fired_after_onset & (1 << r) != 0 {
-                        *v += 1.0 / seeds as f64;
-                    }
-                }
-            }
+            };
             fired.push(row);
-            profiles.push(profile);
+            learned.profiles.push(profile);
+            learned.opposite.push(opposite);
         }
         let table = SignatureTable::empirical(hyps, thresholds.residuals.clone(), &fired, 0.0);
-        Ok((table, profiles))
+        Ok((table, learned))
+    }
+
+    /// The training runs of `faults` (see [`empirical_table`](Self::empirical_table)): per
+    /// residual, the fraction of runs in which it fired after the onset, and the mean signed
+    /// ln-evidence between detection and isolation.
+    fn training_runs(
+        &self,
+        t: &Training<'_>,
+        faults: &[FaultSection],
+    ) -> Result<(Vec<f64>, Vec<f64>)> {
+        let n = t.thresholds.values.len();
+        let (mut row, mut profile) = (vec![0.0; n], vec![0.0; n]);
+        for i in 0..t.seeds {
+            let mut s = t.nominal.clone();
+            s.seed = t.nominal.seed.wrapping_add(2000 + i);
+            s.ftc.reconfiguration = ReconfigMethod::Off;
+            s.faults = faults.to_vec();
+            let out = self
+                .simulate(
+                    &s,
+                    Some(&t.thresholds.values),
+                    t.decision,
+                    t.structural,
+                    None,
+                    &mut NoRecorder,
+                )?
+                .0;
+            for (v, p) in profile
+                .iter_mut()
+                .zip(out.ftc.signed_peaks_since_detection())
+            {
+                *v += signed_log_evidence(*p) / t.seeds as f64;
+            }
+            for (r, v) in row.iter_mut().enumerate() {
+                if out.fired_after_onset & (1 << r) != 0 {
+                    *v += 1.0 / t.seeds as f64;
+                }
+            }
+        }
+        Ok((row, profile))
     }
 
     fn header(
@@ -618,7 +666,7 @@ where
         thresholds: Option<&[f64]>,
         decision: Option<&[DecisionParams]>,
         table: &SignatureTable,
-        profiles: Option<&[Vec<f64>]>,
+        profiles: Option<IsolationProfiles<'_>>,
         recorder: &mut dyn Recorder,
     ) -> Result<(LoopOutcome<NX, NU, K, N>, RunHeader)> {
         let (parts, header) = self.loop_parts(sc, thresholds, decision, table, profiles)?;
@@ -639,7 +687,7 @@ where
             Some(&design.thresholds.values),
             design.decision_params(),
             &design.table,
-            design.profiles.as_deref(),
+            design.isolation_profiles(),
         )
     }
 
@@ -650,7 +698,7 @@ where
         thresholds: Option<&[f64]>,
         decision: Option<&[DecisionParams]>,
         table: &SignatureTable,
-        profiles: Option<&[Vec<f64>]>,
+        profiles: Option<IsolationProfiles<'_>>,
     ) -> Result<(LoopParts<NX, NU, K, N, NI>, RunHeader)> {
         let cfg = self.config(sc)?;
         let specs = self.specs(sc)?;
@@ -689,7 +737,7 @@ where
                 .context("installing the design's decision parameters")?;
         }
         if let Some(p) = profiles {
-            ftc.set_isolation_profiles(p)
+            ftc.set_isolation_profiles(p.learned, p.opposite)
                 .context("installing the design's isolation profiles")?;
         }
         ftc.set_strategy_bands(self.sys.strategy_bands(&cfg));
@@ -1107,17 +1155,19 @@ where
             )
         };
         // A structural table keeps its cells; a rule that reads profiles still needs them.
-        let (table, profiles) = match self.info.table {
+        let (table, learned) = match self.info.table {
             TableKind::Structural if sc.ftc.isolation_rule.uses_profiles() => {
-                let (_, profiles) = learn()?;
-                (structural, Some(profiles))
+                let (_, learned) = learn()?;
+                (structural, Some(learned))
             }
             TableKind::Structural => (structural, None),
             TableKind::Empirical => {
-                let (table, profiles) = learn()?;
-                (table, Some(profiles))
+                let (table, learned) = learn()?;
+                (table, Some(learned))
             }
         };
+        let (profiles, opposite_profiles) =
+            learned.map_or((None, None), |l| (Some(l.profiles), Some(l.opposite)));
         Ok(FtcDesign {
             system: self.info.id.to_string(),
             sets: sc
@@ -1129,6 +1179,7 @@ where
             table,
             table_kind: self.info.table,
             profiles,
+            opposite_profiles,
             decision,
             calibration: None,
         })

@@ -269,6 +269,54 @@ pub enum FaultProfileError {
 }
 
 impl FaultProfile {
+    /// The same profile with the fault's size negated (the fault of the other sign): the
+    /// amplitude of a step, ramp or intermittent fault, a drift's rate and cap; a stuck-at
+    /// fault has no size and is returned as it is.
+    pub fn opposite(&self) -> Self {
+        let shape = match self.shape {
+            FaultShape::Step { kind, amplitude } => FaultShape::Step {
+                kind,
+                amplitude: -amplitude,
+            },
+            FaultShape::Ramp {
+                kind,
+                amplitude,
+                ramp_s,
+            } => FaultShape::Ramp {
+                kind,
+                amplitude: -amplitude,
+                ramp_s,
+            },
+            FaultShape::Drift {
+                kind,
+                rate_per_s,
+                cap,
+            } => FaultShape::Drift {
+                kind,
+                rate_per_s: -rate_per_s,
+                cap: cap.map(|c| -c),
+            },
+            FaultShape::StuckAt => FaultShape::StuckAt,
+            FaultShape::Intermittent {
+                kind,
+                amplitude,
+                period_s,
+                duty,
+                pattern_seed,
+            } => FaultShape::Intermittent {
+                kind,
+                amplitude: -amplitude,
+                period_s,
+                duty,
+                pattern_seed,
+            },
+        };
+        Self {
+            onset_s: self.onset_s,
+            shape,
+        }
+    }
+
     /// The profile of the form before profiles existed: a step if `ramp_s` is 0, else a linear
     /// ramp to `amplitude` over `ramp_s` seconds. Sizes and times as in [`FaultShape`]; check
     /// with [`validate`](FaultProfile::validate).
