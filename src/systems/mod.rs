@@ -450,7 +450,7 @@ pub trait System: Send + Sync {
     fn validate(&self, sc: &Scenario) -> Result<(), FieldError>;
     /// The documented range of every numeric key its scenarios' validation checks by table
     /// (full key paths, the common keys included): exactly the [`KeyRange`]s
-    /// [`check_ranges`](crate::scenario::check_ranges) applies. Bounds that depend on other
+    /// [`check_ranges`] applies. Bounds that depend on other
     /// values (a level under the tank height) are checked beside these and not listed.
     fn ranges(&self) -> Vec<(String, KeyRange)>;
     /// The residual specifications of a scenario (from its chosen sets).
