@@ -157,7 +157,13 @@ enum Next {
     Ended(f64),
 }
 
-fn run_forking<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>(
+fn run_forking<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>(
     p: LoopParts<NX, NU, K, N, NI>,
     header: &RunHeader,
     recorder: &mut dyn Recorder,

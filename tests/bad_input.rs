@@ -690,7 +690,10 @@ fn a_design_whose_opposite_profiles_do_not_fit_its_table_is_rejected_by_key() {
     else {
         panic!("a whole design was saved");
     };
-    let e = format!("{:#}", d.check(system.info(), &specs).expect_err("rejected"));
+    let e = format!(
+        "{:#}",
+        d.check(system.info(), &specs).expect_err("rejected")
+    );
     assert!(
         e.contains("key `signed_profiles_opposite`") && e.contains("rows"),
         "{e}"

@@ -11,7 +11,9 @@ use flatbed_physics::FaultKind;
 use std::path::Path;
 
 fn shipped(name: &str) -> (Scenario, flatbed::design::FtcDesign) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenarios")
+        .join(name);
     let sc = Scenario::load(&path).expect("shipped scenario loads");
     let design = runner::design_for(&sc, Some(&path)).expect("design");
     (sc, design)
@@ -32,11 +34,21 @@ fn fork_equals_the_runs_made_apart(name: &str) {
     let (sc, design) = shipped(name);
     let (with, off) = runner::run_and_without_reconfiguration(&sc, &design).expect("pair runs");
     let alone = runner::run(&sc, &design, &mut NoRecorder).expect("run");
-    assert_eq!(json(&with), json(&alone), "{name}: the run beside its twin changed");
-    let reconfigured = with.reconfiguration.expect("the shipped fault is reconfigured");
+    assert_eq!(
+        json(&with),
+        json(&alone),
+        "{name}: the run beside its twin changed"
+    );
+    let reconfigured = with
+        .reconfiguration
+        .expect("the shipped fault is reconfigured");
     let off = off.expect("a run that switched has a twin");
     let fresh = runner::run(&without_reconfiguration(&sc), &design, &mut NoRecorder).expect("run");
-    assert_eq!(json(&off), json(&fresh), "{name}: the fork is not the run without");
+    assert_eq!(
+        json(&off),
+        json(&fresh),
+        "{name}: the fork is not the run without"
+    );
     assert!(off.reconfiguration.is_none());
     let rms = |s: &RunSummary| s.tracking.iter().map(|t| t.rms_after_onset).sum::<f64>();
     assert_ne!(

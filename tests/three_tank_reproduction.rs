@@ -202,7 +202,10 @@ fn the_nearest_profile_isolates_x1_where_the_graded_match_names_x3() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("assets/scenarios/three-tank-fluid-column.toml");
     let mut sc = flatbed::scenario::Scenario::load(&path).expect("shipped scenario");
-    assert_eq!(sc.ftc.isolation_rule, flatbed_ftc::IsolationRule::NearestProfile);
+    assert_eq!(
+        sc.ftc.isolation_rule,
+        flatbed_ftc::IsolationRule::NearestProfile
+    );
     let system = sc.system().expect("system");
     for (key, v) in [("az1", 0.2), ("az2", 0.2), ("az3", -0.2)] {
         sc = flatbed::campaign::apply_point(system, &sc, key, v).expect("mismatch");
@@ -222,10 +225,18 @@ fn the_nearest_profile_isolates_x1_where_the_graded_match_names_x3() {
     assert_eq!(s.isolated, "Fx3");
     // The evidence both rules matched: r1u_β just past its band, r2u_β inside it.
     let evidence = |name: &str| {
-        let i = s.residuals.iter().position(|r| r == name).expect("residual");
+        let i = s
+            .residuals
+            .iter()
+            .position(|r| r == name)
+            .expect("residual");
         s.isolation_evidence[i].abs()
     };
-    assert!((1.0..3.0).contains(&evidence("r1u_beta")), "{:?}", s.isolation_evidence);
+    assert!(
+        (1.0..3.0).contains(&evidence("r1u_beta")),
+        "{:?}",
+        s.isolation_evidence
+    );
     assert!(evidence("r2u_beta") < 1.0, "{:?}", s.isolation_evidence);
     assert!(evidence("r1x_alpha") > 3.0 && evidence("r1u_alpha") > 3.0);
 }

@@ -390,8 +390,14 @@ mod tests {
             0b11,
             "graded cannot separate them"
         );
-        assert_eq!(table.isolate_profile(&peaks, &[3.5, 2.5], &profiles, &[]), 0b01);
-        assert_eq!(table.isolate_profile(&peaks, &[3.5, -2.5], &profiles, &[]), 0b10);
+        assert_eq!(
+            table.isolate_profile(&peaks, &[3.5, 2.5], &profiles, &[]),
+            0b01
+        );
+        assert_eq!(
+            table.isolate_profile(&peaks, &[3.5, -2.5], &profiles, &[]),
+            0b10
+        );
         // Inside the band the sign does not count.
         assert_eq!(signed_log_evidence(-0.7), 0.0);
         assert_eq!(signed_log_evidence(0.7), 0.0);
@@ -428,7 +434,10 @@ mod tests {
         let peaks = [6.0, 4.0, 1.4, 0.7];
         let signed = [6.0, 4.0, 1.4, -0.7];
         assert_eq!(table.isolate_graded(&peaks), 0b10, "graded names x3");
-        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b01);
+        assert_eq!(
+            table.isolate_nearest_profile(&peaks, &signed, &profiles, &[]),
+            0b01
+        );
         // A real x3 fault stays x3.
         let x3 = [6.0, 4.0, 7.0, -9.0];
         assert_eq!(
@@ -436,8 +445,14 @@ mod tests {
             0b10
         );
         // Nothing past a band, nothing isolated; no profiles, the graded rule.
-        assert_eq!(table.isolate_nearest_profile(&[0.9; 4], &[0.9; 4], &profiles, &[]), 0);
-        assert_eq!(table.isolate_nearest_profile(&peaks, &signed, &[], &[]), 0b10);
+        assert_eq!(
+            table.isolate_nearest_profile(&[0.9; 4], &[0.9; 4], &profiles, &[]),
+            0
+        );
+        assert_eq!(
+            table.isolate_nearest_profile(&peaks, &signed, &[], &[]),
+            0b10
+        );
     }
 
     #[test]
@@ -458,17 +473,32 @@ mod tests {
         };
         // The first row's fault at the opposite sign of its training fault.
         let (peaks, signed) = ([4.0, 3.0], [-4.0, -3.0]);
-        assert_eq!(sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b01);
-        assert_eq!(sensors.isolate_profile(&peaks, &signed, &profiles, &[]), 0b01);
+        assert_eq!(
+            sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]),
+            0b01
+        );
+        assert_eq!(
+            sensors.isolate_profile(&peaks, &signed, &profiles, &[]),
+            0b01
+        );
         // A rotor only loses thrust: its mirror is no candidate, and the row nearer the
         // pattern as it is wins.
-        assert_eq!(rotors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b10);
-        assert_eq!(rotors.isolate_profile(&peaks, &signed, &profiles, &[]), 0b10);
+        assert_eq!(
+            rotors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]),
+            0b10
+        );
+        assert_eq!(
+            rotors.isolate_profile(&peaks, &signed, &profiles, &[]),
+            0b10
+        );
         // A residual even in the fault (the thrust a tilt needs) does not flip with its sign:
         // the learned opposite profile says so, and the mirror would not.
         let opposite = [-4.0, 3.0, -4.0, -3.0].map(signed_log_evidence);
         let signed = [-4.0, 3.0];
-        assert_eq!(sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]), 0b10);
+        assert_eq!(
+            sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &[]),
+            0b10
+        );
         assert_eq!(
             sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &opposite),
             0b01

@@ -167,7 +167,7 @@ fn count_allocations(
             &[vec![1.0, 1.0, 1.0], vec![1.0, 0.0, 1.0]],
             Some(&[vec![-1.0, 1.0, -1.0], vec![-1.0, 0.0, -1.0]]),
         )
-            .expect("profiles");
+        .expect("profiles");
     }
     let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");
     ftc.reset(&ss.x, &ss.u);
