@@ -214,12 +214,9 @@ fn run_forking<
     let mut k = 0;
     let t_end = loop {
         let sensed = main.sense(&shared, k);
-        if fork
-            && twin.is_none()
-            && let Some(ftc) = main.out.ftc.without_reconfiguration(&sensed.y)
-        {
+        if fork && twin.is_none() && main.out.ftc.reconfiguration().is_some() {
             let mut off = main.clone();
-            off.out.ftc = ftc;
+            off.out.ftc.turn_reconfiguration_off(&sensed.y);
             let x_used = sensed.y;
             twin = Some((off, k, Sensed { x_used, ..sensed }));
         }

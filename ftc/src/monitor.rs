@@ -697,18 +697,15 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     pub fn reconfiguration(&self) -> Option<Reconfiguration> {
         self.reconfig
     }
-    /// A copy of this layer as it would be with reconfiguration off from the start, made in the
-    /// tick in which this layer first switched (its last [`tick`](Self::tick), on the
-    /// measurement `y`). The method acts only through the switch, and before it both layers are
-    /// one: the copy differs in having no reconfiguration and, for this tick, handing `y` itself
-    /// on to the controller. `None` if this layer has not switched.
-    pub fn without_reconfiguration(&self, y: &SVector<f64, NX>) -> Option<Self> {
-        self.reconfig?;
-        let mut off = self.clone();
-        off.settings.reconfiguration = ReconfigMethod::Off;
-        off.reconfig = None;
-        off.x_used = *y;
-        Some(off)
+    /// Makes this layer what it would be with reconfiguration off from the start, called in the
+    /// tick in which it first switched (its last [`tick`](Self::tick), on the measurement `y`).
+    /// The method acts only through the switch, and before it both layers are one: this one
+    /// then differs in having no reconfiguration and, for this tick, handing `y` itself on to
+    /// the controller. (A campaign forks a run there: see `closed_loop`.)
+    pub fn turn_reconfiguration_off(&mut self, y: &SVector<f64, NX>) {
+        self.settings.reconfiguration = ReconfigMethod::Off;
+        self.reconfig = None;
+        self.x_used = *y;
     }
     /// The strategy chosen for an isolated sensor fault.
     pub fn strategy(&self) -> Option<Strategy> {
