@@ -165,13 +165,7 @@ impl SignatureTable {
                 })
                 .sum()
         };
-        // Two passes instead of a vector of costs: isolation runs inside the allocation-free tick.
-        let best = self.cells.iter().map(cost).fold(f64::INFINITY, f64::min);
-        self.cells
-            .iter()
-            .enumerate()
-            .filter(|(_, row)| cost(row) <= best + 1e-9)
-            .fold(0u64, |m, (i, _)| m | (1 << i))
+        cheapest(0..self.cells.len(), |f| cost(&self.cells[f]))
     }
 
     /// [`isolate_graded`](Self::isolate_graded) on `peaks`, then among the hypotheses of equal
@@ -199,12 +193,10 @@ impl SignatureTable {
         if graded.count_ones() < 2 || profiles.len() != self.faults.len() * n_res {
             return graded;
         }
-        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles, opposite);
-        let candidates = || (0..self.faults.len()).filter(|f| graded & (1 << f) != 0);
-        let best = candidates().map(distance).fold(f64::INFINITY, f64::min);
-        candidates()
-            .filter(|&f| distance(f) <= best + 1e-9)
-            .fold(0u64, |m, f| m | (1 << f))
+        cheapest(
+            (0..self.faults.len()).filter(|f| graded & (1 << f) != 0),
+            |f| self.profile_distance(f, signed_peaks, profiles, opposite),
+        )
     }
 
     /// Isolates by the nearest learned profile among all hypotheses (a nearest-centroid rule on
@@ -231,13 +223,9 @@ impl SignatureTable {
         if !peaks.iter().any(|p| *p > 1.0) {
             return 0;
         }
-        let distance = |f: usize| self.profile_distance(f, signed_peaks, profiles, opposite);
-        let best = (0..self.faults.len())
-            .map(distance)
-            .fold(f64::INFINITY, f64::min);
-        (0..self.faults.len())
-            .filter(|&f| distance(f) <= best + 1e-9)
-            .fold(0u64, |m, f| m | (1 << f))
+        cheapest(0..self.faults.len(), |f| {
+            self.profile_distance(f, signed_peaks, profiles, opposite)
+        })
     }
 
     /// Hypothesis `f`'s [`profile_distance`] from `signed_peaks`: to the nearer of its learned
@@ -292,6 +280,16 @@ impl SignatureTable {
             Expect::Either => "·",
         }
     }
+}
+
+/// The hypotheses among `candidates` of least `cost`, as a mask; costs within 1e-9 of the
+/// least are equal (an ambiguity). Two passes instead of a vector of costs: isolation runs
+/// inside the allocation-free tick.
+fn cheapest(candidates: impl Iterator<Item = usize> + Clone, cost: impl Fn(usize) -> f64) -> u64 {
+    let best = candidates.clone().map(&cost).fold(f64::INFINITY, f64::min);
+    candidates
+        .filter(|&f| cost(f) <= best + 1e-9)
+        .fold(0u64, |m, f| m | (1 << f))
 }
 
 /// Σ_r (signed_log_evidence(signed_peaks[r]) − sign·profile[r])²: how far the signed peaks
