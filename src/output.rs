@@ -172,6 +172,76 @@ impl Drop for OutputDir {
     }
 }
 
+/// New top-level entries for an existing directory, written whole: they go into a staging
+/// directory inside it, and [`commit`](Self::commit) moves each entry over its namesake (a
+/// file, or a whole directory, replaced). Dropped without a commit — an error mid-way — it
+/// removes the staging directory, so the directory keeps its previous entries; a killed
+/// writer's staging directory is removed by the next [`begin`](Self::begin).
+#[derive(Debug)]
+pub struct StagedEntries {
+    target: PathBuf,
+    staging: PathBuf,
+    committed: bool,
+}
+
+impl StagedEntries {
+    /// Starts writing new entries of the directory `target`, staged in `target/<staging>`.
+    pub fn begin(target: &Path, staging: &str) -> Result<Self> {
+        let staging = target.join(staging);
+        remove_if_present(&staging)?;
+        std::fs::create_dir(&staging)
+            .with_context(|| format!("creating directory {}", staging.display()))?;
+        Ok(Self {
+            target: target.to_path_buf(),
+            staging,
+            committed: false,
+        })
+    }
+
+    /// Where the entries are written until the commit.
+    pub fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    /// Moves every staged entry over its namesake in the target directory.
+    pub fn commit(mut self) -> Result<()> {
+        let entries = std::fs::read_dir(&self.staging)
+            .with_context(|| format!("reading directory {}", self.staging.display()))?;
+        for entry in entries {
+            let entry =
+                entry.with_context(|| format!("reading directory {}", self.staging.display()))?;
+            let target = self.target.join(entry.file_name());
+            remove_if_present(&target)?;
+            std::fs::rename(entry.path(), &target).with_context(|| {
+                format!("moving {} to {}", entry.path().display(), target.display())
+            })?;
+        }
+        std::fs::remove_dir(&self.staging)
+            .with_context(|| format!("removing directory {}", self.staging.display()))?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for StagedEntries {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
+}
+
+/// Removes `path` (a file or a whole directory) if it exists.
+fn remove_if_present(path: &Path) -> Result<()> {
+    let removed = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_dir() => std::fs::remove_dir_all(path),
+        Ok(_) => std::fs::remove_file(path),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => Err(e),
+    };
+    removed.with_context(|| format!("removing {}", path.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -210,6 +280,34 @@ mod tests {
         write_atomic(&dir.path().join("summary.json"), b"seed 7").expect("write");
         write_atomic(&dir.path().join("frames/frame_000001.png"), b"old frame").expect("write");
         dir.commit().expect("commit");
+    }
+
+    #[test]
+    fn staged_entries_replace_their_namesakes_whole_or_not_at_all() {
+        let s = Scratch::new("staged");
+        let target = s.0.join("run");
+        first_run(&target);
+        write_atomic(&target.join("charts/stale.png"), b"old chart").expect("write");
+        // Dropped without a commit: the directory is as it was, the staging gone.
+        let failed = StagedEntries::begin(&target, ".staging").expect("begin");
+        write_atomic(&failed.path().join("charts/states.png"), b"half").expect("write");
+        drop(failed);
+        assert_eq!(names(&target), ["charts", "frames", "summary.json"]);
+        assert_eq!(names(&target.join("charts")), ["stale.png"]);
+        // Committed: each staged entry replaces its namesake whole, the rest stays.
+        let staged = StagedEntries::begin(&target, ".staging").expect("begin");
+        write_atomic(&staged.path().join("charts/states.png"), b"new").expect("write");
+        write_atomic(&staged.path().join("trajectory.png"), b"new").expect("write");
+        staged.commit().expect("commit");
+        assert_eq!(
+            names(&target),
+            ["charts", "frames", "summary.json", "trajectory.png"]
+        );
+        assert_eq!(names(&target.join("charts")), ["states.png"]);
+        assert_eq!(
+            std::fs::read(target.join("summary.json")).expect("kept"),
+            b"seed 7"
+        );
     }
 
     #[test]

@@ -39,7 +39,8 @@ pub use pictures::{
     PictureReport, frame_times, trajectory_renderer, write_charts, write_frames, write_pictures,
 };
 
-use anyhow::{Context, Result};
+use crate::output::StagedEntries;
+use anyhow::Result;
 use std::path::Path;
 use std::time::Instant;
 
@@ -166,20 +167,9 @@ pub fn render_dir(dir: &Path, pictures: &PictureArgs) -> Result<bool> {
     let start = Instant::now();
     let records = replay::load_dir(dir)?;
     pictures.check_frames(records.t_end_s())?;
-    let staging = dir.join(RENDER_STAGING_DIR);
-    remove_if_present(&staging)?;
-    std::fs::create_dir(&staging)
-        .with_context(|| format!("creating directory {}", staging.display()))?;
-    let report = match write_pictures(&staging, &records, pictures, true) {
-        Ok(r) => r,
-        Err(e) => {
-            remove_if_present(&staging)?;
-            return Err(e);
-        }
-    };
-    move_entries_over(&staging, dir)?;
-    std::fs::remove_dir(&staging)
-        .with_context(|| format!("removing directory {}", staging.display()))?;
+    let staged = StagedEntries::begin(dir, RENDER_STAGING_DIR)?;
+    let report = write_pictures(staged.path(), &records, pictures, true)?;
+    staged.commit()?;
     if let Some(line) = report.frames_line(dir, pictures.fps) {
         eprintln!("{line}");
     }
@@ -204,32 +194,6 @@ pub fn render_dir(dir: &Path, pictures: &PictureArgs) -> Result<bool> {
 
 /// Where `flatbed render DIR` draws before it moves the pictures into `DIR`.
 const RENDER_STAGING_DIR: &str = ".render.partial";
-
-/// Removes `path` (a file or a whole directory) if it exists.
-fn remove_if_present(path: &Path) -> Result<()> {
-    let removed = match std::fs::symlink_metadata(path) {
-        Ok(m) if m.is_dir() => std::fs::remove_dir_all(path),
-        Ok(_) => std::fs::remove_file(path),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => Err(e),
-    };
-    removed.with_context(|| format!("removing {}", path.display()))
-}
-
-/// Moves every top-level entry of `from` into `to`, each replacing its namesake whole.
-fn move_entries_over(from: &Path, to: &Path) -> Result<()> {
-    let entries =
-        std::fs::read_dir(from).with_context(|| format!("reading directory {}", from.display()))?;
-    for entry in entries {
-        let entry = entry.with_context(|| format!("reading directory {}", from.display()))?;
-        let target = to.join(entry.file_name());
-        remove_if_present(&target)?;
-        std::fs::rename(entry.path(), &target).with_context(|| {
-            format!("moving {} to {}", entry.path().display(), target.display())
-        })?;
-    }
-    Ok(())
-}
 
 /// `flatbed inspect FILE.mcap`: prints the report of [`crate::mcap_log::inspect`].
 pub fn inspect_file(path: &Path) -> Result<bool> {
