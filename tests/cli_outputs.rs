@@ -11,12 +11,14 @@
 use anyhow::{Context, Result, bail, ensure};
 use flatbed::artifacts::replay;
 use flatbed::mcap_log::{LogLevel, inspect};
-use flatbed::record::Records;
 use foxglove::messages::Log;
 use prost::Message as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
+
+mod common;
+use common::{TestDir, same_records};
 
 const PER_TICK_TOPICS: [&str; 9] = [
     "/state/true",
@@ -32,30 +34,6 @@ const PER_TICK_TOPICS: [&str; 9] = [
 const CHARTS: [&str; 3] = ["residuals.png", "states.png", "signature.png"];
 /// Duration of the built-in three-tank scenario, s.
 const DURATION_S: u64 = 500;
-
-/// A scratch directory removed on drop.
-struct TestDir(PathBuf);
-
-impl TestDir {
-    fn new(name: &str) -> Result<Self> {
-        let dir =
-            std::env::temp_dir().join(format!("flatbed-cli-out-{}-{name}", std::process::id()));
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir)?;
-        }
-        std::fs::create_dir_all(&dir)?;
-        Ok(Self(dir))
-    }
-    fn path(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TestDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// The three-tank scenario (the default `flatbed run` is the quadrotor).
 const THREE_TANK: &str = concat!(
@@ -151,20 +129,6 @@ fn messages(path: &Path) -> Result<Vec<(String, u64, Vec<u8>)>> {
         out.push((m.channel.topic.clone(), m.log_time, m.data.into_owned()));
     }
     Ok(out)
-}
-
-/// The same header and the same values in every row (bit for bit; non-finite values, which
-/// both files write as NaN/null, count as equal).
-fn same_records(a: &Records, b: &Records) -> Result<()> {
-    ensure!(a.header == b.header, "the headers differ");
-    ensure!(a.rows() == b.rows(), "{} vs {} rows", a.rows(), b.rows());
-    for i in 0..a.rows() {
-        for (j, (x, y)) in a.row(i).iter().zip(b.row(i)).enumerate() {
-            let same = x.to_bits() == y.to_bits() || (!x.is_finite() && !y.is_finite());
-            ensure!(same, "row {i}, value {j}: {x} vs {y}");
-        }
-    }
-    Ok(())
 }
 
 #[test]

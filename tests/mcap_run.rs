@@ -10,26 +10,8 @@ use flatbed::mcap_log::inspect;
 use flatbed::record::mcap::{TOPIC_SCENE, TOPIC_STATE_TRUE, TOPIC_TF};
 use flatbed::record::{McapRecorder, Records, Tee};
 use flatbed::scene::SceneSpec;
-use std::path::PathBuf;
-
-/// A scratch directory removed on drop.
-struct TestDir(PathBuf);
-
-impl TestDir {
-    fn new(name: &str) -> Result<Self> {
-        let dir =
-            std::env::temp_dir().join(format!("flatbed-mcap-run-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir)?;
-        Ok(Self(dir))
-    }
-}
-
-impl Drop for TestDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod common;
+use common::{TestDir, same_records};
 
 const PER_TICK: [&str; 9] = [
     "/state/true",
@@ -43,19 +25,6 @@ const PER_TICK: [&str; 9] = [
     "/fault_truth",
 ];
 
-fn same_bits(a: &Records, b: &Records) -> Result<()> {
-    ensure!(a.header == b.header, "the headers differ");
-    ensure!(a.rows() == b.rows(), "{} vs {} rows", a.rows(), b.rows());
-    for i in 0..a.rows() {
-        for (j, (x, y)) in a.row(i).iter().zip(b.row(i)).enumerate() {
-            // JSON has no NaN or ∞: non-finite values are written as null and read as NaN.
-            let same = x.to_bits() == y.to_bits() || (!x.is_finite() && !y.is_finite());
-            ensure!(same, "row {i}, value {j}: {x} in memory, {y} from the log");
-        }
-    }
-    Ok(())
-}
-
 #[test]
 fn every_systems_live_log_rebuilds_its_records_and_vehicles_have_a_scene_and_tf() -> Result<()> {
     let tmp = TestDir::new("systems")?;
@@ -64,7 +33,7 @@ fn every_systems_live_log_rebuilds_its_records_and_vehicles_have_a_scene_and_tf(
         let mut sc = flatbed::scenario::builtin(system.as_ref())?;
         sc.duration_s = sc.duration_s.min(40.0);
         let design = flatbed::runner::design_for(&sc, None)?;
-        let path = tmp.0.join(format!("{id}.mcap"));
+        let path = tmp.path().join(format!("{id}.mcap"));
         let mut records = Records::default();
         let mut mcap = McapRecorder::new(&path, &sc);
         flatbed::runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut mcap]))
@@ -72,7 +41,7 @@ fn every_systems_live_log_rebuilds_its_records_and_vehicles_have_a_scene_and_tf(
         ensure!(records.rows() > 0, "{id}: no ticks");
 
         let back = replay::read_mcap(&path)?;
-        same_bits(&records, &back).with_context(|| format!("{id}: log vs memory"))?;
+        same_records(&records, &back).with_context(|| format!("{id}: log vs memory"))?;
 
         let report = inspect(&path)?;
         for t in PER_TICK {
@@ -134,7 +103,7 @@ fn a_run_that_errors_mid_way_leaves_no_half_log() -> Result<()> {
     let system = flatbed::systems::find("three-tank").context("built in")?;
     let sc = flatbed::scenario::builtin(system)?;
     let design = flatbed::runner::design_for(&sc, None)?;
-    let path = tmp.0.join("run.mcap");
+    let path = tmp.path().join("run.mcap");
     let result = {
         let mut mcap = McapRecorder::new(&path, &sc);
         let mut fail = FailAt(10);
