@@ -176,6 +176,12 @@ fn rules() -> [DecisionRule; 4] {
 
 const DT: f64 = 0.1;
 
+/// No false alarm on the training runs, with the thesis' margin.
+const NO_ALARM: FalseAlarmTarget = FalseAlarmTarget {
+    per_run: 0.0,
+    margin: 1.25,
+};
+
 #[test]
 fn tuned_levels_keep_the_training_false_alarm_rate_within_the_target() {
     let runs = monte_carlo(200, 800, 1.5, 11);
@@ -207,16 +213,7 @@ fn tuned_levels_keep_the_training_false_alarm_rate_within_the_target() {
 #[test]
 fn fixed_rule_tuned_for_no_false_alarm_is_the_thesis_threshold() {
     let runs = monte_carlo(40, 500, 1.5, 3);
-    let params = tune(
-        &DecisionRule::Fixed,
-        &runs,
-        FalseAlarmTarget {
-            per_run: 0.0,
-            margin: 1.25,
-        },
-        DT,
-    )
-    .expect("tuned");
+    let params = tune(&DecisionRule::Fixed, &runs, NO_ALARM, DT).expect("tuned");
     let peaks: Vec<Vec<f64>> = runs
         .iter()
         .map(|run| {
@@ -357,16 +354,7 @@ fn every_rule_signs_its_evidence_by_the_direction_of_the_change() {
     // alarm has the step's sign and the evidence's magnitude.
     let runs = monte_carlo(40, 400, 0.5, 5);
     for rule in rules() {
-        let params = tune(
-            &rule,
-            &runs,
-            FalseAlarmTarget {
-                per_run: 0.0,
-                margin: 1.25,
-            },
-            DT,
-        )
-        .expect("tuned");
+        let params = tune(&rule, &runs, NO_ALARM, DT).expect("tuned");
         for step in [20.0, -20.0] {
             let mut d = Detector::new(&params[0], DT).expect("detector");
             let mut noise = Noise::new(17);
