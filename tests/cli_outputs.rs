@@ -18,19 +18,8 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 mod common;
-use common::{TestDir, same_records};
+use common::{PER_TICK_TOPICS, TestDir, same_records};
 
-const PER_TICK_TOPICS: [&str; 9] = [
-    "/state/true",
-    "/measurements",
-    "/state/used",
-    "/reference",
-    "/inputs",
-    "/residuals",
-    "/decision",
-    "/reconfiguration",
-    "/fault_truth",
-];
 const CHARTS: [&str; 3] = ["residuals.png", "states.png", "signature.png"];
 /// Duration of the built-in three-tank scenario, s.
 const DURATION_S: u64 = 500;

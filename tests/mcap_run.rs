@@ -11,19 +11,7 @@ use flatbed::record::mcap::{TOPIC_SCENE, TOPIC_STATE_TRUE, TOPIC_TF};
 use flatbed::record::{McapRecorder, Records, Tee};
 use flatbed::scene::SceneSpec;
 mod common;
-use common::{TestDir, same_records};
-
-const PER_TICK: [&str; 9] = [
-    "/state/true",
-    "/measurements",
-    "/state/used",
-    "/reference",
-    "/inputs",
-    "/residuals",
-    "/decision",
-    "/reconfiguration",
-    "/fault_truth",
-];
+use common::{PER_TICK_TOPICS, TestDir, same_records};
 
 #[test]
 fn every_systems_live_log_rebuilds_its_records_and_vehicles_have_a_scene_and_tf() -> Result<()> {
@@ -44,7 +32,7 @@ fn every_systems_live_log_rebuilds_its_records_and_vehicles_have_a_scene_and_tf(
         same_records(&records, &back).with_context(|| format!("{id}: log vs memory"))?;
 
         let report = inspect(&path)?;
-        for t in PER_TICK {
+        for t in PER_TICK_TOPICS {
             let n = report.topic(t).map_or(0, |i| i.message_count);
             ensure!(n == records.rows() as u64, "{id}: {t} has {n} messages");
         }

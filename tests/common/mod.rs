@@ -5,6 +5,19 @@ use anyhow::{Result, ensure};
 use flatbed::record::Records;
 use std::path::{Path, PathBuf};
 
+/// The topics a run's MCAP log has one message per tick on, by the names users' tools read.
+pub const PER_TICK_TOPICS: [&str; 9] = [
+    "/state/true",
+    "/measurements",
+    "/state/used",
+    "/reference",
+    "/inputs",
+    "/residuals",
+    "/decision",
+    "/reconfiguration",
+    "/fault_truth",
+];
+
 /// A scratch directory removed on drop, named after the test binary, the process and `name`.
 pub struct TestDir(PathBuf);
 
