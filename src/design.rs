@@ -85,7 +85,8 @@ pub struct FtcDesign {
     )]
     pub profiles: Option<Vec<Vec<f64>>>,
     /// The same learned at the other sign of each sensor and actuator hypothesis' training
-    /// fault (a plant fault's row is its own profile: it has one direction). File key
+    /// fault (a plant fault's row is its own profile: it has one direction), for an isolation
+    /// rule that reads profiles. File key
     /// `signed_profiles_opposite`; absent in older files, where the profiles' mirror images
     /// stand in (see `flatbed_ftc::SignatureTable::isolate_profile`).
     #[serde(

@@ -597,12 +597,18 @@ fn names_that_would_escape_the_output_directory_are_rejected() {
     assert!(e.contains("e.toml: line 1: key `name`"), "{e}");
 }
 
-/// A short quadrotor scenario's design, saved as `quad.design.json` in `dir`.
-fn quadrotor_design_file(dir: &TestDir) -> PathBuf {
+/// A short quadrotor scenario's design with `isolation_rule`, saved as `quad.design.json` in
+/// `dir`.
+fn quadrotor_design_file(dir: &TestDir, isolation_rule: &str) -> PathBuf {
     let q = with(
         builtin("quadrotor"),
         "duration_s = 80.0",
         "duration_s = 8.0",
+    );
+    let q = with(
+        &q,
+        "isolation_rule = \"graded\"",
+        &format!("isolation_rule = \"{isolation_rule}\""),
     );
     let q = Scenario::from_toml(&q, "q.toml").expect("valid");
     let design = q
@@ -625,7 +631,7 @@ fn quadrotor_design_file(dir: &TestDir) -> PathBuf {
 #[test]
 fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_key() {
     let dir = TestDir::new("design");
-    let file = quadrotor_design_file(&dir);
+    let file = quadrotor_design_file(&dir, "graded");
     let name = file.file_name().and_then(|n| n.to_str()).expect("name");
     let text = with(
         builtin("three-tank"),
@@ -649,7 +655,7 @@ fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_
 #[test]
 fn a_design_with_unsigned_profiles_of_an_older_version_is_refused_by_key() {
     let dir = TestDir::new("design-profiles");
-    let file = quadrotor_design_file(&dir);
+    let file = quadrotor_design_file(&dir, "graded");
     let text = std::fs::read_to_string(&file).expect("read");
     assert!(
         text.contains("\"signed_profiles\""),
@@ -674,7 +680,7 @@ fn a_design_with_unsigned_profiles_of_an_older_version_is_refused_by_key() {
 #[test]
 fn a_design_whose_opposite_profiles_do_not_fit_its_table_is_rejected_by_key() {
     let dir = TestDir::new("design-opposite");
-    let file = quadrotor_design_file(&dir);
+    let file = quadrotor_design_file(&dir, "profile");
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&file).expect("read")).expect("json");
     let rows = json["signed_profiles_opposite"]

@@ -338,11 +338,12 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
 }
 
 /// Evidence profiles learned from training runs: per hypothesis and residual, at the sign of
-/// the training fault and at the other sign (see `Typed::empirical_table`).
-#[derive(Debug, Default)]
+/// the training fault and, for a rule that reads profiles, at the other sign (see
+/// `Typed::empirical_table`).
+#[derive(Debug)]
 struct LearnedProfiles {
     profiles: Vec<Vec<f64>>,
-    opposite: Vec<Vec<f64>>,
+    opposite: Option<Vec<Vec<f64>>>,
 }
 
 /// What every training run of a design shares (see `Typed::empirical_table`).
@@ -521,9 +522,9 @@ where
     /// `base + 2000 + i`) with reconfiguration off and the design's decision rule in force
     /// (`decision`: tuned parameters of a statistical rule; `None`: the thresholds); a cell is
     /// `1`/`0` when the residual fired in all/none of the runs, `·` otherwise. Beside it the
-    /// evidence profiles of those runs and, for sensor and actuator hypotheses, of runs with
-    /// the training fault at the other sign (same seeds; a plant fault's opposite row is its
-    /// own profile).
+    /// evidence profiles of those runs and, when the scenario's isolation rule reads profiles,
+    /// for sensor and actuator hypotheses of runs with the training fault at the other sign
+    /// (same seeds; a plant fault's opposite row is its own profile).
     fn empirical_table(
         &self,
         nominal: &Scenario,
@@ -536,7 +537,11 @@ where
         let cfg = self.config(nominal)?;
         let hyps = structural.faults.clone();
         let mut fired = Vec::new();
-        let mut learned = LearnedProfiles::default();
+        // The runs at the other sign only serve the rules that read profiles.
+        let mut learned = LearnedProfiles {
+            profiles: Vec::new(),
+            opposite: nominal.ftc.isolation_rule.uses_profiles().then(Vec::new),
+        };
         let training = Training {
             nominal,
             thresholds,
@@ -548,17 +553,18 @@ where
             let target = hypothesis_target(&self.info, h);
             let faults = self.sys.training_faults(&cfg, nominal, &target, onset_s)?;
             let (row, profile) = self.training_runs(&training, &faults)?;
-            let opposite = match h.site {
-                FaultSite::Plant(_) => profile.clone(),
-                FaultSite::Sensor(_) | FaultSite::Actuator(_) => {
-                    let other: Vec<FaultSection> =
-                        faults.iter().map(FaultSection::opposite).collect();
-                    self.training_runs(&training, &other)?.1
-                }
-            };
+            if let Some(opposite) = &mut learned.opposite {
+                opposite.push(match h.site {
+                    FaultSite::Plant(_) => profile.clone(),
+                    FaultSite::Sensor(_) | FaultSite::Actuator(_) => {
+                        let other: Vec<FaultSection> =
+                            faults.iter().map(FaultSection::opposite).collect();
+                        self.training_runs(&training, &other)?.1
+                    }
+                });
+            }
             fired.push(row);
             learned.profiles.push(profile);
-            learned.opposite.push(opposite);
         }
         let table = SignatureTable::empirical(hyps, thresholds.residuals.clone(), &fired, 0.0);
         Ok((table, learned))
@@ -1167,7 +1173,7 @@ where
             }
         };
         let (profiles, opposite_profiles) =
-            learned.map_or((None, None), |l| (Some(l.profiles), Some(l.opposite)));
+            learned.map_or((None, None), |l| (Some(l.profiles), l.opposite));
         Ok(FtcDesign {
             system: self.info.id.to_string(),
             sets: sc
