@@ -16,7 +16,7 @@
 //! the measurement in place of the reconfigured signal, as the run without would have.
 
 use crate::record::{NoRecorder, Recorder, RunHeader, Tick};
-use crate::summary::{ExitStatus, TrackingSums};
+use crate::record::summary::{ExitStatus, TrackingSums};
 use anyhow::Result;
 use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
 use flatbed_physics::{ActuatorChain, Plant, PlantFailure, PlantReport, SensorChain};

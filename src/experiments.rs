@@ -5,7 +5,7 @@
 use crate::design::DesignOptions;
 use crate::record::Records;
 use crate::scenario::{FaultSection, Fidelity, Scenario};
-use crate::summary::RunSummary;
+use crate::record::summary::RunSummary;
 use crate::systems::System;
 use anyhow::{Context, Result};
 use flatbed_ftc::{ReconfigMethod, SignatureTable, Strategy};

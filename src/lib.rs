@@ -1,18 +1,19 @@
 //! # flatbed
 //!
 //! The testbed around the FTC layer, as a library: flat systems described once
-//! ([`systems::FlatSystem`], listed by [`systems::all`]), scenario files, the FTC design
+//! ([`systems::FlatSystem`], listed by a [`systems::Registry`]), scenario files, the FTC design
 //! ([`design::FtcDesign`]), the closed loop with typed records ([`record`]), run summaries, the
 //! thesis' experiments, campaigns and the outputs people look at. The CLI (`flatbed`) is a thin
-//! layer over it; a user's own system runs through the same calls (`examples/custom_system.rs`).
+//! layer over it ([`cli::main_with`]); a user's own system runs through the same calls and
+//! commands (`examples/custom_system.rs`).
 //!
 //! ```no_run
 //! use flatbed::design::DesignOptions;
 //! use flatbed::record::Records;
 //! use flatbed::systems;
 //! # fn main() -> anyhow::Result<()> {
-//! let system = systems::find("three-tank").expect("built in");
-//! let sc = flatbed::scenario::builtin(system)?;
+//! let system = systems::builtin("three-tank").expect("built in");
+//! let sc = systems::scenario_of(system)?;
 //! let design = system.design(&sc, &DesignOptions::default())?; // thesis threshold protocol
 //! let mut records = Records::default();
 //! let summary = system.run(&sc, &design, &mut records)?;
@@ -22,8 +23,8 @@
 //! ```
 
 pub mod artifacts;
-pub mod calibration;
 pub mod campaign;
+pub mod cli;
 pub mod closed_loop;
 pub mod design;
 pub mod experiments;
@@ -34,6 +35,10 @@ pub mod record;
 pub mod runner;
 pub mod scenario;
 pub mod scene;
-pub mod summary;
+pub mod seeds;
+pub mod system_info;
 pub mod systems;
 pub mod toml_path;
+
+pub use design::calibration;
+pub use record::summary;

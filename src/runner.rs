@@ -1,20 +1,26 @@
-//! Running one scenario end to end: its FTC design (loaded from `ftc.thresholds` or made now),
-//! the closed loop with the requested recorders, the summary. What `flatbed run` and the
-//! campaigns call.
+//! Running one scenario end to end: its FTC design (loaded from `ftc.thresholds` or made now)
+//! and, with [`run_into_dir`], the closed loop with every recorder and the files `flatbed run`
+//! writes. A single run without files is [`System::run`] itself.
 
+use crate::artifacts::{self, PictureArgs, PictureReport};
 use crate::design::{DesignFile, DesignOptions, FtcDesign};
-use crate::record::Recorder;
+use crate::output::{OutputDir, write_atomic};
+use crate::record::summary::RunSummary;
+use crate::record::{CsvRecorder, McapRecorder, Records, Tee};
 use crate::scenario::Scenario;
-use crate::summary::RunSummary;
+use crate::systems::System;
 use anyhow::{Context, Result};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// The FTC design of a scenario: from its `ftc.thresholds` file (relative to the scenario's
-/// directory) if given — a whole design, checked against the scenario's system and residuals,
-/// or thresholds only, completed with the scenario's table — else made now on the nominal
-/// analytical model.
-pub fn design_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<FtcDesign> {
-    let system = sc.system()?;
+/// The FTC design of a scenario of `system`: from its `ftc.thresholds` file (relative to the
+/// scenario's directory) if given — a whole design, checked against the scenario's system and
+/// residuals, or thresholds only, completed with the scenario's table — else made now on the
+/// nominal analytical model.
+pub fn design_for(
+    system: &dyn System,
+    sc: &Scenario,
+    scenario_path: Option<&Path>,
+) -> Result<FtcDesign> {
     let options = DesignOptions::default();
     let Some(file) = &sc.ftc.thresholds else {
         return system.design(sc, &options);
@@ -38,17 +44,67 @@ pub fn design_for(sc: &Scenario, scenario_path: Option<&Path>) -> Result<FtcDesi
     }
 }
 
-/// Runs a scenario with a design, handing its records to `recorder`.
-pub fn run(sc: &Scenario, design: &FtcDesign, recorder: &mut dyn Recorder) -> Result<RunSummary> {
-    sc.system()?.run(sc, design, recorder)
+/// The file `flatbed run` writes the run's MCAP log to, inside its output directory.
+pub const MCAP_FILE: &str = artifacts::MCAP_FILE;
+
+/// What [`run_into_dir`] did.
+#[derive(Debug)]
+pub struct RunInDir {
+    /// The run's summary (as written to `summary.json`).
+    pub summary: RunSummary,
+    /// The design it ran with (as written to `design.json`).
+    pub design: FtcDesign,
+    /// The pictures written, when asked for.
+    pub pictures: Option<PictureReport>,
+    /// The output directory.
+    pub dir: PathBuf,
 }
 
-/// Runs a scenario with a design (unrecorded) and the same run with reconfiguration off,
-/// forked at its first switch; the second summary is `None` when the run never switched, as it
-/// is then also the run without reconfiguration.
-pub fn run_and_without_reconfiguration(
+/// Runs a scenario of `system` into the directory `out` and writes exactly what `flatbed run`
+/// writes: `summary.json`, `timeseries.csv`, `design.json`, `thresholds.json`, `run.mcap` and,
+/// with `pictures`, `trajectory.png` and `charts/` (and `frames/` when asked). The design comes
+/// from [`design_for`] (`scenario_path` anchors `ftc.thresholds`). Everything is written into a
+/// staging directory and moves over `out` as a whole when complete: a failed run leaves the
+/// old outputs.
+pub fn run_into_dir(
+    system: &dyn System,
     sc: &Scenario,
-    design: &FtcDesign,
-) -> Result<(RunSummary, Option<RunSummary>)> {
-    sc.system()?.run_and_without_reconfiguration(sc, design)
+    scenario_path: Option<&Path>,
+    out: &Path,
+    pictures: Option<&PictureArgs>,
+) -> Result<RunInDir> {
+    if let Some(p) = pictures {
+        p.check_frames(sc.duration_s)?;
+    }
+    // Refuses a directory it must not replace before the design's work.
+    let dir = OutputDir::begin(out)?;
+    let design = design_for(system, sc, scenario_path)?;
+    let mut records = Records::default();
+    let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
+    let mut mcap = McapRecorder::new(&dir.path().join(MCAP_FILE), sc);
+    let summary = system.run(
+        sc,
+        &design,
+        &mut Tee(vec![&mut records, &mut csv, &mut mcap]),
+    )?;
+    write_atomic(
+        &dir.path().join("thresholds.json"),
+        serde_json::to_string_pretty(&design.thresholds)?.as_bytes(),
+    )?;
+    design.save(&dir.path().join("design.json"))?;
+    write_atomic(
+        &dir.path().join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    let pictures = match pictures {
+        Some(p) => Some(artifacts::write_pictures(dir.path(), &records, p, false)?),
+        None => None,
+    };
+    dir.commit()?;
+    Ok(RunInDir {
+        summary,
+        design,
+        pictures,
+        dir: out.to_path_buf(),
+    })
 }

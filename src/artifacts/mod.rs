@@ -18,12 +18,13 @@
 //! use flatbed::artifacts::{self, PictureArgs, replay};
 //! use flatbed::record::{McapRecorder, Records, Tee};
 //! # fn main() -> anyhow::Result<()> {
-//! let sc = flatbed::scenario::builtin(flatbed::systems::find("three-tank").expect("built in"))?;
-//! let design = flatbed::runner::design_for(&sc, None)?;
+//! let system = flatbed::systems::builtin("three-tank").expect("built in");
+//! let sc = flatbed::systems::scenario_of(system)?;
+//! let design = flatbed::runner::design_for(system, &sc, None)?;
 //! let out = std::path::Path::new("out/three-tank");
 //! let mut records = Records::default();
 //! let mut mcap = McapRecorder::new(&out.join(artifacts::MCAP_FILE), &sc);
-//! flatbed::runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut mcap]))?;
+//! system.run(&sc, &design, &mut Tee(vec![&mut records, &mut mcap]))?;
 //! artifacts::write_pictures(out, &records, &PictureArgs::default(), false)?;
 //! // What `flatbed render` does without the table: the same records from run.mcap alone.
 //! let again = replay::read_mcap(&out.join(artifacts::MCAP_FILE))?;

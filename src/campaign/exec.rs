@@ -7,7 +7,7 @@ use super::spec::Calibration;
 use crate::design::{DesignFile, DesignOptions, FtcDesign};
 use crate::record::NoRecorder;
 use crate::scenario::{Fidelity, Scenario};
-use crate::summary::{ExitStatus, RunSummary};
+use crate::record::summary::{ExitStatus, RunSummary};
 use anyhow::{Context, Result, anyhow, bail};
 use cpu_time::ProcessTime;
 use flatbed_ftc::{ReconfigMethod, ThresholdSet};
@@ -139,7 +139,7 @@ fn nominal_design(c: &Campaign, b: usize) -> Result<FtcDesign> {
         ..DesignOptions::default()
     };
     let base = &c.bases[b];
-    let system = base.system()?;
+    let system = c.registry.system_of(base)?;
     match pol.calibrate {
         Calibration::File => {
             let rel = pol
@@ -171,7 +171,7 @@ fn nominal_design(c: &Campaign, b: usize) -> Result<FtcDesign> {
 fn train(c: &Campaign, b: usize, fidelity: &Fidelity, design: &FtcDesign) -> Result<FtcDesign> {
     const FAR: f64 = 1e6;
     let base = &c.bases[b];
-    let system = base.system()?;
+    let system = c.registry.system_of(base)?;
     let mut big = design.clone();
     big.thresholds.values.iter_mut().for_each(|v| *v *= FAR);
     let mut names = Vec::new();
@@ -247,8 +247,8 @@ fn tracking_rms(s: &RunSummary) -> Option<f64> {
 }
 
 /// Runs one scenario (unrecorded), turning errors and panics into an exit status.
-fn guarded(sc: &Scenario, design: &FtcDesign) -> Result<RunSummary, (String, String)> {
-    guard(|| crate::runner::run(sc, design, &mut NoRecorder))
+fn guarded(c: &Campaign, sc: &Scenario, design: &FtcDesign) -> Result<RunSummary, (String, String)> {
+    guard(|| Ok(c.registry.system_of(sc)?.run(sc, design, &mut NoRecorder)?))
 }
 
 /// Calls `f`, turning its errors and panics into an exit status.
@@ -277,7 +277,7 @@ fn runs_without_reconfiguration(c: &Campaign, method: ReconfigMethod, faulty: bo
 /// Executes one run of the grid (for a faulty case when comparing with reconfiguration off,
 /// with the run without reconfiguration forked from it at its first switch) and makes its row. Never fails: a failed run is a row with its exit status.
 pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
-    let system = c.bases[run.block].system().ok();
+    let system = c.registry.system_of(&c.bases[run.block]).ok();
     let truth = run
         .fault
         .as_ref()
@@ -325,9 +325,13 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
     // a run that never switched is also the run without reconfiguration (the method acts only
     // through the switch).
     let runs = if with_off {
-        guard(|| crate::runner::run_and_without_reconfiguration(&sc, design))
+        guard(|| {
+            c.registry
+                .system_of(&sc)?
+                .run_and_without_reconfiguration(&sc, design)
+        })
     } else {
-        guarded(&sc, design).map(|s| (s, None))
+        guarded(c, &sc, design).map(|s| (s, None))
     };
     match runs {
         Ok((s, off)) => {
@@ -371,7 +375,7 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
                 // Nothing to fork from: the run without reconfiguration on its own.
                 let mut off = sc.clone();
                 off.ftc.reconfiguration = ReconfigMethod::Off;
-                match guarded(&off, design) {
+                match guarded(c, &off, design) {
                     Ok(s) => {
                         row.rms_without = tracking_rms(&s);
                         row.exit_without = Some(exit_name(&s.exit).0);

@@ -7,7 +7,7 @@
 
 use super::spec::{CampaignFile, NoiseSeeds};
 use crate::scenario::{FaultSection, Fidelity, Scenario};
-use crate::systems::System;
+use crate::systems::{Registry, System};
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
@@ -29,6 +29,8 @@ pub struct Campaign {
     pub hash: String,
     /// Every run, by index.
     pub runs: Vec<RunSpec>,
+    /// The systems the campaign was read with (its blocks' systems are among them).
+    pub registry: Registry,
 }
 
 /// The fault truth of a run.
@@ -76,13 +78,7 @@ pub struct RunSpec {
     pub seed: u64,
 }
 
-/// SplitMix64's finaliser of one 64-bit word.
-pub fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use crate::seeds::splitmix64;
 
 /// The noise seed of run `index` of a campaign with seed `campaign_seed`.
 pub fn run_seed(campaign_seed: u64, index: u64) -> u64 {
@@ -139,16 +135,22 @@ fn c_fidelities(p: &super::spec::PlantGrid, base: &Scenario) -> Vec<Fidelity> {
 }
 
 impl Campaign {
-    /// Reads and expands a campaign file.
-    pub fn load(path: &Path) -> Result<Self> {
+    /// Reads and expands a campaign file whose blocks' systems are in `registry`.
+    pub fn load(path: &Path, registry: &Registry) -> Result<Self> {
         let text = crate::limits::read_text(path, crate::limits::MAX_INPUT_BYTES)
             .with_context(|| format!("reading campaign {}", path.display()))?;
-        Self::from_toml(&text, &path.display().to_string(), Some(path))
+        Self::from_toml(&text, &path.display().to_string(), Some(path), registry)
     }
 
     /// Parses and expands campaign text; `origin` names it in errors, `path` anchors relative
-    /// scenario paths (the current directory without it).
-    pub fn from_toml(text: &str, origin: &str, path: Option<&Path>) -> Result<Self> {
+    /// scenario paths (the current directory without it); the blocks' systems are looked up in
+    /// `registry`.
+    pub fn from_toml(
+        text: &str,
+        origin: &str,
+        path: Option<&Path>,
+        registry: &Registry,
+    ) -> Result<Self> {
         let file = CampaignFile::from_toml(text, origin)?;
         let dir = path
             .and_then(Path::parent)
@@ -158,16 +160,14 @@ impl Campaign {
         for (i, p) in file.plant.iter().enumerate() {
             let (sc, scenario_text) = match (&p.builtin, &p.scenario) {
                 (Some(id), _) => {
-                    let system = crate::systems::find(id).ok_or_else(|| {
-                        let known: Vec<&str> =
-                            crate::systems::all().iter().map(|s| s.info().id).collect();
+                    let system = registry.find(id).ok_or_else(|| {
                         anyhow!(
                             "{origin}: key `plant[{i}].builtin`: no system `{id}`; known: {}",
-                            known.join(", ")
+                            registry.ids().join(", ")
                         )
                     })?;
                     (
-                        crate::scenario::builtin(system)?,
+                        crate::systems::scenario_of(system)?,
                         system.builtin_scenario().to_string(),
                     )
                 }
@@ -175,12 +175,12 @@ impl Campaign {
                     let sp = dir.join(rel);
                     let t = crate::limits::read_text(&sp, crate::limits::MAX_INPUT_BYTES)
                         .with_context(|| format!("{origin}: key `plant[{i}].scenario`"))?;
-                    (Scenario::from_toml(&t, &sp.display().to_string())?, t)
+                    (registry.parse(&t, &sp.display().to_string())?, t)
                 }
                 (None, None) => bail!("{origin}: `plant[{i}]` names no base scenario"),
             };
-            let sc = p.apply_set(sc, i, origin, text)?;
-            let system = sc.system()?;
+            let sc = p.apply_set(sc, i, origin, text, registry)?;
+            let system = registry.system_of(&sc)?;
             let supported: Vec<&str> = system.info().mismatch.iter().map(|m| m.name).collect();
             for k in p.mismatch.keys() {
                 if !supported.contains(&k.get_ref().as_str()) {
@@ -251,6 +251,7 @@ impl Campaign {
             bases,
             hash,
             runs: Vec::new(),
+            registry: registry.clone(),
         };
         let total = c.planned_runs();
         crate::limits::within(&crate::limits::RUNS, total as f64, "split the campaign")
@@ -375,7 +376,7 @@ impl Campaign {
     /// and seed, validated.
     pub fn scenario(&self, run: &RunSpec) -> Result<Scenario> {
         let base = &self.bases[run.block];
-        let system = base.system()?;
+        let system = self.registry.system_of(base)?;
         let mut sc = base.clone();
         for (k, v) in &run.mismatch {
             sc = apply_point(system, &sc, k, *v)?;
@@ -438,7 +439,7 @@ impl Campaign {
         let block = format!("plant[{}]", run.block);
         let p = &self.file.plant[run.block];
         let base = &self.bases[run.block];
-        let Ok(system) = base.system() else {
+        let Ok(system) = self.registry.system_of(base) else {
             return (block, None);
         };
         for (k, v) in &run.mismatch {

@@ -10,6 +10,7 @@ use super::exec::{Shard, ThresholdEntry, fmt_point};
 use super::expand::{Campaign, FaultTruth, RunSpec};
 use super::journal::{self, Manifest, RunRow};
 use crate::output::write_atomic;
+use crate::systems::Registry;
 use anyhow::{Context, Result, bail};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
@@ -103,8 +104,14 @@ fn thresholds(dirs: &[PathBuf]) -> Result<Vec<ThresholdEntry>> {
 
 /// `flatbed merge`: joins the journals of `dirs` (each a campaign directory of one campaign: a
 /// shard's own, or one shared by many shards) into `out`: the journal, manifest, thresholds and
-/// reports. Missing runs are an error listing them, unless `allow_incomplete`.
-pub fn merge(dirs: &[PathBuf], out: &Path, allow_incomplete: bool) -> Result<MergeReport> {
+/// reports. Missing runs are an error listing them, unless `allow_incomplete`. The campaign's
+/// systems are looked up in `registry`.
+pub fn merge(
+    dirs: &[PathBuf],
+    out: &Path,
+    allow_incomplete: bool,
+    registry: &Registry,
+) -> Result<MergeReport> {
     let Some(first) = dirs.first() else {
         bail!("merge needs at least one campaign directory");
     };
@@ -117,7 +124,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_incomplete: bool) -> Result<Mer
         .filter(|i| !have.contains(i))
         .collect();
     if !missing.is_empty() && !allow_incomplete {
-        bail!("{}", incomplete(dirs, &manifest, &found.shards, &missing));
+        bail!("{}", incomplete(dirs, &manifest, &found.shards, &missing, registry));
     }
     let ths = thresholds(dirs)?;
     if out.join(journal::MANIFEST).exists() {
@@ -201,7 +208,7 @@ fn serde_name(v: impl serde::Serialize) -> String {
 
 /// What a run is, for people: plant, fidelity, mismatch, fault and seed.
 fn describe(c: &Campaign, r: &RunSpec) -> String {
-    let system = c.bases[r.block].system().ok();
+    let system = c.registry.system_of(&c.bases[r.block]).ok();
     let fault = r
         .fault
         .as_ref()
@@ -243,6 +250,7 @@ fn incomplete(
     m: &Manifest,
     shards: &BTreeMap<usize, BTreeSet<usize>>,
     missing: &[usize],
+    registry: &Registry,
 ) -> String {
     let where_ = dirs
         .iter()
@@ -292,7 +300,7 @@ fn incomplete(
         }
     }
     let _ = write!(s, "\n  missing run indices: {}", ranges(missing));
-    let campaign = Campaign::load(Path::new(&m.source))
+    let campaign = Campaign::load(Path::new(&m.source), registry)
         .ok()
         .filter(|c| c.hash == m.hash && c.runs.len() == m.total_runs);
     for &i in missing.iter().take(LISTED_RUNS) {
@@ -350,7 +358,13 @@ mod tests {
         };
         let shards = BTreeMap::from([(4, BTreeSet::from([0, 1]))]);
         let missing: Vec<usize> = (0..100).filter(|i| i % 4 >= 2).collect();
-        let s = incomplete(&[PathBuf::from("/scratch/big")], &m, &shards, &missing);
+        let s = incomplete(
+            &[PathBuf::from("/scratch/big")],
+            &m,
+            &shards,
+            &missing,
+            &Registry::builtin(),
+        );
         for needle in [
             "in /scratch/big: 50 of 100 runs have no row",
             "2 of 4 shard journals absent: 002-of-004, 003-of-004",

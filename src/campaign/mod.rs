@@ -5,7 +5,9 @@
 //!
 //! ```no_run
 //! use flatbed::campaign::{Campaign, ExecOptions, Shard};
-//! let c = Campaign::load("assets/campaigns/thresholds-under-mismatch.toml".as_ref())?;
+//! use flatbed::systems::Registry;
+//! let registry = Registry::builtin(); // or with a user's own systems: `.with(MySystem)`
+//! let c = Campaign::load("assets/campaigns/thresholds-under-mismatch.toml".as_ref(), &registry)?;
 //! let opts = ExecOptions {
 //!     out: "out/campaign".into(),
 //!     jobs: Some(2),
@@ -66,6 +68,7 @@ pub use spec::{
     ThresholdPolicy,
 };
 
+use crate::systems::Registry;
 use std::path::PathBuf;
 
 /// The arguments of `flatbed campaign`.
@@ -111,8 +114,8 @@ pub fn parse_jobs(s: &str) -> Result<usize, String> {
 /// `flatbed campaign`: runs (this shard of) a campaign and prints what was done, or with
 /// `--sbatch` writes the Slurm scripts. Runs that did not complete are rows of the report, not
 /// errors.
-pub fn cli_campaign(args: CampaignArgs) -> anyhow::Result<bool> {
-    let c = Campaign::load(&args.file)?;
+pub fn cli_campaign(args: CampaignArgs, registry: &Registry) -> anyhow::Result<bool> {
+    let c = Campaign::load(&args.file, registry)?;
     if let Some(tasks) = args.sbatch {
         eprintln!("measuring the calibration and a probe run per group of the grid…");
         let w = sbatch::write(&c, &args.file, &args.out, tasks, args.jobs.unwrap_or(1))?;
@@ -186,8 +189,8 @@ pub struct MergeArgs {
 }
 
 /// `flatbed merge DIR... --out DIR [--allow-incomplete]`.
-pub fn cli_merge(args: &MergeArgs) -> anyhow::Result<bool> {
-    let r = merge(&args.dirs, &args.out, args.allow_incomplete)?;
+pub fn cli_merge(args: &MergeArgs, registry: &Registry) -> anyhow::Result<bool> {
+    let r = merge(&args.dirs, &args.out, args.allow_incomplete, registry)?;
     println!(
         "merged {} journals in {} directories: {} of {} runs ({} duplicates dropped) into {}",
         r.journals,

@@ -512,7 +512,7 @@ pub struct Comparison {
     /// The design's calibration protocol.
     pub protocol: String,
     /// The design's own false-alarm rate on its held-out calibration runs (box protocol).
-    pub design_held_out: Option<crate::calibration::FalseAlarmRate>,
+    pub design_held_out: Option<crate::design::calibration::FalseAlarmRate>,
     /// Fault-free runs and those that alarmed.
     pub fault_free: (usize, usize),
     /// Faulty runs, those detected, those isolated as the injected fault.
@@ -600,10 +600,10 @@ fn rule_name(r: &flatbed_ftc::DecisionRule) -> String {
     }
 }
 
-fn protocol_name(p: &crate::calibration::CalibrationProtocol) -> String {
+fn protocol_name(p: &crate::design::calibration::CalibrationProtocol) -> String {
     match p {
-        crate::calibration::CalibrationProtocol::Thesis => "thesis".into(),
-        crate::calibration::CalibrationProtocol::Box(b) => format!(
+        crate::design::calibration::CalibrationProtocol::Thesis => "thesis".into(),
+        crate::design::calibration::CalibrationProtocol::Box(b) => format!(
             "box ±{}{} + {} LHS ×{}",
             b.range,
             if b.corners { " corners" } else { "" },
@@ -613,20 +613,20 @@ fn protocol_name(p: &crate::calibration::CalibrationProtocol) -> String {
     }
 }
 
-/// Clopper–Pearson upper bound at [`crate::calibration::CONFIDENCE`], as a percentage.
+/// Clopper–Pearson upper bound at [`crate::design::calibration::CONFIDENCE`], as a percentage.
 fn bound(k: usize, n: usize) -> String {
-    flatbed_ftc::decision::clopper_pearson_upper(k, n, crate::calibration::CONFIDENCE)
+    flatbed_ftc::decision::clopper_pearson_upper(k, n, crate::design::calibration::CONFIDENCE)
         .map_or_else(|_| "–".into(), |b| format!("{:.1} %", 100.0 * b))
 }
 
 /// A success rate k/n with its one-sided Clopper–Pearson lower bound at
-/// [`crate::calibration::CONFIDENCE`]: `"100.0 % (≥ 99.3 %)"`; `"–"` without runs.
+/// [`crate::design::calibration::CONFIDENCE`]: `"100.0 % (≥ 99.3 %)"`; `"–"` without runs.
 fn rate_with_lower_bound(k: usize, n: usize) -> String {
     if n == 0 {
         return "–".into();
     }
     let misses = n.saturating_sub(k);
-    match flatbed_ftc::decision::clopper_pearson_upper(misses, n, crate::calibration::CONFIDENCE) {
+    match flatbed_ftc::decision::clopper_pearson_upper(misses, n, crate::design::calibration::CONFIDENCE) {
         Ok(upper) => format!("{} (≥ {:.1} %)", rate(k, n), 100.0 * (1.0 - upper)),
         Err(_) => rate(k, n),
     }
@@ -641,7 +641,7 @@ fn comparison_md(s: &mut String, lines: &[Comparison]) {
          fault-free runs with the one-sided {:.0} % Clopper–Pearson upper bound; detection and \
          correct isolation over the faulty runs with their lower bounds; the design's own rate \
          on its held-out calibration runs (box protocol).\n",
-        100.0 * crate::calibration::CONFIDENCE
+        100.0 * crate::design::calibration::CONFIDENCE
     );
     let _ = writeln!(
         s,

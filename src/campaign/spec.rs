@@ -207,6 +207,7 @@ impl PlantGrid {
         block: usize,
         origin: &str,
         text: &str,
+        registry: &crate::systems::Registry,
     ) -> Result<crate::scenario::Scenario> {
         let mut sc = sc;
         for (k, v) in &self.set {
@@ -219,9 +220,8 @@ impl PlantGrid {
             };
             let path = crate::toml_path::KeyPath::parse(k.get_ref())
                 .ok_or_else(|| anyhow!("{}: not a key path", at()))?;
-            let system = sc.system().map_err(|e| anyhow!("{}: {e}", at()))?;
             sc = sc
-                .with_value(system, &path, v.clone())
+                .with_value(registry, &path, v.clone())
                 .map_err(|e| anyhow!("{}: {}", at(), e.message))?;
         }
         Ok(sc)

@@ -3,7 +3,7 @@
 
 use super::{Recorder, Records, RunHeader, Tick};
 use crate::output::temp_path;
-use crate::summary::RunSummary;
+use crate::record::summary::RunSummary;
 use anyhow::{Context, Result, bail};
 use std::fmt::Write as _;
 use std::io::{BufWriter, Write};

@@ -37,7 +37,7 @@ use crate::mcap_log::{
     ChannelId, ExitStatus, FlatField, LogLevel, McapLogger, seconds_to_nanos, temp_path_for,
 };
 use crate::scenario::Scenario;
-use crate::summary::{ExitStatus as LoopExit, RunSummary};
+use crate::record::summary::{ExitStatus as LoopExit, RunSummary};
 use anyhow::{Context, Result};
 use flatbed_ftc::ReconfigMethod;
 use flatbed_physics::FaultProfile;

@@ -2,7 +2,7 @@
 //! typed accessors (a state by index, a residual by index) rather than by column name.
 
 use super::{Recorder, RunHeader, Tick};
-use crate::summary::RunSummary;
+use crate::record::summary::RunSummary;
 use anyhow::{Result, bail};
 
 /// A run in memory: the header and one row per tick.

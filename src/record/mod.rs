@@ -10,6 +10,7 @@
 
 mod csv;
 pub mod mcap;
+pub mod summary;
 mod mcap_scene;
 mod memory;
 
@@ -19,31 +20,12 @@ pub use memory::{Events, Peaks, Records};
 
 use crate::scenario::{FaultSection, Fidelity};
 use crate::scene::SceneSpec;
-use crate::summary::RunSummary;
+use summary::RunSummary;
 use anyhow::Result;
 use flatbed_ftc::{FaultHypothesis, ResidualSpec};
 use serde::{Deserialize, Serialize};
 
-/// A named signal with its unit, for people (`"x1"`, `"m"`).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Signal {
-    /// Name, as in files and logs.
-    pub name: String,
-    /// Unit (SI), for labels.
-    pub unit: String,
-}
-
-/// Where an injected fault acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(tag = "kind", content = "index", rename_all = "snake_case")]
-pub enum TargetSite {
-    /// The sensor of state `k`.
-    Sensor(usize),
-    /// The actuator of input `l`.
-    Actuator(usize),
-    /// Something inside a higher-fidelity plant (e.g. one rotor), numbered by the system.
-    Plant(usize),
-}
+pub use crate::system_info::{Signal, TargetSite};
 
 /// One injected fault as the run saw it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -628,7 +628,7 @@ mod tests {
     fn the_builtin_run_keeps_beta_regular_and_near_the_design_heading() {
         // Heading within (0, π/2) with margin, and the yaw rate away from zero, over the whole
         // built-in run: β's map is regular everywhere the FTC layer decides.
-        let sc = crate::scenario::builtin(crate::systems::find("car").expect("registered"))
+        let sc = crate::systems::scenario_of(crate::systems::builtin("car").expect("registered"))
             .expect("built-in scenario");
         let cfg: CarConfig =
             crate::scenario::typed(toml::Value::Table(sc.system.clone())).expect("section");

@@ -8,14 +8,16 @@ use super::{
     PlantTarget, SetInfo, System, SystemInfo, Variation, derive_hypotheses, derive_residuals,
     hypothesis_target, scenario_hypotheses,
 };
-use crate::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
+use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::{DesignOptions, FtcDesign, IsolationProfiles, TableKind};
 use crate::experiments::{MotionPlan, ThesisPlan};
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
-use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, section_key, typed};
+use crate::scenario::{
+    FaultSection, FieldError, KeyRange, Scenario, SystemCheck, section_key, typed,
+};
 use crate::scene::SceneSpec;
-use crate::summary::RunSummary;
+use crate::record::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{
@@ -826,17 +828,20 @@ where
     }
 }
 
-impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize> System
-    for Typed<S, NX, NU, K, N, NI>
+impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+    SystemCheck for Typed<S, NX, NU, K, N, NI>
 where
     S: FlatSystem<NX, NU, K, N, NI>,
 {
-    fn info(&self) -> &SystemInfo {
-        &self.info
-    }
-
-    fn builtin_scenario(&self) -> &'static str {
-        self.sys.builtin_scenario()
+    fn knows(&self, id: &str) -> Result<(), String> {
+        if id == self.info.id {
+            Ok(())
+        } else {
+            Err(format!(
+                "this scenario is for `{id}`, expected `{}`",
+                self.info.id
+            ))
+        }
     }
 
     /// The section typed and checked by the system (its ranges and cross-field rules), the
@@ -915,11 +920,25 @@ where
         .map_err(|e| FieldError::new("ftc.decision", e.to_string()))?;
         Ok(())
     }
+}
+
+impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize> System
+    for Typed<S, NX, NU, K, N, NI>
+where
+    S: FlatSystem<NX, NU, K, N, NI>,
+{
+    fn info(&self) -> &SystemInfo {
+        &self.info
+    }
+
+    fn builtin_scenario(&self) -> &'static str {
+        self.sys.builtin_scenario()
+    }
 
     fn ranges(&self) -> Vec<(String, KeyRange)> {
         crate::scenario::documented_ranges(|| {
             // The built-in scenario is valid (a test loads it), so every check runs.
-            let _ = crate::scenario::builtin(self);
+            let _ = super::scenario_of(self);
         })
     }
 
@@ -1113,7 +1132,7 @@ where
         let specs = self.specs(&nominal)?;
         let structural = self.structural_table(&cfg, &nominal, &specs)?;
         let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
-        let calibrated = calibration::calibrate(self, &nominal, options, names, |s| {
+        let calibrated = calibration::calibrate(&self.info, self, &nominal, options, names, |s| {
             let mut columns = ResidualColumns::default();
             let out = self
                 .simulate(s, None, None, &structural, None, &mut columns)?

@@ -3,12 +3,14 @@
 //! [`System::design`] on the nominal analytical model (no plant mismatch, no faults), saved and loaded as one JSON file, and checked
 //! by system, residual names and decision rule when loaded. The calibration protocols (the
 //! thesis' 2.5.4, threshold = margin × worst fault-free peak; and the whole mismatch box) are in
-//! [`crate::calibration`].
+//! [`calibration`].
 //!
 //! [`System::design`]: crate::systems::System::design
 
-pub use crate::calibration::{CalibrationReport, DecisionDesign};
-use crate::systems::SystemInfo;
+pub mod calibration;
+
+pub use calibration::{CalibrationReport, DecisionDesign};
+use crate::system_info::SystemInfo;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::decision::{DecisionParams, DecisionRule};
 use flatbed_ftc::{ResidualSpec, SignatureTable, ThresholdSet};
@@ -28,15 +30,7 @@ pub fn check_threshold_values(t: &ThresholdSet) -> Result<()> {
     }
 }
 
-/// How the signature table was obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TableKind {
-    /// Derived from the flat maps (which signals each residual reads).
-    Structural,
-    /// Learned from fault injections in training runs on the design model.
-    Empirical,
-}
+pub use crate::system_info::TableKind;
 
 /// Options of the design.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -165,7 +159,7 @@ impl FtcDesign {
         }
         // The system's own hypotheses, then any extra ones a scenario asked for
         // (`ftc.extra_hypotheses`: unmonitored inputs, plant targets) at sites the system has.
-        let own = crate::systems::derive_hypotheses(system);
+        let own = crate::system_info::derive_hypotheses(system);
         let site_exists = |h: &flatbed_ftc::FaultHypothesis| match h.site {
             flatbed_ftc::FaultSite::Sensor(k) => k < system.states.len(),
             flatbed_ftc::FaultSite::Actuator(l) => l < system.inputs.len(),

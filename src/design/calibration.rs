@@ -32,12 +32,14 @@
 //! 1/p training runs the tuned level is margin × the worst run (at p = 0.01: below 100 runs), so
 //! "meets the target on training runs" holds by construction; only the held-out rate says more.
 
-use crate::campaign::splitmix64;
+use crate::seeds::splitmix64;
 use crate::design::DesignOptions;
+pub use crate::scenario::{BoxProtocol, CalibrationProtocol, MAX_CALIBRATION_RUNS, check_protocol};
 use crate::record::{Recorder, RunHeader, Tick};
 use crate::scenario::Scenario;
-use crate::summary::{ExitStatus, RunSummary};
-use crate::systems::{System, Variation};
+use crate::record::summary::{ExitStatus, RunSummary};
+use crate::scenario::SystemCheck;
+use crate::system_info::{SystemInfo, Variation};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::ThresholdSet;
 use flatbed_ftc::decision::{
@@ -46,110 +48,8 @@ use flatbed_ftc::decision::{
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Largest number of calibration runs (training and held-out together) one design may ask for.
-pub const MAX_CALIBRATION_RUNS: usize = 100_000;
-
 /// Confidence of the upper bounds on false-alarm rates the design reports.
 pub const CONFIDENCE: f64 = 0.95;
-
-/// The calibration protocol of a scenario (`ftc.calibration`). TOML:
-/// `{ protocol = "thesis" }` (the default) or `{ protocol = "box", range = 0.2, … }`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(tag = "protocol", rename_all = "snake_case", from = "StrictProtocol")]
-pub enum CalibrationProtocol {
-    /// Thesis 2.5.4: the system's named parameter variations.
-    #[default]
-    Thesis,
-    /// Corners and a Latin hypercube of the whole mismatch box, plus held-out points.
-    Box(BoxProtocol),
-}
-
-/// [`CalibrationProtocol`] as read (unknown keys of `thesis` are errors, as for decision rules).
-#[derive(Deserialize)]
-#[serde(tag = "protocol", rename_all = "snake_case", deny_unknown_fields)]
-enum StrictProtocol {
-    Thesis {},
-    Box(BoxProtocol),
-}
-
-impl From<StrictProtocol> for CalibrationProtocol {
-    fn from(p: StrictProtocol) -> Self {
-        match p {
-            StrictProtocol::Thesis {} => Self::Thesis,
-            StrictProtocol::Box(b) => Self::Box(b),
-        }
-    }
-}
-
-impl CalibrationProtocol {
-    /// Whether this is the thesis protocol.
-    pub fn is_thesis(&self) -> bool {
-        matches!(self, Self::Thesis)
-    }
-}
-
-/// The box protocol's settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct BoxProtocol {
-    /// Half-width of the box: every mismatch key in [−range, range] (relative; 0.2 = ±20 %).
-    /// Default 0.2.
-    pub range: f64,
-    /// Include the box's 2^k corners. Default true.
-    pub corners: bool,
-    /// Latin-hypercube points inside the box used for tuning. Default 24.
-    pub samples: usize,
-    /// Latin-hypercube points (another stream) and noise seeds used only to check the tuned
-    /// design. Default 24.
-    pub held_out: usize,
-    /// Noise seeds per point (training and held-out). Default 1.
-    pub seeds: u64,
-}
-
-impl Default for BoxProtocol {
-    fn default() -> Self {
-        Self {
-            range: 0.2,
-            corners: true,
-            samples: 24,
-            held_out: 24,
-            seeds: 1,
-        }
-    }
-}
-
-/// Checks a protocol's numbers (key paths relative to `ftc.calibration`).
-pub fn check_protocol(p: &CalibrationProtocol) -> Result<(), crate::scenario::FieldError> {
-    use crate::scenario::{FieldError, check_range};
-    let CalibrationProtocol::Box(b) = p else {
-        return Ok(());
-    };
-    check_range("range", b.range, 1e-6..=0.99, "(relative)")?;
-    let max = MAX_CALIBRATION_RUNS;
-    if b.samples > max || b.held_out > max {
-        return Err(FieldError::new(
-            if b.samples > max {
-                "samples"
-            } else {
-                "held_out"
-            },
-            format!("at most {max} points"),
-        ));
-    }
-    if !b.corners && b.samples == 0 {
-        return Err(FieldError::new(
-            "samples",
-            "with `corners = false` at least one point is needed to tune on",
-        ));
-    }
-    if b.seeds == 0 || b.seeds > crate::limits::MAX_SEEDS {
-        return Err(FieldError::new(
-            "seeds",
-            format!("must be 1 to {}, got {}", crate::limits::MAX_SEEDS, b.seeds),
-        ));
-    }
-    Ok(())
-}
 
 /// The runs of a protocol for one scenario: fault-free copies of the nominal scenario.
 #[derive(Debug, Clone)]
@@ -187,15 +87,17 @@ pub fn latin_hypercube(k: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
 }
 
 /// The runs `protocol` makes of `nominal` (fault-free; `nominal` is the design's scenario:
-/// analytical, no mismatch). `thesis_seeds` is the thesis protocol's seeds per variation.
+/// analytical, no mismatch) for the system `info` describes, each varied scenario checked again
+/// by `check` (the system's own). `thesis_seeds` is the thesis protocol's seeds per variation.
 pub fn plan(
-    system: &dyn System,
+    info: &SystemInfo,
+    check: &dyn SystemCheck,
     nominal: &Scenario,
     protocol: &CalibrationProtocol,
     thesis_seeds: u64,
 ) -> Result<CalibrationPlan> {
     let fault_free = |v: &Variation, seed: u64| -> Result<(String, Scenario)> {
-        let mut s = v.apply(system, nominal)?;
+        let mut s = v.apply(check, nominal)?;
         s.faults.clear();
         s.seed = seed;
         Ok((format!("{} seed {seed}", v.name), s))
@@ -206,7 +108,7 @@ pub fn plan(
                 bail!("the threshold protocol needs at least one noise seed per variation");
             }
             let mut training = Vec::new();
-            for v in &system.info().calibration {
+            for v in &info.calibration {
                 for i in 0..thesis_seeds {
                     training.push(fault_free(v, nominal.seed + 1000 + i)?);
                 }
@@ -217,11 +119,11 @@ pub fn plan(
             })
         }
         CalibrationProtocol::Box(b) => {
-            let keys = &system.info().mismatch;
+            let keys = &info.mismatch;
             if keys.is_empty() {
                 bail!(
                     "system `{}` has no mismatch parameters: the box protocol has no box",
-                    system.info().id
+                    info.id
                 );
             }
             let k = keys.len();
@@ -430,14 +332,15 @@ pub struct Calibrated {
 /// scenario with nothing firing) and tunes `nominal`'s `ftc.decision` for `ftc.target_far` and
 /// `ftc.margin`. A calibration run that does not complete is an error naming the run.
 pub fn calibrate(
-    system: &dyn System,
+    info: &SystemInfo,
+    check: &dyn SystemCheck,
     nominal: &Scenario,
     options: &DesignOptions,
     residuals: Vec<String>,
     run: impl Fn(&Scenario) -> Result<FaultFreeRun> + Sync,
 ) -> Result<Calibrated> {
     let ftc = &nominal.ftc;
-    let plan = plan(system, nominal, &ftc.calibration, options.calibration_seeds)?;
+    let plan = plan(info, check, nominal, &ftc.calibration, options.calibration_seeds)?;
     let go = |runs: &[(String, Scenario)]| -> Result<Vec<FaultFreeRun>> {
         runs.par_iter()
             .map(|(name, s)| {
