@@ -9,7 +9,8 @@ use std::path::Path;
 fn throughput(c: &mut Criterion) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("assets/campaigns/thresholds-under-mismatch.toml");
-    let camp = Campaign::load(&file).expect("default campaign");
+    let camp =
+        Campaign::load(&file, &flatbed::systems::Registry::builtin()).expect("default campaign");
     let ths = campaign::thresholds(&camp).expect("thresholds");
     let runs: Vec<RunSpec> = camp.runs.iter().step_by(13).cloned().collect();
     let mut g = c.benchmark_group("campaign");

@@ -15,11 +15,19 @@ fn mcap_writer(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("flatbed-bench-mcap-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     for id in ["quadrotor", "three-tank"] {
-        let system = systems::find(id).expect("built-in system");
-        let sc = scenario::builtin(system).expect("scenario");
-        let design = flatbed::runner::design_for(&sc, None).expect("design");
+        let system = flatbed::systems::builtin(id).expect("built-in system");
+        let sc = flatbed::systems::scenario_of(system).expect("scenario");
+        let design = flatbed::runner::design_for(
+            flatbed::systems::builtin_of(&sc).expect("built-in system"),
+            &sc,
+            None,
+        )
+        .expect("design");
         let mut records = Records::default();
-        let summary = flatbed::runner::run(&sc, &design, &mut records).expect("run");
+        let summary = flatbed::systems::builtin_of(&sc)
+            .expect("built-in system")
+            .run(&sc, &design, &mut records)
+            .expect("run");
         let path = dir.join(format!("{id}.mcap"));
         let write = || {
             let mut r = McapRecorder::new(&path, &sc);

@@ -14,8 +14,8 @@ fn reproductions(c: &mut Criterion) {
     let mut g = c.benchmark_group("reproduce");
     g.sample_size(10);
     for id in ["three-tank", "quadrotor"] {
-        let system = systems::find(id).expect("built-in system");
-        let base = scenario::builtin(system).expect("scenario");
+        let system = flatbed::systems::builtin(id).expect("built-in system");
+        let base = flatbed::systems::scenario_of(system).expect("scenario");
         g.bench_function(id.replace('-', "_"), |b| {
             b.iter(|| {
                 black_box(
@@ -28,8 +28,8 @@ fn reproductions(c: &mut Criterion) {
 }
 
 fn rapier_second(c: &mut Criterion) {
-    let system = systems::find("quadrotor").expect("built-in system");
-    let mut sc = scenario::builtin(system).expect("scenario");
+    let system = flatbed::systems::builtin("quadrotor").expect("built-in system");
+    let mut sc = flatbed::systems::scenario_of(system).expect("scenario");
     sc.duration_s = 1.0;
     sc.faults.clear();
     let design = system

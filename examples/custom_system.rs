@@ -311,7 +311,7 @@ impl FlatSystem<2, 1, 3, 5, 1> for MassSpringSystem {
 /// Runs the example's scenario end to end into `out` and returns the run's summary.
 pub fn run_example(out: &Path) -> Result<RunSummary> {
     let system = Typed::new(MassSpringSystem)?;
-    let sc = Scenario::from_toml_with(SCENARIO, "examples/custom_system.rs", Some(&system))?;
+    let sc = Scenario::from_toml(SCENARIO, "examples/custom_system.rs", &system)?;
     let design = system.design(&sc, &DesignOptions::default())?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut records = Records::default();

@@ -118,7 +118,12 @@ fn main() -> anyhow::Result<()> {
     let mut times = Vec::new();
     for _ in 0..repeats {
         let t = Instant::now();
-        let r = campaign::merge(std::slice::from_ref(&dir), &out, false)?;
+        let r = campaign::merge(
+            std::slice::from_ref(&dir),
+            &out,
+            false,
+            &flatbed::systems::Registry::builtin(),
+        )?;
         times.push(t.elapsed().as_secs_f64());
         assert_eq!(r.rows, rows);
     }

@@ -13,8 +13,8 @@ fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);
     let id = args.next().unwrap_or_else(|| "quadrotor".into());
     let seeds: u64 = args.next().map_or(Ok(5), |s| s.parse())?;
-    let system = flatbed::systems::find(&id).with_context(|| format!("unknown system {id}"))?;
-    let base = scenario::builtin(system)?;
+    let system = flatbed::systems::builtin(&id).with_context(|| format!("unknown system {id}"))?;
+    let base = flatbed::systems::scenario_of(system)?;
     let mut reps = Vec::new();
     for seed in 0..seeds {
         let mut sc = base.clone();

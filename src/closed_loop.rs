@@ -15,8 +15,8 @@
 //! FTC layer, sums) in the tick of its first switch, after step 3, and the copy goes on with
 //! the measurement in place of the reconfigured signal, as the run without would have.
 
-use crate::record::{NoRecorder, Recorder, RunHeader, Tick};
 use crate::record::summary::{ExitStatus, TrackingSums};
+use crate::record::{NoRecorder, Recorder, RunHeader, Tick};
 use anyhow::Result;
 use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
 use flatbed_physics::{ActuatorChain, Plant, PlantFailure, PlantReport, SensorChain};

@@ -65,7 +65,11 @@ impl Variation {
 
     /// `sc` with this variation's values set (validated again by `systems`: a registry, or
     /// the scenario's own system).
-    pub fn apply(&self, systems: &dyn SystemCheck, sc: &Scenario) -> Result<Scenario, ScenarioError> {
+    pub fn apply(
+        &self,
+        systems: &dyn SystemCheck,
+        sc: &Scenario,
+    ) -> Result<Scenario, ScenarioError> {
         let mut s = sc.clone();
         for (path, v) in &self.settings {
             s = s.with_value(systems, path, toml::Value::Float(*v))?;
@@ -328,4 +332,3 @@ pub fn hypothesis_target(info: &SystemInfo, h: &FaultHypothesis) -> String {
         FaultSite::Plant(i) => info.plant_targets[i].name.to_string(),
     }
 }
-

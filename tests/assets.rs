@@ -7,7 +7,7 @@ fn every_shipped_scenario_loads() {
     for entry in std::fs::read_dir(dir).expect("assets/scenarios") {
         let path = entry.expect("entry").path();
         if path.extension().is_some_and(|e| e == "toml") {
-            flatbed::scenario::Scenario::load(&path)
+            flatbed::scenario::Scenario::load(&path, &flatbed::systems::Registry::builtin())
                 .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
             n += 1;
         }
@@ -21,9 +21,21 @@ fn fluid_column_plant_keeps_the_analytical_thresholds_and_isolations() {
         env!("CARGO_MANIFEST_DIR"),
         "/assets/scenarios/three-tank-fluid-column.toml"
     );
-    let sc = flatbed::scenario::Scenario::load(std::path::Path::new(path)).expect("scenario");
-    let design = flatbed::runner::design_for(&sc, None).expect("design");
-    let s = &flatbed::runner::run(&sc, &design, &mut flatbed::record::NoRecorder).expect("run");
+    let sc = flatbed::scenario::Scenario::load(
+        std::path::Path::new(path),
+        &flatbed::systems::Registry::builtin(),
+    )
+    .expect("scenario");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )
+    .expect("design");
+    let s = &flatbed::systems::builtin_of(&sc)
+        .expect("built-in system")
+        .run(&sc, &design, &mut flatbed::record::NoRecorder)
+        .expect("run");
     assert!(s.exit.is_completed(), "{}", s.exit);
     assert!(
         !s.false_alarm_before_onset,

@@ -16,7 +16,7 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 fn builtin(id: &str) -> &'static str {
-    flatbed::systems::find(id)
+    flatbed::systems::builtin(id)
         .expect("built in")
         .builtin_scenario()
 }
@@ -29,7 +29,7 @@ fn with(text: &str, old: &str, new: &str) -> String {
 
 /// The error of a scenario that must be rejected at `key` (and on a line).
 fn rejected(text: &str, key: &str) -> ScenarioError {
-    match Scenario::from_toml(text, "bad.toml") {
+    match Scenario::from_toml(text, "bad.toml", &flatbed::systems::Registry::builtin()) {
         Ok(_) => panic!("accepted a scenario that is bad at `{key}`"),
         Err(e) => {
             assert_eq!(e.file, "bad.toml");
@@ -106,7 +106,13 @@ sweep = { "three_tank.model.pump_max_m3_s" = [1e-4, -1e-4] }
 "#;
     let e = format!(
         "{:#}",
-        Campaign::from_toml(text, "neg.toml", None).expect_err("rejected")
+        Campaign::from_toml(
+            text,
+            "neg.toml",
+            None,
+            &flatbed::systems::Registry::builtin()
+        )
+        .expect_err("rejected")
     );
     assert!(
         e.contains("neg.toml")
@@ -122,7 +128,7 @@ sweep = { "three_tank.model.pump_max_m3_s" = [1e-4, -1e-4] }
 #[test]
 fn every_documented_range_rejects_values_outside_it_at_its_key() {
     let mut checked = 0;
-    for system in flatbed::systems::all() {
+    for system in flatbed::systems::Registry::builtin_ref().iter() {
         let base: toml::Table = toml::from_str(system.builtin_scenario()).expect("parses");
         for (pattern, range) in system.ranges() {
             let concrete = pattern.replace("[*]", "[0]");
@@ -146,7 +152,11 @@ fn every_documented_range_rejects_values_outside_it_at_its_key() {
                     continue;
                 }
                 let text = toml::to_string(&t).expect("serialises");
-                let e = match Scenario::from_toml(&text, "bad.toml") {
+                let e = match Scenario::from_toml(
+                    &text,
+                    "bad.toml",
+                    &flatbed::systems::Registry::builtin(),
+                ) {
                     Ok(_) => panic!(
                         "{}: accepted {path} = {v} outside {range}",
                         system.info().id
@@ -288,7 +298,8 @@ fn a_campaign_fault_on_a_target_the_system_lacks_names_the_file_key_and_line() {
     let text = "name = \"c\"\n[[plant]]\nbuiltin = \"three-tank\"\nfault_free = false\nfaults = [\n  { target = \"rotor1\", kind = \"multiplicative\", amplitude = -0.3, onset_s = 10.0 },\n]\n";
     let e = format!(
         "{:#}",
-        Campaign::from_toml(text, "c.toml", None).expect_err("rejected")
+        Campaign::from_toml(text, "c.toml", None, &flatbed::systems::Registry::builtin())
+            .expect_err("rejected")
     );
     assert!(
         e.contains("c.toml")
@@ -304,7 +315,8 @@ fn a_campaign_sweep_value_the_scenario_rejects_names_the_campaign_key() {
     let text = "[[plant]]\nbuiltin = \"three-tank\"\nsweep = { \"three_tank.noise.level_sigma_m\" = [5e-4, 2.0] }\n";
     let e = format!(
         "{:#}",
-        Campaign::from_toml(text, "s.toml", None).expect_err("rejected")
+        Campaign::from_toml(text, "s.toml", None, &flatbed::systems::Registry::builtin())
+            .expect_err("rejected")
     );
     assert!(
         e.contains("s.toml: line 3: key `plant[0].sweep.\"three_tank.noise.level_sigma_m\"`")
@@ -382,7 +394,13 @@ fn campaign_seed_counts_beyond_the_limit_are_refused_at_their_key() {
         let text = format!("[[plant]]\nbuiltin = \"three-tank\"\n{line}\n");
         let e = format!(
             "{:#}",
-            Campaign::from_toml(&text, "n.toml", None).expect_err("rejected")
+            Campaign::from_toml(
+                &text,
+                "n.toml",
+                None,
+                &flatbed::systems::Registry::builtin()
+            )
+            .expect_err("rejected")
         );
         assert!(
             e.contains("n.toml") && e.contains(key) && e.contains("line 3"),
@@ -392,7 +410,8 @@ fn campaign_seed_counts_beyond_the_limit_are_refused_at_their_key() {
     let text = "[thresholds]\nseeds = 1000000000000\n[[plant]]\nbuiltin = \"three-tank\"\n";
     let e = format!(
         "{:#}",
-        Campaign::from_toml(text, "n.toml", None).expect_err("rejected")
+        Campaign::from_toml(text, "n.toml", None, &flatbed::systems::Registry::builtin())
+            .expect_err("rejected")
     );
     assert!(
         e.contains("line 2: key `thresholds.seeds`") && e.contains("FLATBED_MAX_SEEDS"),
@@ -560,7 +579,9 @@ fn a_decision_start_at_or_after_the_end_of_the_run_names_its_key() {
     );
     assert!(e.message.contains("duration_s"), "{e}");
     let late = with(q, "decision_start_s = 2.0", "decision_start_s = 79.9");
-    assert!(Scenario::from_toml(&late, "late.toml").is_ok());
+    assert!(
+        Scenario::from_toml(&late, "late.toml", &flatbed::systems::Registry::builtin()).is_ok()
+    );
 }
 
 // 8. A name cannot leave the output directory.
@@ -590,7 +611,8 @@ fn names_that_would_escape_the_output_directory_are_rejected() {
         Campaign::from_toml(
             "name = \"../../escape\"\n[[plant]]\nbuiltin = \"three-tank\"\n",
             "e.toml",
-            None
+            None,
+            &flatbed::systems::Registry::builtin()
         )
         .expect_err("rejected")
     );
@@ -610,9 +632,9 @@ fn quadrotor_design_file(dir: &TestDir, isolation_rule: &str) -> PathBuf {
         "isolation_rule = \"graded\"",
         &format!("isolation_rule = \"{isolation_rule}\""),
     );
-    let q = Scenario::from_toml(&q, "q.toml").expect("valid");
-    let design = q
-        .system()
+    let q =
+        Scenario::from_toml(&q, "q.toml", &flatbed::systems::Registry::builtin()).expect("valid");
+    let design = flatbed::systems::builtin_of(&q)
         .expect("system")
         .design(
             &q,
@@ -639,10 +661,15 @@ fn a_quadrotor_design_for_a_three_tank_scenario_is_rejected_naming_the_file_and_
         &format!("margin = 1.25\nthresholds = \"{name}\""),
     );
     let path = dir.file("tanks.toml", &text);
-    let sc = Scenario::load(&path).expect("valid scenario");
+    let sc = Scenario::load(&path, &flatbed::systems::Registry::builtin()).expect("valid scenario");
     let e = format!(
         "{:#}",
-        flatbed::runner::design_for(&sc, Some(&path)).expect_err("rejected")
+        flatbed::runner::design_for(
+            flatbed::systems::builtin_of(&sc).expect("built-in system"),
+            &sc,
+            Some(&path)
+        )
+        .expect_err("rejected")
     );
     assert!(
         e.contains("quad.design.json") && e.contains("ftc.thresholds") && e.contains("quadrotor"),
@@ -688,8 +715,8 @@ fn a_design_whose_opposite_profiles_do_not_fit_its_table_is_rejected_by_key() {
         .expect("a learned table has opposite-sign profiles");
     rows.pop();
     let edited = dir.file("opposite.design.json", &json.to_string());
-    let system = flatbed::systems::find("quadrotor").expect("built in");
-    let sc = flatbed::scenario::builtin(system).expect("built-in scenario");
+    let system = flatbed::systems::builtin("quadrotor").expect("built in");
+    let sc = flatbed::systems::scenario_of(system).expect("built-in scenario");
     let specs = system.residual_specs(&sc).expect("specs");
     let flatbed::design::DesignFile::Design(d) =
         flatbed::design::DesignFile::load(&edited).expect("loads")
@@ -717,9 +744,9 @@ fn a_design_whose_table_or_residuals_do_not_fit_the_system_is_rejected() {
         "duration_s = 500.0",
         "duration_s = 300.0",
     );
-    let sc = Scenario::from_toml(&text, "t.toml").expect("valid");
-    let design = sc
-        .system()
+    let sc = Scenario::from_toml(&text, "t.toml", &flatbed::systems::Registry::builtin())
+        .expect("valid");
+    let design = flatbed::systems::builtin_of(&sc)
         .expect("system")
         .design(
             &sc,
@@ -785,10 +812,16 @@ fn a_design_whose_table_or_residuals_do_not_fit_the_system_is_rejected() {
                 "margin = 1.25\nthresholds = \"edited.json\"",
             ),
         );
-        let sc = Scenario::load(&scenario).expect("valid scenario");
+        let sc = Scenario::load(&scenario, &flatbed::systems::Registry::builtin())
+            .expect("valid scenario");
         let e = format!(
             "{:#}",
-            flatbed::runner::design_for(&sc, Some(&scenario)).expect_err(what)
+            flatbed::runner::design_for(
+                flatbed::systems::builtin_of(&sc).expect("built-in system"),
+                &sc,
+                Some(&scenario)
+            )
+            .expect_err(what)
         );
         assert!(
             e.contains(&file.display().to_string())
@@ -824,12 +857,19 @@ fn an_overfilled_tank_ends_the_run_on_both_fidelities() {
             "fidelity = \"analytical\"",
             &format!("fidelity = \"{fidelity}\""),
         );
-        Scenario::from_toml(&t, fidelity).expect("valid")
+        Scenario::from_toml(&t, fidelity, &flatbed::systems::Registry::builtin()).expect("valid")
     };
     let analytical = overfill("analytical");
-    let design = flatbed::runner::design_for(&analytical, None).expect("design");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&analytical).expect("built-in system"),
+        &analytical,
+        None,
+    )
+    .expect("design");
     let end = |sc: &Scenario| {
-        flatbed::runner::run(sc, &design, &mut NoRecorder)
+        flatbed::systems::builtin_of(sc)
+            .expect("built-in system")
+            .run(sc, &design, &mut NoRecorder)
             .expect("runs")
             .exit
     };
@@ -889,10 +929,16 @@ fn a_calibration_run_that_fails_reports_the_failure_in_words() {
         "x1_m = [0.35, 0.45]",
         "x1_m = [0.35, 0.619]",
     );
-    let sc = Scenario::from_toml(&text, "rim.toml").expect("valid");
+    let sc = Scenario::from_toml(&text, "rim.toml", &flatbed::systems::Registry::builtin())
+        .expect("valid");
     let e = format!(
         "{:#}",
-        flatbed::runner::design_for(&sc, None).expect_err("calibration fails")
+        flatbed::runner::design_for(
+            flatbed::systems::builtin_of(&sc).expect("built-in system"),
+            &sc,
+            None
+        )
+        .expect_err("calibration fails")
     );
     assert!(e.contains("did not complete") && e.contains("tank"), "{e}");
     assert!(
@@ -911,10 +957,16 @@ fn run_errors_of_a_valid_scenario_name_it() {
         "margin = 1.25\nthresholds = \"nope.json\"",
     );
     let path = dir.file("m.toml", &text);
-    let sc = Scenario::load(Path::new(&path)).expect("valid");
+    let sc =
+        Scenario::load(Path::new(&path), &flatbed::systems::Registry::builtin()).expect("valid");
     let e = format!(
         "{:#}",
-        flatbed::runner::design_for(&sc, Some(&path)).expect_err("missing file")
+        flatbed::runner::design_for(
+            flatbed::systems::builtin_of(&sc).expect("built-in system"),
+            &sc,
+            Some(&path)
+        )
+        .expect_err("missing file")
     );
     assert!(
         e.contains("nope.json") && e.contains("key `ftc.thresholds`") && e.contains("three-tank"),
@@ -974,8 +1026,9 @@ fn every_number_of_the_shipped_scenarios_has_a_documented_range() {
     let mut checked = 0;
     for entry in std::fs::read_dir(&dir).expect("assets") {
         let path = entry.expect("entry").path();
-        let sc = Scenario::load(&path).expect("a shipped scenario is valid");
-        let ranges = sc.system().expect("system").ranges();
+        let sc = Scenario::load(&path, &flatbed::systems::Registry::builtin())
+            .expect("a shipped scenario is valid");
+        let ranges = flatbed::systems::builtin_of(&sc).expect("system").ranges();
         let mut found = Vec::new();
         numbers(
             &toml::Value::Table(sc.to_table()),

@@ -153,7 +153,7 @@ fn resumed_campaign_skips_finished_runs_and_matches_an_uninterrupted_one() {
     kept.extend(lines[5].chars().take(40));
     std::fs::write(part.join("runs.jsonl"), kept).expect("write");
 
-    let c = Campaign::load(&f).expect("campaign");
+    let c = Campaign::load(&f, &flatbed::systems::Registry::builtin()).expect("campaign");
     let opts = ExecOptions {
         out: part.clone(),
         jobs: Some(2),
@@ -236,13 +236,20 @@ fn same_campaign_gives_identical_summaries_whatever_the_thread_count() {
 
 #[test]
 fn seeds_depend_only_on_campaign_seed_and_run_index() {
-    let c = Campaign::from_toml(TINY, "tiny", None).expect("campaign");
+    let c = Campaign::from_toml(TINY, "tiny", None, &flatbed::systems::Registry::builtin())
+        .expect("campaign");
     assert_eq!(c.runs.len(), 8);
     for r in &c.runs {
         assert_eq!(r.seed, campaign::run_seed(7, r.index as u64));
     }
     let explicit = TINY.replace("noise_seeds = 2", "noise_seeds = [11, 12]");
-    let c = Campaign::from_toml(&explicit, "tiny", None).expect("campaign");
+    let c = Campaign::from_toml(
+        &explicit,
+        "tiny",
+        None,
+        &flatbed::systems::Registry::builtin(),
+    )
+    .expect("campaign");
     let seeds: Vec<u64> = c.runs.iter().map(|r| r.seed).collect();
     assert_eq!(seeds, [11, 12, 11, 12, 11, 12, 11, 12]);
 }
@@ -318,7 +325,8 @@ fn every_shipped_campaign_loads() {
     for e in std::fs::read_dir(&dir).expect("assets/campaigns") {
         let p = e.expect("entry").path();
         if p.extension().is_some_and(|x| x == "toml") {
-            let c = Campaign::load(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+            let c = Campaign::load(&p, &flatbed::systems::Registry::builtin())
+                .unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
             assert!(!c.runs.is_empty(), "{} has no runs", p.display());
             n += 1;
         }
@@ -335,7 +343,7 @@ fn a_base_scenario_file_and_training_thresholds_work() {
         base.display().to_string()
     );
     let f = write_campaign(&d, &text);
-    let c = Campaign::load(&f).expect("campaign");
+    let c = Campaign::load(&f, &flatbed::systems::Registry::builtin()).expect("campaign");
     let ths = campaign::thresholds(&c).expect("training");
     assert_eq!(ths.len(), 1);
     assert_eq!(

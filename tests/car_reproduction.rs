@@ -13,11 +13,11 @@ use flatbed::scenario::{self, Fidelity, Scenario};
 use std::sync::OnceLock;
 
 fn system() -> &'static dyn flatbed::systems::System {
-    flatbed::systems::find("car").expect("built in")
+    flatbed::systems::builtin("car").expect("built in")
 }
 
 fn builtin() -> Scenario {
-    scenario::builtin(system()).expect("built-in scenario parses")
+    flatbed::systems::scenario_of(system()).expect("built-in scenario parses")
 }
 
 fn reproduction() -> &'static Reproduction {

@@ -99,7 +99,7 @@ fn run_without_a_scenario_runs_the_default_quadrotor_scenario() {
 #[test]
 fn unknown_keys_and_bad_values_name_the_file_key_and_line() {
     let dir = temp_dir("bad");
-    let good = flatbed::systems::find("three-tank")
+    let good = flatbed::systems::builtin("three-tank")
         .expect("built in")
         .builtin_scenario();
     let bad_key = good.replacen("dt_s = 0.1", "dt_s = 0.1\nspeed_of_light = 3e8", 1);
@@ -142,12 +142,20 @@ fn unknown_keys_and_bad_values_name_the_file_key_and_line() {
 
 #[test]
 fn same_seed_same_bits_and_another_seed_differs() {
-    let system = flatbed::systems::find("three-tank").expect("built in");
-    let sc = flatbed::scenario::builtin(system).expect("parses");
-    let design = flatbed::runner::design_for(&sc, None).expect("design");
+    let system = flatbed::systems::builtin("three-tank").expect("built in");
+    let sc = flatbed::systems::scenario_of(system).expect("parses");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )
+    .expect("design");
     let run = |sc: &flatbed::scenario::Scenario| {
         let mut r = flatbed::record::Records::default();
-        flatbed::runner::run(sc, &design, &mut r).expect("run");
+        flatbed::systems::builtin_of(sc)
+            .expect("built-in system")
+            .run(sc, &design, &mut r)
+            .expect("run");
         r.iter_rows()
             .flatten()
             .map(|v| v.to_bits())
@@ -223,7 +231,7 @@ fn saved_thresholds_are_reused_by_a_scenario() {
     let scenario = dir.join("tanks.toml");
     std::fs::write(
         &scenario,
-        flatbed::systems::find("three-tank")
+        flatbed::systems::builtin("three-tank")
             .expect("built in")
             .builtin_scenario(),
     )
@@ -241,7 +249,7 @@ fn saved_thresholds_are_reused_by_a_scenario() {
     let th = design.thresholds;
     assert_eq!(th.values.len(), 6);
     // A scenario naming the file runs without calibrating and reports those thresholds.
-    let with_file = flatbed::systems::find("three-tank")
+    let with_file = flatbed::systems::builtin("three-tank")
         .expect("built in")
         .builtin_scenario()
         .replacen(

@@ -433,7 +433,7 @@ fn bad_sizes_are_rejected_with_the_value() -> Result<()> {
 #[test]
 fn a_failed_run_still_ends_its_mcap_with_the_exit_status() -> Result<()> {
     // A −30 cm sensor fault without reconfiguration overfills tank 1 (level out of range).
-    let text = flatbed::systems::find("three-tank")
+    let text = flatbed::systems::builtin("three-tank")
         .expect("built in")
         .builtin_scenario()
         .replace("amplitude = 0.08", "amplitude = -0.3")

@@ -12,11 +12,11 @@ use flatbed::scenario::{self, Fidelity, Scenario};
 use std::sync::OnceLock;
 
 fn system() -> &'static dyn flatbed::systems::System {
-    flatbed::systems::find("ducted-fan").expect("built in")
+    flatbed::systems::builtin("ducted-fan").expect("built in")
 }
 
 fn builtin() -> Scenario {
-    scenario::builtin(system()).expect("built-in scenario parses")
+    flatbed::systems::scenario_of(system()).expect("built-in scenario parses")
 }
 
 fn reproduction() -> &'static Reproduction {

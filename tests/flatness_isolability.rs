@@ -12,7 +12,7 @@ use flatbed::systems::{self, System};
 use flatbed_ftc::FlatnessSettings;
 
 fn system(id: &str) -> &'static dyn System {
-    systems::find(id).expect("built-in system")
+    flatbed::systems::builtin(id).expect("built-in system")
 }
 
 #[test]
@@ -20,7 +20,7 @@ fn the_three_tank_has_flat_outputs_x1_x3_and_x2_x3_but_not_x1_x2() {
     let s = system("three-tank");
     let t = s
         .flatness(
-            &scenario::builtin(s).expect("scenario"),
+            &flatbed::systems::scenario_of(s).expect("scenario"),
             &FlatnessSettings::default(),
         )
         .expect("search");
@@ -41,7 +41,10 @@ fn the_quadrotor_has_exactly_one_flat_state_subset() {
         ..FlatnessSettings::default()
     };
     let t = s
-        .flatness(&scenario::builtin(s).expect("scenario"), &settings)
+        .flatness(
+            &flatbed::systems::scenario_of(s).expect("scenario"),
+            &settings,
+        )
         .expect("search");
     let flat: Vec<&str> = t
         .rows
@@ -57,7 +60,7 @@ fn the_quadrotor_has_exactly_one_flat_state_subset() {
 #[test]
 fn case_a_leaves_fx1_fx3_ambiguous_and_case_b_isolates_every_fault_as_the_mso_analysis_does() {
     let s = system("three-tank");
-    let sc = scenario::builtin(s).expect("scenario");
+    let sc = flatbed::systems::scenario_of(s).expect("scenario");
     let combos = vec![
         vec!["alpha".to_string()],
         vec!["alpha".into(), "beta".into()],
@@ -80,7 +83,7 @@ fn case_a_leaves_fx1_fx3_ambiguous_and_case_b_isolates_every_fault_as_the_mso_an
 #[test]
 fn the_thesis_tables_come_out_the_same_on_numeric_reverse_maps() {
     let s = system("three-tank");
-    let hand = scenario::builtin(s).expect("scenario");
+    let hand = flatbed::systems::scenario_of(s).expect("scenario");
     let mut numeric = hand.clone();
     numeric.ftc.reverse_map = ReverseMap::Numeric;
     let a = experiments::reproduce(s, &hand, &Fidelity::analytical()).expect("hand-written");
@@ -120,7 +123,7 @@ fn the_car_has_flat_outputs_x_y_and_beta_but_not_x_theta() {
     let s = system("car");
     let t = s
         .flatness(
-            &scenario::builtin(s).expect("scenario"),
+            &flatbed::systems::scenario_of(s).expect("scenario"),
             &FlatnessSettings::default(),
         )
         .expect("search");
@@ -137,7 +140,7 @@ fn the_ducted_fan_is_flat_in_its_set_and_not_in_its_position() {
     let s = system("ducted-fan");
     let t = s
         .flatness(
-            &scenario::builtin(s).expect("scenario"),
+            &flatbed::systems::scenario_of(s).expect("scenario"),
             &FlatnessSettings::default(),
         )
         .expect("search");
@@ -156,7 +159,7 @@ fn the_ducted_fan_is_flat_in_its_set_and_not_in_its_position() {
 #[test]
 fn the_car_leaves_x_and_y_ambiguous_with_either_set_combination() {
     let s = system("car");
-    let sc = scenario::builtin(s).expect("scenario");
+    let sc = flatbed::systems::scenario_of(s).expect("scenario");
     let combos = vec![
         vec!["alpha".to_string()],
         vec!["alpha".into(), "beta".into()],
@@ -176,7 +179,7 @@ fn the_car_leaves_x_and_y_ambiguous_with_either_set_combination() {
 #[test]
 fn the_ducted_fans_one_set_isolates_the_actuators_only() {
     let s = system("ducted-fan");
-    let sc = scenario::builtin(s).expect("scenario");
+    let sc = flatbed::systems::scenario_of(s).expect("scenario");
     let study = s
         .isolability(&sc, &[vec!["alpha".to_string()]])
         .expect("study");

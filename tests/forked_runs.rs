@@ -14,8 +14,14 @@ fn shipped(name: &str) -> (Scenario, flatbed::design::FtcDesign) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("assets/scenarios")
         .join(name);
-    let sc = Scenario::load(&path).expect("shipped scenario loads");
-    let design = runner::design_for(&sc, Some(&path)).expect("design");
+    let sc = Scenario::load(&path, &flatbed::systems::Registry::builtin())
+        .expect("shipped scenario loads");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        Some(&path),
+    )
+    .expect("design");
     (sc, design)
 }
 
@@ -32,8 +38,14 @@ fn without_reconfiguration(sc: &Scenario) -> Scenario {
 /// The shipped scenario's fault switches; the forked pair equals the two runs made apart.
 fn fork_equals_the_runs_made_apart(name: &str) {
     let (sc, design) = shipped(name);
-    let (with, off) = runner::run_and_without_reconfiguration(&sc, &design).expect("pair runs");
-    let alone = runner::run(&sc, &design, &mut NoRecorder).expect("run");
+    let (with, off) = flatbed::systems::builtin_of(&sc)
+        .expect("built-in system")
+        .run_and_without_reconfiguration(&sc, &design)
+        .expect("pair runs");
+    let alone = flatbed::systems::builtin_of(&sc)
+        .expect("built-in system")
+        .run(&sc, &design, &mut NoRecorder)
+        .expect("run");
     assert_eq!(
         json(&with),
         json(&alone),
@@ -43,7 +55,10 @@ fn fork_equals_the_runs_made_apart(name: &str) {
         .reconfiguration
         .expect("the shipped fault is reconfigured");
     let off = off.expect("a run that switched has a twin");
-    let fresh = runner::run(&without_reconfiguration(&sc), &design, &mut NoRecorder).expect("run");
+    let fresh = flatbed::systems::builtin_of(&without_reconfiguration(&sc))
+        .expect("built-in system")
+        .run(&without_reconfiguration(&sc), &design, &mut NoRecorder)
+        .expect("run");
     assert_eq!(
         json(&off),
         json(&fresh),
@@ -89,10 +104,16 @@ fn a_run_that_never_switched_is_the_run_without_reconfiguration() {
     let (mut sc, design) = shipped("three-tank.toml");
     // A pump fault: isolated, but there is no sensor signal to replace.
     sc.faults = vec![FaultSection::step("u1", FaultKind::Additive, 0.8e-5, 250.0)];
-    let (with, off) = runner::run_and_without_reconfiguration(&sc, &design).expect("pair runs");
+    let (with, off) = flatbed::systems::builtin_of(&sc)
+        .expect("built-in system")
+        .run_and_without_reconfiguration(&sc, &design)
+        .expect("pair runs");
     assert!(with.detection_t_s.is_some(), "the pump fault is detected");
     assert!(with.reconfiguration.is_none());
     assert!(off.is_none(), "no switch, no fork");
-    let fresh = runner::run(&without_reconfiguration(&sc), &design, &mut NoRecorder).expect("run");
+    let fresh = flatbed::systems::builtin_of(&without_reconfiguration(&sc))
+        .expect("built-in system")
+        .run(&without_reconfiguration(&sc), &design, &mut NoRecorder)
+        .expect("run");
     assert_eq!(json(&with), json(&fresh));
 }

@@ -16,15 +16,21 @@ use common::{PER_TICK_TOPICS, TestDir, same_records};
 #[test]
 fn every_systems_live_log_rebuilds_its_records_and_vehicles_have_a_scene_and_tf() -> Result<()> {
     let tmp = TestDir::new("systems")?;
-    for system in flatbed::systems::all() {
+    for system in flatbed::systems::Registry::builtin_ref().iter() {
         let id = system.info().id;
-        let mut sc = flatbed::scenario::builtin(system.as_ref())?;
+        let mut sc = flatbed::systems::scenario_of(system)?;
         sc.duration_s = sc.duration_s.min(40.0);
-        let design = flatbed::runner::design_for(&sc, None)?;
+        let design = flatbed::runner::design_for(
+            flatbed::systems::builtin_of(&sc).expect("built-in system"),
+            &sc,
+            None,
+        )?;
         let path = tmp.path().join(format!("{id}.mcap"));
         let mut records = Records::default();
         let mut mcap = McapRecorder::new(&path, &sc);
-        flatbed::runner::run(&sc, &design, &mut Tee(vec![&mut records, &mut mcap]))
+        flatbed::systems::builtin_of(&sc)
+            .expect("built-in system")
+            .run(&sc, &design, &mut Tee(vec![&mut records, &mut mcap]))
             .with_context(|| format!("running {id}"))?;
         ensure!(records.rows() > 0, "{id}: no ticks");
 
@@ -88,14 +94,20 @@ fn a_run_that_errors_mid_way_leaves_no_half_log() -> Result<()> {
         }
     }
     let tmp = TestDir::new("error")?;
-    let system = flatbed::systems::find("three-tank").context("built in")?;
-    let sc = flatbed::scenario::builtin(system)?;
-    let design = flatbed::runner::design_for(&sc, None)?;
+    let system = flatbed::systems::builtin("three-tank").context("built in")?;
+    let sc = flatbed::systems::scenario_of(system)?;
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )?;
     let path = tmp.path().join("run.mcap");
     let result = {
         let mut mcap = McapRecorder::new(&path, &sc);
         let mut fail = FailAt(10);
-        flatbed::runner::run(&sc, &design, &mut Tee(vec![&mut mcap, &mut fail]))
+        flatbed::systems::builtin_of(&sc)
+            .expect("built-in system")
+            .run(&sc, &design, &mut Tee(vec![&mut mcap, &mut fail]))
     };
     ensure!(result.is_err(), "the recorder's error ends the run");
     ensure!(!path.exists(), "no run.mcap for a run that did not end");

@@ -578,14 +578,21 @@ fn shortened(sc: &Scenario) -> Option<Scenario> {
     let ticks = 250.0;
     let mut s = sc.clone();
     s.duration_s = s.duration_s.min(s.ftc.decision_start_s + s.dt_s * ticks);
-    let system = flatbed::systems::find(&s.plant)?;
-    Scenario::from_table(s.to_table(), &s.name, None, Some(system)).ok()
+    let system = flatbed::systems::builtin(&s.plant)?;
+    Scenario::from_table(s.to_table(), &s.name, None, system).ok()
 }
 
 fn run_one(sc: &Scenario, scenario_path: &Path) -> Result<flatbed::summary::RunSummary, String> {
-    let design =
-        flatbed::runner::design_for(sc, Some(scenario_path)).map_err(|e| format!("{e:#}"))?;
-    flatbed::runner::run(sc, &design, &mut NoRecorder).map_err(|e| format!("{e:#}"))
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(sc).expect("built-in system"),
+        sc,
+        Some(scenario_path),
+    )
+    .map_err(|e| format!("{e:#}"))?;
+    flatbed::systems::builtin_of(sc)
+        .expect("built-in system")
+        .run(sc, &design, &mut NoRecorder)
+        .map_err(|e| format!("{e:#}"))
 }
 
 fn assets(dir: &str) -> Vec<(PathBuf, String)> {
@@ -625,7 +632,9 @@ fn mutation_campaign(
         let m = mutate(&base, base_text, FileKind::Scenario, &mut rng);
         c.mutants += 1;
         let t0 = Instant::now();
-        let parsed = catch_unwind(AssertUnwindSafe(|| Scenario::from_toml(&m.text, origin)));
+        let parsed = catch_unwind(AssertUnwindSafe(|| {
+            Scenario::from_toml(&m.text, origin, &flatbed::systems::Registry::builtin())
+        }));
         if t0.elapsed() > PARSE_BOUND {
             c.slow += 1;
             c.fail(seed, i, &m, &format!("validation took {:?}", t0.elapsed()));
@@ -656,7 +665,7 @@ fn mutation_campaign(
             Ok(Ok(sc)) => sc,
         };
         c.accepted += 1;
-        let ranges = flatbed::systems::find(&sc.plant)
+        let ranges = flatbed::systems::builtin(&sc.plant)
             .map(|s| s.ranges())
             .unwrap_or_default();
         let final_doc: toml::Table = toml::from_str(&m.text).unwrap_or_default();
@@ -732,7 +741,12 @@ fn mutation_campaign(
         let t0 = Instant::now();
         let origin = "mutant-campaign.toml";
         let parsed = catch_unwind(AssertUnwindSafe(|| {
-            Campaign::from_toml(&m.text, origin, Some(path))
+            Campaign::from_toml(
+                &m.text,
+                origin,
+                Some(path),
+                &flatbed::systems::Registry::builtin(),
+            )
         }));
         if t0.elapsed() > PARSE_BOUND {
             c.slow += 1;
@@ -900,13 +914,17 @@ fn design_mutants(seed: u64, mutants: usize, max_runs: usize, c: &mut Counts) {
     let dir = std::env::temp_dir().join(format!("flatbed-mutation-design-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("scratch dir");
-    let base_text = flatbed::systems::find("three-tank")
+    let base_text = flatbed::systems::builtin("three-tank")
         .expect("built in")
         .builtin_scenario()
         .replacen("duration_s = 500.0", "duration_s = 300.0", 1);
-    let base = Scenario::from_toml(&base_text, "three-tank.toml").expect("valid");
-    let design = base
-        .system()
+    let base = Scenario::from_toml(
+        &base_text,
+        "three-tank.toml",
+        &flatbed::systems::Registry::builtin(),
+    )
+    .expect("valid");
+    let design = flatbed::systems::builtin_of(&base)
         .expect("system")
         .design(
             &base,
@@ -927,7 +945,7 @@ fn design_mutants(seed: u64, mutants: usize, max_runs: usize, c: &mut Counts) {
         ),
     )
     .expect("write");
-    let sc = Scenario::load(&scenario_path).expect("valid");
+    let sc = Scenario::load(&scenario_path, &flatbed::systems::Registry::builtin()).expect("valid");
     let short = shortened(&sc).expect("shortened");
     let file = dir.join("mutant.design.json");
     let mut runs = 0;
@@ -953,7 +971,11 @@ fn design_mutants(seed: u64, mutants: usize, max_runs: usize, c: &mut Counts) {
         c.mutants += 1;
         let t0 = Instant::now();
         let out = catch_unwind(AssertUnwindSafe(|| {
-            flatbed::runner::design_for(&short, Some(&scenario_path))
+            flatbed::runner::design_for(
+                flatbed::systems::builtin_of(&short).expect("built-in system"),
+                &short,
+                Some(&scenario_path),
+            )
         }));
         if t0.elapsed() > PARSE_BOUND {
             c.slow += 1;
@@ -1016,7 +1038,10 @@ fn design_mutants(seed: u64, mutants: usize, max_runs: usize, c: &mut Counts) {
         c.run += 1;
         let t0 = Instant::now();
         let out = catch_unwind(AssertUnwindSafe(|| {
-            flatbed::runner::run(&short, &d, &mut NoRecorder).map_err(|e| format!("{e:#}"))
+            flatbed::systems::builtin_of(&short)
+                .expect("built-in system")
+                .run(&short, &d, &mut NoRecorder)
+                .map_err(|e| format!("{e:#}"))
         }));
         if t0.elapsed() > RUN_BOUND {
             c.run_slow += 1;

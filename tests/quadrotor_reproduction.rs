@@ -10,8 +10,8 @@ use std::sync::OnceLock;
 fn reproduction() -> &'static Reproduction {
     static REP: OnceLock<Reproduction> = OnceLock::new();
     REP.get_or_init(|| {
-        let system = flatbed::systems::find("quadrotor").expect("built in");
-        let sc = scenario::builtin(system).expect("built-in scenario parses");
+        let system = flatbed::systems::builtin("quadrotor").expect("built in");
+        let sc = flatbed::systems::scenario_of(system).expect("built-in scenario parses");
         experiments::reproduce(system, &sc, &Fidelity::analytical()).expect("reproduction runs")
     })
 }
@@ -112,9 +112,21 @@ fn analytical_thresholds_hold_on_the_rapier_plant() {
         env!("CARGO_MANIFEST_DIR"),
         "/assets/scenarios/quadrotor-rapier.toml"
     );
-    let sc = Scenario::load(std::path::Path::new(path)).expect("scenario");
-    let design = flatbed::runner::design_for(&sc, None).expect("design");
-    let s = &flatbed::runner::run(&sc, &design, &mut NoRecorder).expect("run");
+    let sc = Scenario::load(
+        std::path::Path::new(path),
+        &flatbed::systems::Registry::builtin(),
+    )
+    .expect("scenario");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )
+    .expect("design");
+    let s = &flatbed::systems::builtin_of(&sc)
+        .expect("built-in system")
+        .run(&sc, &design, &mut NoRecorder)
+        .expect("run");
     assert!(s.exit.is_completed(), "{}", s.exit);
     assert!(
         !s.false_alarm_before_onset,
@@ -130,17 +142,31 @@ fn rapier_scenario(edit: impl Fn(Scenario) -> Scenario) -> flatbed::summary::Run
         env!("CARGO_MANIFEST_DIR"),
         "/assets/scenarios/quadrotor-rapier.toml"
     );
-    let sc = edit(Scenario::load(std::path::Path::new(path)).expect("scenario"));
-    let system = sc.system().expect("system");
+    let sc = edit(
+        Scenario::load(
+            std::path::Path::new(path),
+            &flatbed::systems::Registry::builtin(),
+        )
+        .expect("scenario"),
+    );
+    let system = flatbed::systems::builtin_of(&sc).expect("system");
     system.validate(&sc).expect("valid scenario");
-    let design = flatbed::runner::design_for(&sc, None).expect("design");
-    flatbed::runner::run(&sc, &design, &mut NoRecorder).expect("run")
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )
+    .expect("design");
+    flatbed::systems::builtin_of(&sc)
+        .expect("built-in system")
+        .run(&sc, &design, &mut NoRecorder)
+        .expect("run")
 }
 
 #[test]
 fn the_range_sensor_can_measure_the_height() {
     let s = rapier_scenario(|sc| {
-        let system = sc.system().expect("system");
+        let system = flatbed::systems::builtin_of(&sc).expect("system");
         let path = KeyPath::parse("quadrotor.rapier.height_from_range").expect("path");
         sc.with_value(system, &path, toml::Value::Boolean(true))
             .expect("valid")
@@ -178,7 +204,7 @@ fn a_rotor_losing_30_percent_is_detected_on_the_rigid_body() {
 fn x_and_y_sensor_faults_on_the_rigid_body_isolate_as_themselves_with_the_full_rotation_map() {
     for (target, label) in [("x", "Fx1"), ("y", "Fx2")] {
         let s = rapier_scenario(|mut sc| {
-            let system = sc.system().expect("system");
+            let system = flatbed::systems::builtin_of(&sc).expect("system");
             let path = KeyPath::parse("quadrotor.flat_map").expect("path");
             sc = sc
                 .with_value(system, &path, toml::Value::String("full-rotation".into()))
@@ -207,12 +233,24 @@ fn a_rotor_loss_is_isolated_as_that_rotor_when_the_rotors_are_hypotheses() {
         env!("CARGO_MANIFEST_DIR"),
         "/assets/scenarios/quadrotor-rapier.toml"
     );
-    let mut sc = Scenario::load(std::path::Path::new(path)).expect("scenario");
+    let mut sc = Scenario::load(
+        std::path::Path::new(path),
+        &flatbed::systems::Registry::builtin(),
+    )
+    .expect("scenario");
     sc.ftc.extra_hypotheses = ["rotor1", "rotor2", "rotor3", "rotor4"]
         .map(String::from)
         .to_vec();
-    sc.system().expect("system").validate(&sc).expect("valid");
-    let design = flatbed::runner::design_for(&sc, None).expect("design");
+    flatbed::systems::builtin_of(&sc)
+        .expect("system")
+        .validate(&sc)
+        .expect("valid");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )
+    .expect("design");
     for rotor in 1..=4 {
         let mut run = sc.clone();
         run.faults = vec![flatbed::scenario::FaultSection::step(
@@ -221,7 +259,10 @@ fn a_rotor_loss_is_isolated_as_that_rotor_when_the_rotors_are_hypotheses() {
             -0.3,
             50.0,
         )];
-        let s = flatbed::runner::run(&run, &design, &mut NoRecorder).expect("run");
+        let s = flatbed::systems::builtin_of(&run)
+            .expect("built-in system")
+            .run(&run, &design, &mut NoRecorder)
+            .expect("run");
         assert!(s.exit.is_completed(), "{}", s.exit);
         assert!(!s.false_alarm_before_onset, "rotor {rotor}");
         assert_eq!(s.isolated, format!("Fr{rotor}"), "rotor {rotor}");

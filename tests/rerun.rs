@@ -13,7 +13,7 @@ fn flatbed() -> Command {
 }
 
 fn three_tank() -> &'static str {
-    flatbed::systems::find("three-tank")
+    flatbed::systems::builtin("three-tank")
         .expect("built in")
         .builtin_scenario()
 }

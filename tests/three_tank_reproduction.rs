@@ -9,8 +9,8 @@ use std::sync::OnceLock;
 fn reproduction() -> &'static Reproduction {
     static REP: OnceLock<Reproduction> = OnceLock::new();
     REP.get_or_init(|| {
-        let system = flatbed::systems::find("three-tank").expect("built in");
-        let sc = scenario::builtin(system).expect("built-in scenario parses");
+        let system = flatbed::systems::builtin("three-tank").expect("built in");
+        let sc = flatbed::systems::scenario_of(system).expect("built-in scenario parses");
         experiments::reproduce(system, &sc, &Fidelity::analytical()).expect("reproduction runs")
     })
 }
@@ -155,9 +155,14 @@ fn isolated_fault_sizes_are_estimated() {
 #[test]
 fn box_calibration_reports_a_held_out_false_alarm_rate_in_the_design_file() {
     use flatbed::calibration::{BoxProtocol, CalibrationProtocol};
-    let system = flatbed::systems::find("three-tank").expect("built in");
-    let mut sc = scenario::builtin(system).expect("built-in scenario parses");
-    let thesis = flatbed::runner::design_for(&sc, None).expect("thesis design");
+    let system = flatbed::systems::builtin("three-tank").expect("built in");
+    let mut sc = flatbed::systems::scenario_of(system).expect("built-in scenario parses");
+    let thesis = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )
+    .expect("thesis design");
     let c = thesis.calibration.as_ref().expect("calibration report");
     assert!(c.held_out.is_none());
     sc.ftc.decision =
@@ -169,7 +174,12 @@ fn box_calibration_reports_a_held_out_false_alarm_rate_in_the_design_file() {
         held_out: 5,
         seeds: 1,
     });
-    let design = flatbed::runner::design_for(&sc, None).expect("box design");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        None,
+    )
+    .expect("box design");
     let c = design.calibration.as_ref().expect("calibration report");
     assert_eq!(c.training.runs, 8 + 6);
     let h = c.held_out.as_ref().expect("held-out runs");
@@ -201,27 +211,44 @@ fn the_nearest_profile_isolates_x1_where_the_graded_match_names_x3() {
     use flatbed::record::NoRecorder;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("assets/scenarios/three-tank-fluid-column.toml");
-    let mut sc = flatbed::scenario::Scenario::load(&path).expect("shipped scenario");
+    let mut sc = flatbed::scenario::Scenario::load(&path, &flatbed::systems::Registry::builtin())
+        .expect("shipped scenario");
     assert_eq!(
         sc.ftc.isolation_rule,
         flatbed_ftc::IsolationRule::NearestProfile
     );
-    let system = sc.system().expect("system");
+    let system = flatbed::systems::builtin_of(&sc).expect("system");
     for (key, v) in [("az1", 0.2), ("az2", 0.2), ("az3", -0.2)] {
         sc = flatbed::campaign::apply_point(system, &sc, key, v).expect("mismatch");
     }
     sc.fidelity = Fidelity::analytical();
-    let nearest = flatbed::runner::design_for(&sc, Some(&path)).expect("design");
+    let nearest = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&sc).expect("built-in system"),
+        &sc,
+        Some(&path),
+    )
+    .expect("design");
     let structural = nearest.table.clone();
     assert!(nearest.profiles.is_some(), "profiles learned for the rule");
-    let s = flatbed::runner::run(&sc, &nearest, &mut NoRecorder).expect("run");
+    let s = flatbed::systems::builtin_of(&sc)
+        .expect("built-in system")
+        .run(&sc, &nearest, &mut NoRecorder)
+        .expect("run");
     assert_eq!(s.isolated, "Fx1");
     let mut graded = sc.clone();
     graded.ftc.isolation_rule = flatbed_ftc::IsolationRule::Graded;
-    let design = flatbed::runner::design_for(&graded, Some(&path)).expect("design");
+    let design = flatbed::runner::design_for(
+        flatbed::systems::builtin_of(&graded).expect("built-in system"),
+        &graded,
+        Some(&path),
+    )
+    .expect("design");
     assert_eq!(design.table, structural, "the same structural table");
     assert!(design.profiles.is_none());
-    let s = flatbed::runner::run(&graded, &design, &mut NoRecorder).expect("run");
+    let s = flatbed::systems::builtin_of(&graded)
+        .expect("built-in system")
+        .run(&graded, &design, &mut NoRecorder)
+        .expect("run");
     assert_eq!(s.isolated, "Fx3");
     // The evidence both rules matched: r1u_β just past its band, r2u_β inside it.
     let evidence = |name: &str| {

@@ -6,8 +6,8 @@ use super::schedule::Schedule;
 use super::spec::Calibration;
 use crate::design::{DesignFile, DesignOptions, FtcDesign};
 use crate::record::NoRecorder;
-use crate::scenario::{Fidelity, Scenario};
 use crate::record::summary::{ExitStatus, RunSummary};
+use crate::scenario::{Fidelity, Scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use cpu_time::ProcessTime;
 use flatbed_ftc::{ReconfigMethod, ThresholdSet};
@@ -247,7 +247,11 @@ fn tracking_rms(s: &RunSummary) -> Option<f64> {
 }
 
 /// Runs one scenario (unrecorded), turning errors and panics into an exit status.
-fn guarded(c: &Campaign, sc: &Scenario, design: &FtcDesign) -> Result<RunSummary, (String, String)> {
+fn guarded(
+    c: &Campaign,
+    sc: &Scenario,
+    design: &FtcDesign,
+) -> Result<RunSummary, (String, String)> {
     guard(|| Ok(c.registry.system_of(sc)?.run(sc, design, &mut NoRecorder)?))
 }
 

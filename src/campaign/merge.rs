@@ -124,7 +124,10 @@ pub fn merge(
         .filter(|i| !have.contains(i))
         .collect();
     if !missing.is_empty() && !allow_incomplete {
-        bail!("{}", incomplete(dirs, &manifest, &found.shards, &missing, registry));
+        bail!(
+            "{}",
+            incomplete(dirs, &manifest, &found.shards, &missing, registry)
+        );
     }
     let ths = thresholds(dirs)?;
     if out.join(journal::MANIFEST).exists() {

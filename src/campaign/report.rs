@@ -626,7 +626,11 @@ fn rate_with_lower_bound(k: usize, n: usize) -> String {
         return "–".into();
     }
     let misses = n.saturating_sub(k);
-    match flatbed_ftc::decision::clopper_pearson_upper(misses, n, crate::design::calibration::CONFIDENCE) {
+    match flatbed_ftc::decision::clopper_pearson_upper(
+        misses,
+        n,
+        crate::design::calibration::CONFIDENCE,
+    ) {
         Ok(upper) => format!("{} (≥ {:.1} %)", rate(k, n), 100.0 * (1.0 - upper)),
         Err(_) => rate(k, n),
     }

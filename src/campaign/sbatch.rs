@@ -422,7 +422,8 @@ faults = [{ target = "x1", kind = "additive", amplitude = 0.08, onset_s = 250.0 
 
     #[test]
     fn scripts_run_the_shard_from_the_array_and_merge_the_shared_dir() {
-        let c = Campaign::from_toml(TINY, "tiny", None, &crate::systems::Registry::builtin()).expect("campaign");
+        let c = Campaign::from_toml(TINY, "tiny", None, &crate::systems::Registry::builtin())
+            .expect("campaign");
         let p = plan(3, 2, &costs(vec![1.0; c.runs.len()])).expect("plan");
         let paths = Paths {
             exe: "/opt/flatbed/bin/flatbed".into(),

@@ -5,7 +5,12 @@ use crate::systems::{self, Registry};
 use anyhow::Result;
 
 /// `flatbed flatness`: the numerical flatness search of a system, as a table.
-pub(super) fn flatness(registry: &Registry, id: &str, samples: u64, max_order: u64) -> Result<bool> {
+pub(super) fn flatness(
+    registry: &Registry,
+    id: &str,
+    samples: u64,
+    max_order: u64,
+) -> Result<bool> {
     let system = registry.get(id)?;
     let sc = systems::scenario_of(system)?;
     let settings = flatbed_ftc::FlatnessSettings {

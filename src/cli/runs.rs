@@ -129,7 +129,10 @@ pub(super) fn reproduce(
         match registry.find(system) {
             Some(s) => vec![s],
             None => {
-                bail!("no system `{system}`; known: {}, all", registry.ids().join(", "));
+                bail!(
+                    "no system `{system}`; known: {}, all",
+                    registry.ids().join(", ")
+                );
             }
         }
     };
@@ -168,4 +171,3 @@ pub(super) fn reproduce(
     }
     Ok(true)
 }
-

@@ -32,13 +32,13 @@
 //! 1/p training runs the tuned level is margin × the worst run (at p = 0.01: below 100 runs), so
 //! "meets the target on training runs" holds by construction; only the held-out rate says more.
 
-use crate::seeds::splitmix64;
 use crate::design::DesignOptions;
-pub use crate::scenario::{BoxProtocol, CalibrationProtocol, MAX_CALIBRATION_RUNS, check_protocol};
+use crate::record::summary::{ExitStatus, RunSummary};
 use crate::record::{Recorder, RunHeader, Tick};
 use crate::scenario::Scenario;
-use crate::record::summary::{ExitStatus, RunSummary};
 use crate::scenario::SystemCheck;
+pub use crate::scenario::{BoxProtocol, CalibrationProtocol, MAX_CALIBRATION_RUNS, check_protocol};
+use crate::seeds::splitmix64;
 use crate::system_info::{SystemInfo, Variation};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::ThresholdSet;
@@ -340,7 +340,13 @@ pub fn calibrate(
     run: impl Fn(&Scenario) -> Result<FaultFreeRun> + Sync,
 ) -> Result<Calibrated> {
     let ftc = &nominal.ftc;
-    let plan = plan(info, check, nominal, &ftc.calibration, options.calibration_seeds)?;
+    let plan = plan(
+        info,
+        check,
+        nominal,
+        &ftc.calibration,
+        options.calibration_seeds,
+    )?;
     let go = |runs: &[(String, Scenario)]| -> Result<Vec<FaultFreeRun>> {
         runs.par_iter()
             .map(|(name, s)| {

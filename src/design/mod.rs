@@ -9,9 +9,9 @@
 
 pub mod calibration;
 
-pub use calibration::{CalibrationReport, DecisionDesign};
 use crate::system_info::SystemInfo;
 use anyhow::{Context, Result, anyhow, bail};
+pub use calibration::{CalibrationReport, DecisionDesign};
 use flatbed_ftc::decision::{DecisionParams, DecisionRule};
 use flatbed_ftc::{ResidualSpec, SignatureTable, ThresholdSet};
 use serde::{Deserialize, Serialize};

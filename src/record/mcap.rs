@@ -36,8 +36,8 @@ use super::{Recorder, RunHeader, Tick};
 use crate::mcap_log::{
     ChannelId, ExitStatus, FlatField, LogLevel, McapLogger, seconds_to_nanos, temp_path_for,
 };
-use crate::scenario::Scenario;
 use crate::record::summary::{ExitStatus as LoopExit, RunSummary};
+use crate::scenario::Scenario;
 use anyhow::{Context, Result};
 use flatbed_ftc::ReconfigMethod;
 use flatbed_physics::FaultProfile;

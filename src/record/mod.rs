@@ -10,9 +10,9 @@
 
 mod csv;
 pub mod mcap;
-pub mod summary;
 mod mcap_scene;
 mod memory;
+pub mod summary;
 
 pub use csv::{CsvRecorder, read_csv};
 pub use mcap::McapRecorder;
@@ -20,10 +20,10 @@ pub use memory::{Events, Peaks, Records};
 
 use crate::scenario::{FaultSection, Fidelity};
 use crate::scene::SceneSpec;
-use summary::RunSummary;
 use anyhow::Result;
 use flatbed_ftc::{FaultHypothesis, ResidualSpec};
 use serde::{Deserialize, Serialize};
+use summary::RunSummary;
 
 pub use crate::system_info::{Signal, TargetSite};
 

@@ -105,4 +105,3 @@ pub fn check_protocol(p: &CalibrationProtocol) -> Result<(), FieldError> {
     }
     Ok(())
 }
-

@@ -106,7 +106,6 @@ pub struct Scenario {
     pub faults: Vec<FaultSection>,
 }
 
-
 /// The generic top-level keys of a scenario file (everything but the system's section).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -225,7 +224,11 @@ impl Scenario {
     /// Reads and parses a scenario file; `systems` as in [`from_toml`](Self::from_toml).
     pub fn load(path: &Path, systems: &dyn SystemCheck) -> anyhow::Result<Self> {
         let text = crate::limits::read_text(path, crate::limits::MAX_INPUT_BYTES)?;
-        Ok(Self::from_toml(&text, &path.display().to_string(), systems)?)
+        Ok(Self::from_toml(
+            &text,
+            &path.display().to_string(),
+            systems,
+        )?)
     }
 
     /// The scenario as one TOML table (the inverse of [`from_table`](Self::from_table)).
@@ -302,8 +305,7 @@ impl Scenario {
             "raise `dt_s` or shorten `duration_s`",
         )
         .map_err(|m| FieldError::new("dt_s", m))?;
-        check_protocol(&self.ftc.calibration)
-            .map_err(|e| e.under("ftc.calibration"))?;
+        check_protocol(&self.ftc.calibration).map_err(|e| e.under("ftc.calibration"))?;
         match self.ftc.decision {
             flatbed_ftc::DecisionRule::Glr(g) => {
                 check_positive(

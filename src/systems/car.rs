@@ -47,15 +47,15 @@
 //! Scenario section `[car]` ([`CarConfig`]).
 
 use super::check_weights;
+use super::plans::{
+    DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
+};
 use super::{
     FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, Variation,
     check_plant_step,
 };
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
-use crate::experiments::{
-    DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
-};
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_positive, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};

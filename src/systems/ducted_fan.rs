@@ -35,10 +35,10 @@
 //! Scenario section `[ducted_fan]` ([`DuctedFanConfig`]).
 
 use super::check_weights;
+use super::plans::{DesignStage, SignatureExperiment, ThesisPlan};
 use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_plant_step};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
-use crate::experiments::{DesignStage, SignatureExperiment, ThesisPlan};
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};

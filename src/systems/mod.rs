@@ -13,6 +13,7 @@
 //! A user's own system (in their own crate) implements [`FlatSystem`] and runs through the same
 //! loop, design, outputs and campaigns: see `examples/custom_system.rs`.
 
+pub mod plans;
 mod registry;
 mod typed;
 
@@ -32,11 +33,11 @@ pub use typed::{
 };
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
+use crate::record::summary::RunSummary;
 use crate::record::{Recorder, Signal};
 use crate::scenario::{
     FaultSection, FieldError, KeyRange, Scenario, ScenarioError, SystemCheck, check_ranges,
 };
-use crate::record::summary::RunSummary;
 use anyhow::Result;
 use flatbed_ftc::{FaultSite, LqrWeights, Measured, ResidualSpec};
 use serde::Serialize;
@@ -198,9 +199,9 @@ pub trait System: SystemCheck + Send + Sync {
         design: &FtcDesign,
     ) -> Result<(RunSummary, Option<RunSummary>)>;
     /// The thesis' experiments on this system, if it has any.
-    fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
+    fn thesis(&self, base: &Scenario) -> Result<Option<plans::ThesisPlan>>;
     /// The planned motion the thesis shows for this system (car: Figs. 1.3/1.4), if any.
-    fn motion_plan(&self, base: &Scenario) -> Result<Option<crate::experiments::MotionPlan>>;
+    fn motion_plan(&self, base: &Scenario) -> Result<Option<plans::MotionPlan>>;
     /// The fault the thesis injects on `target` (for a training run or an experiment).
     fn thesis_fault(&self, sc: &Scenario, target: &str, onset_s: f64) -> Result<FaultSection>;
     /// Tests every subset of NU states and the system's own candidates for flatness, sampling

@@ -9,14 +9,14 @@
 //! Scenario section `[quadrotor]` ([`QuadrotorConfig`]).
 
 use super::check_weights;
+use super::plans::{
+    DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, StrategyExperiment,
+    ThesisPlan,
+};
 use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed, Variation};
 use super::{check_plant_step, check_substeps};
 use crate::closed_loop::StateCheck;
 use crate::design::{DesignOptions, TableKind};
-use crate::experiments::{
-    DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, StrategyExperiment,
-    ThesisPlan,
-};
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_range, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
 use anyhow::{Result, anyhow, bail};

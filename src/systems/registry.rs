@@ -83,7 +83,8 @@ impl Registry {
 
     /// The system of an id, or an error naming the known ones.
     pub fn get(&self, id: &str) -> anyhow::Result<&dyn System> {
-        self.find(id).ok_or_else(|| anyhow::anyhow!(self.unknown(id)))
+        self.find(id)
+            .ok_or_else(|| anyhow::anyhow!(self.unknown(id)))
     }
 
     /// The system a scenario is for.
@@ -123,10 +124,7 @@ impl Registry {
     }
 
     fn unknown(&self, id: &str) -> String {
-        format!(
-            "no system `{id}`; known systems: {}",
-            self.ids().join(", ")
-        )
+        format!("no system `{id}`; known systems: {}", self.ids().join(", "))
     }
 }
 

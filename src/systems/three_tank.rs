@@ -8,15 +8,15 @@
 //! rest-to-rest move of x1 and x3), `controller` (LQR weights), `noise`, `plant_step_s`,
 //! `fluid_column` (the higher-fidelity plant's own parameters).
 
+use super::plans::{
+    DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
+};
 use super::{
     FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_plant_step,
     check_substeps, check_weights,
 };
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
-use crate::experiments::{
-    DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
-};
 use crate::scenario::{
     FaultSection, FieldError, FlatCase, KeyRange, Scenario, check_range, check_ranges,
 };

@@ -3,21 +3,21 @@
 //! (residuals, structural or learned signature table, the threshold protocol), the closed loop
 //! with its records, and the run summary.
 
+use super::plans::{MotionPlan, ThesisPlan};
 use super::{
     FidelityInfo, FlatnessRow, FlatnessTable, IsolabilityCase, IsolabilityStudy, MismatchKey,
     PlantTarget, SetInfo, System, SystemInfo, Variation, derive_hypotheses, derive_residuals,
     hypothesis_target, scenario_hypotheses,
 };
-use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
+use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
 use crate::design::{DesignOptions, FtcDesign, IsolationProfiles, TableKind};
-use crate::experiments::{MotionPlan, ThesisPlan};
+use crate::record::summary::RunSummary;
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
 use crate::scenario::{
     FaultSection, FieldError, KeyRange, Scenario, SystemCheck, section_key, typed,
 };
 use crate::scene::SceneSpec;
-use crate::record::summary::RunSummary;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{
