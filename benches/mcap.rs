@@ -6,8 +6,6 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flatbed::record::{McapRecorder, Recorder, Records};
-use flatbed::scenario;
-use flatbed::systems;
 
 fn mcap_writer(c: &mut Criterion) {
     let mut g = c.benchmark_group("run_mcap");

@@ -6,8 +6,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use flatbed::design::DesignOptions;
 use flatbed::experiments;
 use flatbed::record::NoRecorder;
-use flatbed::scenario::{self, Fidelity};
-use flatbed::systems;
+use flatbed::scenario::Fidelity;
 use std::hint::black_box;
 
 fn reproductions(c: &mut Criterion) {

@@ -9,17 +9,19 @@
 //! generic rule then gives the residuals r1x = v − ż̂ and r1u = F − F̂, whose signatures separate
 //! all three faults (Fx1 moves both, Fx2 only r1x, Fu1 only r1u).
 //!
-//! Run: `cargo run --release --example custom_system [OUT_DIR]` (default `out/mass-spring`).
+//! Its `main` is the whole `flatbed` command line for this system (`flatbed::cli::main_with`):
+//! `cargo run --release --example custom_system -- run` runs its scenario into
+//! `out/mass-spring/`; `-- flatness mass-spring`, `-- isolability mass-spring`,
+//! `-- thresholds FILE`, `-- campaign FILE --out DIR` (shards, Slurm, merge) work as for the
+//! built-in systems.
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, bail};
 use flatbed::closed_loop::StateCheck;
-use flatbed::design::DesignOptions;
 use flatbed::experiments::ThesisPlan;
-use flatbed::record::{CsvRecorder, Records, Tee};
 use flatbed::scenario::{FaultSection, FieldError, Scenario, check_positive, check_range};
 use flatbed::scene::SceneSpec;
 use flatbed::summary::RunSummary;
-use flatbed::systems::{FidelityInfo, FlatSystem, MismatchKey, System, Typed, Variation};
+use flatbed::systems::{FidelityInfo, FlatSystem, MismatchKey, Registry, Typed, Variation};
 use flatbed_ftc::{
     FlatError, FlatOutputSet, FlatPoint, FlatSet, Jet, LqrController, LqrWeights, Model,
     Polynomial, Scalar,
@@ -27,7 +29,8 @@ use flatbed_ftc::{
 use flatbed_physics::{AnalyticalPlant, FaultKind, Plant, PlantFailure};
 use nalgebra::{SVector, Vector1, Vector2};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
+use std::process::ExitCode;
 
 /// Physical parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -308,42 +311,30 @@ impl FlatSystem<2, 1, 3, 5, 1> for MassSpringSystem {
     }
 }
 
-/// Runs the example's scenario end to end into `out` and returns the run's summary.
-pub fn run_example(out: &Path) -> Result<RunSummary> {
-    let system = Typed::new(MassSpringSystem)?;
-    let sc = Scenario::from_toml(SCENARIO, "examples/custom_system.rs", &system)?;
-    let design = system.design(&sc, &DesignOptions::default())?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut records = Records::default();
-    let mut csv = CsvRecorder::new(&out.join("timeseries.csv"));
-    let summary = system.run(&sc, &design, &mut Tee(vec![&mut records, &mut csv]))?;
-    design.save(&out.join("design.json"))?;
-    flatbed::output::write_atomic(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    flatbed::artifacts::write_charts(out, &records)?;
-    Ok(summary)
+/// The systems this program knows: the mass–spring–damper alone (so that `run` without a file
+/// runs its scenario; `Registry::builtin().with(…)` would add it beside the built-ins).
+pub fn registry() -> Result<Registry> {
+    Ok(Registry::empty().with(Typed::new(MassSpringSystem)?))
 }
 
-fn main() -> Result<()> {
-    let out = std::env::args()
-        .nth(1)
-        .map_or_else(|| PathBuf::from("out/mass-spring"), PathBuf::from);
-    let s = run_example(&out)?;
-    println!(
-        "{}: {}; detected {}, isolated {}, reconfigured {}; outputs in {}",
-        s.scenario,
-        s.exit,
-        s.detection_t_s
-            .map_or("never".into(), |t| format!("at {t:.2} s")),
-        s.isolated,
-        s.reconfiguration
-            .map_or("no".into(), |r| format!("at {:.2} s", r.t_s)),
-        out.display()
-    );
-    if !s.exit.is_completed() {
-        return Err(anyhow!("the run did not complete: {}", s.exit));
+/// Runs the example's scenario end to end into `out` (what `flatbed run` writes: summary,
+/// timeseries, design, thresholds, MCAP log, charts) and returns the run's summary.
+pub fn run_example(out: &Path) -> Result<RunSummary> {
+    let registry = registry()?;
+    let sc = registry.default_scenario()?;
+    let system = registry.system_of(&sc)?;
+    let pictures = flatbed::artifacts::PictureArgs::default();
+    Ok(flatbed::runner::run_into_dir(system, &sc, None, out, Some(&pictures))?.summary)
+}
+
+/// Every `flatbed` command for this system: `run`, `thresholds FILE`, `flatness mass-spring`,
+/// `isolability mass-spring`, `campaign FILE --out DIR`, `merge`, …
+fn main() -> ExitCode {
+    match registry() {
+        Ok(registry) => flatbed::cli::main_with(registry),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
     }
-    Ok(())
 }

@@ -7,7 +7,7 @@
 
 use anyhow::{Context, Result, bail};
 use flatbed::experiments;
-use flatbed::scenario::{self, Fidelity};
+use flatbed::scenario::Fidelity;
 
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);

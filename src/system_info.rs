@@ -123,6 +123,9 @@ pub struct SetInfo {
     pub name: String,
     /// Units of its outputs.
     pub output_units: Vec<String>,
+    /// Its outputs written out for people (`(y − x·tan θ, θ)`): the set's own text, else the
+    /// states its outputs read.
+    pub outputs: String,
     /// Which states its outputs read (∂h/∂x ≠ 0 somewhere).
     pub reads: Vec<bool>,
 }

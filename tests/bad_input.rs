@@ -294,6 +294,50 @@ fn an_invalid_speed_is_a_command_line_error() {
 
 // 3. Campaigns check the scenarios they build.
 #[test]
+fn a_campaign_fault_is_range_checked_as_a_scenario_fault_is() {
+    let text = "name = \"c\"\n[[plant]]\nbuiltin = \"three-tank\"\nfault_free = false\nfaults = [\n  { target = \"x1\", kind = \"additive\", amplitude = 0.08, onset_s = 10.0, ramp_s = 1e300 },\n]\n";
+    let e = format!(
+        "{:#}",
+        Campaign::from_toml(text, "r.toml", None, &flatbed::systems::Registry::builtin())
+            .expect_err("a ramp of 1e300 s is refused, as in a scenario")
+    );
+    assert!(
+        e.contains("r.toml")
+            && e.contains("line 6")
+            && e.contains("plant[0].faults[0]")
+            && e.contains("ramp_s"),
+        "{e}"
+    );
+    // The same value in a scenario, for comparison: refused at `faults[0].ramp_s`.
+    let sc = std::fs::read_to_string("assets/scenarios/three-tank.toml").expect("shipped");
+    let bad = sc.replacen("onset_s = ", "ramp_s = 1e300\nonset_s = ", 1);
+    let e = Scenario::from_toml(&bad, "s.toml", &flatbed::systems::Registry::builtin())
+        .expect_err("refused");
+    assert_eq!(e.key.as_deref(), Some("faults[0].ramp_s"), "{e}");
+}
+
+#[test]
+fn a_crash_speed_of_zero_is_refused_at_its_key() {
+    let sc = std::fs::read_to_string("assets/scenarios/quadrotor-rapier.toml").expect("shipped");
+    let bad = sc.replacen(
+        "[quadrotor.rapier]",
+        "[quadrotor.rapier]\ncrash_speed_m_s = 0.0",
+        1,
+    );
+    assert_ne!(
+        bad, sc,
+        "the shipped scenario has a [quadrotor.rapier] section"
+    );
+    let e = Scenario::from_toml(&bad, "c.toml", &flatbed::systems::Registry::builtin())
+        .expect_err("every touch of the ground would be a crash");
+    assert_eq!(
+        e.key.as_deref(),
+        Some("quadrotor.rapier.crash_speed_m_s"),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_campaign_fault_on_a_target_the_system_lacks_names_the_file_key_and_line() {
     let text = "name = \"c\"\n[[plant]]\nbuiltin = \"three-tank\"\nfault_free = false\nfaults = [\n  { target = \"rotor1\", kind = \"multiplicative\", amplitude = -0.3, onset_s = 10.0 },\n]\n";
     let e = format!(

@@ -8,7 +8,7 @@
 
 use flatbed::experiments::{self, Reproduction};
 use flatbed::record::NoRecorder;
-use flatbed::scenario::{self, Fidelity, Scenario};
+use flatbed::scenario::{Fidelity, Scenario};
 use std::sync::OnceLock;
 
 fn system() -> &'static dyn flatbed::systems::System {

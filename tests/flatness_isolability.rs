@@ -7,8 +7,8 @@
 //! flatness residuals while the MSO analysis could separate them.
 
 use flatbed::experiments;
-use flatbed::scenario::{self, Fidelity, ReverseMap};
-use flatbed::systems::{self, System};
+use flatbed::scenario::{Fidelity, ReverseMap};
+use flatbed::systems::System;
 use flatbed_ftc::FlatnessSettings;
 
 fn system(id: &str) -> &'static dyn System {

@@ -3,7 +3,6 @@
 //! on every plant; and a run that never switched is its own twin.
 
 use flatbed::record::NoRecorder;
-use flatbed::runner;
 use flatbed::scenario::{FaultSection, Scenario};
 use flatbed::summary::RunSummary;
 use flatbed_ftc::ReconfigMethod;

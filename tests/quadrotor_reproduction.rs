@@ -3,7 +3,7 @@
 
 use flatbed::experiments::{self, Reproduction};
 use flatbed::record::NoRecorder;
-use flatbed::scenario::{self, Fidelity, Scenario};
+use flatbed::scenario::{Fidelity, Scenario};
 use flatbed::toml_path::KeyPath;
 use std::sync::OnceLock;
 

@@ -3,7 +3,7 @@
 //! faulty sensor's tank back to its reference.
 
 use flatbed::experiments::{self, Reproduction};
-use flatbed::scenario::{self, Fidelity};
+use flatbed::scenario::Fidelity;
 use std::sync::OnceLock;
 
 fn reproduction() -> &'static Reproduction {

@@ -47,6 +47,11 @@ pub trait FlatOutputSet<const NX: usize, const NU: usize, const K: usize>: Send 
     fn name(&self) -> &'static str;
     /// Units of the outputs, for people (e.g. `["m", "m"]`).
     fn output_units(&self) -> [&'static str; NU];
+    /// The outputs z = h(x) written out for people, in plain Unicode (e.g.
+    /// `"(y − x·tan θ, θ)"`). Default: empty (the testbed then names the states they read).
+    fn outputs(&self) -> &'static str {
+        ""
+    }
     /// The flat outputs z = h(x), in jet row order, generic over the scalar.
     fn h<T: Scalar>(&self, x: &[T; NX]) -> [T; NU];
     /// The reverse map: states and inputs from a jet of the flat outputs.
@@ -69,6 +74,8 @@ pub trait FlatSet<const NX: usize, const NU: usize, const K: usize>: Send + Sync
     fn name(&self) -> &'static str;
     /// Units of the outputs.
     fn output_units(&self) -> [&'static str; NU];
+    /// The outputs written out for people (see [`FlatOutputSet::outputs`]).
+    fn outputs(&self) -> &'static str;
     /// z = h(x).
     fn output(&self, x: &SVector<f64, NX>) -> SVector<f64, NU>;
     /// ∂h/∂x at `x`, by automatic differentiation (row: output, column: state).
@@ -91,6 +98,9 @@ impl<S: FlatOutputSet<NX, NU, K>, const NX: usize, const NU: usize, const K: usi
     }
     fn output_units(&self) -> [&'static str; NU] {
         FlatOutputSet::output_units(self)
+    }
+    fn outputs(&self) -> &'static str {
+        FlatOutputSet::outputs(self)
     }
     fn output(&self, x: &SVector<f64, NX>) -> SVector<f64, NU> {
         SVector::from(self.h(&x.data.0[0]))

@@ -265,7 +265,10 @@ impl FaultAxis {
                 ),
             );
         }
-        crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{e}"))
+        let fault: crate::scenario::FaultSection =
+            crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{e}"))?;
+        check_as_scenario_fault(&fault)?;
+        Ok(fault)
     }
 
     /// The amplitude axis (one `None` entry when the fault has no amplitude).
@@ -275,6 +278,27 @@ impl FaultAxis {
             None => vec![None],
         }
     }
+}
+
+/// Checks a campaign's fault against the ranges a scenario's `[[faults]]` are checked against
+/// (`faults[*].ramp_s` …), so that a value a scenario refuses is refused in a campaign too; the
+/// error names the fault's own key (`ramp_s`).
+fn check_as_scenario_fault(fault: &crate::scenario::FaultSection) -> Result<()> {
+    /// One fault where the ranges' `faults[*]` keys find it.
+    #[derive(serde::Serialize)]
+    struct Faults<'a> {
+        faults: [&'a crate::scenario::FaultSection; 1],
+    }
+    let fault_ranges: Vec<crate::scenario::KeyRange> = crate::scenario::COMMON_RANGES
+        .iter()
+        .filter(|r| r.key.starts_with("faults[*]."))
+        .copied()
+        .collect();
+    crate::scenario::check_ranges(&fault_ranges, &Faults { faults: [fault] }).map_err(|e| {
+        let key = e.key.to_string();
+        let own = key.strip_prefix("faults[0].").unwrap_or(&key);
+        anyhow!("`{own}` {}", e.message)
+    })
 }
 
 /// Noise seeds of a plant block.

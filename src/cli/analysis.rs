@@ -62,6 +62,14 @@ pub(super) fn flatness(
             table.rows.len() - shown.len()
         );
     }
+    for set in &system.info().sets {
+        println!(
+            "set {} = {} [{}]",
+            set.name,
+            set.outputs,
+            set.output_units.join(", ")
+        );
+    }
     println!(
         "flat: {}",
         if flat.is_empty() {

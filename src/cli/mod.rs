@@ -161,16 +161,37 @@ impl Drop for RuntimeDir {
 /// Parses the process' arguments and runs the command on the systems of `registry`; returns
 /// the exit code (0 done, 2 a run that did not complete, 1 an error, printed once with its
 /// causes). A closed standard output (`flatbed systems | head -1`) ends the command quietly.
-/// Call it first thing in `main`, before any thread is started.
+/// Call it first thing in `main`, before any thread is started: it also gives Mesa's Vulkan
+/// driver a private `XDG_RUNTIME_DIR` when the environment has none.
 pub fn main_with(registry: Registry) -> ExitCode {
     // Parsing first: clap exits the process on --help or a usage error, which would skip the
     // removal of the directory. Both run before any thread is started.
     let cli = Cli::parse();
     let _runtime_dir = RuntimeDir::ensure();
-    let outcome = quiet_on_closed_stdout(|| execute(&registry, cli.command));
-    match outcome {
-        None => ExitCode::SUCCESS,
-        Some(Ok(true)) => ExitCode::SUCCESS,
+    execute_quietly(&registry, cli.command)
+}
+
+/// [`main_with`] on the arguments `args` (the program name first, as `std::env::args_os`
+/// gives them) instead of the process' own, for tests and programs that run several commands;
+/// it leaves the environment as it is. A usage error or `--help` is printed and returns its
+/// exit code instead of ending the process.
+pub fn main_with_args<I, T>(registry: &Registry, args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    match Cli::try_parse_from(args) {
+        Ok(cli) => execute_quietly(registry, cli.command),
+        Err(e) => {
+            let _ = e.print();
+            ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2))
+        }
+    }
+}
+
+fn execute_quietly(registry: &Registry, command: Command) -> ExitCode {
+    match quiet_on_closed_stdout(|| execute(registry, command)) {
+        None | Some(Ok(true)) => ExitCode::SUCCESS,
         Some(Ok(false)) => ExitCode::from(2),
         Some(Err(e)) => {
             eprintln!("error: {}", error_text(&e));
@@ -182,13 +203,15 @@ pub fn main_with(registry: Registry) -> ExitCode {
 /// Runs `f`; `None` when it stopped because standard output was closed (the standard
 /// library's print macros panic then: that panic is caught here and not printed).
 fn quiet_on_closed_stdout<T>(f: impl FnOnce() -> T) -> Option<T> {
-    let previous = std::sync::Arc::new(std::panic::take_hook());
-    let chained = previous.clone();
-    std::panic::set_hook(Box::new(move |info| {
-        if !is_closed_stdout(info.payload()) {
-            chained(info);
-        }
-    }));
+    static QUIET_HOOK: std::sync::Once = std::sync::Once::new();
+    QUIET_HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !is_closed_stdout(info.payload()) {
+                previous(info);
+            }
+        }));
+    });
     let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
     match out {
         Ok(v) => Some(v),

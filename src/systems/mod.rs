@@ -261,8 +261,9 @@ pub fn describe(system: &dyn System) -> Result<String> {
             .collect();
         let _ = writeln!(
             s,
-            "  set {}: outputs in [{}], read {}",
+            "  set {} = {}: outputs in [{}], read {}",
             set.name,
+            set.outputs,
             set.output_units.join(", "),
             reads.join(", ")
         );

@@ -317,7 +317,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             KeyRange::closed("rapier.motor_time_constant_s", 0.0, 1e3, "s"),
             KeyRange::positive("rapier.frame_half_extents_m", 100.0, "m"),
             KeyRange::closed("rapier.physics_dt_s", 1e-6, 10.0, "s"),
-            KeyRange::closed("rapier.crash_speed_m_s", 0.0, 1e3, "m/s"),
+            KeyRange::positive("rapier.crash_speed_m_s", 1e3, "m/s"),
             KeyRange::positive("rapier.flip_tilt_deg", 180.0, "deg"),
             KeyRange::positive("rapier.range_max_m", 1e6, "m"),
             KeyRange::closed("rapier.drag.linear_n_s_m", 0.0, 1e6, "N·s/m"),

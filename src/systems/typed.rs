@@ -403,22 +403,36 @@ where
                 })
                 .collect()
         };
+        let states = signals(&model.state_names(), &model.state_units());
         let sets = sys
             .flat_sets(&cfg)
             .iter()
             .map(|s| {
                 let reads = flatbed_ftc::flat::output_reads(s.as_ref(), &[]);
+                let reads: Vec<bool> = (0..NX).map(|k| reads.iter().any(|row| row[k])).collect();
+                let outputs = if s.outputs().is_empty() {
+                    let read: Vec<&str> = states
+                        .iter()
+                        .zip(&reads)
+                        .filter(|(_, r)| **r)
+                        .map(|(x, _)| x.name.as_str())
+                        .collect();
+                    format!("functions of {}", read.join(", "))
+                } else {
+                    s.outputs().to_string()
+                };
                 SetInfo {
                     name: s.name().to_string(),
                     output_units: s.output_units().iter().map(|u| (*u).to_string()).collect(),
-                    reads: (0..NX).map(|k| reads.iter().any(|row| row[k])).collect(),
+                    outputs,
+                    reads,
                 }
             })
             .collect();
         let info = SystemInfo {
             id: sys.id(),
             title: sys.title(),
-            states: signals(&model.state_names(), &model.state_units()),
+            states,
             inputs: signals(&model.input_names(), &model.input_units()),
             sets,
             fidelities: sys.fidelities(),

@@ -166,6 +166,9 @@ impl FlatOutputSet<3, 2, 3> for CarAlphaSet {
     fn name(&self) -> &'static str {
         "alpha"
     }
+    fn outputs(&self) -> &'static str {
+        "(x, y)"
+    }
 
     fn output_units(&self) -> [&'static str; 2] {
         ["m", "m"]
@@ -212,6 +215,9 @@ impl CarBetaSet {
 impl FlatOutputSet<3, 2, 3> for CarBetaSet {
     fn name(&self) -> &'static str {
         "beta"
+    }
+    fn outputs(&self) -> &'static str {
+        "(y − x·tan θ, θ)"
     }
 
     fn output_units(&self) -> [&'static str; 2] {

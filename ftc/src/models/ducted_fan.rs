@@ -191,6 +191,9 @@ impl FlatOutputSet<6, 2, 5> for DuctedFanFlatSet {
     fn name(&self) -> &'static str {
         "alpha"
     }
+    fn outputs(&self) -> &'static str {
+        "(x − ε_x·sin θ, y + ε_y·cos θ)"
+    }
 
     fn output_units(&self) -> [&'static str; 2] {
         ["m", "m"]

@@ -95,6 +95,9 @@ impl FlatOutputSet<12, 4, 5> for QuadrotorFlatSet {
     fn name(&self) -> &'static str {
         "alpha"
     }
+    fn outputs(&self) -> &'static str {
+        "(x, y, z, ψ)"
+    }
 
     fn output_units(&self) -> [&'static str; 4] {
         ["m", "m", "m", "rad"]

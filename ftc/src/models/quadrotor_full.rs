@@ -142,6 +142,9 @@ impl FlatOutputSet<12, 4, 5> for QuadrotorFullFlatSet {
     fn name(&self) -> &'static str {
         "alpha"
     }
+    fn outputs(&self) -> &'static str {
+        "(x, y, z, ψ)"
+    }
 
     fn output_units(&self) -> [&'static str; 4] {
         ["m", "m", "m", "rad"]

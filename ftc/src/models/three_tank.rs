@@ -149,6 +149,9 @@ impl FlatOutputSet<3, 2, 3> for AlphaSet {
     fn name(&self) -> &'static str {
         "alpha"
     }
+    fn outputs(&self) -> &'static str {
+        "(x1, x3)"
+    }
     fn output_units(&self) -> [&'static str; 2] {
         ["m", "m"]
     }
@@ -201,6 +204,9 @@ impl BetaSet {
 impl FlatOutputSet<3, 2, 3> for BetaSet {
     fn name(&self) -> &'static str {
         "beta"
+    }
+    fn outputs(&self) -> &'static str {
+        "(x2, x3)"
     }
     fn output_units(&self) -> [&'static str; 2] {
         ["m", "m"]

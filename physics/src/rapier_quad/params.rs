@@ -43,7 +43,8 @@ pub struct RapierQuadParams {
     pub wind: WindParams,
     /// Rapier time step, s. Default 0.001 (1 kHz).
     pub physics_dt_s: f64,
-    /// Ground contact with a downward speed above this ends the run as a crash, m/s. Default 2.
+    /// Ground contact with a downward speed above this ends the run as a crash, m/s (positive:
+    /// at 0 every touch of the ground would be a crash). Default 2.
     pub crash_speed_m_s: f64,
     /// Tilt of the body z axis from the world z axis beyond this ends the run as a flip, deg.
     /// Default 80.

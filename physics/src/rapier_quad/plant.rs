@@ -426,7 +426,7 @@ pub(super) fn validate(p: &RapierQuadParams) -> Result<(), InvalidParam> {
         positive("frame_half_extents_m", h)?;
     }
     at_least("physics_dt_s", p.physics_dt_s, 1e-6)?;
-    non_negative("crash_speed_m_s", p.crash_speed_m_s)?;
+    positive("crash_speed_m_s", p.crash_speed_m_s)?;
     positive("flip_tilt_deg", p.flip_tilt_deg)?;
     positive("range_max_m", p.range_max_m)?;
     for c in p.drag.linear_n_s_m {
