@@ -24,6 +24,8 @@ pub(super) fn run(
 ) -> Result<bool> {
     let sc = load_scenario(registry, scenario)?;
     let system = registry.system_of(&sc)?;
+    // Refused before the design's work (run_into_dir checks it again).
+    pictures.check_frames(sc.duration_s)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
     if sc.ftc.thresholds.is_none() {
         eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
