@@ -1,6 +1,9 @@
 //! Whole runs: `reproduce three-tank`, `reproduce quadrotor`, and one closed-loop second of the
 //! Rapier quadrotor (1 kHz physics, FTC and control at 100 Hz), from which the real-time factor
 //! follows (1 s / median).
+//!
+//! The one-second scenario is validated as a file's would be, so a benchmark whose scenario
+//! the checks refuse fails at once (CI runs every benchmark once, `cargo bench -- --test`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flatbed::design::DesignOptions;
@@ -31,7 +34,12 @@ fn rapier_second(c: &mut Criterion) {
     let system = systems::find("quadrotor").expect("built-in system");
     let mut sc = scenario::builtin(system).expect("scenario");
     sc.duration_s = 1.0;
+    // Decisions start inside the second (the shipped 2 s would be past its end).
+    sc.ftc.decision_start_s = 0.5;
     sc.faults.clear();
+    system
+        .validate(&sc)
+        .expect("the one-second scenario is valid");
     let design = system
         .design(&sc, &DesignOptions::default())
         .expect("design");
@@ -39,6 +47,9 @@ fn rapier_second(c: &mut Criterion) {
     g.sample_size(20);
     for fidelity in ["rapier", "analytical"] {
         sc.fidelity = Fidelity::named(fidelity);
+        system
+            .validate(&sc)
+            .expect("the one-second scenario is valid");
         g.bench_function(format!("{fidelity}_quadrotor"), |b| {
             b.iter(|| black_box(system.run(&sc, &design, &mut NoRecorder).expect("runs")))
         });
