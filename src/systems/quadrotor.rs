@@ -288,7 +288,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
     /// and no `rapier.mass_kg` (the Rapier mass is the model's with `mass_mismatch`).
     fn check(&self, cfg: &QuadrotorConfig, sc: &Scenario) -> Result<(), FieldError> {
         /// The quadrotor's ranges (keys relative to `[quadrotor]`).
-        const RANGES: [KeyRange; 36] = [
+        const RANGES: [KeyRange; 37] = [
             KeyRange::positive("model.mass_kg", 1e6, "kg"),
             KeyRange::positive("model.g_m_s2", 1e3, "m/s^2"),
             KeyRange::closed("mass_mismatch", -0.99, 10.0, "(relative)"),
@@ -317,6 +317,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
             KeyRange::closed("rapier.motor_time_constant_s", 0.0, 1e3, "s"),
             KeyRange::positive("rapier.frame_half_extents_m", 100.0, "m"),
             KeyRange::closed("rapier.physics_dt_s", 1e-6, 10.0, "s"),
+            KeyRange::closed("rapier.solver_substeps", 1.0, 64.0, ""),
             KeyRange::closed("rapier.crash_speed_m_s", 0.0, 1e3, "m/s"),
             KeyRange::positive("rapier.flip_tilt_deg", 180.0, "deg"),
             KeyRange::positive("rapier.range_max_m", 1e6, "m"),

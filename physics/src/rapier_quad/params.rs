@@ -43,6 +43,10 @@ pub struct RapierQuadParams {
     pub wind: WindParams,
     /// Rapier time step, s. Default 0.001 (1 kHz).
     pub physics_dt_s: f64,
+    /// Solver substeps per Rapier step (`IntegrationParameters::num_solver_iterations`: each
+    /// substep integrates the body over `physics_dt_s / solver_substeps`), at least 1. Default 4
+    /// (Rapier's own default).
+    pub solver_substeps: usize,
     /// Ground contact with a downward speed above this ends the run as a crash, m/s. Default 2.
     pub crash_speed_m_s: f64,
     /// Tilt of the body z axis from the world z axis beyond this ends the run as a flip, deg.
@@ -72,6 +76,7 @@ impl Default for RapierQuadParams {
             drag: DragParams::default(),
             wind: WindParams::default(),
             physics_dt_s: 1e-3,
+            solver_substeps: 4,
             crash_speed_m_s: 2.0,
             flip_tilt_deg: 80.0,
             range_max_m: 40.0,
@@ -82,7 +87,8 @@ impl Default for RapierQuadParams {
 
 impl RapierQuadParams {
     /// Checks every parameter is one the plant can simulate: positive mass, inertia, geometry and
-    /// coefficients, a rotor speed range, a physics step of at least 1 µs.
+    /// coefficients, a rotor speed range, a physics step of at least 1 µs, at least one solver
+    /// substep.
     pub fn validate(&self) -> Result<(), crate::InvalidParam> {
         super::plant::validate(self)
     }

@@ -146,6 +146,7 @@ impl RapierQuadrotor {
         );
         let integration = IntegrationParameters {
             dt: p.physics_dt_s as Real,
+            num_solver_iterations: p.solver_substeps,
             ..Default::default()
         };
         let mut broad_phase = BroadPhaseBvh::new();
@@ -426,6 +427,7 @@ pub(super) fn validate(p: &RapierQuadParams) -> Result<(), InvalidParam> {
         positive("frame_half_extents_m", h)?;
     }
     at_least("physics_dt_s", p.physics_dt_s, 1e-6)?;
+    at_least("solver_substeps", p.solver_substeps as f64, 1.0)?;
     non_negative("crash_speed_m_s", p.crash_speed_m_s)?;
     positive("flip_tilt_deg", p.flip_tilt_deg)?;
     positive("range_max_m", p.range_max_m)?;
