@@ -14,12 +14,17 @@
 //! ([`run_and_without_reconfiguration`]): the run is copied whole (plant, chains, controller,
 //! FTC layer, sums) in the tick of its first switch, after step 3, and the copy goes on with
 //! the measurement in place of the reconfigured signal, as the run without would have.
+//!
+//! A campaign's faulty runs of one mismatch point and noise seed differ only in their faults,
+//! which act from their onsets: they are forked from the fault-free run in the tick their fault
+//! may first act, before step 1 ([`run_forked_at_onsets`]), and each copy takes its faults and
+//! goes on as that run (and forks its own twin at its switch).
 
 use crate::record::{NoRecorder, Recorder, RunHeader, Tick};
 use crate::summary::{ExitStatus, TrackingSums};
 use anyhow::Result;
 use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
-use flatbed_physics::{ActuatorChain, Plant, PlantFailure, PlantReport, SensorChain};
+use flatbed_physics::{ActuatorChain, FaultProfile, Plant, PlantFailure, PlantReport, SensorChain};
 use nalgebra::SVector;
 
 /// The flat reference: feedforward state and input at time t (s).
@@ -124,7 +129,6 @@ struct Shared<'a, const NX: usize, const NU: usize> {
     dt_s: f64,
     steps: usize,
     decision_start_s: f64,
-    fault_onset_s: Option<f64>,
     position_states: &'a [usize],
 }
 
@@ -137,6 +141,8 @@ struct Branch<const NX: usize, const NU: usize, const K: usize, const N: usize, 
     input_meter: SensorChain<NU>,
     actuators: ActuatorChain<NU>,
     controller: LqrController<NX, NU, NI>,
+    /// Fault onset (the earliest), s, if any: splits peaks into before/after.
+    fault_onset_s: Option<f64>,
     out: LoopOutcome<NX, NU, K, N>,
     /// The last commands (what the input meters read in the next tick).
     u_cmd: SVector<f64, NU>,
@@ -177,64 +183,253 @@ fn run_forking<
         dt_s: p.dt_s,
         steps: (p.duration_s / p.dt_s).round() as usize,
         decision_start_s: p.ftc.settings().decision_start_s,
-        fault_onset_s: p.fault_onset_s,
         position_states: &p.position_states,
     };
-    let mut main = Branch {
-        plant: p.plant,
-        sensors: p.sensors,
-        input_meter: p.input_meter,
-        actuators: p.actuators,
-        controller: p.controller,
-        out: LoopOutcome {
-            exit: ExitStatus::Completed,
-            peak_before_onset: vec![0.0; nres],
-            peak_after_onset: vec![0.0; nres],
-            peak_raw: vec![0.0; nres],
-            fired_after_onset: 0,
-            fired_before_onset: 0,
-            t_end_s: 0.0,
-            tracking: TrackingSums::new(NX),
-            plant_report: PlantReport::default(),
-            ftc: p.ftc,
-        },
-        u_cmd: SVector::zeros(),
+    let mut main = Branch::new(
+        p.plant,
+        p.sensors,
+        p.input_meter,
+        p.actuators,
+        p.controller,
+        p.ftc,
+        p.fault_onset_s,
+        nres,
+    );
+    if let Some(error) = main.start_reference(&shared) {
+        main.out.exit = error;
+        main.out.plant_report = main.plant.report();
+        return Ok((main.out, None));
+    }
+    main.start();
+    main.run_with_twin(&shared, 0, recorder, fork)
+}
+
+/// A faulty run to fork from the fault-free run at its onset: the run's faults (every fault
+/// profile is inert before its onset, so the faulty run is the fault-free one until then, bit
+/// for bit) and whether its run without reconfiguration is wanted too.
+#[derive(Debug, Clone)]
+pub struct OnsetFork<const NX: usize, const NU: usize> {
+    /// The run's sensor faults.
+    pub sensor_faults: [Option<FaultProfile>; NX],
+    /// The run's actuator faults.
+    pub actuator_faults: [Option<FaultProfile>; NU],
+    /// The run's earliest fault onset, s (its [`LoopParts::fault_onset_s`]).
+    pub onset_s: f64,
+    /// Whether to fork the run without reconfiguration from it at its first switch, as
+    /// [`run_and_without_reconfiguration`] does.
+    pub without_reconfiguration: bool,
+}
+
+/// A forked run's outcome and, when asked for and the run switched, its twin without
+/// reconfiguration (see [`run_and_without_reconfiguration`]).
+pub type ForkedOutcome<const NX: usize, const NU: usize, const K: usize, const N: usize> =
+    (LoopOutcome<NX, NU, K, N>, Option<LoopOutcome<NX, NU, K, N>>);
+
+/// What [`run_forked_at_onsets`] gives: the fault-free run's outcome (when asked for), and per
+/// fork its outcome, or `None` where the fork cannot be taken and the run must be made on its
+/// own.
+pub type OnsetOutcomes<const NX: usize, const NU: usize, const K: usize, const N: usize> = (
+    Option<LoopOutcome<NX, NU, K, N>>,
+    Vec<Option<ForkedOutcome<NX, NU, K, N>>>,
+);
+
+/// The tick at which a fault with onset `onset_s` may first act: the first k with k·dt ≥ onset
+/// (the loop's own time, computed as the loop computes it).
+fn onset_tick(onset_s: f64, dt_s: f64) -> usize {
+    if onset_s.is_nan() || onset_s <= 0.0 {
+        return 0;
+    }
+    let mut k = (onset_s / dt_s).ceil().min(u32::MAX as f64) as usize;
+    while k > 0 && ((k - 1) as f64 * dt_s) >= onset_s {
+        k -= 1;
+    }
+    while (k as f64 * dt_s) < onset_s {
+        k += 1;
+    }
+    k
+}
+
+/// Runs the fault-free loop `p` (unrecorded) and forks each faulty run of `forks` from it in
+/// the tick its fault may first act, before step 1: the copy (plant, chains, controller, FTC
+/// layer, sums) takes the run's faults and onset and goes on as that run, and with
+/// `without_reconfiguration` forks its own twin at its first switch. The runs of one mismatch
+/// point and noise seed thus share everything before their onsets, and each equals the run made
+/// from t = 0 bit for bit (`tests/forked_runs.rs`).
+///
+/// The fault-free run goes on to its end when `fault_free_too` (its outcome is then the first
+/// value), else only as far as the last fork. A fork is `None` — to be run on its own — when its
+/// onset is at t ≤ 0 (the fault acts in the first measurement), or when it wants its twin
+/// without reconfiguration but the fault-free run switched before its onset (a false alarm: its
+/// twin would part before the onset). A run whose onset the fault-free run never reached (it
+/// ended before) is the fault-free run.
+pub fn run_forked_at_onsets<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>(
+    p: LoopParts<NX, NU, K, N, NI>,
+    forks: &[OnsetFork<NX, NU>],
+    fault_free_too: bool,
+) -> Result<OnsetOutcomes<NX, NU, K, N>> {
+    let nres = p.ftc.specs().len();
+    let shared = Shared {
+        reference: &p.reference,
+        check: &p.check,
+        dt_s: p.dt_s,
+        steps: (p.duration_s / p.dt_s).round() as usize,
+        decision_start_s: p.ftc.settings().decision_start_s,
+        position_states: &p.position_states,
     };
-    main.u_cmd = match (shared.reference)(0.0) {
-        Ok(r) => r.u,
-        Err(error) => {
-            main.out.exit = ExitStatus::ReferenceFailed { t_s: 0.0, error };
-            main.out.plant_report = main.plant.report();
-            return Ok((main.out, None));
+    let mut main = Branch::new(
+        p.plant,
+        p.sensors,
+        p.input_meter,
+        p.actuators,
+        p.controller,
+        p.ftc,
+        p.fault_onset_s,
+        nres,
+    );
+    let mut results: Vec<Option<ForkedOutcome<NX, NU, K, N>>> = vec![None; forks.len()];
+    let ticks: Vec<usize> = forks
+        .iter()
+        .map(|f| onset_tick(f.onset_s, shared.dt_s))
+        .collect();
+    let mut order: Vec<usize> = (0..forks.len()).filter(|&i| ticks[i] > 0).collect();
+    order.sort_by_key(|&i| ticks[i]);
+    if let Some(error) = main.start_reference(&shared) {
+        // Every run fails alike, before any tick.
+        main.out.exit = error;
+        main.out.plant_report = main.plant.report();
+        for &i in &order {
+            results[i] = Some((main.out.clone(), None));
         }
-    };
-    let y0 = main.sensors.measure(&main.plant.sensed_state(), 0.0);
-    main.out.ftc.reset(&y0, &main.u_cmd);
-    let mut twin = None;
+        return Ok((fault_free_too.then_some(main.out), results));
+    }
+    main.start();
+    let mut next = 0;
     let mut k = 0;
     let t_end = loop {
-        let sensed = main.sense(&shared, k);
-        if fork && twin.is_none() && main.out.ftc.reconfiguration().is_some() {
-            let mut off = main.clone();
-            off.out.ftc.turn_reconfiguration_off(&sensed.y);
-            let x_used = sensed.y;
-            twin = Some((off, k, Sensed { x_used, ..sensed }));
+        while let Some(&i) = order.get(next).filter(|&&i| ticks[i] == k) {
+            next += 1;
+            let f = &forks[i];
+            if f.without_reconfiguration && main.out.ftc.reconfiguration().is_some() {
+                continue;
+            }
+            let mut run = main.clone();
+            run.sensors.faults = f.sensor_faults;
+            run.actuators.faults = f.actuator_faults;
+            run.fault_onset_s = Some(f.onset_s);
+            results[i] =
+                Some(run.run_with_twin(&shared, k, &mut NoRecorder, f.without_reconfiguration)?);
         }
-        if let Next::Ended(t) = main.act(&shared, k, &sensed, recorder)? {
+        if next == order.len() && !fault_free_too {
+            return Ok((None, results));
+        }
+        let sensed = main.sense(&shared, k);
+        if let Next::Ended(t) = main.act(&shared, k, &sensed, &mut NoRecorder)? {
             break t;
         }
         k += 1;
     };
-    let twin = match twin {
-        Some((off, k_fork, sensed)) => Some(off.run_from(&shared, k_fork, sensed)?),
-        None => None,
-    };
-    Ok((main.finish(t_end), twin))
+    let switched = main.out.ftc.reconfiguration().is_some();
+    let out = main.finish(t_end);
+    for &i in &order[next..] {
+        if !(forks[i].without_reconfiguration && switched) {
+            results[i] = Some((out.clone(), None));
+        }
+    }
+    Ok((fault_free_too.then_some(out), results))
 }
 
 impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
     Branch<NX, NU, K, N, NI>
 {
+    /// A branch at t = 0 with nothing accumulated.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        plant: Box<dyn Plant<NX, NU>>,
+        sensors: SensorChain<NX>,
+        input_meter: SensorChain<NU>,
+        actuators: ActuatorChain<NU>,
+        controller: LqrController<NX, NU, NI>,
+        ftc: FtcLayer<NX, NU, K, N>,
+        fault_onset_s: Option<f64>,
+        nres: usize,
+    ) -> Self {
+        Self {
+            plant,
+            sensors,
+            input_meter,
+            actuators,
+            controller,
+            fault_onset_s,
+            out: LoopOutcome {
+                exit: ExitStatus::Completed,
+                peak_before_onset: vec![0.0; nres],
+                peak_after_onset: vec![0.0; nres],
+                peak_raw: vec![0.0; nres],
+                fired_after_onset: 0,
+                fired_before_onset: 0,
+                t_end_s: 0.0,
+                tracking: TrackingSums::new(NX),
+                plant_report: PlantReport::default(),
+                ftc,
+            },
+            u_cmd: SVector::zeros(),
+        }
+    }
+
+    /// The first commands are the reference's inputs at t = 0; the exit status if it fails.
+    fn start_reference(&mut self, shared: &Shared<NX, NU>) -> Option<ExitStatus> {
+        match (shared.reference)(0.0) {
+            Ok(r) => {
+                self.u_cmd = r.u;
+                None
+            }
+            Err(error) => Some(ExitStatus::ReferenceFailed { t_s: 0.0, error }),
+        }
+    }
+
+    /// Resets the FTC layer on the first measurement (at t = 0).
+    fn start(&mut self) {
+        let y0 = self.sensors.measure(&self.plant.sensed_state(), 0.0);
+        self.out.ftc.reset(&y0, &self.u_cmd);
+    }
+
+    /// Runs from tick `k` (before its step 1) to the end, recording into `recorder`; with
+    /// `fork`, the twin without reconfiguration is copied in the tick of the first switch,
+    /// after step 3, and run to its end unrecorded.
+    fn run_with_twin(
+        mut self,
+        shared: &Shared<NX, NU>,
+        mut k: usize,
+        recorder: &mut dyn Recorder,
+        fork: bool,
+    ) -> Result<(LoopOutcome<NX, NU, K, N>, Option<LoopOutcome<NX, NU, K, N>>)> {
+        let mut twin = None;
+        let t_end = loop {
+            let sensed = self.sense(shared, k);
+            if fork && twin.is_none() && self.out.ftc.reconfiguration().is_some() {
+                let mut off = self.clone();
+                off.out.ftc.turn_reconfiguration_off(&sensed.y);
+                let x_used = sensed.y;
+                twin = Some((off, k, Sensed { x_used, ..sensed }));
+            }
+            if let Next::Ended(t) = self.act(shared, k, &sensed, recorder)? {
+                break t;
+            }
+            k += 1;
+        };
+        let twin = match twin {
+            Some((off, k_fork, sensed)) => Some(off.run_from(shared, k_fork, sensed)?),
+            None => None,
+        };
+        Ok((self.finish(t_end), twin))
+    }
+
     /// Steps 1–3 of tick `k`.
     fn sense(&mut self, shared: &Shared<NX, NU>, k: usize) -> Sensed<NX> {
         let t = k as f64 * shared.dt_s;
@@ -267,7 +462,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             .step(&sensed.x_used, &reference.x, &reference.u);
         let u_applied = self.actuators.apply(&self.u_cmd, t);
 
-        let after = shared.fault_onset_s.is_some_and(|on| t >= on);
+        let after = self.fault_onset_s.is_some_and(|on| t >= on);
         let ftc = &out.ftc;
         if t >= shared.decision_start_s {
             let peaks = if after {

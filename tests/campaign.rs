@@ -235,16 +235,50 @@ fn same_campaign_gives_identical_summaries_whatever_the_thread_count() {
 }
 
 #[test]
-fn seeds_depend_only_on_campaign_seed_and_run_index() {
+fn the_faults_of_one_point_and_replicate_share_their_noise_seed() {
     let c = Campaign::from_toml(TINY, "tiny", None).expect("campaign");
     assert_eq!(c.runs.len(), 8);
     for r in &c.runs {
-        assert_eq!(r.seed, campaign::run_seed(7, r.index as u64));
+        let point = u64::from(r.mismatch[0].1 != 0.0);
+        assert_eq!(
+            r.seed,
+            campaign::noise_seed(7, 0, point, r.replicate as u64)
+        );
     }
+    let distinct: std::collections::BTreeSet<u64> = c.runs.iter().map(|r| r.seed).collect();
+    assert_eq!(distinct.len(), 4, "one seed per point and replicate");
     let explicit = TINY.replace("noise_seeds = 2", "noise_seeds = [11, 12]");
     let c = Campaign::from_toml(&explicit, "tiny", None).expect("campaign");
     let seeds: Vec<u64> = c.runs.iter().map(|r| r.seed).collect();
     assert_eq!(seeds, [11, 12, 11, 12, 11, 12, 11, 12]);
+}
+
+/// The grid point's faulty runs forked from its fault-free run at their onsets (what a campaign
+/// executes) give the rows of the runs made alone from t = 0, bit for bit, also for the runs
+/// without reconfiguration.
+#[test]
+fn rows_forked_at_the_onset_equal_the_rows_of_runs_made_alone() {
+    let text = TINY.replace(
+        "faults = [{ target = \"x1\", kind = \"additive\", amplitude = 0.08, onset_s = 250.0 }]",
+        "faults = [{ target = \"x1\", kind = \"additive\", amplitude = 0.08, onset_s = [150.0, 250.0] }, \
+         { target = \"u1\", kind = \"multiplicative\", amplitude = -0.2, onset_s = 250.0 }]\n\
+         [runs]\ncompare_without_reconfiguration = true",
+    );
+    let c = Campaign::from_toml(&text, "tiny", None).expect("campaign");
+    assert_eq!(c.runs.len(), 16);
+    let ths = campaign::thresholds(&c).expect("thresholds");
+    let groups = campaign::fork_groups(&c.runs);
+    assert_eq!(groups.len(), 4, "one group per point and replicate");
+    let json = |r: &campaign::RunRow| serde_json::to_string(r).expect("row serialises");
+    for g in &groups {
+        let members: Vec<&campaign::RunSpec> = g.iter().map(|&i| &c.runs[i]).collect();
+        let forked = campaign::execute_group(&c, &ths[0].design, &members);
+        for (row, run) in forked.iter().zip(&members) {
+            let alone = campaign::execute_one(&c, &ths[0].design, run);
+            assert_eq!(json(row), json(&alone), "run {}", run.index);
+        }
+        assert!(forked.iter().any(|r| r.detected && r.fault.is_some()));
+    }
 }
 
 #[test]

@@ -1,13 +1,16 @@
 //! A run and its twin without reconfiguration, forked in the tick of the first switch (what a
 //! campaign comparing the two executes): each equals its own run from the start, to the bit,
-//! on every plant; and a run that never switched is its own twin.
+//! on every plant; and a run that never switched is its own twin. Faulty runs forked from their
+//! fault-free run at their onsets (what a campaign executes for the faults of one grid point
+//! and seed): every fault profile is inert before its onset, so each fork, and its twin, equals
+//! its run made from t = 0, to the bit, on every plant and for every profile.
 
 use flatbed::record::NoRecorder;
 use flatbed::runner;
 use flatbed::scenario::{FaultSection, Scenario};
 use flatbed::summary::RunSummary;
 use flatbed_ftc::ReconfigMethod;
-use flatbed_physics::FaultKind;
+use flatbed_physics::{FaultKind, FaultProfile, FaultShape};
 use std::path::Path;
 
 fn shipped(name: &str) -> (Scenario, flatbed::design::FtcDesign) {
@@ -95,4 +98,164 @@ fn a_run_that_never_switched_is_the_run_without_reconfiguration() {
     assert!(off.is_none(), "no switch, no fork");
     let fresh = runner::run(&without_reconfiguration(&sc), &design, &mut NoRecorder).expect("run");
     assert_eq!(json(&with), json(&fresh));
+}
+
+/// The shipped fault with every time profile, on its own signal and on the first input, at the
+/// shipped onset and 5 ms after it (between two ticks).
+fn profiles_of(sc: &Scenario) -> Vec<FaultSection> {
+    let f = &sc.faults[0];
+    let on = f.onset_s();
+    let a = f.amplitude().expect("the shipped fault has an amplitude");
+    let kind = FaultKind::Additive;
+    let with = |target: &str, onset_s: f64, shape: FaultShape| FaultSection {
+        target: target.to_string(),
+        profile: FaultProfile { onset_s, shape },
+    };
+    let target = f.target.as_str();
+    let system = sc.system().expect("system");
+    let input = system.info().inputs[0].name.as_str();
+    vec![
+        f.clone(),
+        with(
+            target,
+            on + 0.005,
+            FaultShape::Ramp {
+                kind,
+                amplitude: a,
+                ramp_s: 5.0,
+            },
+        ),
+        with(
+            target,
+            on,
+            FaultShape::Drift {
+                kind,
+                rate_per_s: a / 4.0,
+                cap: Some(a),
+            },
+        ),
+        with(target, on, FaultShape::StuckAt),
+        with(
+            target,
+            on,
+            FaultShape::Intermittent {
+                kind,
+                amplitude: a,
+                period_s: 4.0,
+                duty: 0.5,
+                pattern_seed: 3,
+            },
+        ),
+        with(
+            input,
+            on + 0.005,
+            FaultShape::Step {
+                kind: FaultKind::Multiplicative,
+                amplitude: -0.2,
+            },
+        ),
+    ]
+}
+
+/// Every profile of the shipped fault forked from the fault-free run at its onset equals the
+/// run (and its twin without reconfiguration) made from t = 0; so does the fault-free run.
+fn forks_at_the_onset_equal_the_runs_made_from_the_start(name: &str) {
+    let (sc, design) = shipped(name);
+    let system = sc.system().expect("system");
+    let mut free = sc.clone();
+    free.faults.clear();
+    let faulty: Vec<(Scenario, bool)> = profiles_of(&sc)
+        .into_iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let mut run = sc.clone();
+            run.name = format!("{}#{i}", sc.name);
+            run.faults = vec![f];
+            system.validate(&run).expect("valid fault");
+            (run, i % 2 == 0)
+        })
+        .collect();
+    let (alone_free, rows) = system
+        .run_forked_at_onsets(&free, true, &faulty, &design)
+        .expect("forked runs");
+    let fresh_free = runner::run(&free, &design, &mut NoRecorder).expect("run");
+    assert_eq!(
+        json(&alone_free.expect("kept")),
+        json(&fresh_free),
+        "{name}: the fault-free run changed"
+    );
+    let mut parted = 0;
+    for ((run, without), row) in faulty.iter().zip(rows) {
+        let (with, off) = row.expect("a sensor or actuator fault after t = 0 is forked");
+        let (fresh, fresh_off) = if *without {
+            runner::run_and_without_reconfiguration(run, &design).expect("pair runs")
+        } else {
+            (
+                runner::run(run, &design, &mut NoRecorder).expect("run"),
+                None,
+            )
+        };
+        assert_eq!(
+            json(&with),
+            json(&fresh),
+            "{}: {:?}",
+            run.name,
+            run.faults[0]
+        );
+        assert_eq!(
+            off.as_ref().map(json),
+            fresh_off.as_ref().map(json),
+            "{}: the twin without reconfiguration",
+            run.name
+        );
+        parted += usize::from(json(&with) != json(&fresh_free));
+    }
+    assert_eq!(parted, faulty.len(), "{name}: every fault changes its run");
+}
+
+#[test]
+fn onset_forks_three_tank_analytical() {
+    forks_at_the_onset_equal_the_runs_made_from_the_start("three-tank.toml");
+}
+
+#[test]
+fn onset_forks_three_tank_fluid_column() {
+    forks_at_the_onset_equal_the_runs_made_from_the_start("three-tank-fluid-column.toml");
+}
+
+#[test]
+fn onset_forks_quadrotor_analytical() {
+    forks_at_the_onset_equal_the_runs_made_from_the_start("quadrotor.toml");
+}
+
+#[test]
+fn onset_forks_quadrotor_rapier() {
+    forks_at_the_onset_equal_the_runs_made_from_the_start("quadrotor-rapier.toml");
+}
+
+#[test]
+fn onset_forks_car() {
+    forks_at_the_onset_equal_the_runs_made_from_the_start("car.toml");
+}
+
+/// A plant fault (a rotor's loss) lives in the plant, not in the chains: it is not forked.
+#[test]
+fn a_plant_fault_is_not_forked() {
+    let (sc, design) = shipped("quadrotor-rapier.toml");
+    let mut free = sc.clone();
+    free.faults.clear();
+    let mut rotor = sc.clone();
+    rotor.faults = vec![FaultSection::step(
+        "rotor1",
+        FaultKind::Multiplicative,
+        -0.3,
+        50.0,
+    )];
+    let (none, rows) = sc
+        .system()
+        .expect("system")
+        .run_forked_at_onsets(&free, false, &[(rotor, false)], &design)
+        .expect("runs");
+    assert!(none.is_none());
+    assert!(rows[0].is_none(), "run on its own");
 }

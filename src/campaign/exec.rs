@@ -274,9 +274,17 @@ fn runs_without_reconfiguration(c: &Campaign, method: ReconfigMethod, faulty: bo
     method != ReconfigMethod::Off && faulty && c.file.runs.compare_without_reconfiguration
 }
 
-/// Executes one run of the grid (for a faulty case when comparing with reconfiguration off,
-/// with the run without reconfiguration forked from it at its first switch) and makes its row. Never fails: a failed run is a row with its exit status.
-pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
+/// A run's row before it ran, and what it runs: its scenario, its reconfiguration method and
+/// whether its run without reconfiguration is compared too (`None`: its scenario failed, the row
+/// says why).
+struct Prepared {
+    row: RunRow,
+    truth: Option<FaultTruth>,
+    run: Option<(Scenario, ReconfigMethod, bool)>,
+}
+
+/// The row of `run` before it ran.
+fn prepare(c: &Campaign, run: &RunSpec) -> Prepared {
     let system = c.bases[run.block].system().ok();
     let truth = run
         .fault
@@ -311,7 +319,11 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
         Err(e) => {
             row.exit = "error".into();
             row.exit_detail = format!("{e:#}");
-            return row;
+            return Prepared {
+                row,
+                truth,
+                run: None,
+            };
         }
     };
     let method = sc.ftc.reconfiguration;
@@ -321,13 +333,36 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
         (_, true) => "with+off".into(),
         (_, false) => "with".into(),
     };
-    // The run with reconfiguration off is forked from this one in the tick of its first switch;
-    // a run that never switched is also the run without reconfiguration (the method acts only
-    // through the switch).
-    let runs = if with_off {
-        guard(|| crate::runner::run_and_without_reconfiguration(&sc, design))
+    Prepared {
+        row,
+        truth,
+        run: Some((sc, method, with_off)),
+    }
+}
+
+/// What a row's execution gave: its summary and, when its run without reconfiguration was
+/// forked and parted from it, that run's summary; or the exit and detail of an error or panic.
+type Executed = Result<(RunSummary, Option<RunSummary>), (String, String)>;
+
+/// Runs a scenario on its own from t = 0, with its run without reconfiguration forked from it
+/// at its first switch when `with_off`.
+fn execute_alone(sc: &Scenario, design: &FtcDesign, with_off: bool) -> Executed {
+    if with_off {
+        guard(|| crate::runner::run_and_without_reconfiguration(sc, design))
     } else {
-        guarded(&sc, design).map(|s| (s, None))
+        guarded(sc, design).map(|s| (s, None))
+    }
+}
+
+/// Fills a prepared row from its execution.
+fn fill(p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow {
+    let Prepared {
+        mut row,
+        truth,
+        run,
+    } = p;
+    let Some((sc, method, with_off)) = run else {
+        return row;
     };
     match runs {
         Ok((s, off)) => {
@@ -358,6 +393,8 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
                 row.rms_with = rms;
             }
             if with_off {
+                // A run that never switched is also the run without reconfiguration (the
+                // method acts only through the switch).
                 (row.exit_without, row.rms_without) = match off {
                     Some(o) => (Some(exit_name(&o.exit).0), tracking_rms(&o)),
                     None => (Some(row.exit.clone()), rms),
@@ -384,6 +421,97 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
     row
 }
 
+/// Executes one run of the grid (for a faulty case when comparing with reconfiguration off,
+/// with the run without reconfiguration forked from it at its first switch) and makes its row.
+/// Never fails: a failed run is a row with its exit status.
+pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
+    let p = prepare(c, run);
+    let runs = match &p.run {
+        Some((sc, _, with_off)) => execute_alone(sc, design, *with_off),
+        None => return p.row,
+    };
+    fill(p, design, runs)
+}
+
+/// Executes runs of one mismatch point and noise seed ([`fork_groups`]) and makes their rows,
+/// in the order given: the faulty runs are forked from their fault-free run at their onsets
+/// (`System::run_forked_at_onsets`), so they share everything before them; a run that cannot be
+/// forked, or every run of a group whose shared execution fails, runs on its own. The rows are
+/// those [`execute_one`] makes, bit for bit. Never fails.
+pub fn execute_group(c: &Campaign, design: &FtcDesign, runs: &[&RunSpec]) -> Vec<RunRow> {
+    let prepared: Vec<Prepared> = runs.iter().map(|r| prepare(c, r)).collect();
+    let faulty: Vec<usize> = (0..prepared.len())
+        .filter(|&i| prepared[i].truth.is_some() && prepared[i].run.is_some())
+        .collect();
+    let free = (0..prepared.len()).find(|&i| prepared[i].truth.is_none());
+    let mut executed: Vec<Option<Executed>> = (0..prepared.len()).map(|_| None).collect();
+    if !faulty.is_empty()
+        && let Some(system) = c.bases[runs[0].block].system().ok()
+    {
+        let trunk = match free.and_then(|i| prepared[i].run.as_ref()) {
+            Some((sc, ..)) => Some(sc.clone()),
+            None => prepared[faulty[0]].run.as_ref().map(|(sc, ..)| {
+                let mut sc = sc.clone();
+                sc.faults.clear();
+                sc
+            }),
+        };
+        let keep = free.is_some_and(|i| prepared[i].run.is_some());
+        let rows: Vec<(Scenario, bool)> = faulty
+            .iter()
+            .filter_map(|&i| prepared[i].run.as_ref())
+            .map(|(sc, _, with_off)| (sc.clone(), *with_off))
+            .collect();
+        if let Some(trunk) = trunk
+            && let Ok((free_summary, forked)) =
+                guard(|| system.run_forked_at_onsets(&trunk, keep, &rows, design))
+        {
+            if let (Some(i), Some(s)) = (free, free_summary) {
+                executed[i] = Some(Ok((s, None)));
+            }
+            for (&i, pair) in faulty.iter().zip(forked) {
+                executed[i] = pair.map(Ok);
+            }
+        }
+    }
+    prepared
+        .into_iter()
+        .zip(executed)
+        .map(|(p, e)| match (e, &p.run) {
+            (Some(e), _) => fill(p, design, e),
+            (None, Some((sc, _, with_off))) => {
+                let e = execute_alone(sc, design, *with_off);
+                fill(p, design, e)
+            }
+            (None, None) => p.row,
+        })
+        .collect()
+}
+
+/// The runs of `runs` that share everything but their faults — the same plant block, fidelity,
+/// grid point and noise seed — as groups of positions in `runs`, in order of their first run
+/// (each group in index order). With common noise across faults
+/// ([`noise_seed`](super::expand::noise_seed)), a grid point's faulty runs and its fault-free
+/// run form one group.
+pub fn fork_groups(runs: &[RunSpec]) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut by_key = std::collections::HashMap::new();
+    for (i, r) in runs.iter().enumerate() {
+        let point: Vec<(&str, u64)> = r
+            .mismatch
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.to_bits()))
+            .collect();
+        let key = (r.block, r.fidelity.as_str(), point, r.seed);
+        let g = *by_key.entry(key).or_insert_with(|| {
+            groups.push(Vec::new());
+            groups.len() - 1
+        });
+        groups[g].push(i);
+    }
+    groups
+}
+
 /// The design entry of a run.
 fn entry_for<'a>(ths: &'a [ThresholdEntry], run: &RunSpec) -> Result<&'a ThresholdEntry> {
     ths.iter()
@@ -392,9 +520,12 @@ fn entry_for<'a>(ths: &'a [ThresholdEntry], run: &RunSpec) -> Result<&'a Thresho
 }
 
 /// Runs `runs` on a pool of `jobs` threads (`None`: one per core), calling `on_row` as each
-/// finishes (from worker threads, in completion order). Workers pull runs one at a time from a
-/// longest-first schedule (`campaign::schedule`: costs learned per block, fidelity and executions while the
-/// campaign runs), so both ends of the campaign keep every thread busy.
+/// finishes (from worker threads, in completion order). Workers pull the groups of runs of one
+/// grid point and noise seed ([`fork_groups`], executed by [`execute_group`]: faulty runs forked
+/// at their onsets) one at a time from a longest-first schedule (`campaign::schedule`: costs
+/// learned per block, fidelity and executions while the campaign runs), so both ends of the
+/// campaign keep every thread busy. Rows are the same for any grouping: a shard or a resumed
+/// campaign groups the runs it has.
 pub fn execute(
     c: &Campaign,
     ths: &[ThresholdEntry],
@@ -413,36 +544,41 @@ fn execute_on(
     pool: &rayon::ThreadPool,
     on_row: &(dyn Fn(RunRow) + Sync),
 ) -> Result<()> {
-    let with_th: Vec<(&RunSpec, &ThresholdEntry)> = runs
+    let designs: Vec<&ThresholdEntry> = runs
         .iter()
-        .map(|r| entry_for(ths, r).map(|t| (r, t)))
+        .map(|r| entry_for(ths, r))
         .collect::<Result<_>>()?;
+    let groups = fork_groups(runs);
     // The base's method: a guess for the schedule (a sweep may change the run's).
     let executions = |r: &RunSpec| {
         let method = c.bases[r.block].ftc.reconfiguration;
         1 + usize::from(runs_without_reconfiguration(c, method, r.fault.is_some()))
     };
     let schedule = Schedule::new(
-        with_th.len(),
-        |i| {
-            let r = with_th[i].0;
-            (r.block, r.fidelity.clone(), executions(r))
+        groups.len(),
+        |g| {
+            let r = &runs[groups[g][0]];
+            let e: Vec<usize> = groups[g].iter().map(|&i| executions(&runs[i])).collect();
+            (r.block, r.fidelity.clone(), e)
         },
-        |i| {
-            let r = with_th[i].0;
+        |g| {
+            let r = &runs[groups[g][0]];
             let base = &c.bases[r.block];
-            (base.duration_s / base.dt_s) * executions(r) as f64
+            let e: usize = groups[g].iter().map(|&i| executions(&runs[i])).sum();
+            (base.duration_s / base.dt_s) * e as f64
         },
     );
     pool.scope(|scope| {
         for _ in 0..pool.current_num_threads() {
             scope.spawn(|_| {
-                while let Some(i) = schedule.next() {
-                    let (r, t) = with_th[i];
+                while let Some(g) = schedule.next() {
+                    let members: Vec<&RunSpec> = groups[g].iter().map(|&i| &runs[i]).collect();
                     let started = Instant::now();
-                    let row = execute_one(c, &t.design, r);
-                    schedule.finished(i, started.elapsed());
-                    on_row(row);
+                    let rows = execute_group(c, &designs[groups[g][0]].design, &members);
+                    schedule.finished(g, started.elapsed());
+                    for row in rows {
+                        on_row(row);
+                    }
                 }
             });
         }

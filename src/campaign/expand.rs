@@ -1,5 +1,10 @@
 //! Expanding a campaign file into its runs, in a stable order, with seeds that depend only on the
-//! campaign seed and the run index (so a shard anywhere computes the same numbers).
+//! campaign seed, the plant block, the grid point and the replicate (so a shard anywhere
+//! computes the same numbers). The fault case and the fidelity do not enter: the runs of one
+//! point and replicate share their noise (common random numbers), so faults, fidelities, rules
+//! and methods are compared on the same noise, and faulty runs can be forked from the
+//! fault-free one at their onsets. (Before this, the seed came from the run index: rows of
+//! earlier versions differ in their noise draws.)
 //!
 //! Order (last axis fastest): plant block → fidelity → mismatch point (keys in alphabetical
 //! order, each key's values in file order) → fault case (fault-free first, then each fault entry
@@ -84,9 +89,11 @@ pub fn splitmix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The noise seed of run `index` of a campaign with seed `campaign_seed`.
-pub fn run_seed(campaign_seed: u64, index: u64) -> u64 {
-    splitmix64(campaign_seed ^ splitmix64(index))
+/// The noise seed of the runs of replicate `replicate` at grid point `point` (its position in
+/// [`Campaign::mismatch_points`]) of plant block `block`, in a campaign with seed
+/// `campaign_seed`: the same for every fault case and fidelity of that point.
+pub fn noise_seed(campaign_seed: u64, block: u64, point: u64, replicate: u64) -> u64 {
+    splitmix64(campaign_seed ^ splitmix64(block ^ splitmix64(point ^ splitmix64(replicate))))
 }
 
 /// FNV-1a 64 of some byte strings (each followed by a separator byte).
@@ -346,12 +353,14 @@ impl Campaign {
                 }
             }
             for fidelity in self.fidelities(b) {
-                for point in self.mismatch_points(b) {
+                for (j, point) in self.mismatch_points(b).into_iter().enumerate() {
                     for case in &cases {
                         for replicate in 0..p.noise_seeds.len() {
                             let index = runs.len();
                             let seed = match &p.noise_seeds {
-                                NoiseSeeds::Count(_) => run_seed(self.file.seed, index as u64),
+                                NoiseSeeds::Count(_) => {
+                                    noise_seed(self.file.seed, b as u64, j as u64, replicate as u64)
+                                }
                                 NoiseSeeds::List(v) => v[replicate],
                             };
                             runs.push(RunSpec {

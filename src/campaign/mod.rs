@@ -1,6 +1,8 @@
 //! Robustness campaigns: a TOML file declares a grid (base scenario × fidelity × plant–model
 //! mismatch × fault × noise seed), `flatbed campaign` runs it in parallel with a resumable
-//! journal and deterministic per-run seeds (so shards on many machines give the same numbers),
+//! journal and deterministic seeds (common to the faults of one grid point and replicate, so
+//! shards on many machines give the same numbers and faulty runs fork from their fault-free run
+//! at their onsets),
 //! `flatbed merge` joins shards, and the reports say how the thresholds hold up.
 //!
 //! ```no_run
@@ -53,10 +55,10 @@ mod shard;
 mod spec;
 
 pub use exec::{
-    ExecOptions, ExecReport, Shard, ThresholdEntry, Throughput, execute, execute_one, fmt_point,
-    run, thresholds,
+    ExecOptions, ExecReport, Shard, ThresholdEntry, Throughput, execute, execute_group,
+    execute_one, fmt_point, fork_groups, run, thresholds,
 };
-pub use expand::{Campaign, FaultTruth, RunSpec, apply_point, fnv1a64, run_seed, splitmix64};
+pub use expand::{Campaign, FaultTruth, RunSpec, apply_point, fnv1a64, noise_seed, splitmix64};
 pub use journal::{JOURNAL, MANIFEST, Manifest, RunRow, SHARDS, THRESHOLDS};
 pub use merge::{MergeReport, merge};
 pub use report::{amount, percentile, report_md, summary_csv};

@@ -35,6 +35,13 @@ use flatbed_ftc::{FaultHypothesis, FaultSite, LqrWeights, Measured, ResidualSpec
 use serde::Serialize;
 use std::sync::OnceLock;
 
+/// What [`System::run_forked_at_onsets`] gives: the fault-free run's summary (when kept), and
+/// per faulty scenario its summary and its twin's, or `None` to run it on its own.
+pub type ForkedSummaries = (
+    Option<RunSummary>,
+    Vec<Option<(RunSummary, Option<RunSummary>)>>,
+);
+
 /// The system `flatbed run` uses without a scenario file.
 pub const DEFAULT_SYSTEM: &str = "quadrotor";
 
@@ -479,6 +486,20 @@ pub trait System: Send + Sync {
         sc: &Scenario,
         design: &FtcDesign,
     ) -> Result<(RunSummary, Option<RunSummary>)>;
+    /// Runs faulty scenarios that differ from `fault_free` only in their faults and names (one
+    /// mismatch point and noise seed) as forks of the fault-free run at their onsets
+    /// (`closed_loop::run_forked_at_onsets`, unrecorded); each flag asks for the run's twin
+    /// without reconfiguration, as [`run_and_without_reconfiguration`](Self::run_and_without_reconfiguration)
+    /// gives it. The fault-free summary comes first when `keep_fault_free`. A row is `None`
+    /// when it cannot be forked (a plant fault, an onset at t ≤ 0, a switch before its onset):
+    /// run it on its own. Each summary equals its run made from t = 0, bit for bit.
+    fn run_forked_at_onsets(
+        &self,
+        fault_free: &Scenario,
+        keep_fault_free: bool,
+        faulty: &[(Scenario, bool)],
+        design: &FtcDesign,
+    ) -> Result<ForkedSummaries>;
     /// The thesis' experiments on this system, if it has any.
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
     /// The planned motion the thesis shows for this system (car: Figs. 1.3/1.4), if any.

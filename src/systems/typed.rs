@@ -987,6 +987,64 @@ where
         Ok((Self::summarize(&with, header), off))
     }
 
+    fn run_forked_at_onsets(
+        &self,
+        fault_free: &Scenario,
+        keep_fault_free: bool,
+        faulty: &[(Scenario, bool)],
+        design: &FtcDesign,
+    ) -> Result<super::ForkedSummaries> {
+        if !fault_free.faults.is_empty() {
+            bail!("{}: the run to fork from has faults", fault_free.name);
+        }
+        let (trunk, trunk_header) = self.designed_loop(fault_free, design)?;
+        let mut forks = Vec::new();
+        let mut headers = Vec::new();
+        let mut slots = Vec::new();
+        for (sc, without) in faulty {
+            let mut same = sc.clone();
+            same.faults.clear();
+            same.name.clone_from(&fault_free.name);
+            if same != *fault_free {
+                bail!(
+                    "{}: differs from {} in more than its faults",
+                    sc.name,
+                    fault_free.name
+                );
+            }
+            let (parts, header) = self.designed_loop(sc, design)?;
+            let plant_fault = header
+                .faults
+                .iter()
+                .any(|f| matches!(f.site, TargetSite::Plant(_)));
+            match parts.fault_onset_s.filter(|_| !plant_fault) {
+                Some(onset_s) => {
+                    slots.push(Some(forks.len()));
+                    forks.push(closed_loop::OnsetFork {
+                        sensor_faults: parts.sensors.faults,
+                        actuator_faults: parts.actuators.faults,
+                        onset_s,
+                        without_reconfiguration: *without,
+                    });
+                    headers.push(header);
+                }
+                None => slots.push(None),
+            }
+        }
+        let (free, outs) = closed_loop::run_forked_at_onsets(trunk, &forks, keep_fault_free)?;
+        let rows = slots
+            .iter()
+            .map(|slot| {
+                let j = (*slot)?;
+                let (with, off) = outs[j].as_ref()?;
+                let summary =
+                    |o: &LoopOutcome<NX, NU, K, N>| Self::summarize(o, headers[j].clone());
+                Some((summary(with), off.as_ref().map(summary)))
+            })
+            .collect();
+        Ok((free.map(|o| Self::summarize(&o, trunk_header)), rows))
+    }
+
     fn thesis(&self, base: &Scenario) -> Result<Option<ThesisPlan>> {
         let cfg = self.config(base)?;
         self.sys.thesis(&cfg, base)
