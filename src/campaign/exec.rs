@@ -252,7 +252,7 @@ fn guarded(
     sc: &Scenario,
     design: &FtcDesign,
 ) -> Result<RunSummary, (String, String)> {
-    guard(|| Ok(c.registry.system_of(sc)?.run(sc, design, &mut NoRecorder)?))
+    guard(|| c.registry.system_of(sc)?.run(sc, design, &mut NoRecorder))
 }
 
 /// Calls `f`, turning its errors and panics into an exit status.
