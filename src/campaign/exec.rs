@@ -363,7 +363,7 @@ fn execute_alone(c: &Campaign, sc: &Scenario, design: &FtcDesign, with_off: bool
 }
 
 /// Fills a prepared row from its execution.
-fn fill(p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow {
+fn fill(c: &Campaign, p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow {
     let Prepared {
         mut row,
         truth,
@@ -438,7 +438,7 @@ pub fn execute_one(c: &Campaign, design: &FtcDesign, run: &RunSpec) -> RunRow {
         Some((sc, _, with_off)) => execute_alone(c, sc, design, *with_off),
         None => return p.row,
     };
-    fill(p, design, runs)
+    fill(c, p, design, runs)
 }
 
 /// Executes runs of one mismatch point and noise seed ([`fork_groups`]) and makes their rows,
@@ -486,10 +486,10 @@ pub fn execute_group(c: &Campaign, design: &FtcDesign, runs: &[&RunSpec]) -> Vec
         .into_iter()
         .zip(executed)
         .map(|(p, e)| match (e, &p.run) {
-            (Some(e), _) => fill(p, design, e),
+            (Some(e), _) => fill(c, p, design, e),
             (None, Some((sc, _, with_off))) => {
                 let e = execute_alone(c, sc, design, *with_off);
-                fill(p, design, e)
+                fill(c, p, design, e)
             }
             (None, None) => p.row,
         })
