@@ -4,10 +4,9 @@ use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
 use flatbed::design::DesignOptions;
 use flatbed::experiments::{self, Reproduction};
-use flatbed::output::{OutputDir, write_atomic};
-use flatbed::record::{CsvRecorder, McapRecorder, Records, Tee};
+use flatbed::record::NoRecorder;
 use flatbed::scenario::{Fidelity, Scenario};
-use flatbed::{artifacts, runner, scenario, systems};
+use flatbed::{artifacts, run_dir, runner, scenario, systems};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -121,34 +120,19 @@ fn run(
     pictures: &artifacts::PictureArgs,
 ) -> Result<bool> {
     let sc = load_scenario(scenario)?;
-    pictures.check_frames(sc.duration_s)?;
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
-    // Refuses a directory it must not replace before the design's work.
-    let dir = OutputDir::begin(&out_dir)?;
-    if sc.ftc.thresholds.is_none() {
-        eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
-    }
-    let design = runner::design_for(&sc, scenario)?;
-    let mut records = Records::default();
-    let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
-    let mut mcap = McapRecorder::new(&dir.path().join(artifacts::MCAP_FILE), &sc);
-    let summary = runner::run(
-        &sc,
-        &design,
-        &mut Tee(vec![&mut records, &mut csv, &mut mcap]),
-    )?;
-    write_atomic(
-        &dir.path().join("thresholds.json"),
-        serde_json::to_string_pretty(&design.thresholds)?.as_bytes(),
-    )?;
-    design.save(&dir.path().join("design.json"))?;
-    write_atomic(
-        &dir.path().join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    let report = artifacts::write_pictures(dir.path(), &records, pictures, false)?;
-    dir.commit()?;
-    if let Some(line) = report.frames_line(&out_dir, pictures.fps) {
+    let design = || {
+        if sc.ftc.thresholds.is_none() {
+            eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
+        }
+        runner::design_for(&sc, scenario)
+    };
+    let done = run_dir::write_run(&sc, &out_dir, design, Some(pictures), &mut NoRecorder)?;
+    let summary = done.summary;
+    if let Some(line) = done
+        .pictures
+        .and_then(|report| report.frames_line(&out_dir, pictures.fps))
+    {
         eprintln!("{line}");
     }
     println!(
@@ -483,25 +467,8 @@ fn main() -> ExitCode {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(2),
         Err(e) => {
-            eprintln!("error: {}", error_text(&e));
+            eprintln!("error: {}", flatbed::error_text::error_text(&e));
             ExitCode::FAILURE
         }
     }
-}
-
-/// An error and its causes, outermost first, joined by `: `; a cause whose text the message
-/// before it already ends with (an error that prints its source) is not repeated.
-fn error_text(e: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in e.chain() {
-        let c = cause.to_string();
-        if text.ends_with(&c) {
-            continue;
-        }
-        if !text.is_empty() {
-            text.push_str(": ");
-        }
-        text.push_str(&c);
-    }
-    text
 }
