@@ -24,5 +24,6 @@ with tempfile.TemporaryDirectory() as d:
     f.write_text(CAMPAIGN)
     c = flatbed.campaign(f, Path(d) / "out", jobs=2)
     df = c.to_pandas()
-    print(df.groupby("mismatch_az1")[["false_alarm", "detected", "correct"]].mean())
-    print(c.metrics.keys())
+    print(df.groupby(["fault_label", "mismatch_az1"])[["false_alarm", "detected", "correct"]].mean())
+    for m in c.metrics:
+        print(m["plant"], m["fidelity"], "fault-free:", m["fault_free"])

@@ -187,8 +187,9 @@ class Campaign:
         return {name: _column(c) for name, c in zip(header, cells)}
 
     @property
-    def metrics(self) -> Dict[str, Any]:
-        """``metrics.json`` as a dict."""
+    def metrics(self) -> List[Dict[str, Any]]:
+        """``metrics.json``: one dict per (plant block, fidelity, decision rule), with the
+        false-alarm and detection rates, delays and the confusion matrix."""
         with open(self._file("metrics.json"), encoding="utf-8") as f:
             return json.load(f)
 

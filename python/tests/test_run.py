@@ -186,3 +186,12 @@ def test_the_gil_is_released_while_rust_runs(quad_design):
     during = [x for x in ticks if t0 < x < t1]
     # With the GIL held for the whole call the thread could not tick at all.
     assert len(during) >= 10, (len(during), t1 - t0)
+
+
+def test_run_with_pictures_draws_the_charts(tmp_path, quad_design):
+    out = tmp_path / "pictures"
+    r = flatbed.run(QUADROTOR, out=out, design=quad_design)
+    assert r.out == out
+    for chart in ["residuals.png", "states.png", "signature.png"]:
+        p = out / "charts" / chart
+        assert p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", chart
