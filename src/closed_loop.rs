@@ -118,40 +118,60 @@ pub fn run_and_without_reconfiguration<
 }
 
 /// What every branch of a run shares: the reference, the checks and the clock.
-struct Shared<'a, const NX: usize, const NU: usize> {
-    reference: &'a Reference<NX, NU>,
-    check: &'a StateCheck<NX>,
-    dt_s: f64,
-    steps: usize,
-    decision_start_s: f64,
-    fault_onset_s: Option<f64>,
-    position_states: &'a [usize],
+pub(crate) struct Shared<'a, const NX: usize, const NU: usize> {
+    pub(crate) reference: &'a Reference<NX, NU>,
+    pub(crate) check: &'a StateCheck<NX>,
+    pub(crate) dt_s: f64,
+    pub(crate) steps: usize,
+    pub(crate) decision_start_s: f64,
+    pub(crate) fault_onset_s: Option<f64>,
+    pub(crate) position_states: &'a [usize],
 }
 
 /// What a branch of a run owns: the plant, the chains, the controller and what it has
 /// accumulated. A clone goes on exactly as the original.
 #[derive(Clone)]
-struct Branch<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize> {
-    plant: Box<dyn Plant<NX, NU>>,
-    sensors: SensorChain<NX>,
-    input_meter: SensorChain<NU>,
-    actuators: ActuatorChain<NU>,
-    controller: LqrController<NX, NU, NI>,
-    out: LoopOutcome<NX, NU, K, N>,
+pub(crate) struct Branch<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+> {
+    pub(crate) plant: Box<dyn Plant<NX, NU>>,
+    pub(crate) sensors: SensorChain<NX>,
+    pub(crate) input_meter: SensorChain<NU>,
+    pub(crate) actuators: ActuatorChain<NU>,
+    pub(crate) controller: LqrController<NX, NU, NI>,
+    pub(crate) out: LoopOutcome<NX, NU, K, N>,
     /// The last commands (what the input meters read in the next tick).
-    u_cmd: SVector<f64, NU>,
+    pub(crate) u_cmd: SVector<f64, NU>,
+    /// What an outside agent changes in step 5 (nothing in a run: see `crate::stepper`).
+    pub(crate) command: Command<NX, NU>,
+}
+
+/// What an outside agent changes in step 5 of a tick: nothing (the controller's commands),
+/// the commands themselves, or the reference the controller tracks (offsets per state).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Command<const NX: usize, const NU: usize> {
+    /// The controller's commands.
+    Controller,
+    /// These commands instead, in the inputs' units.
+    Inputs(SVector<f64, NU>),
+    /// The controller tracks the reference plus these offsets, in the states' units.
+    ReferenceOffset(SVector<f64, NX>),
 }
 
 /// Steps 1–3 of a tick: what the FTC layer was given and handed on.
 #[derive(Clone, Copy)]
-struct Sensed<const NX: usize> {
-    x_true: SVector<f64, NX>,
-    y: SVector<f64, NX>,
-    x_used: SVector<f64, NX>,
+pub(crate) struct Sensed<const NX: usize> {
+    pub(crate) x_true: SVector<f64, NX>,
+    pub(crate) y: SVector<f64, NX>,
+    pub(crate) x_used: SVector<f64, NX>,
 }
 
 /// How a tick left the run.
-enum Next {
+pub(crate) enum Next {
     Continue,
     /// The run ended at this time, s.
     Ended(f64),
@@ -170,7 +190,6 @@ fn run_forking<
     fork: bool,
 ) -> Result<(LoopOutcome<NX, NU, K, N>, Option<LoopOutcome<NX, NU, K, N>>)> {
     recorder.start(header)?;
-    let nres = p.ftc.specs().len();
     let shared = Shared {
         reference: &p.reference,
         check: &p.check,
@@ -180,36 +199,18 @@ fn run_forking<
         fault_onset_s: p.fault_onset_s,
         position_states: &p.position_states,
     };
-    let mut main = Branch {
-        plant: p.plant,
-        sensors: p.sensors,
-        input_meter: p.input_meter,
-        actuators: p.actuators,
-        controller: p.controller,
-        out: LoopOutcome {
-            exit: ExitStatus::Completed,
-            peak_before_onset: vec![0.0; nres],
-            peak_after_onset: vec![0.0; nres],
-            peak_raw: vec![0.0; nres],
-            fired_after_onset: 0,
-            fired_before_onset: 0,
-            t_end_s: 0.0,
-            tracking: TrackingSums::new(NX),
-            plant_report: PlantReport::default(),
-            ftc: p.ftc,
-        },
-        u_cmd: SVector::zeros(),
+    let mut main = match Branch::start(
+        &shared,
+        p.plant,
+        p.sensors,
+        p.input_meter,
+        p.actuators,
+        p.controller,
+        p.ftc,
+    ) {
+        Ok(b) => b,
+        Err(out) => return Ok((*out, None)),
     };
-    main.u_cmd = match (shared.reference)(0.0) {
-        Ok(r) => r.u,
-        Err(error) => {
-            main.out.exit = ExitStatus::ReferenceFailed { t_s: 0.0, error };
-            main.out.plant_report = main.plant.report();
-            return Ok((main.out, None));
-        }
-    };
-    let y0 = main.sensors.measure(&main.plant.sensed_state(), 0.0);
-    main.out.ftc.reset(&y0, &main.u_cmd);
     let mut twin = None;
     let mut k = 0;
     let t_end = loop {
@@ -235,8 +236,55 @@ fn run_forking<
 impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
     Branch<NX, NU, K, N, NI>
 {
+    /// The branch at t = 0: the last commands are the reference's inputs, the FTC layer
+    /// reset on the first measurement; the outcome of a run that ended there (reference
+    /// infeasible at t = 0) instead.
+    pub(crate) fn start(
+        shared: &Shared<NX, NU>,
+        plant: Box<dyn Plant<NX, NU>>,
+        sensors: SensorChain<NX>,
+        input_meter: SensorChain<NU>,
+        actuators: ActuatorChain<NU>,
+        controller: LqrController<NX, NU, NI>,
+        ftc: FtcLayer<NX, NU, K, N>,
+    ) -> Result<Self, Box<LoopOutcome<NX, NU, K, N>>> {
+        let nres = ftc.specs().len();
+        let mut main = Branch {
+            plant,
+            sensors,
+            input_meter,
+            actuators,
+            controller,
+            out: LoopOutcome {
+                exit: ExitStatus::Completed,
+                peak_before_onset: vec![0.0; nres],
+                peak_after_onset: vec![0.0; nres],
+                peak_raw: vec![0.0; nres],
+                fired_after_onset: 0,
+                fired_before_onset: 0,
+                t_end_s: 0.0,
+                tracking: TrackingSums::new(NX),
+                plant_report: PlantReport::default(),
+                ftc,
+            },
+            u_cmd: SVector::zeros(),
+            command: Command::Controller,
+        };
+        main.u_cmd = match (shared.reference)(0.0) {
+            Ok(r) => r.u,
+            Err(error) => {
+                main.out.exit = ExitStatus::ReferenceFailed { t_s: 0.0, error };
+                main.out.plant_report = main.plant.report();
+                return Err(Box::new(main.out));
+            }
+        };
+        let y0 = main.sensors.measure(&main.plant.sensed_state(), 0.0);
+        main.out.ftc.reset(&y0, &main.u_cmd);
+        Ok(main)
+    }
+
     /// Steps 1–3 of tick `k`.
-    fn sense(&mut self, shared: &Shared<NX, NU>, k: usize) -> Sensed<NX> {
+    pub(crate) fn sense(&mut self, shared: &Shared<NX, NU>, k: usize) -> Sensed<NX> {
         let t = k as f64 * shared.dt_s;
         let x_true = self.plant.state();
         let y = self.sensors.measure(&self.plant.sensed_state(), t);
@@ -246,7 +294,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     }
 
     /// Steps 4–8 of tick `k` on what steps 1–3 gave.
-    fn act(
+    pub(crate) fn act(
         &mut self,
         shared: &Shared<NX, NU>,
         k: usize,
@@ -255,16 +303,22 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     ) -> Result<Next> {
         let t = k as f64 * shared.dt_s;
         let out = &mut self.out;
-        let reference = match (shared.reference)(t) {
+        let mut reference = match (shared.reference)(t) {
             Ok(r) => r,
             Err(error) => {
                 out.exit = ExitStatus::ReferenceFailed { t_s: t, error };
                 return Ok(Next::Ended(t));
             }
         };
+        if let Command::ReferenceOffset(dx) = &self.command {
+            reference.x += dx;
+        }
         self.u_cmd = self
             .controller
             .step(&sensed.x_used, &reference.x, &reference.u);
+        if let Command::Inputs(u) = &self.command {
+            self.u_cmd = *u;
+        }
         let u_applied = self.actuators.apply(&self.u_cmd, t);
 
         let after = shared.fault_onset_s.is_some_and(|on| t >= on);
@@ -344,7 +398,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     }
 
     /// The outcome of a run that ended at `t_end_s`.
-    fn finish(mut self, t_end_s: f64) -> LoopOutcome<NX, NU, K, N> {
+    pub(crate) fn finish(mut self, t_end_s: f64) -> LoopOutcome<NX, NU, K, N> {
         self.out.t_end_s = t_end_s;
         self.out.plant_report = self.plant.report();
         self.out

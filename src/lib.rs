@@ -36,6 +36,7 @@ pub mod run_dir;
 pub mod runner;
 pub mod scenario;
 pub mod scene;
+pub mod stepper;
 pub mod summary;
 pub mod systems;
 pub mod toml_path;

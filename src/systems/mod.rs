@@ -479,6 +479,13 @@ pub trait System: Send + Sync {
         sc: &Scenario,
         design: &FtcDesign,
     ) -> Result<(RunSummary, Option<RunSummary>)>;
+    /// The closed loop of a scenario with a design, to be stepped one tick at a time from
+    /// outside (see [`crate::stepper`]).
+    fn stepper(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+    ) -> Result<Box<dyn crate::stepper::Stepper>>;
     /// The thesis' experiments on this system, if it has any.
     fn thesis(&self, base: &Scenario) -> Result<Option<crate::experiments::ThesisPlan>>;
     /// The planned motion the thesis shows for this system (car: Figs. 1.3/1.4), if any.

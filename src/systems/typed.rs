@@ -987,6 +987,15 @@ where
         Ok((Self::summarize(&with, header), off))
     }
 
+    fn stepper(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+    ) -> Result<Box<dyn crate::stepper::Stepper>> {
+        let (parts, header) = self.designed_loop(sc, design)?;
+        Ok(Box::new(crate::stepper::Stepped::new(parts, header)?))
+    }
+
     fn thesis(&self, base: &Scenario) -> Result<Option<ThesisPlan>> {
         let cfg = self.config(base)?;
         self.sys.thesis(&cfg, base)
