@@ -18,6 +18,7 @@ use pyo3::types::{PyDict, PyTuple};
 use std::path::{Path, PathBuf};
 
 mod convert;
+mod stepping;
 
 pyo3::create_exception!(
     flatbed,
@@ -371,6 +372,14 @@ fn system_by_id(id: &str) -> Result<&'static dyn flatbed::systems::System> {
     })
 }
 
+/// A built-in system's scenario (TOML text; `assets/scenarios/<id>.toml` in the repository).
+#[pyfunction]
+fn builtin_scenario(system: &str) -> PyResult<&'static str> {
+    system_by_id(system)
+        .map(|s| s.builtin_scenario())
+        .map_err(|e| py_err(&e))
+}
+
 /// The flatness search of a system (see `flatbed.flatness`).
 #[pyfunction]
 #[pyo3(signature = (system, samples=12, max_order=5))]
@@ -430,10 +439,12 @@ fn _flatbed(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FlatbedError", m.py().get_type::<FlatbedError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<Design>()?;
+    m.add_class::<stepping::Loop>()?;
     m.add_function(wrap_pyfunction!(systems, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(design, m)?)?;
     m.add_function(wrap_pyfunction!(campaign, m)?)?;
+    m.add_function(wrap_pyfunction!(builtin_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(flatness, m)?)?;
     m.add_function(wrap_pyfunction!(isolability, m)?)?;
     Ok(())
