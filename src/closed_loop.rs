@@ -10,6 +10,9 @@
 //! 7. one [`Tick`] goes to the recorder; peaks and tracking errors are accumulated;
 //! 8. the plant advances by dt and its validity is checked.
 //!
+//! An agent stepping the loop from outside ([`crate::stepper`]) may replace step 5's commands
+//! or offset the reference it tracks; a run never does.
+//!
 //! A campaign comparing runs with and without reconfiguration runs both at once
 //! ([`run_and_without_reconfiguration`]): the run is copied whole (plant, chains, controller,
 //! FTC layer, sums) in the tick of its first switch, after step 3, and the copy goes on with

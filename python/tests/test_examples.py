@@ -45,3 +45,10 @@ def test_residual_plot(tmp_path):
     png = tmp_path / "residuals.png"
     assert f"wrote {png}" in run_example("residual_plot.py", tmp_path, str(png))
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_faulty_quadrotor_env(tmp_path):
+    pytest.importorskip("gymnasium")
+    text = run_example("faulty_quadrotor_env.py", tmp_path)
+    episodes = [l for l in text.splitlines() if l.startswith("episode")]
+    assert len(episodes) == 3 and "steps/s" in text
