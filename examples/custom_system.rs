@@ -324,7 +324,11 @@ pub fn run_example(out: &Path) -> Result<RunSummary> {
     let sc = registry.default_scenario()?;
     let system = registry.system_of(&sc)?;
     let pictures = flatbed::artifacts::PictureArgs::default();
-    Ok(flatbed::runner::run_into_dir(system, &sc, None, out, Some(&pictures))?.summary)
+    let design = || flatbed::runner::design_for(system, &sc, None);
+    let mut nothing_else = flatbed::record::NoRecorder;
+    let done =
+        flatbed::runner::run_into_dir(system, &sc, out, design, Some(&pictures), &mut nothing_else)?;
+    Ok(done.summary)
 }
 
 /// Every `flatbed` command for this system: `run`, `thresholds FILE`, `flatness mass-spring`,

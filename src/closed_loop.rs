@@ -10,6 +10,9 @@
 //! 7. one [`Tick`] goes to the recorder; peaks and tracking errors are accumulated;
 //! 8. the plant advances by dt and its validity is checked.
 //!
+//! An agent stepping the loop from outside ([`crate::stepper`]) may replace step 5's commands
+//! or offset the reference it tracks; a run never does.
+//!
 //! A campaign comparing runs with and without reconfiguration runs both at once
 //! ([`run_and_without_reconfiguration`]): the run is copied whole (plant, chains, controller,
 //! FTC layer, sums) in the tick of its first switch, after step 3, and the copy goes on with
@@ -123,41 +126,61 @@ pub fn run_and_without_reconfiguration<
 }
 
 /// What every branch of a run shares: the reference, the checks and the clock.
-struct Shared<'a, const NX: usize, const NU: usize> {
-    reference: &'a Reference<NX, NU>,
-    check: &'a StateCheck<NX>,
-    dt_s: f64,
-    steps: usize,
-    decision_start_s: f64,
-    position_states: &'a [usize],
+pub(crate) struct Shared<'a, const NX: usize, const NU: usize> {
+    pub(crate) reference: &'a Reference<NX, NU>,
+    pub(crate) check: &'a StateCheck<NX>,
+    pub(crate) dt_s: f64,
+    pub(crate) steps: usize,
+    pub(crate) decision_start_s: f64,
+    pub(crate) position_states: &'a [usize],
 }
 
 /// What a branch of a run owns: the plant, the chains, the controller and what it has
 /// accumulated. A clone goes on exactly as the original.
 #[derive(Clone)]
-struct Branch<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize> {
-    plant: Box<dyn Plant<NX, NU>>,
-    sensors: SensorChain<NX>,
-    input_meter: SensorChain<NU>,
-    actuators: ActuatorChain<NU>,
-    controller: LqrController<NX, NU, NI>,
+pub(crate) struct Branch<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+> {
+    pub(crate) plant: Box<dyn Plant<NX, NU>>,
+    pub(crate) sensors: SensorChain<NX>,
+    pub(crate) input_meter: SensorChain<NU>,
+    pub(crate) actuators: ActuatorChain<NU>,
+    pub(crate) controller: LqrController<NX, NU, NI>,
     /// Fault onset (the earliest), s, if any: splits peaks into before/after.
-    fault_onset_s: Option<f64>,
-    out: LoopOutcome<NX, NU, K, N>,
+    pub(crate) fault_onset_s: Option<f64>,
+    pub(crate) out: LoopOutcome<NX, NU, K, N>,
     /// The last commands (what the input meters read in the next tick).
-    u_cmd: SVector<f64, NU>,
+    pub(crate) u_cmd: SVector<f64, NU>,
+    /// What an outside agent changes in step 5 (nothing in a run: see `crate::stepper`).
+    pub(crate) command: Command<NX, NU>,
+}
+
+/// What an outside agent changes in step 5 of a tick: nothing (the controller's commands),
+/// the commands themselves, or the reference the controller tracks (offsets per state).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Command<const NX: usize, const NU: usize> {
+    /// The controller's commands.
+    Controller,
+    /// These commands instead, in the inputs' units.
+    Inputs(SVector<f64, NU>),
+    /// The controller tracks the reference plus these offsets, in the states' units.
+    ReferenceOffset(SVector<f64, NX>),
 }
 
 /// Steps 1–3 of a tick: what the FTC layer was given and handed on.
 #[derive(Clone, Copy)]
-struct Sensed<const NX: usize> {
-    x_true: SVector<f64, NX>,
-    y: SVector<f64, NX>,
-    x_used: SVector<f64, NX>,
+pub(crate) struct Sensed<const NX: usize> {
+    pub(crate) x_true: SVector<f64, NX>,
+    pub(crate) y: SVector<f64, NX>,
+    pub(crate) x_used: SVector<f64, NX>,
 }
 
 /// How a tick left the run.
-enum Next {
+pub(crate) enum Next {
     Continue,
     /// The run ended at this time, s.
     Ended(f64),
@@ -349,7 +372,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
 {
     /// A branch at t = 0 with nothing accumulated.
     #[allow(clippy::too_many_arguments)]
-    fn new(
+    pub(crate) fn new(
         plant: Box<dyn Plant<NX, NU>>,
         sensors: SensorChain<NX>,
         input_meter: SensorChain<NU>,
@@ -379,11 +402,12 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
                 ftc,
             },
             u_cmd: SVector::zeros(),
+            command: Command::Controller,
         }
     }
 
     /// The first commands are the reference's inputs at t = 0; the exit status if it fails.
-    fn start_reference(&mut self, shared: &Shared<NX, NU>) -> Option<ExitStatus> {
+    pub(crate) fn start_reference(&mut self, shared: &Shared<NX, NU>) -> Option<ExitStatus> {
         match (shared.reference)(0.0) {
             Ok(r) => {
                 self.u_cmd = r.u;
@@ -394,7 +418,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     }
 
     /// Resets the FTC layer on the first measurement (at t = 0).
-    fn start(&mut self) {
+    pub(crate) fn start(&mut self) {
         let y0 = self.sensors.measure(&self.plant.sensed_state(), 0.0);
         self.out.ftc.reset(&y0, &self.u_cmd);
     }
@@ -431,7 +455,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     }
 
     /// Steps 1–3 of tick `k`.
-    fn sense(&mut self, shared: &Shared<NX, NU>, k: usize) -> Sensed<NX> {
+    pub(crate) fn sense(&mut self, shared: &Shared<NX, NU>, k: usize) -> Sensed<NX> {
         let t = k as f64 * shared.dt_s;
         let x_true = self.plant.state();
         let y = self.sensors.measure(&self.plant.sensed_state(), t);
@@ -441,7 +465,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     }
 
     /// Steps 4–8 of tick `k` on what steps 1–3 gave.
-    fn act(
+    pub(crate) fn act(
         &mut self,
         shared: &Shared<NX, NU>,
         k: usize,
@@ -450,16 +474,22 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     ) -> Result<Next> {
         let t = k as f64 * shared.dt_s;
         let out = &mut self.out;
-        let reference = match (shared.reference)(t) {
+        let mut reference = match (shared.reference)(t) {
             Ok(r) => r,
             Err(error) => {
                 out.exit = ExitStatus::ReferenceFailed { t_s: t, error };
                 return Ok(Next::Ended(t));
             }
         };
+        if let Command::ReferenceOffset(dx) = &self.command {
+            reference.x += dx;
+        }
         self.u_cmd = self
             .controller
             .step(&sensed.x_used, &reference.x, &reference.u);
+        if let Command::Inputs(u) = &self.command {
+            self.u_cmd = *u;
+        }
         let u_applied = self.actuators.apply(&self.u_cmd, t);
 
         let after = self.fault_onset_s.is_some_and(|on| t >= on);
@@ -539,7 +569,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     }
 
     /// The outcome of a run that ended at `t_end_s`.
-    fn finish(mut self, t_end_s: f64) -> LoopOutcome<NX, NU, K, N> {
+    pub(crate) fn finish(mut self, t_end_s: f64) -> LoopOutcome<NX, NU, K, N> {
         self.out.t_end_s = t_end_s;
         self.out.plant_report = self.plant.report();
         self.out

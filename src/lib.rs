@@ -27,6 +27,7 @@ pub mod campaign;
 pub mod cli;
 pub mod closed_loop;
 pub mod design;
+pub mod error_text;
 pub mod experiments;
 pub mod limits;
 pub mod mcap_log;
@@ -37,6 +38,7 @@ pub mod scenario;
 pub mod scene;
 pub mod seeds;
 pub mod system_info;
+pub mod stepper;
 pub mod systems;
 pub mod toml_path;
 

@@ -6,7 +6,7 @@ use crate::artifacts::{self, PictureArgs, PictureReport};
 use crate::design::{DesignFile, DesignOptions, FtcDesign};
 use crate::output::{OutputDir, write_atomic};
 use crate::record::summary::RunSummary;
-use crate::record::{CsvRecorder, McapRecorder, Records, Tee};
+use crate::record::{CsvRecorder, McapRecorder, Recorder, Records, Tee};
 use crate::scenario::Scenario;
 use crate::systems::System;
 use anyhow::{Context, Result};
@@ -61,32 +61,34 @@ pub struct RunInDir {
 }
 
 /// Runs a scenario of `system` into the directory `out` and writes exactly what `flatbed run`
-/// writes: `summary.json`, `timeseries.csv`, `design.json`, `thresholds.json`, `run.mcap` and,
-/// with `pictures`, `trajectory.png` and `charts/` (and `frames/` when asked). The design comes
-/// from [`design_for`] (`scenario_path` anchors `ftc.thresholds`). Everything is written into a
-/// staging directory and moves over `out` as a whole when complete: a failed run leaves the
-/// old outputs.
+/// writes: `timeseries.csv` and `run.mcap` during the run, then `thresholds.json`,
+/// `design.json`, `summary.json` and, with `pictures`, `trajectory.png` and `charts/` (and
+/// `frames/` when asked). `design` is called once the directory is accepted (a directory that
+/// must not be replaced is refused before the design's work), e.g. `|| design_for(system, sc,
+/// path)`; `extra` gets the header and every tick besides the CSV and MCAP recorders.
+/// Everything is staged in `<out>.partial` and moves over `out` as a whole when complete: a
+/// failed run leaves the old outputs.
 pub fn run_into_dir(
     system: &dyn System,
     sc: &Scenario,
-    scenario_path: Option<&Path>,
     out: &Path,
+    design: impl FnOnce() -> Result<FtcDesign>,
     pictures: Option<&PictureArgs>,
+    extra: &mut dyn Recorder,
 ) -> Result<RunInDir> {
     if let Some(p) = pictures {
         p.check_frames(sc.duration_s)?;
     }
-    // Refuses a directory it must not replace before the design's work.
     let dir = OutputDir::begin(out)?;
-    let design = design_for(system, sc, scenario_path)?;
+    let design = design()?;
     let mut records = Records::default();
     let mut csv = CsvRecorder::new(&dir.path().join("timeseries.csv"));
     let mut mcap = McapRecorder::new(&dir.path().join(MCAP_FILE), sc);
-    let summary = system.run(
-        sc,
-        &design,
-        &mut Tee(vec![&mut records, &mut csv, &mut mcap]),
-    )?;
+    let mut recorders: Vec<&mut dyn Recorder> = vec![&mut csv, &mut mcap, extra];
+    if pictures.is_some() {
+        recorders.push(&mut records);
+    }
+    let summary = system.run(sc, &design, &mut Tee(recorders))?;
     write_atomic(
         &dir.path().join("thresholds.json"),
         serde_json::to_string_pretty(&design.thresholds)?.as_bytes(),

@@ -22,7 +22,7 @@ const LAYERS: [(&str, &[&str]); 8] = [
     ),
     ("config", &["scenario", "system_info"]),
     ("records", &["record"]),
-    ("loop", &["closed_loop"]),
+    ("loop", &["closed_loop", "stepper"]),
     ("design", &["design"]),
     ("systems", &["systems"]),
     (

@@ -15,6 +15,7 @@ mod analysis;
 mod runs;
 
 use crate::artifacts;
+use crate::error_text::error_text;
 use crate::systems::Registry;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -260,21 +261,4 @@ fn execute(registry: &Registry, command: Command) -> anyhow::Result<bool> {
         Command::Campaign(args) => crate::campaign::cli_campaign(args, registry),
         Command::Merge(args) => crate::campaign::cli_merge(&args, registry),
     }
-}
-
-/// An error and its causes, outermost first, joined by `: `; a cause whose text the message
-/// before it already ends with (an error that prints its source) is not repeated.
-fn error_text(e: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in e.chain() {
-        let c = cause.to_string();
-        if text.ends_with(&c) {
-            continue;
-        }
-        if !text.is_empty() {
-            text.push_str(": ");
-        }
-        text.push_str(&c);
-    }
-    text
 }

@@ -30,7 +30,14 @@ pub(super) fn run(
     if sc.ftc.thresholds.is_none() {
         eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
     }
-    let done = runner::run_into_dir(system, &sc, scenario, &out_dir, Some(pictures))?;
+    let done = runner::run_into_dir(
+        system,
+        &sc,
+        &out_dir,
+        || runner::design_for(system, &sc, scenario),
+        Some(pictures),
+        &mut crate::record::NoRecorder,
+    )?;
     if let Some(line) = done
         .pictures
         .as_ref()

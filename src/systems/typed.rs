@@ -1078,6 +1078,15 @@ where
         Ok((free.map(|o| Self::summarize(&o, trunk_header)), rows))
     }
 
+    fn stepper(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+    ) -> Result<Box<dyn crate::stepper::Stepper>> {
+        let (parts, header) = self.designed_loop(sc, design)?;
+        Ok(Box::new(crate::stepper::Stepped::new(parts, header)?))
+    }
+
     fn thesis(&self, base: &Scenario) -> Result<Option<ThesisPlan>> {
         let cfg = self.config(base)?;
         self.sys.thesis(&cfg, base)
