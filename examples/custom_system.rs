@@ -326,8 +326,14 @@ pub fn run_example(out: &Path) -> Result<RunSummary> {
     let pictures = flatbed::artifacts::PictureArgs::default();
     let design = || flatbed::runner::design_for(system, &sc, None);
     let mut nothing_else = flatbed::record::NoRecorder;
-    let done =
-        flatbed::runner::run_into_dir(system, &sc, out, design, Some(&pictures), &mut nothing_else)?;
+    let done = flatbed::runner::run_into_dir(
+        system,
+        &sc,
+        out,
+        design,
+        Some(&pictures),
+        &mut nothing_else,
+    )?;
     Ok(done.summary)
 }
 

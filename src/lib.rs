@@ -37,8 +37,8 @@ pub mod runner;
 pub mod scenario;
 pub mod scene;
 pub mod seeds;
-pub mod system_info;
 pub mod stepper;
+pub mod system_info;
 pub mod systems;
 pub mod toml_path;
 

@@ -8,8 +8,8 @@
 //! [`Action::Controller`] at every call, a stepped run is the run `System::run` makes.
 
 use crate::closed_loop::{Branch, Command, LoopParts, Next, Reference, Sensed, Shared, StateCheck};
-use crate::record::{NoRecorder, RunHeader};
 use crate::record::summary::ExitStatus;
+use crate::record::{NoRecorder, RunHeader};
 use anyhow::{Result, bail};
 use nalgebra::SVector;
 

@@ -132,7 +132,7 @@ fn profiles_of(sc: &Scenario) -> Vec<FaultSection> {
         profile: FaultProfile { onset_s, shape },
     };
     let target = f.target.as_str();
-    let system = flatbed::systems::builtin_of(&sc).expect("system");
+    let system = flatbed::systems::builtin_of(sc).expect("system");
     let input = system.info().inputs[0].name.as_str();
     vec![
         f.clone(),

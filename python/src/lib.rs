@@ -54,13 +54,22 @@ fn load_scenario(
         bail!("`{scenario}`: no such scenario file (nor TOML text: it has no `=`)");
     };
     if overrides.is_empty() {
-        return Ok((Scenario::from_toml(&text, &origin, flatbed::systems::Registry::builtin_ref())?, file));
+        return Ok((
+            Scenario::from_toml(&text, &origin, flatbed::systems::Registry::builtin_ref())?,
+            file,
+        ));
     }
     let mut table: toml::Table = match toml::from_str(&text) {
         Ok(t) => t,
         // The parser's error with its line, as flatbed reports it.
         Err(_) => {
-            return Err(Scenario::from_toml(&text, &origin, flatbed::systems::Registry::builtin_ref()).err().map_or_else(
+            return Err(Scenario::from_toml(
+                &text,
+                &origin,
+                flatbed::systems::Registry::builtin_ref(),
+            )
+            .err()
+            .map_or_else(
                 || anyhow::anyhow!("{origin}: not a TOML table"),
                 anyhow::Error::from,
             ));
@@ -74,7 +83,12 @@ fn load_scenario(
             .map_err(|m| anyhow::anyhow!("{origin}: overrides: {m}"))?;
     }
     Ok((
-        Scenario::from_table(table, &origin, Some(&text), flatbed::systems::Registry::builtin_ref())?,
+        Scenario::from_table(
+            table,
+            &origin,
+            Some(&text),
+            flatbed::systems::Registry::builtin_ref(),
+        )?,
         file,
     ))
 }
@@ -325,7 +339,8 @@ fn campaign<'py>(
         None => flatbed::campaign::Shard::default(),
     };
     let report = detached(py, || {
-        let c = flatbed::campaign::Campaign::load(&path, flatbed::systems::Registry::builtin_ref())?;
+        let c =
+            flatbed::campaign::Campaign::load(&path, flatbed::systems::Registry::builtin_ref())?;
         let opts = flatbed::campaign::ExecOptions {
             out: out.clone(),
             jobs,
