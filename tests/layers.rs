@@ -18,6 +18,7 @@ const LAYERS: [(&str, &[&str]); 8] = [
             "mcap_log",
             "scene",
             "seeds",
+            "error_text",
         ],
     ),
     ("config", &["scenario", "system_info"]),
