@@ -218,12 +218,9 @@ fn run_forking<
         p.fault_onset_s,
         nres,
     );
-    if let Some(error) = main.start_reference(&shared) {
-        main.out.exit = error;
-        main.out.plant_report = main.plant.report();
+    if !main.begin(&shared) {
         return Ok((main.out, None));
     }
-    main.start();
     main.run_with_twin(&shared, 0, recorder, fork)
 }
 
@@ -322,16 +319,13 @@ pub fn run_forked_at_onsets<
         .collect();
     let mut order: Vec<usize> = (0..forks.len()).filter(|&i| ticks[i] > 0).collect();
     order.sort_by_key(|&i| ticks[i]);
-    if let Some(error) = main.start_reference(&shared) {
+    if !main.begin(&shared) {
         // Every run fails alike, before any tick.
-        main.out.exit = error;
-        main.out.plant_report = main.plant.report();
         for &i in &order {
             results[i] = Some((main.out.clone(), None));
         }
         return Ok((fault_free_too.then_some(main.out), results));
     }
-    main.start();
     let mut next = 0;
     let mut k = 0;
     let t_end = loop {
@@ -406,21 +400,21 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         }
     }
 
-    /// The first commands are the reference's inputs at t = 0; the exit status if it fails.
-    pub(crate) fn start_reference(&mut self, shared: &Shared<NX, NU>) -> Option<ExitStatus> {
+    /// Starts the branch at t = 0: the first commands are the reference's inputs, and the FTC
+    /// layer is reset on the first measurement. `false` when the reference fails at t = 0: the
+    /// outcome then says so (the run ended before any tick).
+    pub(crate) fn begin(&mut self, shared: &Shared<NX, NU>) -> bool {
         match (shared.reference)(0.0) {
-            Ok(r) => {
-                self.u_cmd = r.u;
-                None
+            Ok(r) => self.u_cmd = r.u,
+            Err(error) => {
+                self.out.exit = ExitStatus::ReferenceFailed { t_s: 0.0, error };
+                self.out.plant_report = self.plant.report();
+                return false;
             }
-            Err(error) => Some(ExitStatus::ReferenceFailed { t_s: 0.0, error }),
         }
-    }
-
-    /// Resets the FTC layer on the first measurement (at t = 0).
-    pub(crate) fn start(&mut self) {
         let y0 = self.sensors.measure(&self.plant.sensed_state(), 0.0);
         self.out.ftc.reset(&y0, &self.u_cmd);
+        true
     }
 
     /// Runs from tick `k` (before its step 1) to the end, recording into `recorder`; with

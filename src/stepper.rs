@@ -113,10 +113,13 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             p.fault_onset_s,
             nres,
         );
-        if let Some(exit) = branch.start_reference(&shared) {
-            bail!("{}: the run ended at t = 0: {exit}", header.scenario);
+        if !branch.begin(&shared) {
+            bail!(
+                "{}: the run ended at t = 0: {}",
+                header.scenario,
+                branch.out.exit
+            );
         }
-        branch.start();
         let sensed = branch.sense(&shared, 0);
         let x_ref = reference(0.0).map_or_else(|_| SVector::zeros(), |r| r.x);
         Ok(Self {
