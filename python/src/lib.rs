@@ -144,15 +144,7 @@ impl Recorder for Columns {
             }
         };
         push(k.t_s);
-        for group in [
-            k.x_true,
-            k.y,
-            k.x_used,
-            k.x_ref,
-            k.u_cmd,
-            k.u_applied,
-            k.u_ff,
-        ] {
+        for group in k.vectors() {
             for &x in group {
                 push(x);
             }

@@ -55,15 +55,7 @@ impl Recorder for CsvRecorder {
         let mut line = std::mem::take(&mut self.line);
         line.clear();
         let _ = write!(line, "{}", k.t_s);
-        for v in [
-            k.x_true,
-            k.y,
-            k.x_used,
-            k.x_ref,
-            k.u_cmd,
-            k.u_applied,
-            k.u_ff,
-        ] {
+        for v in k.vectors() {
             for x in v {
                 let _ = write!(line, ",{x}");
             }

@@ -323,15 +323,7 @@ impl Recorder for Records {
     fn tick(&mut self, k: &Tick<'_>) -> Result<()> {
         let d = &mut self.data;
         d.push(k.t_s);
-        for v in [
-            k.x_true,
-            k.y,
-            k.x_used,
-            k.x_ref,
-            k.u_cmd,
-            k.u_applied,
-            k.u_ff,
-        ] {
+        for v in k.vectors() {
             d.extend_from_slice(v);
         }
         for i in 0..k.residuals.len() {

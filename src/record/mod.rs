@@ -149,6 +149,23 @@ pub struct Tick<'a> {
     pub reconfigured: bool,
 }
 
+impl Tick<'_> {
+    /// The tick's state and input vectors in column order: true state, measured state, state
+    /// used by the controller, reference state (states' units), then commanded, applied and
+    /// feedforward inputs (inputs' units). What every tabular writer lays out after `t_s`.
+    pub fn vectors(&self) -> [&[f64]; 7] {
+        [
+            self.x_true,
+            self.y,
+            self.x_used,
+            self.x_ref,
+            self.u_cmd,
+            self.u_applied,
+            self.u_ff,
+        ]
+    }
+}
+
 /// Where a run's records go.
 pub trait Recorder {
     /// Called once before the first tick.
