@@ -130,6 +130,18 @@ pub struct SetInfo {
     pub reads: Vec<bool>,
 }
 
+impl SetInfo {
+    /// The names of the states its outputs read, in model order (`states`: the system's).
+    pub fn states_read<'a>(&self, states: &'a [Signal]) -> Vec<&'a str> {
+        states
+            .iter()
+            .zip(&self.reads)
+            .filter(|(_, r)| **r)
+            .map(|(x, _)| x.name.as_str())
+            .collect()
+    }
+}
+
 /// What a system is: its names and the data the generic testbed derives the rest from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SystemInfo {

@@ -101,13 +101,7 @@ pub fn system_info(system: &dyn System) -> Result<Value> {
         .sets
         .iter()
         .map(|set| {
-            let reads: Vec<&str> = info
-                .states
-                .iter()
-                .zip(&set.reads)
-                .filter(|(_, r)| **r)
-                .map(|(x, _)| x.name.as_str())
-                .collect();
+            let reads = set.states_read(&info.states);
             json!({ "name": set.name, "output_units": set.output_units, "reads": reads })
         })
         .collect();

@@ -280,13 +280,7 @@ pub fn describe(system: &dyn System) -> Result<String> {
     let _ = writeln!(s, "  states:  {}", list(&info.states));
     let _ = writeln!(s, "  inputs:  {}", list(&info.inputs));
     for set in &info.sets {
-        let reads: Vec<&str> = info
-            .states
-            .iter()
-            .zip(&set.reads)
-            .filter(|(_, r)| **r)
-            .map(|(x, _)| x.name.as_str())
-            .collect();
+        let reads = set.states_read(&info.states);
         let _ = writeln!(
             s,
             "  set {} = {}: outputs in [{}], read {}",

@@ -409,24 +409,16 @@ where
             .iter()
             .map(|s| {
                 let reads = flatbed_ftc::flat::output_reads(s.as_ref(), &[]);
-                let reads: Vec<bool> = (0..NX).map(|k| reads.iter().any(|row| row[k])).collect();
-                let outputs = if s.outputs().is_empty() {
-                    let read: Vec<&str> = states
-                        .iter()
-                        .zip(&reads)
-                        .filter(|(_, r)| **r)
-                        .map(|(x, _)| x.name.as_str())
-                        .collect();
-                    format!("functions of {}", read.join(", "))
-                } else {
-                    s.outputs().to_string()
-                };
-                SetInfo {
+                let mut set = SetInfo {
                     name: s.name().to_string(),
                     output_units: s.output_units().iter().map(|u| (*u).to_string()).collect(),
-                    outputs,
-                    reads,
+                    outputs: s.outputs().to_string(),
+                    reads: (0..NX).map(|k| reads.iter().any(|row| row[k])).collect(),
+                };
+                if set.outputs.is_empty() {
+                    set.outputs = format!("functions of {}", set.states_read(&states).join(", "));
                 }
+                set
             })
             .collect();
         let info = SystemInfo {
