@@ -125,6 +125,60 @@ pub fn run_and_without_reconfiguration<
     run_forking(p, header, recorder, true)
 }
 
+impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+    LoopParts<NX, NU, K, N, NI>
+{
+    /// The parts as what every branch of the run shares and the first branch (at t = 0, not
+    /// yet begun: see `Branch::begin`).
+    pub(crate) fn split(self) -> (SharedParts<NX, NU>, Branch<NX, NU, K, N, NI>) {
+        let fixed = SharedParts {
+            reference: self.reference,
+            check: self.check,
+            dt_s: self.dt_s,
+            steps: (self.duration_s / self.dt_s).round() as usize,
+            decision_start_s: self.ftc.settings().decision_start_s,
+            position_states: self.position_states,
+        };
+        let nres = self.ftc.specs().len();
+        let branch = Branch::new(
+            self.plant,
+            self.sensors,
+            self.input_meter,
+            self.actuators,
+            self.controller,
+            self.ftc,
+            self.fault_onset_s,
+            nres,
+        );
+        (fixed, branch)
+    }
+}
+
+/// What every branch of a run shares, owned: the reference, the checks and the clock (dt, s;
+/// the run's number of ticks; the decision start, s).
+pub(crate) struct SharedParts<const NX: usize, const NU: usize> {
+    pub(crate) reference: Reference<NX, NU>,
+    pub(crate) check: StateCheck<NX>,
+    pub(crate) dt_s: f64,
+    pub(crate) steps: usize,
+    pub(crate) decision_start_s: f64,
+    pub(crate) position_states: Vec<usize>,
+}
+
+impl<const NX: usize, const NU: usize> SharedParts<NX, NU> {
+    /// The view the ticks read.
+    pub(crate) fn shared(&self) -> Shared<'_, NX, NU> {
+        Shared {
+            reference: &self.reference,
+            check: &self.check,
+            dt_s: self.dt_s,
+            steps: self.steps,
+            decision_start_s: self.decision_start_s,
+            position_states: &self.position_states,
+        }
+    }
+}
+
 /// What every branch of a run shares: the reference, the checks and the clock.
 pub(crate) struct Shared<'a, const NX: usize, const NU: usize> {
     pub(crate) reference: &'a Reference<NX, NU>,
@@ -199,25 +253,8 @@ fn run_forking<
     fork: bool,
 ) -> Result<(LoopOutcome<NX, NU, K, N>, Option<LoopOutcome<NX, NU, K, N>>)> {
     recorder.start(header)?;
-    let nres = p.ftc.specs().len();
-    let shared = Shared {
-        reference: &p.reference,
-        check: &p.check,
-        dt_s: p.dt_s,
-        steps: (p.duration_s / p.dt_s).round() as usize,
-        decision_start_s: p.ftc.settings().decision_start_s,
-        position_states: &p.position_states,
-    };
-    let mut main = Branch::new(
-        p.plant,
-        p.sensors,
-        p.input_meter,
-        p.actuators,
-        p.controller,
-        p.ftc,
-        p.fault_onset_s,
-        nres,
-    );
+    let (fixed, mut main) = p.split();
+    let shared = fixed.shared();
     if !main.begin(&shared) {
         return Ok((main.out, None));
     }
@@ -293,25 +330,8 @@ pub fn run_forked_at_onsets<
     forks: &[OnsetFork<NX, NU>],
     fault_free_too: bool,
 ) -> Result<OnsetOutcomes<NX, NU, K, N>> {
-    let nres = p.ftc.specs().len();
-    let shared = Shared {
-        reference: &p.reference,
-        check: &p.check,
-        dt_s: p.dt_s,
-        steps: (p.duration_s / p.dt_s).round() as usize,
-        decision_start_s: p.ftc.settings().decision_start_s,
-        position_states: &p.position_states,
-    };
-    let mut main = Branch::new(
-        p.plant,
-        p.sensors,
-        p.input_meter,
-        p.actuators,
-        p.controller,
-        p.ftc,
-        p.fault_onset_s,
-        nres,
-    );
+    let (fixed, mut main) = p.split();
+    let shared = fixed.shared();
     let mut results: Vec<Option<ForkedOutcome<NX, NU, K, N>>> = vec![None; forks.len()];
     let ticks: Vec<usize> = forks
         .iter()
@@ -366,7 +386,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
 {
     /// A branch at t = 0 with nothing accumulated.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn new(
+    fn new(
         plant: Box<dyn Plant<NX, NU>>,
         sensors: SensorChain<NX>,
         input_meter: SensorChain<NU>,

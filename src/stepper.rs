@@ -7,7 +7,7 @@
 //! 1–3 of tick k + 1, whose measurement and FTC state the agent reads next. With
 //! [`Action::Controller`] at every call, a stepped run is the run `System::run` makes.
 
-use crate::closed_loop::{Branch, Command, LoopParts, Next, Reference, Sensed, Shared, StateCheck};
+use crate::closed_loop::{Branch, Command, LoopParts, Next, Sensed, SharedParts};
 use crate::record::summary::ExitStatus;
 use crate::record::{NoRecorder, RunHeader};
 use anyhow::{Result, bail};
@@ -73,12 +73,7 @@ pub(crate) struct Stepped<
     const NI: usize,
 > {
     header: RunHeader,
-    reference: Reference<NX, NU>,
-    check: StateCheck<NX>,
-    dt_s: f64,
-    steps: usize,
-    decision_start_s: f64,
-    position_states: Vec<usize>,
+    fixed: SharedParts<NX, NU>,
     branch: Branch<NX, NU, K, N, NI>,
     k: usize,
     sensed: Sensed<NX>,
@@ -91,28 +86,8 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
 {
     /// The loop of `p` at tick 0, sensed (steps 1–3 done).
     pub(crate) fn new(p: LoopParts<NX, NU, K, N, NI>, header: RunHeader) -> Result<Self> {
-        let decision_start_s = p.ftc.settings().decision_start_s;
-        let steps = (p.duration_s / p.dt_s).round() as usize;
-        let (reference, check, position_states) = (p.reference, p.check, p.position_states);
-        let shared = Shared {
-            reference: &reference,
-            check: &check,
-            dt_s: p.dt_s,
-            steps,
-            decision_start_s,
-            position_states: &position_states,
-        };
-        let nres = p.ftc.specs().len();
-        let mut branch = Branch::new(
-            p.plant,
-            p.sensors,
-            p.input_meter,
-            p.actuators,
-            p.controller,
-            p.ftc,
-            p.fault_onset_s,
-            nres,
-        );
+        let (fixed, mut branch) = p.split();
+        let shared = fixed.shared();
         if !branch.begin(&shared) {
             bail!(
                 "{}: the run ended at t = 0: {}",
@@ -121,15 +96,10 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             );
         }
         let sensed = branch.sense(&shared, 0);
-        let x_ref = reference(0.0).map_or_else(|_| SVector::zeros(), |r| r.x);
+        let x_ref = (fixed.reference)(0.0).map_or_else(|_| SVector::zeros(), |r| r.x);
         Ok(Self {
             header,
-            dt_s: p.dt_s,
-            steps,
-            decision_start_s,
-            reference,
-            check,
-            position_states,
+            fixed,
             branch,
             k: 0,
             sensed,
@@ -154,7 +124,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     fn view(&self) -> View<'_> {
         let ftc = &self.branch.out.ftc;
         View {
-            t_s: self.k as f64 * self.dt_s,
+            t_s: self.k as f64 * self.fixed.dt_s,
             x_true: self.sensed.x_true.as_slice(),
             y: self.sensed.y.as_slice(),
             x_ref: self.x_ref.as_slice(),
@@ -163,6 +133,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             isolated: ftc.isolated(),
             reconfigured: ftc.reconfiguration().is_some(),
             position_error_m: self
+                .fixed
                 .position_states
                 .iter()
                 .map(|&i| (self.sensed.x_true[i] - self.x_ref[i]).powi(2))
@@ -195,14 +166,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
                 Command::ReferenceOffset(SVector::from_column_slice(dx))
             }
         };
-        let shared = Shared {
-            reference: &self.reference,
-            check: &self.check,
-            dt_s: self.dt_s,
-            steps: self.steps,
-            decision_start_s: self.decision_start_s,
-            position_states: &self.position_states,
-        };
+        let shared = self.fixed.shared();
         if let Next::Ended(_) = self
             .branch
             .act(&shared, self.k, &self.sensed, &mut NoRecorder)?
@@ -213,7 +177,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         }
         self.k += 1;
         self.sensed = self.branch.sense(&shared, self.k);
-        if let Ok(r) = (self.reference)(self.k as f64 * self.dt_s) {
+        if let Ok(r) = (self.fixed.reference)(self.k as f64 * self.fixed.dt_s) {
             self.x_ref = r.x;
         }
         Ok(None)
