@@ -43,6 +43,34 @@ pub enum FlatError {
     },
 }
 
+/// Errors of the forward flat map ([`forward_jet`](crate::forward::forward_jet)).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ForwardError {
+    /// The jet is longer than the time series the forward map carries.
+    #[error("jets of {entries} entries per output are longer than the forward map's {max}")]
+    JetTooLong {
+        /// Entries per output K of the set's jets.
+        entries: usize,
+        /// Longest jet the forward map computes.
+        max: usize,
+    },
+    /// More input derivatives were given than the jet reads.
+    #[error(
+        "{given} input derivatives given; a jet of {entries} entries reads at most {max} (u̇ … u⁽ᴷ⁻²⁾)"
+    )]
+    TooManyInputDerivatives {
+        /// Input derivatives given.
+        given: usize,
+        /// Entries per output K of the set's jets.
+        entries: usize,
+        /// Input derivatives the jet reads, K − 2.
+        max: usize,
+    },
+    /// A jet entry was not finite (the model or the outputs are undefined there).
+    #[error(transparent)]
+    Flat(#[from] FlatError),
+}
+
 /// Errors raised while designing (not running) the FTC layer.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DesignError {

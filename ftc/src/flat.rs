@@ -6,6 +6,7 @@
 //! object-safe view every [`FlatOutputSet`] gets for free.
 
 use crate::error::FlatError;
+use crate::forward::TimeSeries;
 use crate::jet::Jet;
 use nalgebra::{SMatrix, SVector};
 use num_dual::{Dual64, DualNum};
@@ -80,6 +81,9 @@ pub trait FlatSet<const NX: usize, const NU: usize, const K: usize>: Send + Sync
     fn output(&self, x: &SVector<f64, NX>) -> SVector<f64, NU>;
     /// ∂h/∂x at `x`, by automatic differentiation (row: output, column: state).
     fn output_jacobian(&self, x: &SVector<f64, NX>) -> SMatrix<f64, NU, NX>;
+    /// z = h(x(t)) for states given as functions of time, for the forward map
+    /// ([`forward_jet`](crate::forward::forward_jet)).
+    fn output_series(&self, x: &[TimeSeries; NX]) -> [TimeSeries; NU];
     /// The reverse map.
     fn reverse(&self, jet: &Jet<NU, K>) -> Result<FlatPoint<NX, NU>, FlatError>;
     /// The reverse map with a guess of the answer.
@@ -115,6 +119,9 @@ impl<S: FlatOutputSet<NX, NU, K>, const NX: usize, const NU: usize, const K: usi
             }
         }
         jac
+    }
+    fn output_series(&self, x: &[TimeSeries; NX]) -> [TimeSeries; NU] {
+        self.h(x)
     }
     fn reverse(&self, jet: &Jet<NU, K>) -> Result<FlatPoint<NX, NU>, FlatError> {
         FlatOutputSet::reverse(self, jet)

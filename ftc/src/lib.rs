@@ -24,6 +24,7 @@ pub mod decision;
 pub mod error;
 pub mod estimator;
 pub mod flat;
+pub mod forward;
 pub mod jet;
 pub mod lqr;
 pub mod models;
@@ -39,9 +40,10 @@ pub use analysis::{
 };
 pub use controller::{LqrController, LqrWeights};
 pub use decision::{DecisionParams, DecisionRule, Detector, FalseAlarmTarget, FalseAlarms};
-pub use error::{AnalysisError, DesignError, FlatError};
+pub use error::{AnalysisError, DesignError, FlatError, ForwardError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
+pub use forward::{TimeSeries, forward_jet};
 pub use jet::Jet;
 pub use monitor::{
     FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration, Strategy,

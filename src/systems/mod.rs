@@ -13,6 +13,7 @@
 //! A user's own system (in their own crate) implements [`FlatSystem`] and runs through the same
 //! loop, design, outputs and campaigns: see `examples/custom_system.rs`.
 
+mod flat_maps;
 pub mod plans;
 mod registry;
 mod typed;
@@ -26,6 +27,7 @@ pub use crate::system_info::{
     FidelityInfo, MismatchKey, PlantTarget, SetInfo, SystemInfo, Variation, derive_hypotheses,
     derive_residuals, hypothesis_target, scenario_hypotheses,
 };
+pub use flat_maps::FlatMaps;
 pub use registry::Registry;
 pub use typed::{
     FlatSystem, PlannedJets, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn,
@@ -239,6 +241,9 @@ pub trait System: SystemCheck + Send + Sync {
         sc: &Scenario,
         settings: &flatbed_ftc::FlatnessSettings,
     ) -> Result<FlatnessTable>;
+    /// The forward and reverse maps of every flat-output set (analytical reverse maps), in the
+    /// system's set order, with the scenario's nominal model parameters.
+    fn flat_maps(&self, sc: &Scenario) -> Result<Vec<Box<dyn FlatMaps>>>;
     /// The structural signature table and isolability of each combination of sets, and the MSO
     /// analysis of the model.
     fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy>;

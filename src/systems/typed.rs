@@ -3,6 +3,7 @@
 //! (residuals, structural or learned signature table, the threshold protocol), the closed loop
 //! with its records, and the run summary.
 
+use super::flat_maps::{self, FlatMaps};
 use super::plans::{MotionPlan, ThesisPlan};
 use super::{
     FidelityInfo, FlatnessRow, FlatnessTable, IsolabilityCase, IsolabilityStudy, MismatchKey,
@@ -47,7 +48,7 @@ pub trait FlatSystem<
     /// The system's section of a scenario file (`[three_tank]`), typed.
     type Config: Serialize + DeserializeOwned + Clone + Send + Sync;
     /// The analytical model (names, units and f(x, u)).
-    type Model: Model<NX, NU>;
+    type Model: Model<NX, NU> + Send + Sync + 'static;
 
     /// Id used as `plant = "…"` in scenario files.
     fn id(&self) -> &'static str;
@@ -1150,6 +1151,14 @@ where
             rows,
             text: table.to_string(),
         })
+    }
+
+    fn flat_maps(&self, sc: &Scenario) -> Result<Vec<Box<dyn FlatMaps>>> {
+        let cfg = self.config(sc)?;
+        Ok(flat_maps::of_sets(
+            || self.sys.model(&cfg),
+            self.sys.flat_sets(&cfg),
+        ))
     }
 
     fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy> {
