@@ -222,6 +222,48 @@ fn run_writes_every_output_and_the_mcap_has_one_message_per_tick() -> Result<()>
 }
 
 #[test]
+fn no_pictures_writes_the_same_files_without_the_pictures() -> Result<()> {
+    let (dir, _) = shared_run()?;
+    let bare = TestDir::new("bare")?;
+    let out = bare.path().join("run");
+    flatbed_ok(&[
+        "run",
+        THREE_TANK,
+        "--no-pictures",
+        "--out",
+        out.to_str().context("temp dir")?,
+    ])?;
+    for f in [
+        "summary.json",
+        "timeseries.csv",
+        "thresholds.json",
+        "design.json",
+    ] {
+        ensure!(
+            std::fs::read(dir.join(f))? == std::fs::read(out.join(f))?,
+            "{f} differs from the run with pictures"
+        );
+    }
+    ensure!(out.join("run.mcap").is_file(), "run.mcap missing");
+    ensure!(
+        !out.join("trajectory.png").exists(),
+        "trajectory.png written"
+    );
+    ensure!(!out.join("charts").exists(), "charts/ written");
+    let refused = flatbed(&["run", THREE_TANK, "--no-pictures", "--frames"])?;
+    ensure!(
+        !refused.status.success(),
+        "--no-pictures --frames was accepted"
+    );
+    ensure!(
+        String::from_utf8_lossy(&refused.stderr).contains("cannot be used with"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
+    Ok(())
+}
+
+#[test]
 fn the_same_seed_gives_the_same_mcap_payloads() -> Result<()> {
     let (dir, _) = shared_run()?;
     let other = TestDir::new("again")?;

@@ -14,7 +14,7 @@ import csv
 import json
 import os
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -24,10 +24,12 @@ from ._flatbed import Design, FlatbedError, __version__
 __all__ = [
     "Campaign",
     "Design",
+    "FlatMaps",
     "FlatbedError",
     "Run",
     "campaign",
     "design",
+    "flat_maps",
     "flatness",
     "isolability",
     "run",
@@ -239,3 +241,135 @@ def isolability(system: str, *, sets: Optional[List[List[str]]] = None) -> Dict[
     isolability``): per case the structural signature table and its report (detectable,
     isolable, ambiguity classes), and the MSO analysis. Default: each set, then all."""
     return _flatbed.isolability(system, sets=sets)
+
+
+class FlatMaps:
+    """The forward and reverse maps of one flat-output set of a system, in the form
+    python-control's ``control.flatsys.FlatSystem`` calls them (see :meth:`to_control`).
+
+    A flag is one row per flat output: ``zflag[i][k]`` is the k-th time derivative of flat
+    output i (in its unit per s^k), k = 0 … ``flag_len`` − 1. States and inputs are 1-D arrays
+    in the system's order and SI units (``states``, ``inputs``). The model parameters are those
+    of the scenario the maps were made from.
+
+    Attributes:
+        system: the system's id.
+        set: the set's name (e.g. ``"alpha"``).
+        outputs: the flat outputs written out (e.g. ``"(x1, x3)"``).
+        output_units: their units.
+        states: state names; inputs: input names.
+        flag_len: entries per row of a flag.
+    """
+
+    def __init__(self, inner: "_flatbed.FlatMaps") -> None:
+        self._inner = inner
+        self.system: str = inner.system
+        self.set: str = inner.set
+        self.outputs: str = inner.outputs
+        self.output_units: List[str] = inner.output_units
+        self.states: List[str] = inner.states
+        self.inputs: List[str] = inner.inputs
+        self.flag_len: int = inner.flag_len
+
+    @staticmethod
+    def _no_params(params: Optional[Mapping[str, Any]]) -> None:
+        if params:
+            raise FlatbedError(
+                "flatbed's flat maps take their parameters from the scenario: pass "
+                "overrides= to flatbed.flat_maps(...) instead of params"
+            )
+
+    def forward(
+        self,
+        x: Sequence[float],
+        u: Sequence[float],
+        params: Optional[Mapping[str, Any]] = None,
+        *,
+        input_derivatives: Optional[Sequence[Sequence[float]]] = None,
+    ) -> List[np.ndarray]:
+        """The flag at state ``x`` and input ``u``: a list of one 1-D array per flat output.
+
+        ``input_derivatives`` are the rows u̇, ü, … (at most ``flag_len`` − 2); without them
+        the input is at rest, as at the end points of a point-to-point plan.
+        """
+        self._no_params(params)
+        du = None
+        if input_derivatives is not None and len(input_derivatives) > 0:
+            du = np.ascontiguousarray(input_derivatives, dtype=np.float64)
+            if du.ndim != 2:
+                raise FlatbedError("input_derivatives must be rows u̇, ü, … of the inputs")
+        flag = self._inner.forward(
+            np.ascontiguousarray(x, dtype=np.float64).ravel(),
+            np.ascontiguousarray(u, dtype=np.float64).ravel(),
+            du,
+        )
+        return list(flag)
+
+    def reverse(
+        self, zflag: Sequence[Sequence[float]], params: Optional[Mapping[str, Any]] = None
+    ) -> Tuple[np.ndarray, np.ndarray]:
+        """The state and the input of a flag (one row of ``flag_len`` entries per output)."""
+        self._no_params(params)
+        try:
+            flag = np.ascontiguousarray(zflag, dtype=np.float64)
+        except ValueError as e:
+            raise FlatbedError(
+                f"each row of the flag must have {self.flag_len} entries: {e}"
+            ) from e
+        if flag.ndim != 2:
+            raise FlatbedError(
+                f"the flag must be {len(self.inputs)} rows of {self.flag_len} entries"
+            )
+        return self._inner.reverse(flag)
+
+    def to_control(self, **kwargs: Any):
+        """A ``control.flatsys.FlatSystem`` on these maps (needs python-control:
+        ``pip install control``), with the system's state and input names and the flat
+        outputs as its outputs; ``kwargs`` go to its constructor (e.g. ``name``)."""
+        try:
+            from control import flatsys
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("to_control() needs python-control: pip install control") from e
+        kwargs.setdefault("name", f"{self.system}-{self.set}")
+        return flatsys.FlatSystem(
+            self.forward,
+            self.reverse,
+            inputs=self.inputs,
+            outputs=[f"z{i}" for i in range(len(self.inputs))],
+            states=self.states,
+            **kwargs,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"FlatMaps(system={self.system!r}, set={self.set!r}, outputs={self.outputs!r}, "
+            f"flag_len={self.flag_len})"
+        )
+
+
+def flat_maps(
+    system: str,
+    set: Optional[str] = None,
+    *,
+    scenario: Optional[Union[PathLike, str]] = None,
+    overrides: Optional[Mapping[str, Any]] = None,
+) -> FlatMaps:
+    """The forward and reverse flat maps of one set of a built-in system.
+
+    Args:
+        system: the system's id (``"three-tank"``, ``"quadrotor"``, …).
+        set: the set's name; default: the system's first set (the one that plans its
+            reference).
+        scenario: the scenario whose model parameters the maps use (path or TOML text, for
+            this system); default: the system's built-in scenario.
+        overrides: key-path overrides of the scenario, e.g.
+            ``{"quadrotor.model.mass_kg": 0.55}``.
+    """
+    return FlatMaps(
+        _flatbed.flat_maps(
+            system,
+            set=set,
+            scenario=None if scenario is None else _scenario_arg(scenario),
+            overrides=None if overrides is None else dict(overrides),
+        )
+    )

@@ -18,6 +18,7 @@ use pyo3::types::{PyDict, PyTuple};
 use std::path::{Path, PathBuf};
 
 mod convert;
+mod set_maps;
 mod stepping;
 
 pyo3::create_exception!(
@@ -435,6 +436,40 @@ fn isolability<'py>(
     convert::to_py(py, &report)
 }
 
+/// The forward and reverse maps of one flat-output set of a system (see `flatbed.flat_maps`),
+/// with the parameters of `scenario` (a path or TOML text; default: the system's built-in
+/// scenario) after `overrides`.
+#[pyfunction]
+#[pyo3(signature = (system, set=None, scenario=None, overrides=None))]
+fn flat_maps(
+    py: Python<'_>,
+    system: &str,
+    set: Option<String>,
+    scenario: Option<String>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<set_maps::FlatMaps> {
+    let overrides = overrides_of(overrides)?;
+    detached(py, || {
+        let s = system_by_id(system)?;
+        let text = scenario.as_deref().unwrap_or(s.builtin_scenario());
+        let (sc, _) = load_scenario(text, &overrides)?;
+        if sc.plant != system {
+            bail!("the scenario is for system `{}`, not `{system}`", sc.plant);
+        }
+        let mut all = set_maps::FlatMaps::of_system(s, &sc)?;
+        let Some(set) = set else {
+            return Ok(all.swap_remove(0));
+        };
+        match all.iter().position(|m| m.set_name() == set) {
+            Some(i) => Ok(all.swap_remove(i)),
+            None => bail!(
+                "system `{system}` has no set `{set}`; its sets: {}",
+                s.info().set_names().join(", ")
+            ),
+        }
+    })
+}
+
 /// The module `flatbed._flatbed`.
 #[pymodule]
 fn _flatbed(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -442,6 +477,7 @@ fn _flatbed(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<Design>()?;
     m.add_class::<stepping::Loop>()?;
+    m.add_class::<set_maps::FlatMaps>()?;
     m.add_function(wrap_pyfunction!(systems, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(design, m)?)?;
@@ -449,5 +485,6 @@ fn _flatbed(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(builtin_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(flatness, m)?)?;
     m.add_function(wrap_pyfunction!(isolability, m)?)?;
+    m.add_function(wrap_pyfunction!(flat_maps, m)?)?;
     Ok(())
 }

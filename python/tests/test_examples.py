@@ -52,3 +52,11 @@ def test_faulty_quadrotor_env(tmp_path):
     text = run_example("faulty_quadrotor_env.py", tmp_path)
     episodes = [l for l in text.splitlines() if l.startswith("episode")]
     assert len(episodes) == 3 and "steps/s" in text
+
+
+def test_plan_with_python_control(tmp_path):
+    pytest.importorskip("control")
+    lines = run_example("plan_with_python_control.py", tmp_path).splitlines()
+    assert len([l for l in lines if l.startswith("t =")]) == 11
+    err = float(lines[-1].rsplit(" ", 2)[1])
+    assert err < 1e-9, lines[-1]

@@ -41,6 +41,10 @@ enum Command {
         /// Output directory. Default: out/<scenario name>.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Writes no pictures (no trajectory.png, charts/ or frames; `flatbed render DIR`
+        /// draws them later from the run's files).
+        #[arg(long, conflicts_with = "frames")]
+        no_pictures: bool,
         #[command(flatten)]
         pictures: artifacts::PictureArgs,
     },
@@ -236,8 +240,14 @@ fn execute(registry: &Registry, command: Command) -> anyhow::Result<bool> {
         Command::Run {
             scenario,
             out,
+            no_pictures,
             pictures,
-        } => runs::run(registry, scenario.as_deref(), out.as_deref(), &pictures),
+        } => runs::run(
+            registry,
+            scenario.as_deref(),
+            out.as_deref(),
+            (!no_pictures).then_some(&pictures),
+        ),
         Command::Render { dir, pictures } => artifacts::render_dir(&dir, &pictures),
         Command::Inspect { file } => artifacts::inspect_file(&file),
         Command::Thresholds {

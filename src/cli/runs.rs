@@ -20,12 +20,14 @@ pub(super) fn run(
     registry: &Registry,
     scenario: Option<&Path>,
     out: Option<&Path>,
-    pictures: &artifacts::PictureArgs,
+    pictures: Option<&artifacts::PictureArgs>,
 ) -> Result<bool> {
     let sc = load_scenario(registry, scenario)?;
     let system = registry.system_of(&sc)?;
     // Refused before the design's work (run_into_dir checks it again).
-    pictures.check_frames(sc.duration_s)?;
+    if let Some(p) = pictures {
+        p.check_frames(sc.duration_s)?;
+    }
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
     if sc.ftc.thresholds.is_none() {
         eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
@@ -35,13 +37,14 @@ pub(super) fn run(
         &sc,
         &out_dir,
         || runner::design_for(system, &sc, scenario),
-        Some(pictures),
+        pictures,
         &mut crate::record::NoRecorder,
     )?;
     if let Some(line) = done
         .pictures
         .as_ref()
-        .and_then(|p| p.frames_line(&out_dir, pictures.fps))
+        .zip(pictures)
+        .and_then(|(p, args)| p.frames_line(&out_dir, args.fps))
     {
         eprintln!("{line}");
     }
