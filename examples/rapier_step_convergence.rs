@@ -1,6 +1,9 @@
 //! The Rapier quadrotor's step by convergence: how far the closed loop's true trajectory moves
-//! from a fine-step reference (8 solver substeps per 0.25 ms Rapier step) when the plant is
-//! stepped more coarsely, and whether detection and isolation change.
+//! from a fine-step reference (16 solver substeps per 1 ms Rapier step) when the plant is
+//! integrated more coarsely, and whether detection and isolation change. The reference is the
+//! same plant: the mixer, the motor lag and the wind run once per Rapier step (1 ms) in every
+//! setting, only the rigid body's integration is finer, so the error measured is the
+//! integrator's.
 //!
 //! ```text
 //! cargo run --release --example rapier_step_convergence [-- --seeds N]
@@ -47,24 +50,22 @@ impl std::fmt::Display for Setting {
     }
 }
 
+/// The Rapier step of every shipped scenario, s (`quadrotor.rapier.physics_dt_s`).
+const PHYSICS_DT_S: f64 = 1e-3;
+
 const REFERENCE: Setting = Setting {
-    substeps: 8,
-    physics_dt_s: 0.25e-3,
+    substeps: 16,
+    physics_dt_s: PHYSICS_DT_S,
 };
 
-/// The settings compared with the reference: 1, 2 and 4 substeps at the shipped 1 ms step, and
-/// at 2 ms.
+/// The settings compared with the reference: 1, 2, 4 and 8 substeps at the shipped 1 ms step.
 fn settings() -> Vec<Setting> {
-    let mut v = Vec::new();
-    for physics_dt_s in [1e-3, 2e-3] {
-        for substeps in [1, 2, 4] {
-            v.push(Setting {
-                substeps,
-                physics_dt_s,
-            });
-        }
-    }
-    v
+    [1, 2, 4, 8]
+        .map(|substeps| Setting {
+            substeps,
+            physics_dt_s: PHYSICS_DT_S,
+        })
+        .to_vec()
 }
 
 /// The scenario with the Rapier plant stepped at `s` (validated).

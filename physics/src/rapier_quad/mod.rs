@@ -10,7 +10,11 @@
 //!   (0, −l, 0), rotor 4 at (−l, 0, 0) in the body frame, so that τ_θ = (f2 − f4)·l and
 //!   τ_φ = (f3 − f1)·l drive +θ̈ and +φ̈; rotors 1 and 3 spin counter-clockwise seen from above,
 //!   2 and 4 clockwise, so τ_ψ = d·(−ω1² + ω2² − ω3² + ω4²).
-//! - Numbers: Rapier computes in f32; this module's interface is f64.
+//! - Numbers: f64 throughout (`rapier3d-f64`). In f32 a position of a few metres has a
+//!   resolution of 0.24–0.48 µm, as large as one solver substep's displacement at hover
+//!   (v·h/n ≈ 1 mm/s · 0.25 ms), so the integration rounded the slow drifts away: trajectories
+//!   differed by ≈ 2 mm between any two substep counts (also 8 against 16), ten times the
+//!   position sensor's σ/10, and did not converge.
 //!
 //! # One physics step (length `physics_dt_s`, default 1 ms)
 //! 1. The [`Mixer`] turns the held inputs (u1, ψ̈, θ̈, φ̈) and the current angles and rates into

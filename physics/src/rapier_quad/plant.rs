@@ -1,4 +1,4 @@
-//! The Rapier rigid-body quadrotor as a [`Plant<12, 4>`].
+//! The Rapier rigid-body quadrotor as a [`Plant<12, 4>`], in f64 (`rapier3d-f64`).
 
 use super::euler::{angle_rates, angles, w_eta, world_from_body};
 use super::mixer::{Mixer, REACTION_SIGN, rotor_positions_body};
@@ -13,7 +13,7 @@ use nalgebra::{
 use rapier3d::prelude::{
     BroadPhaseBvh, CCDSolver, ColliderBuilder, ColliderHandle, ColliderSet, ImpulseJointSet,
     IntegrationParameters, IslandManager, MassProperties, MultibodyJointSet, NarrowPhase,
-    PhysicsPipeline, Pose, QueryFilter, Ray, Real, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
+    PhysicsPipeline, Pose, QueryFilter, Ray, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
     Rotation, SoftBodySet, Vector,
 };
 
@@ -23,11 +23,11 @@ const STATE_NAMES: [&str; 12] = [
 ];
 
 fn to_rapier(v: &Vector3<f64>) -> Vector {
-    Vector::new(v[0] as Real, v[1] as Real, v[2] as Real)
+    Vector::new(v[0], v[1], v[2])
 }
 
 fn from_rapier(v: Vector) -> Vector3<f64> {
-    Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+    Vector3::new(v.x, v.y, v.z)
 }
 
 /// A quadrotor simulated as one Rapier rigid body over a flat ground (see the
@@ -116,8 +116,7 @@ impl RapierQuadrotor {
         let mut colliders = ColliderSet::new();
         let q = world_from_body(x0[6], x0[7], x0[8]);
         let omega_world = q * (w_eta(x0[7], x0[8]) * Vector3::new(x0[9], x0[10], x0[11]));
-        let rotation =
-            Rotation::from_xyzw(q.i as Real, q.j as Real, q.k as Real, q.w as Real).normalize();
+        let rotation = Rotation::from_xyzw(q.i, q.j, q.k, q.w).normalize();
         let [ixx, iyy, izz] = p.inertia_kg_m2;
         let rb = RigidBodyBuilder::dynamic()
             .pose(Pose::from_parts(
@@ -128,14 +127,14 @@ impl RapierQuadrotor {
             .angvel(to_rapier(&omega_world))
             .additional_mass_properties(MassProperties::new(
                 Vector::ZERO,
-                p.mass_kg as Real,
-                Vector::new(ixx as Real, iyy as Real, izz as Real),
+                p.mass_kg,
+                Vector::new(ixx, iyy, izz),
             ))
             .can_sleep(false);
         let body = bodies.insert(rb);
         let [hx, hy, hz] = p.frame_half_extents_m;
         let frame_collider = colliders.insert_with_parent(
-            ColliderBuilder::cuboid(hx as Real, hy as Real, hz as Real)
+            ColliderBuilder::cuboid(hx, hy, hz)
                 .density(0.0)
                 .friction(0.6),
             body,
@@ -145,7 +144,7 @@ impl RapierQuadrotor {
             ColliderBuilder::cuboid(100.0, 100.0, 0.5).translation(Vector::new(0.0, 0.0, -0.5)),
         );
         let integration = IntegrationParameters {
-            dt: p.physics_dt_s as Real,
+            dt: p.physics_dt_s,
             num_solver_iterations: p.solver_substeps,
             ..Default::default()
         };
@@ -167,7 +166,7 @@ impl RapierQuadrotor {
         Ok(Self {
             mixer: Mixer::new(p),
             rotor_positions: rotor_positions_body(p.arm_length_m),
-            gravity: Vector::new(0.0, 0.0, -(p.g_m_s2 as Real)),
+            gravity: Vector::new(0.0, 0.0, -(p.g_m_s2)),
             params,
             bodies,
             colliders,
@@ -277,8 +276,8 @@ impl RapierQuadrotor {
             QueryFilter::default().exclude_rigid_body(self.body),
         );
         query
-            .cast_ray(&ray, self.params.range_max_m as Real, true)
-            .map(|(_, toi)| f64::from(toi))
+            .cast_ray(&ray, self.params.range_max_m, true)
+            .map(|(_, toi)| toi)
     }
 
     /// The range reading projected on the world vertical (slant range · cos tilt), m: the height
@@ -292,12 +291,7 @@ impl RapierQuadrotor {
         match self.bodies.get(self.body) {
             Some(b) => {
                 let r = b.rotation();
-                let q = UnitQuaternion::from_quaternion(Quaternion::new(
-                    f64::from(r.w),
-                    f64::from(r.x),
-                    f64::from(r.y),
-                    f64::from(r.z),
-                ));
+                let q = UnitQuaternion::from_quaternion(Quaternion::new(r.w, r.x, r.y, r.z));
                 (from_rapier(b.translation()), q)
             }
             // The body is inserted in `new` and never removed.
@@ -367,7 +361,7 @@ impl RapierQuadrotor {
         }
         body.add_torque(to_rapier(&torque_world), false);
         body.add_force(to_rapier(&drag), false);
-        self.integration.dt = h as Real;
+        self.integration.dt = h;
         self.pipeline.step(
             self.gravity,
             &self.integration,
