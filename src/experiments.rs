@@ -12,6 +12,7 @@ pub use crate::systems::plans::{
 };
 use anyhow::{Context, Result};
 use flatbed_ftc::{ReconfigMethod, SignatureTable, Strategy};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -605,21 +606,55 @@ pub fn reproduce(
         let design = system.design(&stage.scenario, &stage.options)?;
         let mut sc = stage.scenario.clone();
         sc.fidelity = fidelity.clone();
-        let run = |fault: &FaultSection,
-                   method: ReconfigMethod,
-                   record: bool|
-         -> Result<(RunSummary, Records)> {
-            let mut s = sc.clone();
-            s.ftc.reconfiguration = method;
-            s.faults = vec![fault.clone()];
-            let mut records = Records::default();
-            let summary = if record {
-                system.run(&s, &design, &mut records)?
-            } else {
-                system.run(&s, &design, &mut crate::record::NoRecorder)?
-            };
-            Ok((summary, records))
-        };
+        // Every run of the stage at once: the signature rows and the strategy rows (unrecorded)
+        // as forks of their fault-free run at the onset, beside the recorded reconfiguration
+        // runs. Each run is deterministic on its own, so the results are those of running them
+        // one after the other, in the same order.
+        let signature_faults: Vec<FaultSection> = stage
+            .signature
+            .iter()
+            .flat_map(|e| e.rows.iter().cloned())
+            .collect();
+        let strategy_faults: Vec<FaultSection> =
+            stage.strategy.iter().map(|e| e.fault.clone()).collect();
+        let methods = [ReconfigMethod::Off, stage.preferred, stage.other];
+        let recorded: Vec<(&FaultSection, ReconfigMethod)> = stage
+            .reconfiguration
+            .iter()
+            .flat_map(|e| methods.map(|m| (&e.fault, m)))
+            .collect();
+        let ((signature_runs, strategy_runs), recorded_runs) = rayon::join(
+            || {
+                rayon::join(
+                    || forked_rows(system, &sc, &design, ReconfigMethod::Off, &signature_faults),
+                    || {
+                        forked_rows(
+                            system,
+                            &sc,
+                            &design,
+                            stage.scenario.ftc.reconfiguration,
+                            &strategy_faults,
+                        )
+                    },
+                )
+            },
+            || {
+                recorded
+                    .par_iter()
+                    .map(|&(fault, method)| {
+                        let mut s = sc.clone();
+                        s.ftc.reconfiguration = method;
+                        s.faults = vec![fault.clone()];
+                        let mut records = Records::default();
+                        let summary = system.run(&s, &design, &mut records)?;
+                        Ok((summary, records))
+                    })
+                    .collect::<Result<Vec<_>>>()
+            },
+        );
+        let mut signature_runs = signature_runs?.into_iter();
+        let strategy_runs = strategy_runs?;
+        let mut recorded_runs = recorded_runs?.into_iter();
         for exp in &stage.signature {
             let labels = exp
                 .rows
@@ -639,17 +674,18 @@ pub fn reproduce(
                 &design.table,
                 fidelity,
             );
-            for fault in &exp.rows {
-                let (out, _) = run(fault, ReconfigMethod::Off, false)?;
+            for (fault, out) in exp
+                .rows
+                .iter()
+                .zip(signature_runs.by_ref().take(exp.rows.len()))
+            {
                 e.push_run(&out, fault.onset_s(), exp.relative_size);
             }
             rep.experiments.push(e);
         }
         for exp in &stage.reconfiguration {
-            let methods = [ReconfigMethod::Off, stage.preferred, stage.other];
             let mut runs = Vec::new();
-            for m in methods {
-                let (out, records) = run(&exp.fault, m, true)?;
+            for (m, (out, records)) in methods.into_iter().zip(recorded_runs.by_ref().take(3)) {
                 let value = match exp.metric {
                     ReconfigMetric::FinalAbsError { state } => out
                         .tracking
@@ -712,8 +748,7 @@ pub fn reproduce(
                 other_exit: Some(runs[other].2.exit.to_string()),
             });
         }
-        for exp in &stage.strategy {
-            let (out, _) = run(&exp.fault, stage.scenario.ftc.reconfiguration, false)?;
+        for (exp, out) in stage.strategy.iter().zip(strategy_runs) {
             let est = out.fault_estimate.map(|e| e.additive.to_degrees());
             let deg = exp.amplitude_deg;
             let expected = if deg < exp.band_deg[0] {
@@ -743,4 +778,40 @@ pub fn reproduce(
         rep.thresholds.push((stage.name.clone(), design.thresholds));
     }
     Ok(rep)
+}
+
+/// Runs `sc` with reconfiguration `method` once per fault of `faults` (one fault each),
+/// unrecorded, as forks of the fault-free run at their onsets
+/// ([`System::run_forked_at_onsets`]); a row that cannot be forked runs on its own. The
+/// summaries are those of the runs made one by one from t = 0, bit for bit, in the order of
+/// `faults`.
+fn forked_rows(
+    system: &dyn System,
+    sc: &Scenario,
+    design: &crate::design::FtcDesign,
+    method: ReconfigMethod,
+    faults: &[FaultSection],
+) -> Result<Vec<RunSummary>> {
+    if faults.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut trunk = sc.clone();
+    trunk.ftc.reconfiguration = method;
+    trunk.faults.clear();
+    let rows: Vec<(Scenario, bool)> = faults
+        .iter()
+        .map(|f| {
+            let mut s = trunk.clone();
+            s.faults = vec![f.clone()];
+            (s, false)
+        })
+        .collect();
+    let (_, forked) = system.run_forked_at_onsets(&trunk, false, &rows, design)?;
+    rows.iter()
+        .zip(forked)
+        .map(|((s, _), f)| match f {
+            Some((summary, _)) => Ok(summary),
+            None => system.run(s, design, &mut crate::record::NoRecorder),
+        })
+        .collect()
 }

@@ -6,6 +6,7 @@ use crate::scenario::{Fidelity, Scenario};
 use crate::systems::{self, Registry, System};
 use crate::{artifacts, runner};
 use anyhow::{Result, bail};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 fn load_scenario(registry: &Registry, path: Option<&Path>) -> Result<Scenario> {
@@ -145,26 +146,26 @@ pub(super) fn reproduce(
             }
         }
     };
-    let mut rep: Option<Reproduction> = None;
-    for s in chosen {
-        let f = if fidelity == Fidelity::ANALYTICAL {
-            Fidelity::analytical()
-        } else if system == "all" {
-            s.info()
-                .high_fidelity
-                .map_or_else(Fidelity::analytical, Fidelity::named)
-        } else if s.info().has_fidelity(fidelity) {
-            Fidelity::named(fidelity)
-        } else {
-            bail!("--fidelity {fidelity} does not apply to {}", s.info().id);
-        };
-        let base = systems::scenario_of(s)?;
-        let r = experiments::reproduce(s, &base, &f)?;
-        rep = Some(match rep {
-            None => r,
-            Some(acc) => acc.join(r),
-        });
-    }
+    // The systems in parallel (each reproduction is deterministic), joined in registry order.
+    let reps = chosen
+        .par_iter()
+        .map(|&s| {
+            let f = if fidelity == Fidelity::ANALYTICAL {
+                Fidelity::analytical()
+            } else if system == "all" {
+                s.info()
+                    .high_fidelity
+                    .map_or_else(Fidelity::analytical, Fidelity::named)
+            } else if s.info().has_fidelity(fidelity) {
+                Fidelity::named(fidelity)
+            } else {
+                bail!("--fidelity {fidelity} does not apply to {}", s.info().id);
+            };
+            let base = systems::scenario_of(s)?;
+            experiments::reproduce(s, &base, &f)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let rep = reps.into_iter().reduce(Reproduction::join);
     let Some(rep) = rep else {
         bail!("no system to reproduce");
     };
