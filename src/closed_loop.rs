@@ -23,8 +23,9 @@
 //! may first act, before step 1 ([`run_forked_at_onsets`]), and each copy takes its faults and
 //! goes on as that run (and forks its own twin at its switch).
 
+use crate::record::quality::{QualitySums, QualityTick};
 use crate::record::summary::{ExitStatus, TrackingSums};
-use crate::record::{NoRecorder, Recorder, RunHeader, Tick};
+use crate::record::{NoRecorder, Recorder, RunHeader, TargetSite, Tick};
 use anyhow::Result;
 use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
 use flatbed_physics::{ActuatorChain, FaultProfile, Plant, PlantFailure, PlantReport, SensorChain};
@@ -95,6 +96,8 @@ pub struct LoopOutcome<const NX: usize, const NU: usize, const K: usize, const N
     pub tracking: TrackingSums,
     /// What the plant reports about itself at the end (e.g. overflowed volume).
     pub plant_report: PlantReport,
+    /// How the run hid the fault of its first faulted sensor, accumulated per tick.
+    pub quality: QualitySums,
 }
 
 /// Runs the closed loop, handing the header and every tick to `recorder` (whose `finish` the
@@ -149,6 +152,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             self.ftc,
             self.fault_onset_s,
             nres,
+            self.dt_s,
         );
         (fixed, branch)
     }
@@ -259,6 +263,102 @@ fn run_forking<
         return Ok((main.out, None));
     }
     main.run_with_twin(&shared, 0, recorder, fork)
+}
+
+/// A run and the two runs its reconfiguration is measured against (see
+/// [`run_with_references`]).
+pub struct WithReferences<const NX: usize, const NU: usize, const K: usize, const N: usize> {
+    /// The run.
+    pub run: LoopOutcome<NX, NU, K, N>,
+    /// Its fault-free twin, up to the run's end.
+    pub fault_free: Option<LoopOutcome<NX, NU, K, N>>,
+    /// The oracle: the run switched at the onset, up to the run's end.
+    pub oracle: Option<LoopOutcome<NX, NU, K, N>>,
+}
+
+/// Runs the closed loop as [`run`] does and, from the tick its fault may first act (before
+/// step 1), two copies in lockstep (unrecorded), for [`crate::record::quality`]: the fault-free
+/// twin (its sensor and actuator faults taken away) and the oracle (the run's reconfiguration
+/// forced at the onset on the first faulted sensor, `FtcLayer::reconfigure_at`). The run is the
+/// run [`run`] makes, bit for bit; each tick it adds the gap between its watched true state and
+/// the twin's. Both copies stop when the run ends (their sums cover the same window). No copies
+/// when the run has no sensor fault, a plant fault, or an onset at t ≤ 0; no oracle when its
+/// method is `off` or every set reads the sensor.
+pub fn run_with_references<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>(
+    p: LoopParts<NX, NU, K, N, NI>,
+    header: &RunHeader,
+    recorder: &mut dyn Recorder,
+) -> Result<WithReferences<NX, NU, K, N>> {
+    recorder.start(header)?;
+    let plant_fault = header
+        .faults
+        .iter()
+        .any(|f| matches!(f.site, TargetSite::Plant(_)));
+    let (fixed, mut main) = p.split();
+    let shared = fixed.shared();
+    if !main.begin(&shared) {
+        return Ok(WithReferences {
+            run: main.out,
+            fault_free: None,
+            oracle: None,
+        });
+    }
+    let watched = main.sensors.faults.iter().position(Option::is_some);
+    let fork_tick = main
+        .fault_onset_s
+        .map(|on| onset_tick(on, shared.dt_s))
+        .filter(|&k0| k0 > 0 && !plant_fault);
+    // Each copy with the time it ended, once it has.
+    let mut twin: Option<(Branch<NX, NU, K, N, NI>, Option<f64>)> = None;
+    let mut oracle: Option<(Branch<NX, NU, K, N, NI>, Option<f64>)> = None;
+    let mut k = 0;
+    let t_end = loop {
+        if let (Some(kw), true) = (watched, fork_tick == Some(k)) {
+            let mut free = main.clone();
+            free.sensors.faults = [None; NX];
+            free.actuators.faults = [None; NU];
+            free.out.quality.watch(kw);
+            twin = Some((free, None));
+            let mut o = main.clone();
+            if o.out.ftc.reconfigure_at(kw, k as f64 * shared.dt_s) {
+                oracle = Some((o, None));
+            }
+        }
+        let sensed = main.sense(&shared, k);
+        if let (Some(kw), Some((b, None))) = (watched, twin.as_mut()) {
+            let s = b.sense(&shared, k);
+            main.out
+                .quality
+                .add_twin_gap(sensed.x_true[kw] - s.x_true[kw]);
+            if let Next::Ended(t) = b.act(&shared, k, &s, &mut NoRecorder)? {
+                twin.as_mut().expect("stepped above").1 = Some(t);
+            }
+        }
+        if let Some((b, None)) = oracle.as_mut() {
+            let s = b.sense(&shared, k);
+            if let Next::Ended(t) = b.act(&shared, k, &s, &mut NoRecorder)? {
+                oracle.as_mut().expect("stepped above").1 = Some(t);
+            }
+        }
+        if let Next::Ended(t) = main.act(&shared, k, &sensed, recorder)? {
+            break t;
+        }
+        k += 1;
+    };
+    let end = |copy: Option<(Branch<NX, NU, K, N, NI>, Option<f64>)>| {
+        copy.map(|(b, ended)| b.finish(ended.unwrap_or(t_end)))
+    };
+    Ok(WithReferences {
+        fault_free: end(twin),
+        oracle: end(oracle),
+        run: main.finish(t_end),
+    })
 }
 
 /// A faulty run to fork from the fault-free run at its onset: the run's faults (every fault
@@ -395,6 +495,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         ftc: FtcLayer<NX, NU, K, N>,
         fault_onset_s: Option<f64>,
         nres: usize,
+        dt_s: f64,
     ) -> Self {
         Self {
             plant,
@@ -413,6 +514,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
                 t_end_s: 0.0,
                 tracking: TrackingSums::new(NX),
                 plant_report: PlantReport::default(),
+                quality: QualitySums::new(dt_s),
                 ftc,
             },
             u_cmd: SVector::zeros(),
@@ -526,6 +628,23 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
                 out.fired_before_onset |= ftc.fired_now();
             }
         }
+        if out.quality.watched().is_none()
+            && let Some(k) = self.sensors.faults.iter().position(Option::is_some)
+        {
+            out.quality.watch(k);
+        }
+        out.quality.add(&QualityTick {
+            t_s: t,
+            after_onset: after,
+            switched: ftc.reconfiguration().is_some(),
+            x_true: sensed.x_true.as_slice(),
+            x_ref: reference.x.as_slice(),
+            y: sensed.y.as_slice(),
+            x_used: sensed.x_used.as_slice(),
+            u_cmd: self.u_cmd.as_slice(),
+            u_min: &self.actuators.min,
+            u_max: &self.actuators.max,
+        });
         out.tracking.add(
             sensed
                 .x_true

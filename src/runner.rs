@@ -88,7 +88,7 @@ pub fn run_into_dir(
     if pictures.is_some() {
         recorders.push(&mut records);
     }
-    let summary = system.run(sc, &design, &mut Tee(recorders))?;
+    let summary = system.run_with_references(sc, &design, &mut Tee(recorders))?;
     write_atomic(
         &dir.path().join("thresholds.json"),
         serde_json::to_string_pretty(&design.thresholds)?.as_bytes(),

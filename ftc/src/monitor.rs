@@ -707,6 +707,26 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         self.reconfig = None;
         self.x_used = *y;
     }
+    /// Switches now (the oracle a run's reconfiguration is measured against): from this time,
+    /// s, the controller is handed the scenario's replacement of state `k`, as if its sensor
+    /// fault had been isolated at once. `false` (nothing changed) when the method is `off`, a
+    /// reconfiguration is already in force, or every set reads that sensor.
+    pub fn reconfigure_at(&mut self, k: usize, t_s: f64) -> bool {
+        let method = self.settings.reconfiguration;
+        if method == ReconfigMethod::Off || self.reconfig.is_some() || k >= NX {
+            return false;
+        }
+        let Some(set) = self.set_reads.iter().position(|reads| !reads[k]) else {
+            return false;
+        };
+        self.reconfig = Some(Reconfiguration {
+            state: k,
+            set,
+            t_s,
+            method,
+        });
+        true
+    }
     /// The strategy chosen for an isolated sensor fault.
     pub fn strategy(&self) -> Option<Strategy> {
         self.strategy

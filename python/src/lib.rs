@@ -291,7 +291,7 @@ fn run<'py>(
             }
             None => {
                 let d = make_design()?;
-                let s = system.run(&sc, &d, &mut Tee(vec![&mut columns]))?;
+                let s = system.run_with_references(&sc, &d, &mut Tee(vec![&mut columns]))?;
                 (s, d)
             }
         };

@@ -12,6 +12,7 @@ mod csv;
 pub mod mcap;
 mod mcap_scene;
 mod memory;
+pub mod quality;
 pub mod summary;
 
 pub use csv::{CsvRecorder, read_csv};

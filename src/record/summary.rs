@@ -3,6 +3,7 @@
 //! and one serde form per type; nothing compares rendered strings.
 
 use crate::record::RunHeader;
+use crate::record::quality::ReconfigQuality;
 use crate::scenario::Fidelity;
 use flatbed_ftc::{FaultEstimate, FlatError, Reconfiguration, Strategy};
 use flatbed_physics::PlantFailure;
@@ -261,6 +262,9 @@ pub struct RunSummary {
     pub strategy: Option<Strategy>,
     /// Fidelity-specific facts reported by the plant (name with unit, value).
     pub plant_report: Vec<(String, f64)>,
+    /// How the run hid the fault of its first faulted sensor (`None` without a sensor fault);
+    /// see [`crate::record::quality`].
+    pub reconfiguration_quality: Option<ReconfigQuality>,
     /// What the run is (names, units, residuals, hypotheses, faults, scene).
     pub header: RunHeader,
 }

@@ -197,6 +197,15 @@ pub trait System: SystemCheck + Send + Sync {
         design: &FtcDesign,
         recorder: &mut dyn Recorder,
     ) -> Result<RunSummary>;
+    /// Runs a scenario as [`run`](Self::run) does (the same summary and records) and beside
+    /// it its fault-free twin and an oracle switched at the onset, whose numbers complete the
+    /// summary's `reconfiguration_quality` (`closed_loop::run_with_references`).
+    fn run_with_references(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary>;
     /// Runs a scenario with a design (unrecorded) and beside it the same run with
     /// reconfiguration off, forked at the first switch; the second summary is `None` when the
     /// run never switched (it is then also the run without reconfiguration).

@@ -12,6 +12,7 @@ use super::{
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
 use crate::design::{DesignOptions, FtcDesign, IsolationProfiles, TableKind};
+use crate::record::quality::References;
 use crate::record::summary::RunSummary;
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
 use crate::scenario::{
@@ -796,6 +797,15 @@ where
     }
 
     fn summarize(out: &LoopOutcome<NX, NU, K, N>, header: RunHeader) -> RunSummary {
+        Self::summarize_against(out, header, References::default())
+    }
+
+    /// [`summarize`](Self::summarize) with the reference runs' numbers in the quality.
+    fn summarize_against(
+        out: &LoopOutcome<NX, NU, K, N>,
+        header: RunHeader,
+        references: References,
+    ) -> RunSummary {
         let names: Vec<String> = header.residuals.iter().map(|r| r.name.clone()).collect();
         let onset = header.first_fault_onset_s();
         let detection = out.ftc.detection_t_s();
@@ -828,6 +838,10 @@ where
             flat_map_failures: out.ftc.map_failures(),
             strategy: out.ftc.strategy(),
             plant_report: out.plant_report.quantities.clone(),
+            reconfiguration_quality: out.quality.watched().and_then(|k| {
+                let state = header.states.get(k).map_or("", |s| s.name.as_str());
+                out.quality.quality(state, references)
+            }),
             residuals: names,
             header,
         }
@@ -996,6 +1010,27 @@ where
         let (parts, header) = self.designed_loop(sc, design)?;
         let out = closed_loop::run(parts, &header, recorder)?;
         let summary = Self::summarize(&out, header);
+        recorder.finish(&summary)?;
+        Ok(summary)
+    }
+
+    fn run_with_references(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary> {
+        let (parts, header) = self.designed_loop(sc, design)?;
+        let out = closed_loop::run_with_references(parts, &header, recorder)?;
+        let references = References {
+            iae_fault_free: out.fault_free.as_ref().map(|o| o.quality.iae()),
+            iae_oracle: out.oracle.as_ref().map(|o| o.quality.iae()),
+            peak_deviation_oracle: out
+                .oracle
+                .as_ref()
+                .map(|o| o.quality.peak_deviation_after_onset()),
+        };
+        let summary = Self::summarize_against(&out.run, header, references);
         recorder.finish(&summary)?;
         Ok(summary)
     }
