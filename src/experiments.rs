@@ -2,6 +2,7 @@
 //! ([`ThesisPlan`]) and run by one driver ([`reproduce`]); the signature tables in the thesis'
 //! layout, the reconfiguration comparisons and the strategy choices, as text, JSON and charts.
 
+use crate::design::stability::method_name;
 use crate::record::Records;
 use crate::record::summary::RunSummary;
 use crate::scenario::{FaultSection, Fidelity, Scenario};
@@ -396,14 +397,6 @@ fn render_motion_plan(s: &mut String, p: &MotionPlan) {
             let _ = write!(s, "{x:>14.4}");
         }
         let _ = writeln!(s);
-    }
-}
-
-fn method_name(m: ReconfigMethod) -> &'static str {
-    match m {
-        ReconfigMethod::Off => "off",
-        ReconfigMethod::FlatEstimate => "flat-estimate",
-        ReconfigMethod::MeasurementMinusFault => "measurement-minus-fault",
     }
 }
 

@@ -35,6 +35,7 @@ pub fn design_for(
     match loaded {
         DesignFile::Design(d) => {
             d.check(system.info(), &specs)
+                .and_then(|()| d.reconfiguration_for(sc).map(drop))
                 .with_context(|| format!("{} (key `ftc.thresholds`)", path.display()))?;
             Ok(d)
         }

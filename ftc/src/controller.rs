@@ -8,6 +8,10 @@
 //! with the integrators. The controller never knows about faults: reconfiguration changes the
 //! `x` it is given, nothing else.
 
+mod margin;
+
+pub use margin::DelayMargin;
+
 use crate::error::DesignError;
 use crate::flat::Model;
 use crate::lqr::{discretise, dlqr, linearise};

@@ -43,6 +43,10 @@ pub enum ReconfigMethod {
     /// Replace the measurement by the measurement minus the estimated fault: no added lag in
     /// the loop, only in the fault estimate.
     MeasurementMinusFault,
+    /// The best method the design's stability check accepts (see the delay margin in
+    /// [`crate::DelayMargin`]); it is resolved to one of the others before a layer is built,
+    /// and a layer refuses it.
+    Auto,
 }
 
 /// How the fired pattern is matched against the signature table.
@@ -231,6 +235,13 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 name: "residual set index",
                 value: bad.set as f64,
                 why: "no such flat-output set",
+            });
+        }
+        if settings.reconfiguration == ReconfigMethod::Auto {
+            return Err(DesignError::InvalidParameter {
+                name: "reconfiguration method `auto`",
+                value: f64::NAN,
+                why: "is resolved by the design's stability check before the layer is built",
             });
         }
         let est = DerivativeEstimator::<K, N>::new(settings.estimator, dt_s)?;
@@ -549,7 +560,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 ReconfigMethod::MeasurementMinusFault => {
                     y[k] - (self.state_est[k].derivative(0) - self.flat[rc.set].x[k])
                 }
-                ReconfigMethod::Off => y[k],
+                ReconfigMethod::Off | ReconfigMethod::Auto => y[k],
             };
             let w = if self.settings.blend_s > 0.0 {
                 ((t_s - rc.t_s) / self.settings.blend_s).clamp(0.0, 1.0)
@@ -590,7 +601,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         {
             return;
         }
-        if let Some(set) = self.set_reads.iter().position(|reads| !reads[k]) {
+        if let Some(set) = self.replacement_set(k) {
             self.reconfig = Some(Reconfiguration {
                 state: k,
                 set,
@@ -716,7 +727,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         if method == ReconfigMethod::Off || self.reconfig.is_some() || k >= NX {
             return false;
         }
-        let Some(set) = self.set_reads.iter().position(|reads| !reads[k]) else {
+        let Some(set) = self.replacement_set(k) else {
             return false;
         };
         self.reconfig = Some(Reconfiguration {
@@ -726,6 +737,11 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             method,
         });
         true
+    }
+    /// The flat-output set that would supply a fault-free replacement of state `k` (the
+    /// first that does not read its sensor), if any.
+    pub fn replacement_set(&self, k: usize) -> Option<usize> {
+        self.set_reads.iter().position(|reads| k < NX && !reads[k])
     }
     /// The strategy chosen for an isolated sensor fault.
     pub fn strategy(&self) -> Option<Strategy> {

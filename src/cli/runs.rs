@@ -119,6 +119,9 @@ pub(super) fn thresholds(
             None => println!("no held-out runs (the thesis protocol)"),
         }
     }
+    if let Some(c) = &design.reconfiguration_check {
+        print!("{}", c.report());
+    }
     println!("saved {}", path.display());
     Ok(true)
 }

@@ -8,13 +8,17 @@
 //! [`System::design`]: crate::systems::System::design
 
 pub mod calibration;
+pub mod stability;
 
+use crate::scenario::Scenario;
 use crate::system_info::SystemInfo;
 use anyhow::{Context, Result, anyhow, bail};
 pub use calibration::{CalibrationReport, DecisionDesign};
 use flatbed_ftc::decision::{DecisionParams, DecisionRule};
-use flatbed_ftc::{ResidualSpec, SignatureTable, ThresholdSet};
+use flatbed_ftc::{ReconfigMethod, ResidualSpec, SignatureTable, ThresholdSet};
 use serde::{Deserialize, Serialize};
+use stability::ReconfigurationCheck;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// Checks that every threshold of `t` is a positive finite number, naming the residual.
@@ -98,6 +102,10 @@ pub struct FtcDesign {
     /// older versions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<CalibrationReport>,
+    /// The stability check of the reconfigurations the design allows (delay margins against
+    /// each method's lag; [`stability`]). Absent in files of older versions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reconfiguration_check: Option<ReconfigurationCheck>,
 }
 
 /// A design's learned isolation profiles (see [`FtcDesign::profiles`]).
@@ -270,6 +278,35 @@ impl FtcDesign {
                 Ok(())
             }
         }
+    }
+
+    /// The method a scenario asks for, as the design's stability check resolves it: `auto`
+    /// becomes the best accepted method, a method the check refuses is an error with the
+    /// numbers ([`ReconfigurationCheck::resolve`]). A design without the check (older files)
+    /// keeps explicit methods and cannot resolve `auto`.
+    pub fn reconfiguration_for(&self, sc: &Scenario) -> Result<ReconfigMethod> {
+        let asked = sc.ftc.reconfiguration;
+        match &self.reconfiguration_check {
+            Some(c) => c.resolve(asked),
+            None if asked == ReconfigMethod::Auto => bail!(
+                "key `ftc.reconfiguration`: `auto` needs the design's stability check, which \
+                 this design (of an older flatbed) lacks: make the design again (`flatbed \
+                 thresholds`)"
+            ),
+            None => Ok(asked),
+        }
+    }
+
+    /// The scenario a run of this design makes: with `ftc.reconfiguration = "auto"` resolved
+    /// to the method the check picks; any other as it is (a run is not refused: the design
+    /// is, and the thesis' switch runs when named).
+    pub fn scenario_for_run<'a>(&self, sc: &'a Scenario) -> Result<Cow<'a, Scenario>> {
+        if sc.ftc.reconfiguration != ReconfigMethod::Auto {
+            return Ok(Cow::Borrowed(sc));
+        }
+        let mut s = sc.clone();
+        s.ftc.reconfiguration = self.reconfiguration_for(sc)?;
+        Ok(Cow::Owned(s))
     }
 
     /// The tuned decision parameters, if the rule is not `fixed`.

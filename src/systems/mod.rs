@@ -183,6 +183,14 @@ pub trait System: SystemCheck + Send + Sync {
     fn residual_specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>>;
     /// Makes the FTC design of a scenario on its nominal analytical model.
     fn design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign>;
+    /// The stability check of the reconfigurations a scenario's design allows (every sensor a
+    /// set stands in for: the loop's delay margin against each method's lag), with the
+    /// scenario's `ftc.reconfiguration` resolved; an error with the numbers when the check
+    /// refuses it. Part of [`design`](Self::design).
+    fn reconfiguration_check(
+        &self,
+        sc: &Scenario,
+    ) -> Result<crate::design::stability::ReconfigurationCheck>;
     /// Completes a thresholds-only design file with the scenario's table (no calibration).
     fn design_with_thresholds(
         &self,

@@ -11,6 +11,7 @@ use super::{
 };
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
+use crate::design::stability::ReconfigurationCheck;
 use crate::design::{DesignOptions, FtcDesign, IsolationProfiles, TableKind};
 use crate::record::quality::References;
 use crate::record::summary::RunSummary;
@@ -489,6 +490,10 @@ where
         let mut s = sc.clone();
         s.fidelity = crate::scenario::Fidelity::analytical();
         s.faults.clear();
+        if s.ftc.reconfiguration == ReconfigMethod::Auto {
+            // Resolved by the design's check; its own runs stop at the isolation.
+            s.ftc.reconfiguration = ReconfigMethod::Off;
+        }
         for m in &self.info.mismatch {
             let path = KeyPath::parse(m.path)
                 .ok_or_else(|| anyhow!("mismatch key `{}` has a bad path", m.name))?;
@@ -698,7 +703,7 @@ where
         let specs = self.specs(sc)?;
         design.check_for(&self.info, &specs, &sc.ftc.decision)?;
         self.loop_parts(
-            sc,
+            &*design.scenario_for_run(sc)?,
             Some(&design.thresholds.values),
             design.decision_params(),
             &design.table,
@@ -969,6 +974,26 @@ where
     fn design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
         self.make_design(sc, options)
             .with_context(|| format!("{}: making the FTC design", sc.name))
+    }
+
+    fn reconfiguration_check(&self, sc: &Scenario) -> Result<ReconfigurationCheck> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let table = self.structural_table(&cfg, &nominal, &specs)?;
+        let (parts, _) = self.loop_parts(&nominal, None, None, &table, None)?;
+        let mut times = self.sys.probe_times(&cfg);
+        times.extend([0.0, nominal.duration_s]);
+        crate::design::stability::check(
+            &self.info,
+            &self.sys.model(&cfg),
+            &parts.controller,
+            &parts.ftc,
+            &parts.reference,
+            &times,
+            sc.ftc.reconfiguration,
+        )
+        .with_context(|| format!("{}: the stability check of reconfiguration", sc.name))
     }
 
     fn design_with_thresholds(
@@ -1301,6 +1326,7 @@ where
         };
         let (profiles, opposite_profiles) =
             learned.map_or((None, None), |l| (Some(l.profiles), l.opposite));
+        let check = self.reconfiguration_check(sc)?;
         Ok(FtcDesign {
             system: self.info.id.to_string(),
             sets: sc
@@ -1315,6 +1341,7 @@ where
             opposite_profiles,
             decision,
             calibration: None,
+            reconfiguration_check: Some(check),
         })
     }
 }
