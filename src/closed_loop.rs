@@ -5,7 +5,9 @@
 //! 2. the measured inputs u_m are the last commands (plus flow-meter noise);
 //! 3. the FTC layer ticks on (y_k, u_m) and returns the state the controller may use;
 //! 4. the reference is evaluated at t_k (flat feedforward x_ref, u_ref);
-//! 5. the controller computes u_k from the state it was given;
+//! 5. the controller computes u_k from the state it was given (with `ftc.transfer =
+//!    "conditioned"`, in the tick of a switch its integrators are first conditioned for the
+//!    step from the measurement to the replacement, so that u_k is continuous);
 //! 6. actuators saturate u_k and apply actuator faults;
 //! 7. one [`Tick`] goes to the recorder; peaks and tracking errors are accumulated;
 //! 8. the plant advances by dt and its validity is checked.
@@ -27,7 +29,7 @@ use crate::record::quality::{QualitySums, QualityTick};
 use crate::record::summary::{ExitStatus, TrackingSums};
 use crate::record::{NoRecorder, Recorder, RunHeader, TargetSite, Tick};
 use anyhow::Result;
-use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
+use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController, Transfer};
 use flatbed_physics::{ActuatorChain, FaultProfile, Plant, PlantFailure, PlantReport, SensorChain};
 use nalgebra::SVector;
 
@@ -71,6 +73,8 @@ pub struct LoopParts<
     pub fault_onset_s: Option<f64>,
     /// Indices of the position states (for the position error RMS), if the system has them.
     pub position_states: Vec<usize>,
+    /// How the controller takes a reconfiguration's switch.
+    pub transfer: Transfer,
 }
 
 /// What a run produced, before it is summarised.
@@ -141,6 +145,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             steps: (self.duration_s / self.dt_s).round() as usize,
             decision_start_s: self.ftc.settings().decision_start_s,
             position_states: self.position_states,
+            transfer: self.transfer,
         };
         let nres = self.ftc.specs().len();
         let branch = Branch::new(
@@ -167,6 +172,7 @@ pub(crate) struct SharedParts<const NX: usize, const NU: usize> {
     pub(crate) steps: usize,
     pub(crate) decision_start_s: f64,
     pub(crate) position_states: Vec<usize>,
+    pub(crate) transfer: Transfer,
 }
 
 impl<const NX: usize, const NU: usize> SharedParts<NX, NU> {
@@ -179,6 +185,7 @@ impl<const NX: usize, const NU: usize> SharedParts<NX, NU> {
             steps: self.steps,
             decision_start_s: self.decision_start_s,
             position_states: &self.position_states,
+            transfer: self.transfer,
         }
     }
 }
@@ -191,6 +198,7 @@ pub(crate) struct Shared<'a, const NX: usize, const NU: usize> {
     pub(crate) steps: usize,
     pub(crate) decision_start_s: f64,
     pub(crate) position_states: &'a [usize],
+    pub(crate) transfer: Transfer,
 }
 
 /// What a branch of a run owns: the plant, the chains, the controller and what it has
@@ -599,6 +607,15 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         };
         if let Command::ReferenceOffset(dx) = &self.command {
             reference.x += dx;
+        }
+        if shared.transfer == Transfer::Conditioned
+            && out.ftc.reconfiguration().is_some_and(|rc| rc.t_s == t)
+        {
+            // The switch's tick: the integrators re-initialised so that the command for the
+            // replacement is the last one applied.
+            let last = self.actuators.saturate(&self.u_cmd);
+            self.controller
+                .condition_to(&sensed.x_used, &reference.x, &reference.u, &last);
         }
         self.u_cmd = self
             .controller

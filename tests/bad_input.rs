@@ -216,6 +216,12 @@ fn nan_is_rejected_for_the_keys_the_old_mutation_test_found() {
             "ftc.isolation_window_s",
         ),
         ("blend_s = 0.0", "blend_s = nan", "ftc.blend_s"),
+        (
+            "blend_s = 0.0",
+            "blend_s = 5.0\ntransfer = \"conditioned\"",
+            "ftc.transfer",
+        ),
+        ("blend_s = 0.0", "transfer = \"smooth\"", "ftc.transfer"),
         ("onset_s = 250.0", "onset_s = nan", "faults[0].onset_s"),
         (
             "onset_s = 250.0",

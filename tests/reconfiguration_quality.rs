@@ -1,7 +1,8 @@
 //! The reconfiguration quality of `summary.json` (`reconfiguration_quality`): the run beside its
 //! fault-free twin and its oracle is the run made alone, to the bit; the twin's numbers are
 //! those of the fault-free run made apart and recorded; and the quality's sums are those of
-//! the run's own recorded series.
+//! the run's own recorded series. A conditioned switch (`ftc.transfer = "conditioned"`) keeps
+//! the command continuous where the hard one steps it.
 
 use flatbed::record::{NoRecorder, Records};
 use flatbed::scenario::Scenario;
@@ -112,4 +113,27 @@ fn three_tank_quality_matches_its_recorded_run_and_fault_free_twin() {
 #[test]
 fn quadrotor_quality_matches_its_recorded_run_and_fault_free_twin() {
     quality_matches_the_recorded_runs("quadrotor.toml");
+}
+
+#[test]
+fn a_conditioned_switch_keeps_the_command_where_the_hard_one_steps_it() {
+    let (sc, design) = shipped("three-tank.toml");
+    let system = flatbed::systems::builtin_of(&sc).expect("built-in system");
+    let jump = |transfer| {
+        let mut s = sc.clone();
+        s.ftc.transfer = transfer;
+        let out = system.run(&s, &design, &mut NoRecorder).expect("run");
+        let q = out.reconfiguration_quality.expect("watched");
+        q.control_jump_fraction_at_switch.expect("switched")
+    };
+    let hard = jump(flatbed_ftc::Transfer::Hard);
+    let conditioned = jump(flatbed_ftc::Transfer::Conditioned);
+    assert!(
+        hard > 0.1,
+        "the hard switch steps the pump by {hard} of its range"
+    );
+    assert!(
+        conditioned < 1e-9,
+        "conditioned: a step of {conditioned} of the range"
+    );
 }

@@ -30,6 +30,27 @@ pub struct LqrWeights {
     pub r_input: Vec<f64>,
 }
 
+/// How the controller takes the switch of a reconfiguration (the step of the state it is
+/// given, where a sensor's measurement is replaced).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Transfer {
+    /// Nothing is done: the command steps by −Kx·Δx (the thesis' switch).
+    #[default]
+    Hard,
+    /// Conditioning: in the switch's tick the integrators are re-initialised so that the
+    /// command stays what it would have been without the switch
+    /// ([`LqrController::condition_to`]).
+    Conditioned,
+}
+
+impl Transfer {
+    /// Whether this is the default (the thesis' hard switch).
+    pub fn is_hard(&self) -> bool {
+        *self == Self::Hard
+    }
+}
+
 /// State feedback with integral action on `NI` states, for a model with `NX` states and `NU`
 /// inputs. Allocation-free per step.
 #[derive(Debug, Clone, PartialEq)]
@@ -166,6 +187,33 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
         self.xi = SVector::zeros();
     }
 
+    /// Conditions the controller (re-initialises its integrators) so that its next command for
+    /// the state `x`, the reference `x_ref` and feedforward `u_ref` is `u_target` (e.g. the last
+    /// command applied, for a switch without a bump; model and input units): ξ becomes the
+    /// least-squares solution of Ki·ξ = u_ref − Kx·(x − x_ref) − u_target. Returns what is left,
+    /// the unsaturated next command minus `u_target` (zero wherever Ki can reach: every input for
+    /// a square, invertible Ki; without integrators nothing changes). Solved by SVD, once per
+    /// switch (it allocates).
+    pub fn condition_to(
+        &mut self,
+        x: &SVector<f64, NX>,
+        x_ref: &SVector<f64, NX>,
+        u_ref: &SVector<f64, NU>,
+        u_target: &SVector<f64, NU>,
+    ) -> SVector<f64, NU> {
+        let free = u_ref - self.k_x * (x - x_ref);
+        if NI > 0 {
+            let ki = DMatrix::from_column_slice(NU, NI, self.k_i.as_slice());
+            let rhs = DVector::from_column_slice((free - u_target).as_slice());
+            if let Ok(xi) = ki.svd(true, true).solve(&rhs, 1e-12)
+                && xi.iter().all(|v| v.is_finite())
+            {
+                self.xi = SVector::<f64, NI>::from_column_slice(xi.as_slice());
+            }
+        }
+        free - self.k_i * self.xi - u_target
+    }
+
     /// One control step: the saturated command for the state `x` the controller is given, the
     /// reference state `x_ref` and feedforward `u_ref`.
     pub fn step(
@@ -297,5 +345,34 @@ mod tests {
         assert_eq!(saturate(2.0, 1.0, 0.0), 0.0);
         assert_eq!(saturate(-1.0, 1.0, 0.0), 1.0);
         assert!(saturate(f64::NAN, 0.0, 1.0).is_nan());
+    }
+
+    #[test]
+    fn conditioning_keeps_the_command_across_a_step_of_the_state() {
+        let mut c = design(&weights(), 1e-4, 1.0).expect("design");
+        let p = ThreeTankParams::default();
+        let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");
+        let x = ss.x + SVector::from([0.01, -0.004, 0.002]);
+        for _ in 0..20 {
+            c.step(&x, &ss.x, &ss.u);
+        }
+        let dx = SVector::from([0.03, 0.0, 0.0]);
+        let (mut hard, mut before) = (c.clone(), c.clone());
+        let u_unstepped = before.step(&x, &ss.x, &ss.u);
+        let u_hard = hard.step(&(x + dx), &ss.x, &ss.u);
+        let left = c.condition_to(&(x + dx), &ss.x, &ss.u, &u_unstepped);
+        let u_conditioned = c.step(&(x + dx), &ss.x, &ss.u);
+        assert!(
+            (u_hard - u_unstepped).norm() > 1e-6,
+            "the step moves the hard command"
+        );
+        assert!(
+            left.norm() < 1e-9 * u_unstepped.norm(),
+            "Ki is square: {left}"
+        );
+        assert!(
+            (u_conditioned - u_unstepped).norm() < 1e-9 * u_unstepped.norm(),
+            "{u_conditioned} against {u_unstepped}"
+        );
     }
 }

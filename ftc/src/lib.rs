@@ -37,7 +37,7 @@ pub use analysis::{
     CandidateTable, FlatnessReport, FlatnessSettings, IsolabilityReport, NumericFlatSet, Outputs,
     Region, StateSubset, StructuralModel, candidate_table, test_flatness,
 };
-pub use controller::{DelayMargin, LqrController, LqrWeights};
+pub use controller::{DelayMargin, LqrController, LqrWeights, Transfer};
 pub use decision::{DecisionParams, DecisionRule, Detector, FalseAlarmTarget, FalseAlarms};
 pub use error::{AnalysisError, DesignError, FlatError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};

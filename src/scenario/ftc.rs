@@ -3,7 +3,9 @@
 
 use super::FieldError;
 use super::calibration::CalibrationProtocol;
-use flatbed_ftc::{DecisionRule, EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod};
+use flatbed_ftc::{
+    DecisionRule, EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod, Transfer,
+};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -58,6 +60,11 @@ pub struct FtcSection {
     /// Blend time of the reconfiguration switch, s. Default 0 (the thesis' hard switch).
     #[serde(default)]
     pub blend_s: f64,
+    /// How the controller takes a hard switch: `hard` (default: the thesis' switch, the
+    /// command steps) or `conditioned` (its integrators re-initialised in the switch's tick so
+    /// that the command is continuous; needs `blend_s = 0`); see [`Transfer`].
+    #[serde(default, skip_serializing_if = "Transfer::is_hard")]
+    pub transfer: Transfer,
     /// Isolation rule: `graded` (default), `binary` (the thesis' fixed-threshold pattern),
     /// `profile` (graded, ties broken by learned evidence profiles) or `nearest-profile` (the
     /// nearest learned profile among all hypotheses); see [`IsolationRule`].

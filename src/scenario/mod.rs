@@ -305,6 +305,17 @@ impl Scenario {
             "raise `dt_s` or shorten `duration_s`",
         )
         .map_err(|m| FieldError::new("dt_s", m))?;
+        if self.ftc.transfer == flatbed_ftc::Transfer::Conditioned && self.ftc.blend_s > 0.0 {
+            return Err(FieldError::new(
+                "ftc.transfer",
+                format!(
+                    "`conditioned` conditions the controller for the step of a hard switch; \
+                     with `ftc.blend_s` = {} s there is no step to condition for (set one of \
+                     them: `blend_s = 0`, or `transfer = \"hard\"`)",
+                    self.ftc.blend_s
+                ),
+            ));
+        }
         check_protocol(&self.ftc.calibration).map_err(|e| e.under("ftc.calibration"))?;
         match self.ftc.decision {
             flatbed_ftc::DecisionRule::Glr(g) => {

@@ -797,6 +797,7 @@ where
             duration_s: sc.duration_s,
             fault_onset_s: sc.first_fault_onset_s(),
             position_states: self.sys.position_states(),
+            transfer: sc.ftc.transfer,
         };
         Ok((parts, header))
     }
