@@ -65,7 +65,7 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
             .complex_eigenvalues()
             .iter()
             .fold(0.0_f64, |r, l| r.max(l.norm()));
-        if !(spectral_radius < 1.0) {
+        if spectral_radius.is_nan() || spectral_radius >= 1.0 {
             return DelayMargin {
                 margin_s: Some(0.0),
                 crossover_rad_s: None,
