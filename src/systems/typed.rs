@@ -12,7 +12,9 @@ use super::{
 };
 use crate::closed_loop::{self, LoopOutcome, LoopParts, Reference, StateCheck};
 use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
+use crate::design::stability::ReconfigurationCheck;
 use crate::design::{DesignOptions, FtcDesign, IsolationProfiles, TableKind};
+use crate::record::quality::References;
 use crate::record::summary::RunSummary;
 use crate::record::{InjectedFault, NoRecorder, Recorder, RunHeader, Signal, TargetSite};
 use crate::scenario::{
@@ -489,6 +491,10 @@ where
         let mut s = sc.clone();
         s.fidelity = crate::scenario::Fidelity::analytical();
         s.faults.clear();
+        if s.ftc.reconfiguration == ReconfigMethod::Auto {
+            // Resolved by the design's check; its own runs stop at the isolation.
+            s.ftc.reconfiguration = ReconfigMethod::Off;
+        }
         for m in &self.info.mismatch {
             let path = KeyPath::parse(m.path)
                 .ok_or_else(|| anyhow!("mismatch key `{}` has a bad path", m.name))?;
@@ -698,7 +704,7 @@ where
         let specs = self.specs(sc)?;
         design.check_for(&self.info, &specs, &sc.ftc.decision)?;
         self.loop_parts(
-            sc,
+            &*design.scenario_for_run(sc)?,
             Some(&design.thresholds.values),
             design.decision_params(),
             &design.table,
@@ -792,11 +798,21 @@ where
             duration_s: sc.duration_s,
             fault_onset_s: sc.first_fault_onset_s(),
             position_states: self.sys.position_states(),
+            transfer: sc.ftc.transfer,
         };
         Ok((parts, header))
     }
 
     fn summarize(out: &LoopOutcome<NX, NU, K, N>, header: RunHeader) -> RunSummary {
+        Self::summarize_against(out, header, References::default())
+    }
+
+    /// [`summarize`](Self::summarize) with the reference runs' numbers in the quality.
+    fn summarize_against(
+        out: &LoopOutcome<NX, NU, K, N>,
+        header: RunHeader,
+        references: References,
+    ) -> RunSummary {
         let names: Vec<String> = header.residuals.iter().map(|r| r.name.clone()).collect();
         let onset = header.first_fault_onset_s();
         let detection = out.ftc.detection_t_s();
@@ -829,6 +845,10 @@ where
             flat_map_failures: out.ftc.map_failures(),
             strategy: out.ftc.strategy(),
             plant_report: out.plant_report.quantities.clone(),
+            reconfiguration_quality: out.quality.watched().and_then(|k| {
+                let state = header.states.get(k).map_or("", |s| s.name.as_str());
+                out.quality.quality(state, references)
+            }),
             residuals: names,
             header,
         }
@@ -958,6 +978,26 @@ where
             .with_context(|| format!("{}: making the FTC design", sc.name))
     }
 
+    fn reconfiguration_check(&self, sc: &Scenario) -> Result<ReconfigurationCheck> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let table = self.structural_table(&cfg, &nominal, &specs)?;
+        let (parts, _) = self.loop_parts(&nominal, None, None, &table, None)?;
+        let mut times = self.sys.probe_times(&cfg);
+        times.extend([0.0, nominal.duration_s]);
+        crate::design::stability::check(
+            &self.info,
+            &self.sys.model(&cfg),
+            &parts.controller,
+            &parts.ftc,
+            &parts.reference,
+            &times,
+            sc.ftc.reconfiguration,
+        )
+        .with_context(|| format!("{}: the stability check of reconfiguration", sc.name))
+    }
+
     fn design_with_thresholds(
         &self,
         sc: &Scenario,
@@ -997,6 +1037,27 @@ where
         let (parts, header) = self.designed_loop(sc, design)?;
         let out = closed_loop::run(parts, &header, recorder)?;
         let summary = Self::summarize(&out, header);
+        recorder.finish(&summary)?;
+        Ok(summary)
+    }
+
+    fn run_with_references(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary> {
+        let (parts, header) = self.designed_loop(sc, design)?;
+        let out = closed_loop::run_with_references(parts, &header, recorder)?;
+        let references = References {
+            iae_fault_free: out.fault_free.as_ref().map(|o| o.quality.iae()),
+            iae_oracle: out.oracle.as_ref().map(|o| o.quality.iae()),
+            peak_deviation_oracle: out
+                .oracle
+                .as_ref()
+                .map(|o| o.quality.peak_deviation_after_onset()),
+        };
+        let summary = Self::summarize_against(&out.run, header, references);
         recorder.finish(&summary)?;
         Ok(summary)
     }
@@ -1275,6 +1336,7 @@ where
         };
         let (profiles, opposite_profiles) =
             learned.map_or((None, None), |l| (Some(l.profiles), l.opposite));
+        let check = self.reconfiguration_check(sc)?;
         Ok(FtcDesign {
             system: self.info.id.to_string(),
             sets: sc
@@ -1289,6 +1351,7 @@ where
             opposite_profiles,
             decision,
             calibration: None,
+            reconfiguration_check: Some(check),
         })
     }
 }
