@@ -1,6 +1,6 @@
 //! What a system is, as data: its states and inputs with units, flat-output sets and what they
-//! read, fidelities, monitored sensors and actuators, plant fault targets, mismatch keys and
-//! calibration variations ([`SystemInfo`]); and what the generic testbed derives from it by the
+//! read, fidelities, monitored sensors and actuators, plant fault targets, mismatch keys,
+//! calibration variations, disturbance channels and candidate sensors ([`SystemInfo`]); and what the generic testbed derives from it by the
 //! thesis' rule: residual specifications ([`derive_residuals`]) and fault hypotheses
 //! ([`derive_hypotheses`], [`scenario_hypotheses`]). Plain data, below the records and the
 //! design, so that every layer can read it.
@@ -171,6 +171,12 @@ pub struct SystemInfo {
     pub calibration: Vec<Variation>,
     /// How the signature table is obtained.
     pub table: TableKind,
+    /// Disturbance channels: unknown inputs of the plant, with units and frames (empty: none
+    /// declared).
+    pub disturbances: Vec<flatbed_ftc::DisturbanceChannel>,
+    /// Sensors the system could add, which the isolability analysis tries against the
+    /// disturbances.
+    pub candidate_sensors: Vec<flatbed_ftc::CandidateSensor>,
 }
 
 impl SystemInfo {

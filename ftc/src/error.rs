@@ -204,4 +204,20 @@ pub enum AnalysisError {
         /// What is expected.
         why: &'static str,
     },
+    /// A flat map failed at an operating point of the disturbance analysis.
+    #[error("operating point {point}: {source}")]
+    FlatAt {
+        /// Index of the operating point.
+        point: usize,
+        /// What the flat map said.
+        source: FlatError,
+    },
+    /// The forward map failed at an operating point of the disturbance analysis.
+    #[error("operating point {point}: {source}")]
+    ForwardAt {
+        /// Index of the operating point.
+        point: usize,
+        /// What the forward map said.
+        source: ForwardError,
+    },
 }

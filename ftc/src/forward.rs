@@ -72,6 +72,52 @@ pub fn forward_jet<M, const NX: usize, const NU: usize, const K: usize>(
 where
     M: Model<NX, NU>,
 {
+    perturbed_jet(
+        model,
+        set,
+        x,
+        u,
+        input_derivatives,
+        &JetPerturbation::default(),
+    )
+}
+
+/// An added rate of the state, Δẋ(t) from the state and input as functions of time (e.g. an
+/// unknown input g(x, u)·d(t), with d built by [`time_series`]).
+pub type AddedRate<'a, const NX: usize, const NU: usize> =
+    &'a dyn Fn(&[TimeSeries; NX], &[TimeSeries; NU]) -> [TimeSeries; NX];
+
+/// What changes the jet of [`perturbed_jet`] from the model's own: a rate added to ẋ (an
+/// unknown input), and an offset of one state as the outputs read it (a sensor fault).
+#[derive(Clone, Copy, Default)]
+pub struct JetPerturbation<'a, const NX: usize, const NU: usize> {
+    /// Added to ẋ = f(x, u) along the whole jet.
+    pub rate: Option<AddedRate<'a, NX, NU>>,
+    /// `(k, d)`: the outputs read state k plus an offset whose derivatives at t = 0 are `d`
+    /// (`d[0]` its value, in the state's unit; missing ones zero).
+    pub offset: Option<(usize, &'a [f64])>,
+}
+
+/// The function of time whose derivatives at t = 0 are `derivatives` (`[0]` its value; missing
+/// ones, up to [`TIME_ORDER`], are zero), as a [`TimeSeries`].
+pub fn time_series(derivatives: &[f64]) -> TimeSeries {
+    TimeSeries::from_derivatives(derivatives)
+}
+
+/// [`forward_jet`] along ẋ = f(x, u) + Δẋ with the outputs reading the states plus an offset,
+/// as `perturbation` says: the jet a set's reverse map is given when an unknown input acts on
+/// the plant or a sensor is faulty. Same errors as [`forward_jet`].
+pub fn perturbed_jet<M, const NX: usize, const NU: usize, const K: usize>(
+    model: &M,
+    set: &dyn FlatSet<NX, NU, K>,
+    x: &[f64; NX],
+    u: &[f64; NU],
+    input_derivatives: &[[f64; NU]],
+    perturbation: &JetPerturbation<'_, NX, NU>,
+) -> Result<Jet<NU, K>, ForwardError>
+where
+    M: Model<NX, NU>,
+{
     if K > TIME_ORDER + 1 {
         return Err(ForwardError::JetTooLong {
             entries: K,
@@ -94,12 +140,22 @@ where
     let mut xd: [Vec<f64>; NX] = std::array::from_fn(|i| vec![x[i]]);
     for k in 1..K {
         let xs: [TimeSeries; NX] = std::array::from_fn(|i| TimeSeries::from_derivatives(&xd[i]));
-        let dx = model.f(&xs, &us);
+        let mut dx = model.f(&xs, &us);
+        if let Some(rate) = perturbation.rate {
+            for (d, r) in dx.iter_mut().zip(rate(&xs, &us)) {
+                *d += r;
+            }
+        }
         for (d, f) in xd.iter_mut().zip(&dx) {
             d.push(f.derivative(k - 1));
         }
     }
-    let xs: [TimeSeries; NX] = std::array::from_fn(|i| TimeSeries::from_derivatives(&xd[i]));
+    let mut xs: [TimeSeries; NX] = std::array::from_fn(|i| TimeSeries::from_derivatives(&xd[i]));
+    if let Some((k, d)) = perturbation.offset
+        && let Some(xk) = xs.get_mut(k)
+    {
+        *xk += TimeSeries::from_derivatives(d);
+    }
     let z = set.output_series(&xs);
     let mut jet = Jet::<NU, K>::zeros();
     for (i, zi) in z.iter().enumerate() {

@@ -35,15 +35,18 @@ pub mod thresholds;
 pub mod trajectory;
 
 pub use analysis::{
-    CandidateTable, FlatnessReport, FlatnessSettings, IsolabilityReport, NumericFlatSet, Outputs,
-    Region, StateSubset, StructuralModel, candidate_table, test_flatness,
+    CandidateSensor, CandidateTable, DisturbanceChannel, DisturbanceReport, FlatnessReport,
+    FlatnessSettings, IsolabilityReport, NumericFlatSet, Outputs, Region, StateSubset,
+    StructuralModel, UnknownInputs, candidate_table, test_flatness,
 };
 pub use controller::{LqrController, LqrWeights};
 pub use decision::{DecisionParams, DecisionRule, Detector, FalseAlarmTarget, FalseAlarms};
 pub use error::{AnalysisError, DesignError, FlatError, ForwardError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
-pub use forward::{TimeSeries, forward_jet};
+pub use forward::{
+    AddedRate, JetPerturbation, TimeSeries, forward_jet, perturbed_jet, time_series,
+};
 pub use jet::Jet;
 pub use monitor::{
     FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration, Strategy,

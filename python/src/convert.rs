@@ -214,7 +214,8 @@ fn report_json(r: &IsolabilityReport) -> Value {
     })
 }
 
-/// An isolability study as data: per combination of sets, and the MSO analysis.
+/// An isolability study as data: per combination of sets (with its faults against the
+/// system's disturbances, `null` when it declares none), and the MSO analysis.
 pub fn isolability(system: &str, study: &IsolabilityStudy) -> Value {
     let cases: Vec<Value> = study
         .cases
@@ -224,6 +225,10 @@ pub fn isolability(system: &str, study: &IsolabilityStudy) -> Value {
                 "sets": c.sets,
                 "table": table_json(&c.table),
                 "report": report_json(&c.report),
+                "disturbances": c.disturbances.as_ref().map(|d| json!({
+                    "report": d,
+                    "text": d.to_string(),
+                })),
             })
         })
         .collect();

@@ -82,7 +82,8 @@ pub(super) fn flatness(
 }
 
 /// `flatbed isolability`: per combination of sets, the structural signature table and what it
-/// can detect and isolate; then the MSO analysis.
+/// can detect and isolate, and which faults it tells apart from the system's disturbances (and
+/// which candidate sensor would); then the MSO analysis.
 pub(super) fn isolability(registry: &Registry, id: &str, sets: &[String]) -> Result<bool> {
     let system = registry.get(id)?;
     let sc = systems::scenario_of(system)?;
@@ -114,6 +115,13 @@ pub(super) fn isolability(registry: &Registry, id: &str, sets: &[String]) -> Res
             println!();
         }
         println!("{}", case.report);
+        if let Some(d) = &case.disturbances {
+            println!(
+                "faults against disturbances (unknown inputs; {} operating points: the \
+                 reference's probes and the fault onset):\n{d}",
+                d.points
+            );
+        }
         if let Some(prev) = study.cases[..i]
             .iter()
             .find(|p| p.sets.iter().all(|s| case.sets.contains(s)))

@@ -96,6 +96,9 @@ pub struct IsolabilityCase {
     pub table: flatbed_ftc::SignatureTable,
     /// Detectable, isolable, ambiguity classes.
     pub report: flatbed_ftc::IsolabilityReport,
+    /// Each fault against each declared disturbance, and what candidate sensors change (`None`:
+    /// the system declares no disturbance).
+    pub disturbances: Option<flatbed_ftc::DisturbanceReport>,
 }
 
 /// A system's isolability study: per combination of sets, and the structural (MSO) analysis of
@@ -269,7 +272,8 @@ pub fn scenario_of(system: &dyn System) -> Result<Scenario, ScenarioError> {
 
 /// A system's description for people (`flatbed systems`): states and inputs with units, sets
 /// and what they read, fidelities, residuals and fault hypotheses of its built-in scenario,
-/// plant targets, mismatch parameters and the calibration protocol.
+/// plant targets, disturbance channels and candidate sensors, mismatch parameters and the
+/// calibration protocol.
 pub fn describe(system: &dyn System) -> Result<String> {
     use std::fmt::Write;
     let info = system.info();
@@ -348,6 +352,33 @@ pub fn describe(system: &dyn System) -> Result<String> {
         .map(|m| format!("{} = {}", m.name, m.path))
         .collect();
     let _ = writeln!(s, "  mismatch keys: {}", mm.join(", "));
+    for d in &info.disturbances {
+        let frame = if d.frame.is_empty() {
+            String::new()
+        } else {
+            format!(", {} frame", d.frame)
+        };
+        let _ = writeln!(
+            s,
+            "  disturbance {} [{}{frame}]: {}",
+            d.name, d.unit, d.about
+        );
+    }
+    for c in &info.candidate_sensors {
+        let outs: Vec<String> = c
+            .outputs
+            .iter()
+            .zip(&c.units)
+            .map(|(o, u)| format!("{o} [{u}]"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  candidate sensor {}: {} ({})",
+            c.name,
+            c.about,
+            outs.join(", ")
+        );
+    }
     let cal: Vec<&str> = info.calibration.iter().map(|v| v.name.as_str()).collect();
     let _ = writeln!(s, "  calibration variations: {}", cal.join(", "));
     let _ = writeln!(s, "  value ranges (every number must also be finite):");

@@ -26,7 +26,10 @@ use flatbed_ftc::analysis::{
     Candidate, NumericFlatSet, Region, SetOutputs, StateSubset, jet_equations, jet_unknowns,
 };
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTank, ThreeTankParams};
-use flatbed_ftc::{FlatSet, Jet, LqrController, LqrWeights, Polynomial, ReconfigMethod};
+use flatbed_ftc::{
+    CandidateSensor, DisturbanceChannel, FlatSet, Jet, LqrController, LqrWeights, Polynomial,
+    ReconfigMethod, TimeSeries, UnknownInputs,
+};
 use flatbed_physics::{
     AnalyticalPlant, FaultKind, FluidColumnTanks, FluidTanksParams, Plant, PlantFailure,
 };
@@ -469,6 +472,12 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         })
     }
 
+    /// Unmeasured inflows and leaks of each tank, with flow meters on the pumps as candidate
+    /// sensors ([`TankDisturbances`]).
+    fn unknown_inputs(&self, cfg: &ThreeTankConfig) -> Option<Box<dyn UnknownInputs<3, 2>>> {
+        Some(Box::new(TankDisturbances(cfg.model)))
+    }
+
     fn candidates(&self, cfg: &ThreeTankConfig) -> Vec<Box<dyn Candidate<ThreeTank, 3, 2>>> {
         vec![
             Box::new(SetOutputs::<_, 3>::new(AlphaSet(cfg.model))),
@@ -558,3 +567,66 @@ pub const RANGES: [KeyRange; 24] = [
     KeyRange::closed("fluid_column.max_step_s", 1e-6, 10.0, "s"),
     KeyRange::closed("fluid_column.volume_table_intervals", 10.0, 1e6, ""),
 ];
+
+/// The three-tank's disturbance channels and candidate sensors.
+///
+/// Channels, per tank i: an unmeasured inflow q_i (m³/s; negative: an outflow), and a leak at
+/// the tank's bottom, an orifice of effective area a_i (m², discharge coefficient included)
+/// draining a_i·√(2·g·x_i): S·ẋ_i gains q_i − a_i·√(2·g·x_i).
+///
+/// Candidate sensors: a flow meter on each pump's outlet, reading the flow the pump delivers
+/// (its input as the plant receives it); its prediction from the flat estimate is û_l.
+struct TankDisturbances(ThreeTankParams);
+
+impl UnknownInputs<3, 2> for TankDisturbances {
+    fn channels(&self) -> Vec<DisturbanceChannel> {
+        let inflows = (1..=3).map(|i| DisturbanceChannel {
+            name: format!("inflow_{i}"),
+            unit: "m^3/s".to_string(),
+            frame: String::new(),
+            about: format!("unmeasured inflow into tank {i}"),
+            scale: 1e-5,
+        });
+        let leaks = (1..=3).map(|i| DisturbanceChannel {
+            name: format!("leak_{i}"),
+            unit: "m^2".to_string(),
+            frame: String::new(),
+            about: format!("leak of tank {i}: orifice area draining a·√(2·g·x{i})"),
+            scale: 1e-6,
+        });
+        inflows.chain(leaks).collect()
+    }
+
+    fn rate(&self, x: &[TimeSeries; 3], _u: &[TimeSeries; 2], d: &[TimeSeries]) -> [TimeSeries; 3] {
+        tank_rates(&self.0, x, d)
+    }
+
+    fn candidate_sensors(&self) -> Vec<CandidateSensor> {
+        (1..=2)
+            .map(|l| CandidateSensor {
+                name: format!("pump{l}_flow"),
+                outputs: vec![format!("q{l}")],
+                units: vec!["m^3/s".to_string()],
+                about: format!("flow meter on pump {l}'s outlet"),
+            })
+            .collect()
+    }
+
+    fn measure(&self, sensor: usize, _x: &[f64; 3], u: &[f64; 2], _d: &[f64]) -> Vec<f64> {
+        vec![u[sensor]]
+    }
+}
+
+/// S·ẋ_i's change from the inflows `d[0..3]` and leak areas `d[3..6]` at levels `x`, divided by
+/// S: (q_i − a_i·√(2·g·x_i))/S, m/s (an empty tank does not leak).
+fn tank_rates<T: flatbed_ftc::flat::Scalar>(p: &ThreeTankParams, x: &[T; 3], d: &[T]) -> [T; 3] {
+    std::array::from_fn(|i| {
+        let head = x[i] * (2.0 * p.g_m_s2);
+        let drain = if head.re() > 0.0 {
+            d[3 + i] * head.sqrt()
+        } else {
+            head * 0.0
+        };
+        (d[i] - drain) / p.s_m2
+    })
+}

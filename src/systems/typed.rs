@@ -22,7 +22,8 @@ use crate::scene::SceneSpec;
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{
-    Candidate, FlatnessSettings, IsolabilityReport, Region, StructuralModel, candidate_table,
+    Candidate, DisturbanceProblem, FlatnessSettings, IsolabilityReport, Region, StructuralModel,
+    UnknownInputs, candidate_table,
 };
 use flatbed_ftc::decision::DecisionParams;
 use flatbed_ftc::{
@@ -195,6 +196,11 @@ pub trait FlatSystem<
     /// system's own sets whose outputs are not plain states). Default: none.
     fn candidates(&self, _cfg: &Self::Config) -> Vec<Box<dyn Candidate<Self::Model, NX, NU>>> {
         Vec::new()
+    }
+    /// The plant's disturbance channels (unknown inputs: how each enters ẋ) and the sensors the
+    /// system could add, for `flatbed isolability`. Default: none declared.
+    fn unknown_inputs(&self, _cfg: &Self::Config) -> Option<Box<dyn UnknownInputs<NX, NU>>> {
+        None
     }
     /// The flat-output sets with reverse maps solved numerically from f and h (Newton, warm
     /// started; `ftc.reverse_map = "numeric"`), named like [`flat_sets`](Self::flat_sets).
@@ -436,7 +442,14 @@ where
             mismatch: sys.mismatch(),
             calibration: sys.calibration(),
             table: sys.table_kind(),
+            disturbances: Vec::new(),
+            candidate_sensors: Vec::new(),
         };
+        let mut info = info;
+        if let Some(inputs) = sys.unknown_inputs(&cfg) {
+            info.disturbances = inputs.channels();
+            info.candidate_sensors = inputs.candidate_sensors();
+        }
         Ok(Self { sys, info })
     }
 
@@ -524,6 +537,63 @@ where
             .map_err(|m| anyhow!("{}: key `ftc.extra_hypotheses`: {m}", sc.name))?;
         SignatureTable::structural(&sets, specs, &hyps, &jets)
             .map_err(|e| anyhow!("probing the flat maps along the reference: {e}"))
+    }
+
+    /// Each monitored fault against each declared disturbance with the sets `names` and their
+    /// residuals `specs`, at the operating points: the reference at the probe times and at the
+    /// training fault onset ([`FlatSystem::training_onset_s`], where the thesis' faults start).
+    fn disturbance_report(
+        &self,
+        cfg: &S::Config,
+        names: &[String],
+        specs: &[ResidualSpec],
+    ) -> Result<Option<flatbed_ftc::DisturbanceReport>> {
+        let Some(inputs) = self.sys.unknown_inputs(cfg) else {
+            return Ok(None);
+        };
+        let mut times = self.sys.probe_times(cfg);
+        times.push(self.sys.training_onset_s());
+        let all = self.sys.flat_sets(cfg);
+        let planned = self.sys.reference_jets(cfg)?;
+        let first: Vec<Jet<NU, K>> = times.iter().map(|&t| planned(t)).collect();
+        let reference = reference_fn::<NX, NU, K>(self.sys.flat_sets(cfg), planned);
+        let mut sets: Vec<&dyn FlatSet<NX, NU, K>> = Vec::new();
+        let mut jets = Vec::new();
+        for (i, set) in all.iter().enumerate() {
+            if !names.iter().any(|n| n == set.name()) {
+                continue;
+            }
+            sets.push(set.as_ref());
+            jets.push(if i == 0 {
+                first.clone()
+            } else {
+                jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?
+            });
+        }
+        let suffixes: Vec<String> = names
+            .iter()
+            .map(|n| {
+                if self.info.sets.len() > 1 {
+                    format!("_{n}")
+                } else {
+                    String::new()
+                }
+            })
+            .collect();
+        let model = self.sys.model(cfg);
+        let faults = derive_hypotheses(&self.info);
+        let problem = DisturbanceProblem {
+            model: &model,
+            sets: &sets,
+            residuals: specs,
+            faults: &faults,
+            inputs: inputs.as_ref(),
+            jets: &jets,
+            suffixes: &suffixes,
+        };
+        Ok(Some(problem.analyse().map_err(|e| {
+            anyhow!("the disturbance analysis along the reference: {e}")
+        })?))
     }
 
     /// The empirical table: each hypothesis' training fault ([`FlatSystem::training_faults`];
@@ -1170,13 +1240,16 @@ where
             s.ftc.sets = Some(sets.clone());
             let specs = self.specs(&s)?;
             let table = self.structural_table(&cfg, &s, &specs)?;
+            let names = s
+                .ftc
+                .set_names(&self.info.set_names())
+                .map_err(|e| anyhow!("{}", e.message))?;
+            let disturbances = self.disturbance_report(&cfg, &names, &specs)?;
             cases.push(IsolabilityCase {
-                sets: s
-                    .ftc
-                    .set_names(&self.info.set_names())
-                    .map_err(|e| anyhow!("{}", e.message))?,
+                sets: names,
                 report: IsolabilityReport::of(&table),
                 table,
+                disturbances,
             });
         }
         let region = self.sys.operating_region(&cfg)?;

@@ -100,7 +100,14 @@
 //! Detectable, isolable and ambiguous faults of a signature table (with a precise reading of
 //! `Either` cells), the difference between two tables, and — independently of any flat-output
 //! set — the MSO sets of the structural model of f with its sensors and measured inputs.
+//!
+//! # Disturbances ([`DisturbanceProblem`])
+//!
+//! Which faults the residuals tell apart from which declared disturbance (unknown input),
+//! structurally and numerically at operating points, and which candidate sensor would change
+//! that.
 
+mod disturbance;
 mod flatness;
 mod isolability;
 mod jet_map;
@@ -110,6 +117,10 @@ mod region;
 mod span;
 mod structural;
 
+pub use disturbance::{
+    CandidateSensor, DisturbanceChannel, DisturbancePair, DisturbanceProblem, DisturbanceReport,
+    NumericVerdict, PairVerdict, SensorVerdict, UnknownInputs,
+};
 pub use flatness::{
     Candidate, CandidateTable, FlatnessReport, FlatnessSettings, OrderCheck, PointCheck,
     candidate_table, check_points, test_flatness,
