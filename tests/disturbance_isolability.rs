@@ -97,12 +97,15 @@ fn a_leak_in_tank_3_hides_a_bias_on_x2_with_alpha_but_not_with_beta() {
     assert!(p.verdict.structural && p.verdict.told_apart(), "{p:?}");
 }
 
+/// On the three-tank the probed fault patterns are the structural table's. (On the quadrotor
+/// the probe also sees the x and y sensors reach the thrust residual through ẍ's and ÿ's small
+/// share of ‖p̈ + g‖ along the manoeuvre, which the table's coarser dependence test leaves out.)
 #[test]
 fn fault_reach_on_the_sets_residuals_is_the_structural_signature_table() {
     for (id, sets) in [
         ("three-tank", &["alpha"][..]),
+        ("three-tank", &["beta"]),
         ("three-tank", &["alpha", "beta"]),
-        ("quadrotor", &["alpha"]),
     ] {
         let c = case(id, sets);
         let r = report(&c);

@@ -104,6 +104,11 @@ pub fn time_series(derivatives: &[f64]) -> TimeSeries {
     TimeSeries::from_derivatives(derivatives)
 }
 
+/// The value at t = 0 of a function of time.
+pub fn series_value(s: &TimeSeries) -> f64 {
+    s.derivative(0)
+}
+
 /// [`forward_jet`] along ẋ = f(x, u) + Δẋ with the outputs reading the states plus an offset,
 /// as `perturbation` says: the jet a set's reverse map is given when an unknown input acts on
 /// the plant or a sensor is faulty. Same errors as [`forward_jet`].

@@ -45,7 +45,7 @@ pub use error::{AnalysisError, DesignError, FlatError, ForwardError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
 pub use forward::{
-    AddedRate, JetPerturbation, TimeSeries, forward_jet, perturbed_jet, time_series,
+    AddedRate, JetPerturbation, TimeSeries, forward_jet, perturbed_jet, series_value, time_series,
 };
 pub use jet::Jet;
 pub use monitor::{

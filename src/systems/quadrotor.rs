@@ -770,12 +770,15 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
 /// own).
 ///
 /// Candidate sensor: an accelerometer at the centre of mass, reading the specific force in the
-/// body frame, f_b = R₀ᵀ·(u1·R₀·e_z + F)/m = (u1/m)·e_z + R₀ᵀ·F/m, m/s², with R₀ = Rx(−φ)·Ry(−θ)
-/// the model's attitude with ψ neglected, as in its translation (eq. 3.29). Its prediction from
-/// the flat estimate is (û1/m)·e_z: the thrust alone.
+/// body frame, f_b = R₀ᵀ·(p̈ + g·e_z) (= (u1·R₀·e_z + F)/m expressed in the body), m/s², with
+/// R₀ = Rx(−φ)·Ry(−θ) the model's attitude with ψ neglected, as in its translation (eq. 3.29).
+/// Its residual turns the flat estimate's p̈ (which the outputs' jet gives, wind included) by
+/// the measured attitude: a steady force leaves it at zero, an attitude-sensor bias does not.
 struct QuadDisturbances {
     /// Mass m, kg.
     mass_kg: f64,
+    /// Gravitational acceleration g, m/s².
+    g_m_s2: f64,
     /// (ψ̈, θ̈, φ̈) per unit body torque (τ_x, τ_y, τ_z), rad/s² per N·m.
     eta_per_torque: nalgebra::Matrix3<f64>,
 }
@@ -800,6 +803,7 @@ impl QuadDisturbances {
             .unwrap_or_else(nalgebra::Matrix3::zeros);
         Self {
             mass_kg: cfg.model.mass_kg,
+            g_m_s2: cfg.model.g_m_s2,
             eta_per_torque,
         }
     }
@@ -889,14 +893,14 @@ impl UnknownInputs<12, 4> for QuadDisturbances {
         }]
     }
 
-    fn measure(&self, _sensor: usize, x: &[f64; 12], u: &[f64; 4], d: &[f64]) -> Vec<f64> {
+    fn measure(&self, _sensor: usize, x: &[f64; 12], x_dot: &[f64; 12], _u: &[f64; 4]) -> Vec<f64> {
         use nalgebra::{Rotation3, Vector3};
-        let force = Vector3::new(d[0], d[1], d[2]);
         // R₀ᵀ = Ry(θ)·Rx(φ).
         let body_from_world = Rotation3::from_axis_angle(&Vector3::y_axis(), x[idx::THETA])
             * Rotation3::from_axis_angle(&Vector3::x_axis(), x[idx::PHI]);
-        let f =
-            Vector3::new(0.0, 0.0, u[0]) / self.mass_kg + body_from_world * force / self.mass_kg;
+        let g = Vector3::new(0.0, 0.0, self.g_m_s2);
+        let p_ddot = Vector3::new(x_dot[idx::VX], x_dot[idx::VY], x_dot[idx::VZ]);
+        let f = body_from_world * (p_ddot + g);
         vec![f.x, f.y, f.z]
     }
 }

@@ -575,7 +575,8 @@ pub const RANGES: [KeyRange; 24] = [
 /// draining a_i·√(2·g·x_i): S·ẋ_i gains q_i − a_i·√(2·g·x_i).
 ///
 /// Candidate sensors: a flow meter on each pump's outlet, reading the flow the pump delivers
-/// (its input as the plant receives it); its prediction from the flat estimate is û_l.
+/// (its input as the plant receives it); its residual is that flow against the command, which
+/// a leak leaves alone and a pump fault does not.
 struct TankDisturbances(ThreeTankParams);
 
 impl UnknownInputs<3, 2> for TankDisturbances {
@@ -612,7 +613,7 @@ impl UnknownInputs<3, 2> for TankDisturbances {
             .collect()
     }
 
-    fn measure(&self, sensor: usize, _x: &[f64; 3], u: &[f64; 2], _d: &[f64]) -> Vec<f64> {
+    fn measure(&self, sensor: usize, _x: &[f64; 3], _x_dot: &[f64; 3], u: &[f64; 2]) -> Vec<f64> {
         vec![u[sensor]]
     }
 }

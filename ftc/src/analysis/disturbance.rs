@@ -3,11 +3,13 @@
 //!
 //! A system declares its disturbance channels ([`UnknownInputs`]): signals d_j(t) that act on
 //! the plant as ẋ = f(x, u) + Δẋ(x, u, d), with Δẋ = 0 at d = 0 (a wind force, a leak), and
-//! sensors it could add (an accelerometer, a flow meter) with what they would read. The flat
-//! residuals are designed without them: residual q of set s is `measured q − q̂_s(Z)`, Z the
-//! jet of the set's outputs as the sensors give it, q̂_s the reverse map of the undisturbed
-//! model; an added sensor's residual is `y − c(x̂_s, û_s, 0)`, its reading against its
-//! prediction from the flat estimate.
+//! sensors it could add (an accelerometer, a flow meter) with what they read, y = c(x, ẋ, u)
+//! (a function of the state, its derivative and the plant's input: kinematics, no model of the
+//! disturbance). The flat residuals are designed without the disturbances: residual q of set s
+//! is `measured q − q̂_s(Z)`, Z the jet of the set's outputs as the sensors give it, q̂_s the
+//! reverse map of the undisturbed model; an added sensor's residual is `y − c(x_m, f(x̂_s, û_s),
+//! u_c)`, its reading against the same function of the measured states x_m, the flat estimate's
+//! state derivative and the command u_c.
 //!
 //! At each operating point (a state and input of the reference, with the input's derivatives
 //! taken as zero) the residuals' sensitivities to each fault and disturbance, and to their
@@ -38,7 +40,7 @@
 use super::span::ROUNDING_FLOOR;
 use crate::error::AnalysisError;
 use crate::flat::{FlatSet, Model};
-use crate::forward::{JetPerturbation, TimeSeries, perturbed_jet, time_series};
+use crate::forward::{JetPerturbation, TimeSeries, perturbed_jet, series_value, time_series};
 use crate::jet::Jet;
 use crate::residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
 use nalgebra::{DMatrix, DVector};
@@ -89,9 +91,15 @@ pub trait UnknownInputs<const NX: usize, const NU: usize>: Send + Sync {
     fn candidate_sensors(&self) -> Vec<CandidateSensor> {
         Vec::new()
     }
-    /// The reading of candidate sensor `sensor` (one value per output) at state `x`, plant
-    /// input `u` and disturbance `d`. Default: none.
-    fn measure(&self, _sensor: usize, _x: &[f64; NX], _u: &[f64; NU], _d: &[f64]) -> Vec<f64> {
+    /// The reading of candidate sensor `sensor` (one value per output) at state `x`, state
+    /// derivative `x_dot` and plant input `u`. Default: none.
+    fn measure(
+        &self,
+        _sensor: usize,
+        _x: &[f64; NX],
+        _x_dot: &[f64; NX],
+        _u: &[f64; NU],
+    ) -> Vec<f64> {
         Vec::new()
     }
 }
@@ -303,18 +311,18 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize, const K: usize>
             .map(|r| largest(&|p| quantity(r.measured, p)))
             .collect();
         for (c, sensor) in sensors.iter().enumerate() {
-            for _ in self.suffixes {
-                for i in 0..sensor.outputs.len() {
-                    reference.push(largest(&|p| {
-                        let zero = vec![0.0; channels.len()];
-                        self.inputs
-                            .measure(c, &p.x, &p.u, &zero)
-                            .get(i)
-                            .copied()
-                            .unwrap_or(0.0)
-                    }));
-                }
-            }
+            // One scale per sensor: its largest reading over outputs and points.
+            let scale = largest(&|p| {
+                let x_dot = self.model.f(&p.x, &p.u);
+                self.inputs
+                    .measure(c, &p.x, &x_dot, &p.u)
+                    .iter()
+                    .fold(0.0, |m, v| m.max(v.abs()))
+            });
+            reference.extend(std::iter::repeat_n(
+                scale,
+                self.suffixes.len() * sensor.outputs.len(),
+            ));
         }
         let reference: Vec<f64> = reference.iter().map(|r| r.max(1e-12)).collect();
         // Columns: each fault's probes, then each disturbance's.
@@ -544,14 +552,31 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize, const K: usize>
                 }
             });
         }
-        let zero = vec![0.0; channels.len()];
-        for c in 0..sensors.len() {
-            let reading = self.inputs.measure(c, &point.x, &point.u, &d_now);
-            for est in &estimates {
-                let predicted = self
-                    .inputs
-                    .measure(c, &est.x.data.0[0], &est.u.data.0[0], &zero);
-                r.extend(reading.iter().zip(&predicted).map(|(y, c)| y - c));
+        if !sensors.is_empty() {
+            // The plant: its state derivative with the disturbance; the FTC layer: the measured
+            // states and the command.
+            let d: Vec<TimeSeries> = d_now.iter().map(|v| time_series(&[*v])).collect();
+            let xs: [TimeSeries; NX] = std::array::from_fn(|i| time_series(&[point.x[i]]));
+            let us: [TimeSeries; NU] = std::array::from_fn(|i| time_series(&[point.u[i]]));
+            let added = self.inputs.rate(&xs, &us, &d);
+            let mut x_dot = self.model.f(&point.x, &point.u);
+            for (v, a) in x_dot.iter_mut().zip(&added) {
+                *v += series_value(a);
+            }
+            let mut x_m = point.x;
+            let mut u_c = point.u;
+            match probe {
+                Probe::Sensor(k, 0) => x_m[k] += h,
+                Probe::Actuator(l) => u_c[l] -= h,
+                Probe::Sensor(..) | Probe::Disturbance(..) => {}
+            }
+            for c in 0..sensors.len() {
+                let reading = self.inputs.measure(c, &point.x, &x_dot, &point.u);
+                for est in &estimates {
+                    let est_dot = self.model.f(&est.x.data.0[0], &est.u.data.0[0]);
+                    let predicted = self.inputs.measure(c, &x_m, &est_dot, &u_c);
+                    r.extend(reading.iter().zip(&predicted).map(|(y, c)| y - c));
+                }
             }
         }
         Ok(DVector::from_vec(r))
