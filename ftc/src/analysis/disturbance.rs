@@ -21,7 +21,9 @@
 //! ```text
 //! structural  some residual reached by f (at any point, through any derivative) is never
 //!             reached by d: that residual decouples d and still sees f. If d's pattern
-//!             equals or contains f's, no residual of the set can tell them apart.
+//!             equals or contains f's, no residual of the set can tell them apart. Reached:
+//!             the residual's change, relative to its quantity, is above 1e-6 of the largest
+//!             relative change the perturbation makes there (independent of its size).
 //! dynamic     at an operating point, the residual directions of f and its derivatives are
 //!             not all in the span of d's and its derivatives' (a rank test on the
 //!             equilibrated sensitivities, |sin| of the angle > 1e-6): some linear
@@ -210,9 +212,16 @@ const SIN_TOLERANCE: f64 = 1e-6;
 /// Relative step of the central differences, times a perturbation's scale.
 const STEP: f64 = 1e-6;
 
-/// A residual change counts as reached above this fraction of the residual's quantity (its
-/// largest magnitude over the points), for a step of [`STEP`] times the perturbation's scale.
-const REACH: f64 = 1e-10;
+/// A residual is reached by a perturbation when its change, relative to the residual's
+/// quantity (its largest magnitude over the points), exceeds this fraction of the largest such
+/// relative change the perturbation makes at that point: a test that does not depend on the
+/// perturbation's scale, so that a fault and a disturbance acting through the same jet entry
+/// reach the same residuals.
+const REACH: f64 = 1e-6;
+
+/// Relative changes below this fraction of a residual's quantity are rounding (the step of
+/// [`STEP`] makes genuine first-order changes many orders larger).
+const ROUNDING: f64 = 1e-13;
 
 /// One perturbation probed: its kind and the derivative order of its signal.
 #[derive(Debug, Clone, Copy)]
@@ -365,8 +374,12 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize, const K: usize>
                 let plus = self.residual_vector(point, p, probe, h, &sensors, &channels)?;
                 let minus = self.residual_vector(point, p, probe, -h, &sensors, &channels)?;
                 let change = (plus - minus) / 2.0;
+                let relative: Vec<f64> = (0..names.len())
+                    .map(|r| change[r].abs() / reference[r])
+                    .collect();
+                let strongest = relative.iter().copied().fold(0.0, f64::max);
                 for r in 0..names.len() {
-                    if change[r].abs() > REACH * reference[r] {
+                    if relative[r] > ROUNDING && relative[r] > REACH * strongest {
                         reach_col[c][r] = true;
                     }
                     m[(r, c)] = change[r] / h;
