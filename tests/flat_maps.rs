@@ -96,16 +96,18 @@ fn wrong_shapes_are_refused_with_their_lengths() {
     let (system, sc) = maps_of("three-tank");
     let maps = system.flat_maps(&sc).expect("maps");
     let m = &maps[0];
-    let e = m.forward(&[0.5, 0.4], &[1e-5, 1e-5], &[]).unwrap_err();
+    let e = m
+        .forward(&[0.5, 0.4], &[1e-5, 1e-5], &[])
+        .expect_err("a shape error");
     assert_eq!(e.to_string(), "the state x has 2 entries, the system has 3");
-    let e = m.reverse(&[vec![0.5, 0.0]]).unwrap_err();
+    let e = m.reverse(&[vec![0.5, 0.0]]).expect_err("a shape error");
     assert_eq!(
         e.to_string(),
         "the flag has 1 rows, the set has 2 flat outputs"
     );
     let e = m
         .reverse(&[vec![0.5, 0.0], vec![0.4, 0.0, 0.0]])
-        .unwrap_err();
+        .expect_err("a shape error");
     assert_eq!(
         e.to_string(),
         "row 0 of the flag has 2 entries, the set's flag has 3 (the output and 2 derivatives)"
@@ -116,6 +118,6 @@ fn wrong_shapes_are_refused_with_their_lengths() {
             &[1e-5, 1e-5],
             &[vec![0.0; 2], vec![0.0; 2]],
         )
-        .unwrap_err();
+        .expect_err("a shape error");
     assert!(e.to_string().contains("2 input derivatives given"), "{e}");
 }

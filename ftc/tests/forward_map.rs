@@ -36,22 +36,18 @@ fn round_trip<M: Model<NX, NU>, const NX: usize, const NU: usize, const K: usize
     let u: [f64; NU] = p.u.into();
     let forward = forward_jet(model, set, &x, &u, input_derivatives).expect("forward map");
     let back = set.reverse(&forward).expect("the forward jet is regular");
-    for i in 0..NX {
+    for (i, (after, before)) in back.x.iter().zip(&x).enumerate() {
         assert!(
-            close(back.x[i], x[i], 1e-9),
-            "{}: state {i}: {} after the round trip, {} before",
+            close(*after, *before, 1e-9),
+            "{}: state {i}: {after} after the round trip, {before} before",
             set.name(),
-            back.x[i],
-            x[i]
         );
     }
-    for j in 0..NU {
+    for (j, (after, before)) in back.u.iter().zip(&u).enumerate() {
         assert!(
-            close(back.u[j], u[j], 1e-9),
-            "{}: input {j}: {} after the round trip, {} before",
+            close(*after, *before, 1e-9),
+            "{}: input {j}: {after} after the round trip, {before} before",
             set.name(),
-            back.u[j],
-            u[j]
         );
     }
     // ż = ∂h/∂x · f(x, u).
@@ -82,7 +78,7 @@ fn along_a_simulation<M: Model<NX, NU>, const NX: usize, const NU: usize, const 
 ) {
     let f = |t: f64, x: &SVector<f64, NX>| {
         let ut: [f64; NU] = std::array::from_fn(|j| u[j] + udot[j] * t);
-        SVector::<f64, NX>::from(model.f(&x.clone().into(), &ut))
+        SVector::<f64, NX>::from(model.f(&(*x).into(), &ut))
     };
     let simulate = |dt: f64| {
         let steps = 100;
