@@ -234,7 +234,11 @@ mod tests {
         let jet = Jet::<2, 1>::zeros();
         assert!(Skewed.reverse(&jet).is_err());
         let boxed: Box<dyn FlatSet<3, 2, 1>> = Box::new(Skewed);
-        assert!(boxed.reverse_near(&jet, &FlatPoint::new([0.0; 3], [0.0; 2])).is_err());
+        assert!(
+            boxed
+                .reverse_near(&jet, &FlatPoint::new([0.0; 3], [0.0; 2]))
+                .is_err()
+        );
         assert_eq!(boxed.name(), Skewed.name());
         assert_eq!(boxed.output(&SVector::from([0.7, 0.1, 0.0]))[0], 0.1);
     }

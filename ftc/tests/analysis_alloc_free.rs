@@ -7,8 +7,9 @@ use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams};
 use flatbed_ftc::models::quadrotor_flat::{QuadrotorFlatSet, jet_from_polynomials};
 use flatbed_ftc::models::three_tank::{ThreeTank, ThreeTankParams};
 use flatbed_ftc::{
-    EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatPoint, FlatOutputSet, FlatSet, FtcLayer, FtcSettings,
-    IsolationRule, Measured, Polynomial, ReconfigMethod, ResidualSpec, SignatureTable,
+    EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatOutputSet, FlatPoint, FlatSet,
+    FtcLayer, FtcSettings, IsolationRule, Measured, Polynomial, ReconfigMethod, ResidualSpec,
+    SignatureTable,
 };
 use nalgebra::SVector;
 use std::alloc::{GlobalAlloc, Layout, System};

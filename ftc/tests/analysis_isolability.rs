@@ -8,7 +8,8 @@ use flatbed_ftc::analysis::{IsolabilityReport, Region, StructuralModel};
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams};
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTank, ThreeTankParams};
 use flatbed_ftc::{
-    FaultHypothesis, FaultSite, FlatOutputSet, Jet, Measured, Polynomial, ResidualSpec, SignatureTable,
+    FaultHypothesis, FaultSite, FlatOutputSet, FlatSet, Jet, Measured, Polynomial, ResidualSpec,
+    SignatureTable,
 };
 use std::collections::BTreeSet;
 

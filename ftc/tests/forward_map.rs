@@ -14,7 +14,7 @@ use flatbed_ftc::models::ducted_fan::{DuctedFan, DuctedFanFlatSet, DuctedFanPara
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams};
 use flatbed_ftc::models::quadrotor_flat::QuadrotorFlatSet;
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTank, ThreeTankParams};
-use flatbed_ftc::{FlatSet, ForwardError, Jet, Model, forward_jet};
+use flatbed_ftc::{FlatOutputSet, FlatSet, ForwardError, Jet, Model, forward_jet};
 use nalgebra::SVector;
 
 /// Relative difference of two numbers, against a floor of 1 in the quantity's unit.
