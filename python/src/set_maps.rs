@@ -5,6 +5,9 @@ use crate::{detached, py_err};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
+/// A state and an input as two 1-D arrays.
+type StateAndInput<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// The forward and reverse maps of one set of a system, with the scenario's nominal
 /// parameters. Flags are (NU, K) arrays: row i is flat output i and its K − 1 time derivatives.
 #[pyclass(module = "flatbed", frozen)]
@@ -71,7 +74,7 @@ impl FlatMaps {
         &self,
         py: Python<'py>,
         flag: PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<StateAndInput<'py>> {
         let rows: Vec<Vec<f64>> = flag
             .as_array()
             .rows()
