@@ -34,12 +34,13 @@
 //! A pair is told apart when it is structurally distinguishable and dynamically at every
 //! operating point; each candidate sensor is tried in turn, and the sensors that make an
 //! ambiguous pair told apart are named. Sensitivities are equilibrated (columns, then rows,
-//! to unit norm, after zeroing entries below [`ROUNDING_FLOOR`] of their row's largest, as in
+//! to unit norm, after zeroing entries below
+//! [`ROUNDING_FLOOR`](super::span::ROUNDING_FLOOR) of their row's largest, as in
 //! [`span_check`](super::span_check)), so the angles do not depend on units; they do depend on
 //! that weighting, and a small angle says that the two are told apart only through a weak
 //! component.
 
-use super::span::ROUNDING_FLOOR;
+use super::span::equilibrate;
 use crate::error::AnalysisError;
 use crate::flat::{FlatSet, Model};
 use crate::forward::{JetPerturbation, TimeSeries, perturbed_jet, series_value, time_series};
@@ -594,33 +595,6 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize, const K: usize>
         }
         Ok(DVector::from_vec(r))
     }
-}
-
-/// Zeroes entries below [`ROUNDING_FLOOR`] of their row's largest, then scales the non-zero
-/// columns and then the non-zero rows to unit norm.
-fn equilibrate(m: &DMatrix<f64>) -> DMatrix<f64> {
-    let mut a = m.clone();
-    for mut row in a.row_iter_mut() {
-        let floor = ROUNDING_FLOOR * row.amax();
-        row.apply(|v| {
-            if v.abs() <= floor {
-                *v = 0.0;
-            }
-        });
-    }
-    for mut col in a.column_iter_mut() {
-        let n = col.norm();
-        if n > 0.0 {
-            col.unscale_mut(n);
-        }
-    }
-    for mut row in a.row_iter_mut() {
-        let n = row.norm();
-        if n > 0.0 {
-            row.unscale_mut(n);
-        }
-    }
-    a
 }
 
 /// The largest |sin| of the angle between a column of `faults` and the span of `span`

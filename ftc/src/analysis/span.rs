@@ -39,19 +39,10 @@ impl SpanCheck {
 /// one ulp; a column of such residues would otherwise be scaled up to unit size.)
 pub const ROUNDING_FLOOR: f64 = 1e-12;
 
-/// Tests whether the unit rows e₀ … e_{selected−1} lie in the row span of `df` (rows:
-/// equations, columns: unknowns). Before the SVD, entries below [`ROUNDING_FLOOR`] of their row's
-/// largest are zeroed, then every non-zero column of `df` is scaled to unit norm and then every
-/// non-zero row: neither scaling changes whether eᵢ lies in the row span (column scaling maps eᵢ
-/// to a multiple of itself), but both make the relative tolerance `rtol` meaningful when
-/// unknowns and equations have very different units. Returns `None` when `df` has a non-finite
-/// entry.
-pub fn span_check(df: &DMatrix<f64>, selected: usize, rtol: f64) -> Option<SpanCheck> {
-    if df.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let (rows, cols) = df.shape();
-    let mut a = df.clone();
+/// Zeroes entries below [`ROUNDING_FLOOR`] of their row's largest, then scales the non-zero
+/// columns and then the non-zero rows to unit norm.
+pub(super) fn equilibrate(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut a = m.clone();
     for mut row in a.row_iter_mut() {
         let floor = ROUNDING_FLOOR * row.amax();
         row.apply(|v| {
@@ -72,6 +63,22 @@ pub fn span_check(df: &DMatrix<f64>, selected: usize, rtol: f64) -> Option<SpanC
             row.unscale_mut(n);
         }
     }
+    a
+}
+
+/// Tests whether the unit rows e₀ … e_{selected−1} lie in the row span of `df` (rows:
+/// equations, columns: unknowns). Before the SVD, entries below [`ROUNDING_FLOOR`] of their row's
+/// largest are zeroed, then every non-zero column of `df` is scaled to unit norm and then every
+/// non-zero row: neither scaling changes whether eᵢ lies in the row span (column scaling maps eᵢ
+/// to a multiple of itself), but both make the relative tolerance `rtol` meaningful when
+/// unknowns and equations have very different units. Returns `None` when `df` has a non-finite
+/// entry.
+pub fn span_check(df: &DMatrix<f64>, selected: usize, rtol: f64) -> Option<SpanCheck> {
+    if df.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let (rows, cols) = df.shape();
+    let a = equilibrate(df);
     let stacked = DMatrix::from_fn(rows + selected, cols, |i, j| {
         if i < rows {
             a[(i, j)]
