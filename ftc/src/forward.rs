@@ -1,7 +1,7 @@
 //! The forward flat map: the jet of the flat outputs (z, ż, …, z⁽ᴷ⁻¹⁾) at a state, an input
 //! and the input's time derivatives, along ẋ = f(x, u).
 //!
-//! The reverse map of a [`FlatSet`](crate::FlatSet) goes from a jet to (x, u); this goes back.
+//! The reverse map of a [`FlatSet`] goes from a jet to (x, u); this goes back.
 //! Together they are the pair a trajectory planner such as python-control's `flatsys` needs.
 //!
 //! Time is carried by [`TimeSeries`]: six nested dual numbers whose infinitesimals all stand

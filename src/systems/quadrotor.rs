@@ -728,7 +728,7 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
     }
 
     /// A force on the translational dynamics (world frame) and a torque (body frame), with an
-    /// accelerometer as the candidate sensor ([`QuadDisturbances`]).
+    /// accelerometer as the candidate sensor.
     fn unknown_inputs(&self, cfg: &QuadrotorConfig) -> Option<Box<dyn UnknownInputs<12, 4>>> {
         Some(Box::new(QuadDisturbances::new(cfg)))
     }

@@ -473,7 +473,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
     }
 
     /// Unmeasured inflows and leaks of each tank, with flow meters on the pumps as candidate
-    /// sensors ([`TankDisturbances`]).
+    /// sensors (`TankDisturbances`).
     fn unknown_inputs(&self, cfg: &ThreeTankConfig) -> Option<Box<dyn UnknownInputs<3, 2>>> {
         Some(Box::new(TankDisturbances(cfg.model)))
     }
