@@ -127,12 +127,21 @@ pub fn riccati_residual(
     (rhs - p).norm() / p.norm()
 }
 
-/// Spectral radius of a square matrix (largest eigenvalue modulus).
+/// Spectral radius of a square matrix (largest eigenvalue modulus); NaN when an entry is not
+/// finite or the Schur iteration does not converge within 1000 sweeps per row (a mutated or
+/// diverged model must end in a verdict, not in an endless loop).
 pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
-    m.complex_eigenvalues()
-        .iter()
-        .map(|c| c.norm())
-        .fold(0.0, f64::max)
+    if m.iter().any(|v| !v.is_finite()) {
+        return f64::NAN;
+    }
+    match nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, 1000 * m.nrows().max(1)) {
+        Some(schur) => schur
+            .complex_eigenvalues()
+            .iter()
+            .map(|c| c.norm())
+            .fold(0.0, f64::max),
+        None => f64::NAN,
+    }
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@
 
 use super::LqrController;
 use crate::flat::Model;
-use crate::lqr::{discretise, linearise};
+use crate::lqr::{discretise, linearise, spectral_radius};
 use nalgebra::{Complex, DMatrix, DVector, SVector};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
@@ -61,11 +61,8 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
         for i in 0..n {
             closed[(i, k)] += b[i];
         }
-        let spectral_radius = closed
-            .complex_eigenvalues()
-            .iter()
-            .fold(0.0_f64, |r, l| r.max(l.norm()));
-        if spectral_radius.is_nan() || spectral_radius >= 1.0 {
+        let rho = spectral_radius(&closed);
+        if rho.is_nan() || rho >= 1.0 {
             return DelayMargin {
                 margin_s: Some(0.0),
                 crossover_rad_s: None,
@@ -135,10 +132,7 @@ impl<const NX: usize, const NU: usize, const NI: usize> LqrController<NX, NU, NI
             closed[(n + j, n + j)] = pole;
             closed[(n + j, input)] += 1.0 - pole;
         }
-        closed
-            .complex_eigenvalues()
-            .iter()
-            .fold(0.0_f64, |r, l| r.max(l.norm()))
+        spectral_radius(&closed)
     }
 }
 
