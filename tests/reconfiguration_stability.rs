@@ -62,3 +62,36 @@ fn the_quadrotor_flat_estimate_of_theta_is_refused_and_auto_picks_the_other() {
     );
     assert_eq!(theta.accepted, [ReconfigMethod::MeasurementMinusFault]);
 }
+
+/// The quadrotor's attitude loop is the same LQR loop whatever the mass it is designed for
+/// (the Riccati design rescales the thrust channel), so the check's verdict and margin must
+/// not move with it. (nalgebra's Schur iteration stalled on the sampled loop at 0.30, 0.40,
+/// 0.55, 0.60 and 0.70 kg, and the check refused every method there.)
+#[test]
+fn the_quadrotor_check_does_not_flip_with_the_mass() {
+    let base = scenario("quadrotor.toml");
+    let system = flatbed::systems::builtin_of(&base).expect("built-in system");
+    let theta_margin = |sc: &Scenario| {
+        let check = system
+            .reconfiguration_check(sc)
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        let theta = check
+            .sensors
+            .iter()
+            .find(|s| s.state == "theta")
+            .expect("θ can be replaced")
+            .clone();
+        assert_eq!(theta.accepted, [ReconfigMethod::MeasurementMinusFault]);
+        theta.delay_margin_s.expect("the attitude loop crosses")
+    };
+    let nominal = theta_margin(&base);
+    for mass_kg in [0.30, 0.40, 0.45, 0.55, 0.60, 0.70] {
+        let sc = flatbed::campaign::apply_point(system, &base, "quadrotor.model.mass_kg", mass_kg)
+            .expect("mass override");
+        let margin = theta_margin(&sc);
+        assert!(
+            (margin - nominal).abs() < 0.1 * nominal,
+            "{mass_kg} kg: θ delay margin {margin} s vs {nominal} s at 0.52 kg"
+        );
+    }
+}

@@ -128,20 +128,72 @@ pub fn riccati_residual(
 }
 
 /// Spectral radius of a square matrix (largest eigenvalue modulus); NaN when an entry is not
-/// finite or the Schur iteration does not converge within 1000 sweeps per row (a mutated or
-/// diverged model must end in a verdict, not in an endless loop).
+/// finite or the Schur iteration does not converge (a mutated or diverged model must end in a
+/// verdict, not in an endless loop). nalgebra's QR iteration has no exceptional shifts and
+/// stalls on sampled loops with poles clustered near 1 (the quadrotor's LQR loop at 0.30,
+/// 0.40, 0.55, 0.60, 0.70 kg did, at ε and 1000 sweeps per row): so the matrix is balanced
+/// first ([`balance`], as LAPACK does), and a stalled iteration is retried with the deflation
+/// tolerance 4, 16, 64, 256·ε (each still moves an eigenvalue by about tolerance·‖M‖; the
+/// radii found agree to 1e-11 where several converge).
 pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
     if m.iter().any(|v| !v.is_finite()) {
         return f64::NAN;
     }
-    match nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, 1000 * m.nrows().max(1)) {
-        Some(schur) => schur
-            .complex_eigenvalues()
-            .iter()
-            .map(|c| c.norm())
-            .fold(0.0, f64::max),
-        None => f64::NAN,
+    let sweeps = 1000 * m.nrows().max(1);
+    let balanced = balance(m);
+    [1.0, 4.0, 16.0, 64.0, 256.0]
+        .into_iter()
+        .find_map(|tol| {
+            nalgebra::linalg::Schur::try_new(balanced.clone(), tol * f64::EPSILON, sweeps)
+        })
+        .map_or(f64::NAN, |schur| {
+            schur
+                .complex_eigenvalues()
+                .iter()
+                .map(|c| c.norm())
+                .fold(0.0, f64::max)
+        })
+}
+
+/// The similarity D⁻¹·M·D, D diagonal with powers of two (exact in floating point), that
+/// brings each row's and column's off-diagonal 1-norms within a factor of two of each other
+/// (Parlett–Reinsch balancing): the same eigenvalues, a smaller norm for the QR iteration.
+fn balance(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut b = m.clone();
+    let n = b.nrows();
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for i in 0..n {
+            let off = |v: nalgebra::DVectorView<f64>| -> f64 {
+                v.iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != i)
+                    .map(|(_, x)| x.abs())
+                    .sum()
+            };
+            let (c, r) = (
+                off(b.column(i).as_view()),
+                off(b.row(i).transpose().as_view()),
+            );
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let (mut cs, mut rs, mut f) = (c, r, 1.0);
+            while cs < rs / 2.0 {
+                (cs, rs, f) = (cs * 2.0, rs / 2.0, f * 2.0);
+            }
+            while cs >= rs * 2.0 {
+                (cs, rs, f) = (cs / 2.0, rs * 2.0, f / 2.0);
+            }
+            if cs + rs < 0.95 * (c + r) {
+                changed = true;
+                b.row_mut(i).unscale_mut(f);
+                b.column_mut(i).scale_mut(f);
+            }
+        }
     }
+    b
 }
 
 #[cfg(test)]
@@ -168,6 +220,27 @@ mod tests {
         assert!(rho < 1.0, "closed loop spectral radius {rho}");
         // P is symmetric positive definite.
         assert!(pm.clone().cholesky().is_some());
+    }
+
+    #[test]
+    fn balancing_keeps_the_eigenvalues_and_evens_the_norms() {
+        // M = D·S·Λ·S⁻¹·D⁻¹: eigenvalues 0.5, 0.9, 0.999, states scaled over eight decades.
+        let s = DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0]);
+        let lambda = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![0.5, 0.9, 0.999]));
+        let d = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 1e4, 1e8]));
+        let d_inv = d.clone().try_inverse().expect("diagonal");
+        let s_inv = s.clone().try_inverse().expect("invertible");
+        let m = &d * &s * &lambda * &s_inv * &d_inv;
+        let b = balance(&m);
+        assert!((b.trace() - 2.399).abs() < 1e-12, "trace {}", b.trace());
+        for i in 0..3 {
+            let c: f64 = (0..3).filter(|&j| j != i).map(|j| b[(j, i)].abs()).sum();
+            let r: f64 = (0..3).filter(|&j| j != i).map(|j| b[(i, j)].abs()).sum();
+            assert!(c / r < 4.0 && r / c < 4.0, "row/column {i}: {r:e} vs {c:e}");
+        }
+        assert!(b.norm() < 1e-3 * m.norm(), "{} vs {}", b.norm(), m.norm());
+        let rho = spectral_radius(&m);
+        assert!((rho - 0.999).abs() < 1e-9, "spectral radius {rho}");
     }
 
     #[test]
