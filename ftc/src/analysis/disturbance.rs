@@ -493,23 +493,15 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize, const K: usize>
         let mut estimates = Vec::with_capacity(self.sets.len());
         for (s, set) in self.sets.iter().enumerate() {
             let mut series = vec![0.0; K];
-            let (perturbation, rate);
-            let delta = match probe {
+            let rate;
+            let perturbation = match probe {
                 Probe::Actuator(_) => None,
                 Probe::Sensor(k, order) => {
                     series[order] = h;
-                    perturbation = JetPerturbation {
+                    Some(JetPerturbation {
                         rate: None,
                         offset: Some((k, &series[..])),
-                    };
-                    Some(perturbed_jet(
-                        self.model,
-                        *set,
-                        &point.x,
-                        &point.u,
-                        &[],
-                        &perturbation,
-                    ))
+                    })
                 }
                 Probe::Disturbance(j, order) => {
                     series[order] = h;
@@ -519,20 +511,14 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize, const K: usize>
                     rate = move |x: &[TimeSeries; NX], u: &[TimeSeries; NU]| {
                         self.inputs.rate(x, u, &d)
                     };
-                    perturbation = JetPerturbation {
+                    Some(JetPerturbation {
                         rate: Some(&rate),
                         offset: None,
-                    };
-                    Some(perturbed_jet(
-                        self.model,
-                        *set,
-                        &point.x,
-                        &point.u,
-                        &[],
-                        &perturbation,
-                    ))
+                    })
                 }
             };
+            let delta =
+                perturbation.map(|q| perturbed_jet(self.model, *set, &point.x, &point.u, &[], &q));
             let jet = match delta {
                 None => point.jets[s],
                 Some(j) => point.jets[s] + (j.map_err(fwd)? - point.forward[s]),
