@@ -22,11 +22,12 @@
 //!
 //! The README's "Rapier step" section holds the table this prints and the setting chosen.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use flatbed::campaign::{self, Campaign, RunSpec};
-use flatbed::record::{Recorder, RunHeader, Tick};
+use flatbed::record::Records;
 use flatbed::scenario::{FaultSection, Scenario};
 use flatbed::summary::RunSummary;
+use flatbed::toml_path::KeyPath;
 use flatbed_physics::FaultKind;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -70,53 +71,33 @@ fn settings() -> Vec<Setting> {
 
 /// The scenario with the Rapier plant stepped at `s` (validated).
 fn with_setting(sc: &Scenario, s: Setting) -> Result<Scenario> {
-    let mut sc = sc.clone();
-    let rapier = sc
-        .system
-        .entry("rapier")
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let Some(t) = rapier.as_table_mut() else {
-        bail!("{}: `quadrotor.rapier` is not a table", sc.name);
+    let system = flatbed::systems::builtin_of(sc)?;
+    let set = |sc: &Scenario, key: &str, v: toml::Value| -> Result<Scenario> {
+        let path = KeyPath::parse(key).context("key path")?;
+        Ok(sc.with_value(system, &path, v)?)
     };
-    t.insert(
-        "solver_substeps".into(),
+    let sc = set(
+        sc,
+        "quadrotor.rapier.solver_substeps",
         toml::Value::Integer(s.substeps as i64),
-    );
-    t.insert("physics_dt_s".into(), toml::Value::Float(s.physics_dt_s));
-    flatbed::systems::builtin_of(&sc)?
-        .validate(&sc)
-        .map_err(|e| anyhow::anyhow!("{}: {}", sc.name, e.message))?;
-    Ok(sc)
+    )?;
+    set(
+        &sc,
+        "quadrotor.rapier.physics_dt_s",
+        toml::Value::Float(s.physics_dt_s),
+    )
 }
 
-/// Keeps the true state of every tick.
-#[derive(Default)]
-struct TrueStates(Vec<[f64; 12]>);
-
-impl Recorder for TrueStates {
-    fn start(&mut self, _: &RunHeader) -> Result<()> {
-        Ok(())
-    }
-    fn tick(&mut self, tick: &Tick<'_>) -> Result<()> {
-        let mut x = [0.0; 12];
-        x.copy_from_slice(&tick.x_true[..12]);
-        self.0.push(x);
-        Ok(())
-    }
-    fn finish(&mut self, _: &RunSummary) -> Result<()> {
-        Ok(())
-    }
-}
-
-/// Largest position error (m) and attitude error (rad) of `a` against the reference `r`, over
-/// the ticks both have; infinite when their lengths differ (one run ended early).
-fn errors(a: &[[f64; 12]], r: &[[f64; 12]]) -> (f64, f64) {
-    if a.len() != r.len() {
+/// Largest position error (m) and attitude error (rad) of the true states in `a` against the
+/// reference `r`; infinite when their lengths differ (one run ended early).
+fn errors(a: &Records, r: &Records) -> (f64, f64) {
+    if a.rows() != r.rows() {
         return (f64::INFINITY, f64::INFINITY);
     }
-    a.iter().zip(r).fold((0.0, 0.0), |(p, q), (x, y)| {
-        let dp = ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt();
-        let da = (6..9).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+    (0..a.rows()).fold((0.0, 0.0), |(p, q), i| {
+        let d = |k: usize| a.true_at(i, k) - r.true_at(i, k);
+        let dp = (d(0).powi(2) + d(1).powi(2) + d(2).powi(2)).sqrt();
+        let da = (6..9).map(|k| d(k).abs()).fold(0.0, f64::max);
         (f64::max(p, dp), f64::max(q, da))
     })
 }
@@ -200,12 +181,12 @@ fn main() -> Result<()> {
     let jobs: Vec<(usize, usize)> = (0..cases.len())
         .flat_map(|c| (0..all.len()).map(move |s| (c, s)))
         .collect();
-    let runs: Vec<(TrueStates, RunSummary, f64)> = jobs
+    let runs: Vec<(Records, RunSummary, f64)> = jobs
         .par_iter()
         .map(|&(c, s)| {
             let case = &cases[c];
             let sc = with_setting(&case.sc, all[s])?;
-            let mut rec = TrueStates::default();
+            let mut rec = Records::default();
             let t0 = Instant::now();
             let summary = flatbed::systems::builtin_of(&sc)
                 .expect("built-in system")
@@ -223,7 +204,7 @@ fn main() -> Result<()> {
         let (r, rs, _) = at(c, 0);
         for s in 0..all.len() {
             let (x, xs, secs) = at(c, s);
-            let (dp, da) = errors(&x.0, &r.0);
+            let (dp, da) = errors(x, r);
             let same = fdi(xs) == fdi(rs);
             worst[s] = (worst[s].0.max(dp), worst[s].1.max(da), worst[s].2 && same);
             cost[s] += secs;

@@ -6,32 +6,12 @@
 //! noise, so only the rigid body's integration differs. The whole study, over the shipped
 //! scenarios and the robust-FDI rows, is `examples/rapier_step_convergence.rs`.
 
-use anyhow::Result;
-use flatbed::record::{Recorder, RunHeader, Tick};
+use flatbed::record::Records;
 use flatbed::scenario::{FaultSection, Scenario};
-use flatbed::summary::RunSummary;
+use flatbed::toml_path::KeyPath;
 use flatbed_ftc::ReconfigMethod;
 use flatbed_physics::{FaultKind, RapierQuadParams};
 use std::path::Path;
-
-/// Keeps the true state of every tick.
-#[derive(Default)]
-struct TrueStates(Vec<[f64; 12]>);
-
-impl Recorder for TrueStates {
-    fn start(&mut self, _: &RunHeader) -> Result<()> {
-        Ok(())
-    }
-    fn tick(&mut self, tick: &Tick<'_>) -> Result<()> {
-        let mut x = [0.0; 12];
-        x.copy_from_slice(&tick.x_true[..12]);
-        self.0.push(x);
-        Ok(())
-    }
-    fn finish(&mut self, _: &RunSummary) -> Result<()> {
-        Ok(())
-    }
-}
 
 fn sigma(sc: &Scenario, key: &str) -> f64 {
     sc.system
@@ -60,36 +40,28 @@ fn default_substeps_stay_within_a_tenth_of_the_noise_of_sixteen() {
     sc.duration_s = 40.0;
     let system = flatbed::systems::builtin_of(&sc).expect("built-in system");
     let design = flatbed::runner::design_for(system, &sc, None).expect("design");
-    let run = |substeps: usize| {
-        let mut s = sc.clone();
-        let rapier = s
-            .system
-            .entry("rapier")
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        rapier
-            .as_table_mut()
-            .expect("quadrotor.rapier is a table")
-            .insert(
-                "solver_substeps".into(),
-                toml::Value::Integer(substeps as i64),
-            );
-        system.validate(&s).expect("valid scenario");
-        let mut rec = TrueStates::default();
+    let substeps = KeyPath::parse("quadrotor.rapier.solver_substeps").expect("key path");
+    let run = |n: usize| {
+        let s = sc
+            .with_value(system, &substeps, toml::Value::Integer(n as i64))
+            .expect("valid scenario");
+        let mut rec = Records::default();
         let summary = system.run(&s, &design, &mut rec).expect("run");
         assert!(
             summary.exit.is_completed(),
-            "{substeps} substeps: {}",
+            "{n} substeps: {}",
             summary.exit
         );
-        rec.0
+        rec
     };
     let default = run(RapierQuadParams::default().solver_substeps);
     let fine = run(16);
-    assert_eq!(default.len(), fine.len());
+    assert_eq!(default.rows(), fine.rows());
     let (mut dp, mut da) = (0.0_f64, 0.0_f64);
-    for (x, r) in default.iter().zip(&fine) {
-        dp = dp.max(((x[0] - r[0]).powi(2) + (x[1] - r[1]).powi(2) + (x[2] - r[2]).powi(2)).sqrt());
-        da = (6..9).fold(da, |m, i| m.max((x[i] - r[i]).abs()));
+    for i in 0..default.rows() {
+        let d = |k: usize| default.true_at(i, k) - fine.true_at(i, k);
+        dp = dp.max((d(0).powi(2) + d(1).powi(2) + d(2).powi(2)).sqrt());
+        da = (6..9).fold(da, |m, k| m.max(d(k).abs()));
     }
     let (sp, sa) = (
         sigma(&sc, "position_sigma_m"),
