@@ -225,7 +225,8 @@ def campaign(
 def systems() -> List[Dict[str, Any]]:
     """The built-in systems: id, title, states and inputs with units, flat-output sets and
     what they read, residuals and fault hypotheses of the built-in scenario, fidelities,
-    mismatch keys, plant targets."""
+    mismatch keys, plant targets, disturbance channels (unknown inputs: name, SI unit, frame,
+    typical magnitude ``scale``) and the candidate sensors the isolability analysis tries."""
     return _flatbed.systems()
 
 

@@ -156,6 +156,17 @@ pub fn system_info(system: &dyn System) -> Result<Value> {
                 "amplitude": [p.amplitude.0, p.amplitude.1], "about": p.about,
             }))
             .collect::<Vec<_>>(),
+        "disturbances": info.disturbances.iter()
+            .map(|d| json!({
+                "name": d.name, "unit": d.unit, "frame": d.frame, "about": d.about,
+                "scale": d.scale,
+            }))
+            .collect::<Vec<_>>(),
+        "candidate_sensors": info.candidate_sensors.iter()
+            .map(|c| json!({
+                "name": c.name, "outputs": c.outputs, "units": c.units, "about": c.about,
+            }))
+            .collect::<Vec<_>>(),
         "scenario": format!("assets/scenarios/{}.toml", info.id),
     }))
 }

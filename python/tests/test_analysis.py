@@ -28,6 +28,14 @@ def test_systems_are_the_built_in_ones_with_units_and_scenarios():
     quad = systems[ids.index("quadrotor")]
     assert len(quad["states"]) == 12 and len(quad["inputs"]) == 4
     assert "mass" in [m["name"] for m in quad["mismatch"]]
+    # The wind's channels and the sensor that tells them from a tilt-sensor bias.
+    forces = {d["name"]: d for d in quad["disturbances"]}
+    assert forces["force_x"]["unit"] == "N" and forces["force_x"]["frame"] == "world"
+    assert all(d["scale"] > 0 for d in quad["disturbances"])
+    accel = [c for c in quad["candidate_sensors"] if c["name"] == "accelerometer"]
+    assert accel and len(accel[0]["outputs"]) == len(accel[0]["units"]) == 3
+    tank = systems[ids.index("three-tank")]
+    assert "leak_1" in [d["name"] for d in tank["disturbances"]]
 
 
 def test_flatness_finds_the_systems_own_sets_flat():
