@@ -317,6 +317,7 @@ fn prepare(c: &Campaign, run: &RunSpec) -> Prepared {
         rms_with: None,
         rms_without: None,
         exit_without: None,
+        reconfiguration_quality: None,
     };
     let sc = match c.scenario(run) {
         Ok(sc) => sc,
@@ -379,6 +380,7 @@ fn fill(c: &Campaign, p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow
             row.isolated = s.isolated.clone();
             row.false_alarm = s.false_alarm_before_onset;
             row.reconfiguration_t_s = s.reconfiguration.map(|r| r.t_s);
+            row.reconfiguration_quality = s.reconfiguration_quality.clone();
             match &truth {
                 Some(f) => {
                     row.detected = !s.fired_after_onset.is_empty();

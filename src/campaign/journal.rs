@@ -6,6 +6,7 @@
 use super::exec::Shard;
 use super::expand::FaultTruth;
 use crate::output::write_atomic;
+use crate::record::quality::ReconfigQuality;
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -165,6 +166,12 @@ pub struct RunRow {
     pub rms_without: Option<f64>,
     /// Exit of the run without reconfiguration.
     pub exit_without: Option<String>,
+    /// How the run with reconfiguration hid its sensor fault (as `summary.json`'s
+    /// `reconfiguration_quality`, without the fault-free twin's and the oracle's IAE, which
+    /// only `flatbed run` computes); `null` for fault-free, actuator and plant faults, and in
+    /// journals of earlier versions.
+    #[serde(default)]
+    pub reconfiguration_quality: Option<ReconfigQuality>,
 }
 
 /// Reads a journal: rows in file order. A last line without its newline (a run interrupted
@@ -309,6 +316,7 @@ mod tests {
             rms_with: Some(x * 1e-9),
             rms_without: Some(x),
             exit_without: None,
+            reconfiguration_quality: None,
         }
     }
 

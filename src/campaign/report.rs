@@ -5,6 +5,7 @@
 use super::exec::ThresholdEntry;
 use super::journal::{Manifest, RunRow};
 use crate::output::write_atomic;
+use crate::record::quality::ReconfigQuality;
 use anyhow::Result;
 use flatbed_render::{
     Heatmap, HeatmapPanel, Panel, Series, StateChart, heatmap, palette, state_chart,
@@ -81,6 +82,7 @@ pub fn summary_csv(rows: &[RunRow]) -> String {
         ]
         .map(String::from),
     );
+    head.extend(QUALITY_COLUMNS.map(|(name, _)| name.to_string()));
     let mut s = head.join(",");
     s.push('\n');
     for r in rows {
@@ -117,11 +119,42 @@ pub fn summary_csv(rows: &[RunRow]) -> String {
             csv_field(r.exit_without.as_deref().unwrap_or("")),
             csv_field(&r.exit_detail),
         ]);
+        f.extend(
+            QUALITY_COLUMNS
+                .map(|(_, value)| opt(r.reconfiguration_quality.as_ref().and_then(value))),
+        );
         s.push_str(&f.join(","));
         s.push('\n');
     }
     s
 }
+
+/// One measure read from a run's reconfiguration quality.
+type QualityField = fn(&ReconfigQuality) -> Option<f64>;
+
+/// The reconfiguration quality's columns of `summary.csv` (named as in `summary.json`'s
+/// `reconfiguration_quality`, in the watched state's unit unless named otherwise); empty for a
+/// run without it.
+const QUALITY_COLUMNS: [(&str, QualityField); 8] = [
+    ("peak_deviation_before_switch", |q| {
+        Some(q.peak_deviation_before_switch)
+    }),
+    ("control_jump_fraction_at_switch", |q| {
+        q.control_jump_fraction_at_switch
+    }),
+    ("peak_above_reference_after_switch", |q| {
+        q.peak_above_reference_after_switch
+    }),
+    ("peak_below_reference_after_switch", |q| {
+        q.peak_below_reference_after_switch
+    }),
+    ("substitute_deviation_rms", |q| q.substitute_deviation_rms),
+    ("settling_time_s", |q| q.settling_time_s),
+    ("saturated_fraction_after_onset", |q| {
+        Some(q.saturated_fraction_after_onset)
+    }),
+    ("iae_after_onset", |q| Some(q.iae_after_onset)),
+];
 
 fn kind_name(k: flatbed_physics::FaultKind) -> &'static str {
     match k {
@@ -468,6 +501,8 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
         }
     }
 
+    quality_md(&mut s, &groups, &fault_groups, &faulty);
+
     // Failures.
     let _ = writeln!(s, "\n## Runs that did not complete\n");
     if failed.is_empty() {
@@ -497,6 +532,97 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
          marginal over the other parameters)."
     );
     s
+}
+
+/// Writes the reconfiguration-quality table: per plant, fidelity and fault, over the runs
+/// whose summary has a reconfiguration quality (sensor faults), the median and worst of each
+/// measure. Blocks that differ only by their `ftc.*` settings (a method, a transfer, a blend
+/// length) are rows of their own, on the same noise when their `noise_seeds` are the same list.
+fn quality_md(
+    s: &mut String,
+    groups: &BTreeSet<(String, String)>,
+    fault_groups: &[String],
+    faulty: &[&RunRow],
+) {
+    let _ = writeln!(s, "\n## Reconfiguration quality (sensor faults)\n");
+    let _ = writeln!(
+        s,
+        "The watched state is the faulted sensor's, deviations x_true − x_ref in its unit \
+         (`summary.json`'s `reconfiguration_quality`; median / worst over the runs).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| plant | fidelity | fault | state | runs | switched | peak deviation before switch \
+         | control jump at switch, % of range | above reference after switch | below reference \
+         after switch | settling time, s | saturated after onset | IAE after onset, unit·s |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    let sorted = |v: Vec<f64>| {
+        let mut v: Vec<f64> = v.into_iter().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let median_worst = |v: &[f64], worst: Option<f64>, fmt: &dyn Fn(f64) -> String| match (
+        percentile(v, 50.0),
+        worst,
+    ) {
+        (Some(m), Some(w)) => format!("{} / {}", fmt(m), fmt(w)),
+        _ => "–".into(),
+    };
+    let mut any = false;
+    for (p, f) in groups {
+        for g in fault_groups {
+            let qs: Vec<&ReconfigQuality> = faulty
+                .iter()
+                .filter(|r| &r.plant == p && &r.fidelity == f && &fault_group(r) == g)
+                .filter_map(|r| r.reconfiguration_quality.as_ref())
+                .collect();
+            let Some(first) = qs.first() else {
+                continue;
+            };
+            any = true;
+            let col = |name: &str| {
+                let get = QUALITY_COLUMNS
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|c| c.1)
+                    .expect("a column of QUALITY_COLUMNS");
+                sorted(qs.iter().filter_map(|q| get(q)).collect())
+            };
+            let num = |x: f64| format!("{x:.4}");
+            let pct = |x: f64| format!("{:.1} %", 100.0 * x);
+            let dev = col("peak_deviation_before_switch");
+            let jump = col("control_jump_fraction_at_switch");
+            let above = col("peak_above_reference_after_switch");
+            let below = col("peak_below_reference_after_switch");
+            let settle = col("settling_time_s");
+            let sat = col("saturated_fraction_after_onset");
+            let iae = col("iae_after_onset");
+            let switched = qs.iter().filter(|q| q.switch_t_s.is_some()).count();
+            let _ = writeln!(
+                s,
+                "| {p} | {f} | {g} | {} | {} | {switched} | {} | {} | {} | {} | {} | {} | {} |",
+                first.state,
+                qs.len(),
+                median_worst(&dev, dev.last().copied(), &num),
+                median_worst(&jump, jump.last().copied(), &pct),
+                median_worst(&above, above.last().copied(), &num),
+                median_worst(&below, below.first().copied(), &num),
+                median_worst(&settle, settle.last().copied(), &|x| format!("{x:.1}")),
+                median_worst(&sat, sat.last().copied(), &pct),
+                median_worst(&iae, iae.last().copied(), &num),
+            );
+        }
+    }
+    if !any {
+        let _ = writeln!(
+            s,
+            "\nNo run with a sensor fault and a reconfiguration quality."
+        );
+    }
 }
 
 /// One line of the comparison of the blocks: a base scenario (blocks of one name) at one

@@ -21,7 +21,7 @@
 //! the onset (both forked from the run at the onset, `closed_loop::run_with_references`) and
 //! adds their IAE and the run's IAE from the twin's true state.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Share of the measured fault size that makes the settling band.
 pub const SETTLING_BAND_OF_FAULT: f64 = 0.1;
@@ -251,7 +251,7 @@ pub struct References {
 
 /// How a run hid its sensor fault (`summary.json`'s `reconfiguration_quality`; see the module
 /// doc for the definitions). Values are in the watched state's unit unless named otherwise.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReconfigQuality {
     /// The watched state (of the first faulted sensor).
     pub state: String,
