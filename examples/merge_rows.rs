@@ -60,6 +60,7 @@ fn row(i: usize, hash: &str) -> RunRow {
         rms_with: Some(0.003 * u(7)),
         rms_without: faulty.then(|| 0.08 * u(8)),
         exit_without: faulty.then(|| "completed".into()),
+        reconfiguration_quality: None,
     }
 }
 

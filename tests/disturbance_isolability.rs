@@ -123,3 +123,56 @@ fn fault_reach_on_the_sets_residuals_is_the_structural_signature_table() {
         }
     }
 }
+
+/// `flatbed isolability --json` prints exactly one JSON object: the library's study of the
+/// default combinations, with each case's disturbance report (`flatbed flatness --json` too).
+#[test]
+fn the_json_outputs_are_one_object_each_and_the_librarys_study() {
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_flatbed"))
+            .args(args)
+            .output()
+            .expect("run flatbed");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).expect("stdout is one JSON value")
+    };
+    let printed = run(&["isolability", "three-tank", "--json"]);
+    let s: &dyn System = flatbed::systems::builtin("three-tank").expect("built-in system");
+    let sc = flatbed::systems::scenario_of(s).expect("scenario");
+    let combos = vec![
+        vec!["alpha".to_string()],
+        vec!["beta".to_string()],
+        vec!["alpha".to_string(), "beta".to_string()],
+    ];
+    let study = s.isolability(&sc, &combos).expect("isolability");
+    assert_eq!(printed, study.to_json("three-tank"));
+    let cases = printed["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 3);
+    assert!(
+        cases
+            .iter()
+            .all(|c| c["disturbances"]["report"].is_object())
+    );
+    let flat = run(&[
+        "flatness",
+        "car",
+        "--samples",
+        "4",
+        "--max-order",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(flat["system"], "car");
+    assert!(
+        flat["candidates"]
+            .as_array()
+            .expect("candidates")
+            .iter()
+            .any(|c| c["flat"] == true),
+        "{flat}"
+    );
+}

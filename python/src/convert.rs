@@ -1,10 +1,11 @@
 //! Between flatbed's values and Python's: serde values become dicts, lists, floats, ints,
 //! bools, strings and `None` (as their JSON form, so a summary is exactly `summary.json`);
-//! overrides become TOML values; systems, flatness and isolability reports become JSON trees.
+//! overrides become TOML values; systems become JSON trees (flatness and isolability reports
+//! have their own, `FlatnessTable::to_json` and `IsolabilityStudy::to_json`).
 
 use anyhow::Result;
-use flatbed::systems::{FlatnessTable, IsolabilityStudy, System};
-use flatbed_ftc::{FaultSite, IsolabilityReport, SignatureTable};
+use flatbed::systems::System;
+use flatbed_ftc::FaultSite;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 use serde::Serialize;
@@ -178,79 +179,4 @@ fn site_name(site: FaultSite) -> &'static str {
         FaultSite::Actuator(_) => "actuator",
         FaultSite::Plant(_) => "plant",
     }
-}
-
-/// A flatness search as data: one dict per candidate and the printed table.
-pub fn flatness(system: &str, table: &FlatnessTable) -> Value {
-    let rows: Vec<Value> = table
-        .rows
-        .iter()
-        .map(|r| {
-            json!({
-                "candidate": r.label,
-                "flat": r.flat,
-                "order": r.order,
-                "fraction": r.fraction,
-                "singular_samples": r.singular_samples,
-                "samples": r.samples,
-            })
-        })
-        .collect();
-    json!({ "system": system, "candidates": rows, "text": table.text })
-}
-
-/// A signature table with its cells as `"0"`, `"1"` or `"·"` (either).
-fn table_json(t: &SignatureTable) -> Value {
-    json!({
-        "faults": t.faults.iter().map(|f| f.label.as_str()).collect::<Vec<_>>(),
-        "residuals": t.residuals,
-        "cells": t.cells.iter()
-            .map(|row| row.iter().map(|e| SignatureTable::symbol(*e)).collect::<Vec<_>>())
-            .collect::<Vec<_>>(),
-    })
-}
-
-/// An isolability report with fault labels in place of row indices.
-fn report_json(r: &IsolabilityReport) -> Value {
-    let label = |i: &usize| r.faults.get(*i).cloned().unwrap_or_default();
-    json!({
-        "faults": r.faults,
-        "detectable": r.detectable,
-        "isolable": r.isolable,
-        "distinguishable": r.distinguishable,
-        "classes": r.classes.iter()
-            .map(|c| c.iter().map(label).collect::<Vec<_>>())
-            .collect::<Vec<_>>(),
-        "text": r.to_string(),
-    })
-}
-
-/// An isolability study as data: per combination of sets (with its faults against the
-/// system's disturbances, `null` when it declares none), and the MSO analysis.
-pub fn isolability(system: &str, study: &IsolabilityStudy) -> Value {
-    let cases: Vec<Value> = study
-        .cases
-        .iter()
-        .map(|c| {
-            json!({
-                "sets": c.sets,
-                "table": table_json(&c.table),
-                "report": report_json(&c.report),
-                "disturbances": c.disturbances.as_ref().map(|d| json!({
-                    "report": d,
-                    "text": d.to_string(),
-                })),
-            })
-        })
-        .collect();
-    json!({
-        "system": system,
-        "cases": cases,
-        "mso": {
-            "msos": study.mso.msos,
-            "table": table_json(&study.mso.table),
-            "report": report_json(&study.mso.report),
-            "isolable_from": study.mso.isolable_from,
-        },
-    })
 }

@@ -406,7 +406,7 @@ fn flatness<'py>(
             ..Default::default()
         };
         let table = s.flatness(&sc, &settings)?;
-        Ok(convert::flatness(system, &table))
+        Ok(table.to_json(system))
     })?;
     convert::to_py(py, &report)
 }
@@ -431,7 +431,7 @@ fn isolability<'py>(
             c
         });
         let study = s.isolability(&sc, &combos)?;
-        Ok(convert::isolability(system, &study))
+        Ok(study.to_json(system))
     })?;
     convert::to_py(py, &report)
 }

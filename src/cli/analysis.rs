@@ -4,12 +4,14 @@
 use crate::systems::{self, Registry};
 use anyhow::Result;
 
-/// `flatbed flatness`: the numerical flatness search of a system, as a table.
+/// `flatbed flatness`: the numerical flatness search of a system, as a table (or one JSON
+/// object with `json`).
 pub(super) fn flatness(
     registry: &Registry,
     id: &str,
     samples: u64,
     max_order: u64,
+    json: bool,
 ) -> Result<bool> {
     let system = registry.get(id)?;
     let sc = systems::scenario_of(system)?;
@@ -20,6 +22,10 @@ pub(super) fn flatness(
     };
     let t = std::time::Instant::now();
     let table = system.flatness(&sc, &settings)?;
+    if json {
+        println!("{}", table.to_json(id));
+        return Ok(true);
+    }
     println!(
         "{id}: candidate flat outputs ({} states, {} inputs; {} candidates in {:.2} s)",
         system.info().states.len(),
@@ -83,8 +89,14 @@ pub(super) fn flatness(
 
 /// `flatbed isolability`: per combination of sets, the structural signature table and what it
 /// can detect and isolate, and which faults it tells apart from the system's disturbances (and
-/// which candidate sensor would); then the MSO analysis.
-pub(super) fn isolability(registry: &Registry, id: &str, sets: &[String]) -> Result<bool> {
+/// which candidate sensor would); then the MSO analysis. With `json`, all of it as one JSON
+/// object.
+pub(super) fn isolability(
+    registry: &Registry,
+    id: &str,
+    sets: &[String],
+    json: bool,
+) -> Result<bool> {
     let system = registry.get(id)?;
     let sc = systems::scenario_of(system)?;
     let names = system.info().set_names();
@@ -100,6 +112,10 @@ pub(super) fn isolability(registry: &Registry, id: &str, sets: &[String]) -> Res
             .collect()
     };
     let study = system.isolability(&sc, &combos)?;
+    if json {
+        println!("{}", study.to_json(id));
+        return Ok(true);
+    }
     for (i, case) in study.cases.iter().enumerate() {
         println!("{id}, sets {}:", case.sets.join(" + "));
         print!("{:<8}", "fault");

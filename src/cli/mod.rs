@@ -102,6 +102,10 @@ enum Command {
         /// Highest jet order tried.
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=6))]
         max_order: u64,
+        /// Print exactly one JSON object on stdout instead of the table (every candidate; the
+        /// shape of the Python package's `flatbed.flatness`).
+        #[arg(long)]
+        json: bool,
     },
     /// Prints what combinations of flat-output sets can detect and isolate (structural
     /// signature tables, ambiguity classes), how adding a set changes that, and the structural
@@ -113,6 +117,10 @@ enum Command {
         /// each set alone, then all of them.
         #[arg(long)]
         sets: Vec<String>,
+        /// Print exactly one JSON object on stdout instead of the tables (the shape of the
+        /// Python package's `flatbed.isolability`).
+        #[arg(long)]
+        json: bool,
     },
     /// Runs a campaign grid in parallel (resumable: finished runs in DIR are skipped); the
     /// shard from --shard, a Slurm array or a Kubernetes Indexed Job; or writes Slurm scripts.
@@ -266,8 +274,11 @@ fn execute(registry: &Registry, command: Command) -> anyhow::Result<bool> {
             system,
             samples,
             max_order,
-        } => analysis::flatness(registry, &system, samples, max_order),
-        Command::Isolability { system, sets } => analysis::isolability(registry, &system, &sets),
+            json,
+        } => analysis::flatness(registry, &system, samples, max_order, json),
+        Command::Isolability { system, sets, json } => {
+            analysis::isolability(registry, &system, &sets, json)
+        }
         Command::Campaign(args) => crate::campaign::cli_campaign(args, registry),
         Command::Merge(args) => crate::campaign::cli_merge(&args, registry),
     }

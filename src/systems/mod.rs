@@ -16,6 +16,7 @@
 mod flat_maps;
 pub mod plans;
 mod registry;
+mod report_json;
 mod typed;
 
 pub mod car;
