@@ -17,7 +17,8 @@
 //!
 //! A campaign comparing runs with and without reconfiguration runs both at once
 //! ([`run_and_without_reconfiguration`]): the run is copied whole (plant, chains, controller,
-//! FTC layer, sums) in the tick of its first switch, after step 3, and the copy goes on with
+//! FTC layer, sums) in the tick of its first switch (or, with `ftc.protection`, of the first
+//! protection of a suspect: `FtcLayer::substituted`), after step 3, and the copy goes on with
 //! the measurement in place of the reconfigured signal, as the run without would have.
 //!
 //! A campaign's faulty runs of one mismatch point and noise seed differ only in their faults,
@@ -115,9 +116,9 @@ pub fn run<const NX: usize, const NU: usize, const K: usize, const N: usize, con
 }
 
 /// Runs the closed loop as [`run`] does and, beside it, the same run with reconfiguration off
-/// (not recorded): forked in the tick of the first switch, so the two share everything before
-/// it. The second outcome is `None` when the run never switched: it is then also the run
-/// without reconfiguration, tick for tick.
+/// (not recorded): forked in the tick of the first switch (or protection, see the module's
+/// doc), so the two share everything before it. The second outcome is `None` when the run
+/// never switched or protected: it is then also the run without reconfiguration, tick for tick.
 pub fn run_and_without_reconfiguration<
     const NX: usize,
     const NU: usize,
@@ -460,7 +461,7 @@ pub fn run_forked_at_onsets<
         while let Some(&i) = order.get(next).filter(|&&i| ticks[i] == k) {
             next += 1;
             let f = &forks[i];
-            if f.without_reconfiguration && main.out.ftc.reconfiguration().is_some() {
+            if f.without_reconfiguration && main.out.ftc.substituted() {
                 continue;
             }
             let mut run = main.clone();
@@ -479,7 +480,7 @@ pub fn run_forked_at_onsets<
         }
         k += 1;
     };
-    let switched = main.out.ftc.reconfiguration().is_some();
+    let switched = main.out.ftc.substituted();
     let out = main.finish(t_end);
     for &i in &order[next..] {
         if !(forks[i].without_reconfiguration && switched) {
@@ -548,8 +549,8 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
     }
 
     /// Runs from tick `k` (before its step 1) to the end, recording into `recorder`; with
-    /// `fork`, the twin without reconfiguration is copied in the tick of the first switch,
-    /// after step 3, and run to its end unrecorded.
+    /// `fork`, the twin without reconfiguration is copied in the tick of the first switch or
+    /// protection, after step 3, and run to its end unrecorded.
     fn run_with_twin(
         mut self,
         shared: &Shared<NX, NU>,
@@ -560,7 +561,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         let mut twin = None;
         let t_end = loop {
             let sensed = self.sense(shared, k);
-            if fork && twin.is_none() && self.out.ftc.reconfiguration().is_some() {
+            if fork && twin.is_none() && self.out.ftc.substituted() {
                 let mut off = self.clone();
                 off.out.ftc.turn_reconfiguration_off(&sensed.y);
                 let x_used = sensed.y;

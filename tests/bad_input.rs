@@ -222,6 +222,12 @@ fn nan_is_rejected_for_the_keys_the_old_mutation_test_found() {
             "ftc.transfer",
         ),
         ("blend_s = 0.0", "transfer = \"smooth\"", "ftc.transfer"),
+        ("blend_s = 0.0", "protection = \"hold\"", "ftc.protection"),
+        (
+            "reconfiguration = \"flat-estimate\"",
+            "reconfiguration = \"off\"\nprotection = \"substitute\"",
+            "ftc.protection",
+        ),
         ("onset_s = 250.0", "onset_s = nan", "faults[0].onset_s"),
         (
             "onset_s = 250.0",

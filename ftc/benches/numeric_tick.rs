@@ -28,6 +28,7 @@ fn settings(cutoff_rad_s: f64, epsilon_s: f64) -> FtcSettings {
         blend_s: 0.0,
         isolation_rule: IsolationRule::Graded,
         decision: Default::default(),
+        protection: Default::default(),
     }
 }
 

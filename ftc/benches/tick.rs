@@ -29,6 +29,7 @@ fn settings(cutoff: f64, eps: f64, decision: DecisionRule) -> FtcSettings {
         blend_s: 0.0,
         isolation_rule: IsolationRule::Graded,
         decision,
+        protection: Default::default(),
     }
 }
 

@@ -49,8 +49,8 @@ pub use forward::{
 };
 pub use jet::Jet;
 pub use monitor::{
-    FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration, Strategy,
-    StrategyBand,
+    FaultEstimate, FtcLayer, FtcSettings, IsolationRule, Protection, ReconfigMethod,
+    Reconfiguration, Strategy, StrategyBand,
 };
 pub use residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
 pub use signature::{Expect, SignatureTable, signed_log_evidence};

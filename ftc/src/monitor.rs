@@ -18,7 +18,10 @@
 //!    table;
 //! 6. if a single sensor fault is isolated and a flat-output set that does not read that sensor
 //!    exists, the controller is handed a fault-free version of that state (the flat estimate,
-//!    or the measurement minus the estimated fault), blended in over `blend_s`.
+//!    or the measurement minus the estimated fault), blended in over `blend_s`; before it, from
+//!    the detection on, with [`Protection::Substitute`] every suspect sensor (of a hypothesis
+//!    the residuals fired so far are consistent with) that such a set exists for is handed the
+//!    same substitute, and the switch takes it over.
 
 use crate::decision::{DecisionParams, DecisionRule, Detector};
 use crate::error::DesignError;
@@ -82,6 +85,40 @@ impl IsolationRule {
     }
 }
 
+/// What the controller is handed for the suspected sensors between the detection and the
+/// isolation (the interval the thesis leaves unprotected: the controller follows a faulty
+/// sensor until the isolation window ends).
+///
+/// The suspects, from the detection on until the isolation decides: the sensors of the
+/// hypotheses the residuals fired so far are consistent with
+/// ([`SignatureTable::consistent`]); after an isolation that names one sensor fault whose
+/// strategy is still passive and may yet rise (while the amplitude estimate settles), that
+/// sensor. When the isolation names a fault the layer reconfigures for, the reconfiguration
+/// takes over (its blend, if any, continues from the protection's start); when it names none,
+/// an ambiguity, another kind of fault or a settled passive strategy, trust returns: the
+/// controller is handed the measurements again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Protection {
+    /// No protection: the controller is handed the measurements until the switch (the
+    /// thesis).
+    #[default]
+    Off,
+    /// Every suspect that a flat-output set not reading its sensor can stand in for is handed
+    /// the reconfiguration method's substitute from that set (the flat estimate, or the
+    /// measurement minus the estimated fault: the method the design's stability check
+    /// accepted), blended in over `blend_s`; a suspect no set can stand in for is trusted.
+    /// Nothing without a reconfiguration method.
+    Substitute,
+}
+
+impl Protection {
+    /// Whether this is the default (no protection).
+    pub fn is_off(&self) -> bool {
+        *self == Self::Off
+    }
+}
+
 /// Settings of the FTC layer's decision and reconfiguration stages.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -103,6 +140,9 @@ pub struct FtcSettings {
     /// ([`FtcLayer::set_decision_params`]) and fire nothing until they have them.
     #[serde(default)]
     pub decision: DecisionRule,
+    /// Protection of the interval between detection and isolation. Default off (the thesis).
+    #[serde(default)]
+    pub protection: Protection,
 }
 
 /// What to do about an isolated sensor fault, chosen from its estimated amplitude (thesis Table
@@ -203,6 +243,13 @@ pub struct FtcLayer<const NX: usize, const NU: usize, const K: usize, const N: u
     fault_estimate: Option<FaultEstimate>,
     map_failures: u64,
     x_used: SVector<f64, NX>,
+    /// Per state: since when (s) its sensor is a protected suspect ([`Protection`]), if it is.
+    protected_since: [Option<f64>; NX],
+    /// Whether a suspect has been protected at any tick so far.
+    protected_once: bool,
+    /// Where the reconfiguration's blend starts, s: its switch, or the start of the protection
+    /// of its state that it took over from.
+    blend_start_s: f64,
 }
 
 impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<NX, NU, K, N> {
@@ -324,6 +371,9 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             fault_estimate: None,
             map_failures: 0,
             x_used: SVector::zeros(),
+            protected_since: [None; NX],
+            protected_once: false,
+            blend_start_s: 0.0,
         })
     }
 
@@ -544,32 +594,101 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
         self.update_fault_estimate();
         // The strategy follows the amplitude estimate while it settles (it rises through the
         // filters' delay after the onset): passive → reconfigure → restructure, never back.
-        let settling_s = STRATEGY_SETTLING_DELAYS
-            * self
-                .estimator_delay_s()
-                .max(self.settings.estimator.epsilon_s);
+        let settling_s = self.strategy_settling_s();
         if self.isolation_t_s.is_some_and(|ti| t_s <= ti + settling_s) {
             self.revise_strategy(t_s);
         }
-        // 6. Reconfiguration.
+        // 6. Reconfiguration, or the protection of the suspects before it.
         self.x_used = *y;
         if let Some(rc) = self.reconfig {
-            let k = rc.state;
-            let replacement = match rc.method {
-                ReconfigMethod::FlatEstimate => self.flat[rc.set].x[k],
-                ReconfigMethod::MeasurementMinusFault => {
-                    y[k] - (self.state_est[k].derivative(0) - self.flat[rc.set].x[k])
-                }
-                ReconfigMethod::Off | ReconfigMethod::Auto => y[k],
-            };
-            let w = if self.settings.blend_s > 0.0 {
-                ((t_s - rc.t_s) / self.settings.blend_s).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            self.x_used[k] = (1.0 - w) * y[k] + w * replacement;
+            self.protected_since = [None; NX];
+            let replacement = self.substitute(rc.state, rc.set, rc.method, y);
+            let w = self.blend_weight(t_s, self.blend_start_s);
+            self.x_used[rc.state] = (1.0 - w) * y[rc.state] + w * replacement;
+        } else {
+            let suspects = self.suspects(t_s);
+            for k in 0..NX {
+                let set = self.replacement_set(k).filter(|_| suspects & (1 << k) != 0);
+                let Some(set) = set else {
+                    self.protected_since[k] = None;
+                    continue;
+                };
+                let since = *self.protected_since[k].get_or_insert(t_s);
+                self.protected_once = true;
+                let replacement = self.substitute(k, set, self.settings.reconfiguration, y);
+                let w = self.blend_weight(t_s, since);
+                self.x_used[k] = (1.0 - w) * y[k] + w * replacement;
+            }
         }
         self.x_used
+    }
+
+    /// The fault-free stand-in for state `k`'s measurement `y[k]` that `method` makes from set
+    /// `set` (which does not read that sensor).
+    fn substitute(
+        &self,
+        k: usize,
+        set: usize,
+        method: ReconfigMethod,
+        y: &SVector<f64, NX>,
+    ) -> f64 {
+        match method {
+            ReconfigMethod::FlatEstimate => self.flat[set].x[k],
+            ReconfigMethod::MeasurementMinusFault => {
+                y[k] - (self.state_est[k].derivative(0) - self.flat[set].x[k])
+            }
+            ReconfigMethod::Off | ReconfigMethod::Auto => y[k],
+        }
+    }
+
+    /// The weight of a substitute blended in from `start_s` (1 without a blend).
+    fn blend_weight(&self, t_s: f64, start_s: f64) -> f64 {
+        if self.settings.blend_s > 0.0 {
+            ((t_s - start_s) / self.settings.blend_s).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// The states whose sensors the controller should not trust now (bit k: state k), under
+    /// the settings' [`Protection`]; called while no reconfiguration is in force.
+    fn suspects(&self, t_s: f64) -> u64 {
+        let method = self.settings.reconfiguration;
+        if self.settings.protection == Protection::Off
+            || matches!(method, ReconfigMethod::Off | ReconfigMethod::Auto)
+            || self.detection_t_s.is_none()
+        {
+            return 0;
+        }
+        let rows = match self.isolation_t_s {
+            None => self.table.consistent(self.fired_latched),
+            Some(ti)
+                if self.isolated.count_ones() == 1
+                    && self.strategy == Some(Strategy::Passive)
+                    && t_s <= ti + self.strategy_settling_s() =>
+            {
+                self.isolated
+            }
+            Some(_) => 0,
+        };
+        let mut states = 0u64;
+        for (f, hyp) in self.table.faults.iter().enumerate() {
+            if let FaultSite::Sensor(k) = hyp.site
+                && rows & (1 << f) != 0
+                && k < NX
+            {
+                states |= 1 << k;
+            }
+        }
+        states
+    }
+
+    /// How long after the isolation the strategy may still be revised, s.
+    fn strategy_settling_s(&self) -> f64 {
+        STRATEGY_SETTLING_DELAYS
+            * self
+                .estimator_delay_s()
+                .max(self.settings.estimator.epsilon_s)
     }
 
     /// For a single isolated sensor fault: the strategy from the estimated amplitude (only ever
@@ -608,6 +727,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
                 t_s,
                 method: self.settings.reconfiguration,
             });
+            self.blend_start_s = self.protected_since[k].unwrap_or(t_s);
         }
     }
 
@@ -708,14 +828,23 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
     pub fn reconfiguration(&self) -> Option<Reconfiguration> {
         self.reconfig
     }
+    /// Whether the reconfiguration method has acted: a reconfiguration is in force, or a
+    /// suspect has been protected ([`Protection`]) at some tick. Before, the layer hands the
+    /// controller the measurements, as it would with reconfiguration off.
+    pub fn substituted(&self) -> bool {
+        self.reconfig.is_some() || self.protected_once
+    }
     /// Makes this layer what it would be with reconfiguration off from the start, called in the
-    /// tick in which it first switched (its last [`tick`](Self::tick), on the measurement `y`).
-    /// The method acts only through the switch, and before it both layers are one: this one
-    /// then differs in having no reconfiguration and, for this tick, handing `y` itself on to
-    /// the controller. (A campaign forks a run there: see `closed_loop`.)
+    /// tick in which its method first acted ([`substituted`](Self::substituted) became true; its
+    /// last [`tick`](Self::tick), on the measurement `y`). The method acts only through the
+    /// switch and the protection before it (which needs a method), and before either both
+    /// layers are one: this one then differs in having no reconfiguration or protection and,
+    /// for this tick, handing `y` itself on to the controller. (A campaign forks a run there:
+    /// see `closed_loop`.)
     pub fn turn_reconfiguration_off(&mut self, y: &SVector<f64, NX>) {
         self.settings.reconfiguration = ReconfigMethod::Off;
         self.reconfig = None;
+        self.protected_since = [None; NX];
         self.x_used = *y;
     }
     /// Switches now (the oracle a run's reconfiguration is measured against): from this time,
@@ -736,6 +865,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize> FtcLayer<
             t_s,
             method,
         });
+        self.blend_start_s = self.protected_since[k].unwrap_or(t_s);
         true
     }
     /// The flat-output set that would supply a fault-free replacement of state `k` (the

@@ -145,6 +145,34 @@ impl SignatureTable {
         mask
     }
 
+    /// The hypotheses the fired residuals (bit r of `fired`: residual r fired) are consistent
+    /// with: the rows that say no fired residual must stay quiet; when no row is, those that
+    /// say so of the fewest. Unlike [`isolate`](Self::isolate) a row is not charged for the
+    /// residuals it expects that have not fired (yet): this is what the pattern can still
+    /// become, from the first firing on. Returns a bit mask over the rows (0 when nothing
+    /// fired). Allocation-free.
+    pub fn consistent(&self, fired: u64) -> u64 {
+        if fired == 0 {
+            return 0;
+        }
+        let mut fewest = usize::MAX;
+        let mut mask = 0u64;
+        for (f, row) in self.cells.iter().enumerate() {
+            let unexplained = row
+                .iter()
+                .enumerate()
+                .filter(|&(r, e)| *e == Expect::Quiet && fired & (1 << r) != 0)
+                .count();
+            if unexplained < fewest {
+                fewest = unexplained;
+                mask = 1 << f;
+            } else if unexplained == fewest {
+                mask |= 1 << f;
+            }
+        }
+        mask
+    }
+
     /// Isolates from graded evidence: `peaks[r]` is residual r's largest |r|/threshold since
     /// the detection. A hypothesis pays `peak − 1` for every residual it says must be quiet that
     /// exceeded its band, and `1 − peak` for every residual it expects that stayed inside; the
@@ -417,6 +445,25 @@ mod tests {
             residuals: ["r1", "r2", "r3", "r4"].map(String::from).to_vec(),
             cells: vec![vec![f, f, q, q], vec![f, f, f, f]],
         }
+    }
+
+    #[test]
+    fn the_consistent_rows_are_those_no_fired_residual_contradicts() {
+        let table = x1_x3_table();
+        assert_eq!(table.consistent(0), 0, "nothing fired, nothing suspected");
+        // r1 alone: both rows may still become the pattern (isolate charges x3 for r3, r4).
+        assert_eq!(table.consistent(0b0001), 0b11);
+        assert_eq!(table.isolate(0b0001), 0b01);
+        // r3 fired: only x3 explains it.
+        assert_eq!(table.consistent(0b0101), 0b10);
+        // A residual no row explains, r5: the rows that leave the fewest unexplained.
+        let mut wider = table.clone();
+        wider.residuals.push("r5".into());
+        for row in &mut wider.cells {
+            row.push(Expect::Quiet);
+        }
+        assert_eq!(wider.consistent(0b10001), 0b11);
+        assert_eq!(wider.consistent(0b10100), 0b10);
     }
 
     #[test]

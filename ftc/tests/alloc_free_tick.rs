@@ -7,7 +7,8 @@ use flatbed_ftc::decision::{
 use flatbed_ftc::models::three_tank::{AlphaSet, BetaSet, ThreeTankParams};
 use flatbed_ftc::{
     DecisionParams, DecisionRule, EstimatorTuning, Expect, FaultHypothesis, FaultSite, FlatSet,
-    FtcLayer, FtcSettings, IsolationRule, Measured, ReconfigMethod, ResidualSpec, SignatureTable,
+    FtcLayer, FtcSettings, IsolationRule, Measured, Protection, ReconfigMethod, ResidualSpec,
+    SignatureTable,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -154,6 +155,7 @@ fn count_allocations(
         blend_s: 1.0,
         isolation_rule: isolation,
         decision: rule,
+        protection: Protection::Substitute,
     };
     let mut ftc =
         FtcLayer::<3, 2, 3, 5>::new(sets, specs, table, THRESHOLDS.to_vec(), settings, 0.1)
@@ -178,18 +180,23 @@ fn count_allocations(
     }
     COUNTING.with(|c| c.set(true));
     let before = ALLOCATIONS.load(Ordering::Relaxed);
+    // Whether x1 was protected (handed its substitute) between detection and isolation.
+    let mut protected = false;
     for k in 10..2010 {
         let mut y = ss.x;
         if k > 500 {
             y[0] += 0.08;
         }
         let used = ftc.tick(k as f64 * 0.1, &y, &ss.u);
+        protected |= ftc.reconfiguration().is_none() && used[0] != y[0];
         std::hint::black_box(used);
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
     COUNTING.with(|c| c.set(false));
     assert!(
-        ftc.detection_t_s().is_some_and(|t| t > 50.0) && ftc.reconfiguration().is_some(),
+        ftc.detection_t_s().is_some_and(|t| t > 50.0)
+            && protected
+            && ftc.reconfiguration().is_some(),
         "{rule:?}: the window must exercise every stage after the fault"
     );
     after - before

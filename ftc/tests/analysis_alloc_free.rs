@@ -116,6 +116,7 @@ fn a_tick_with_numeric_flat_sets_does_not_allocate() {
         blend_s: 1.0,
         isolation_rule: IsolationRule::Graded,
         decision: Default::default(),
+        protection: Default::default(),
     };
     let mut ftc =
         FtcLayer::<3, 2, 3, 5>::new(sets, specs, table, vec![1e-3, 1e-6, 1e-3], settings, 0.1)

@@ -32,6 +32,7 @@ fn settings(decision: DecisionRule) -> FtcSettings {
         blend_s: 0.0,
         isolation_rule: IsolationRule::Graded,
         decision,
+        protection: Default::default(),
     }
 }
 

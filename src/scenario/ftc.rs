@@ -4,7 +4,7 @@
 use super::FieldError;
 use super::calibration::CalibrationProtocol;
 use flatbed_ftc::{
-    DecisionRule, EstimatorTuning, FtcSettings, IsolationRule, ReconfigMethod, Transfer,
+    DecisionRule, EstimatorTuning, FtcSettings, IsolationRule, Protection, ReconfigMethod, Transfer,
 };
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -65,6 +65,14 @@ pub struct FtcSection {
     /// that the command is continuous; needs `blend_s = 0`); see [`Transfer`].
     #[serde(default, skip_serializing_if = "Transfer::is_hard")]
     pub transfer: Transfer,
+    /// Protection of the interval between detection and isolation: `off` (default: the
+    /// thesis, the controller follows the measurements until the switch) or `substitute`
+    /// (from the detection on, every sensor of a hypothesis the fired residuals are consistent
+    /// with is handed the reconfiguration method's substitute from a set that does not read
+    /// it, until the isolation names the fault, whose reconfiguration then takes over, or
+    /// names none, when trust returns; needs a reconfiguration method); see [`Protection`].
+    #[serde(default, skip_serializing_if = "Protection::is_off")]
+    pub protection: Protection,
     /// Isolation rule: `graded` (default), `binary` (the thesis' fixed-threshold pattern),
     /// `profile` (graded, ties broken by learned evidence profiles) or `nearest-profile` (the
     /// nearest learned profile among all hypotheses); see [`IsolationRule`].
@@ -131,6 +139,7 @@ impl FtcSection {
             blend_s: self.blend_s,
             isolation_rule: self.isolation_rule,
             decision: self.decision,
+            protection: self.protection,
         }
     }
 

@@ -316,6 +316,16 @@ impl Scenario {
                 ),
             ));
         }
+        if self.ftc.protection != flatbed_ftc::Protection::Off
+            && self.ftc.reconfiguration == flatbed_ftc::ReconfigMethod::Off
+        {
+            return Err(FieldError::new(
+                "ftc.protection",
+                "protects the suspects with the reconfiguration method's substitute; with \
+                 `ftc.reconfiguration = \"off\"` there is none (set a method, or `protection = \
+                 \"off\"`)",
+            ));
+        }
         check_protocol(&self.ftc.calibration).map_err(|e| e.under("ftc.calibration"))?;
         match self.ftc.decision {
             flatbed_ftc::DecisionRule::Glr(g) => {
