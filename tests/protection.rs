@@ -92,3 +92,35 @@ fn protection_keeps_the_quadrotor_within_a_centimetre_rms_after_a_tilt_sensor_bi
     assert!(rms_off > 0.01, "{rms_off}");
     assert!(rms_on < 0.009, "{rms_on}");
 }
+
+#[test]
+fn a_protected_run_forks_its_twin_without_reconfiguration_at_the_detection() {
+    let (mut sc, design) = shipped("three-tank.toml");
+    sc.ftc.protection = Protection::Substitute;
+    let system = flatbed::systems::builtin_of(&sc).expect("built-in system");
+    let (with, off) = system
+        .run_and_without_reconfiguration(&sc, &design)
+        .expect("pair runs");
+    let json = |s: &RunSummary| serde_json::to_string(s).expect("summary serialises");
+    let alone = system.run(&sc, &design, &mut NoRecorder).expect("run");
+    assert_eq!(json(&with), json(&alone), "the run beside its twin changed");
+    // Without a method nothing is protected: the twin is the thesis' run without
+    // reconfiguration, which follows the biased sensor from the detection on.
+    let mut without = sc.clone();
+    without.ftc.reconfiguration = flatbed_ftc::ReconfigMethod::Off;
+    let fresh = system.run(&without, &design, &mut NoRecorder).expect("run");
+    let off = off.expect("a protected run has a twin");
+    assert_eq!(json(&off), json(&fresh), "the fork is not the run without");
+    let peak = |s: &RunSummary| {
+        s.reconfiguration_quality
+            .as_ref()
+            .expect("watched")
+            .peak_deviation_before_switch
+    };
+    assert!(
+        peak(&off) > 10.0 * peak(&with),
+        "{} {}",
+        peak(&off),
+        peak(&with)
+    );
+}
