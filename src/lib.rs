@@ -32,6 +32,7 @@ pub mod experiments;
 pub mod limits;
 pub mod mcap_log;
 pub mod output;
+pub mod prelude;
 pub mod record;
 pub mod runner;
 pub mod scenario;
@@ -44,3 +45,9 @@ pub mod toml_path;
 
 pub use design::calibration;
 pub use record::summary;
+/// The FTC layer (models, flat sets, residuals, decision, isolation, reconfiguration).
+pub use flatbed_ftc as ftc;
+/// The plants (analytical, Rapier, fluid columns), sensor and actuator chains, faults.
+pub use flatbed_physics as physics;
+pub use nalgebra;
+pub use num_dual;

@@ -63,6 +63,34 @@ impl Variation {
         }
     }
 
+    /// The thesis' calibration protocol (section 2.5.4) on mismatch parameters: each at +10 %
+    /// and at −10 % with the others at 0 (`mass+10%`, `mass-10%`, …), then, for more than one,
+    /// all at +10 % and all at −10 % (`all+10%`, `all-10%`).
+    pub fn thesis_protocol(keys: &[MismatchKey]) -> Vec<Self> {
+        let at = |name: String, value: &dyn Fn(usize) -> f64| {
+            let settings: Vec<(&str, f64)> = keys
+                .iter()
+                .enumerate()
+                .map(|(j, m)| (m.path.as_str(), value(j)))
+                .collect();
+            Self::new(&name, &settings)
+        };
+        let mut all = Vec::new();
+        for (i, m) in keys.iter().enumerate() {
+            for (sign, v) in [("+", 0.1), ("-", -0.1)] {
+                all.push(at(format!("{}{sign}10%", m.name), &|j| {
+                    if j == i { v } else { 0.0 }
+                }));
+            }
+        }
+        if keys.len() > 1 {
+            for (sign, v) in [("+", 0.1), ("-", -0.1)] {
+                all.push(at(format!("all{sign}10%"), &|_| v));
+            }
+        }
+        all
+    }
+
     /// `sc` with this variation's values set (validated again by `systems`: a registry, or
     /// the scenario's own system).
     pub fn apply(
@@ -84,10 +112,23 @@ impl Variation {
 pub struct MismatchKey {
     /// Short name used in campaign files.
     pub name: &'static str,
-    /// Key path in the scenario (`three_tank.plant_mismatch.az1`).
-    pub path: &'static str,
+    /// Key path: relative to the system's section where a system gives it
+    /// (`plant_mismatch.az1`), in the whole scenario in [`SystemInfo::mismatch`]
+    /// (`three_tank.plant_mismatch.az1`).
+    pub path: String,
     /// What it changes, for people.
     pub about: &'static str,
+}
+
+impl MismatchKey {
+    /// A mismatch parameter `name` at `path` (relative to the system's section).
+    pub fn new(name: &'static str, path: &str, about: &'static str) -> Self {
+        Self {
+            name,
+            path: path.to_string(),
+            about,
+        }
+    }
 }
 
 /// A fidelity a system can simulate.
@@ -97,6 +138,14 @@ pub struct FidelityInfo {
     pub name: &'static str,
     /// What it adds to the model, for people.
     pub about: &'static str,
+}
+
+impl FidelityInfo {
+    /// The analytical plant: the model itself, integrated by RK4.
+    pub const ANALYTICAL: Self = Self {
+        name: "analytical",
+        about: "the model, RK4",
+    };
 }
 
 /// A fault target inside a higher-fidelity plant (e.g. one rotor of the Rapier quadrotor).

@@ -1,15 +1,23 @@
-//! A user's own system (the mass–spring–damper of `examples/custom_system.rs`, defined outside
-//! the crate) runs through the same design, loop, detection, isolation, reconfiguration and
-//! outputs as the built-in systems, and gets every command of the `flatbed` command line through
-//! `flatbed::cli::main_with`: run, thresholds, flatness, isolability, a sharded campaign and its
-//! merge.
+//! A user's own system (the two-tank cascade of `examples/custom_system.rs`, defined outside
+//! the crate on the defaults of `FlatSystem`) runs through the same design, loop, detection,
+//! isolation, reconfiguration and outputs as the built-in systems, and gets every command of the
+//! `flatbed` command line through `flatbed::cli::main_with`: run, thresholds, flatness,
+//! isolability, a sharded campaign and its merge.
 
 #[allow(dead_code)] // the example's `main` is not called here
 #[path = "../examples/custom_system.rs"]
 mod custom_system;
 
+use flatbed::systems::Registry;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// The example's program registry: the two-tank cascade alone.
+fn registry() -> Registry {
+    Registry::empty()
+        .with_flat(custom_system::TwoTankSystem)
+        .expect("the system builds")
+}
 
 /// A fresh directory under the system's temp dir, removed on drop.
 struct Scratch(PathBuf);
@@ -34,8 +42,8 @@ impl Drop for Scratch {
 
 /// Runs one command of the user's command line.
 fn command(args: &[&str]) -> ExitCode {
-    let registry = custom_system::registry().expect("the system builds");
-    let mut all = vec!["mass-spring"];
+    let registry = registry();
+    let mut all = vec!["two-tank"];
     all.extend_from_slice(args);
     flatbed::cli::main_with_args(&registry, all)
 }
@@ -44,18 +52,33 @@ fn command(args: &[&str]) -> ExitCode {
 fn a_system_defined_outside_the_crate_runs_end_to_end() {
     let dir = Scratch::new("custom");
     let out = dir.path().join("run");
-    let s = custom_system::run_example(&out).expect("runs");
+    let registry = registry();
+    let sc = registry.default_scenario().expect("its scenario");
+    let system = registry.system_of(&sc).expect("registered");
+    let pictures = flatbed::artifacts::PictureArgs::default();
+    let design = || flatbed::runner::design_for(system, &sc, None);
+    let mut nothing_else = flatbed::record::NoRecorder;
+    let s = flatbed::runner::run_into_dir(
+        system,
+        &sc,
+        out.as_path(),
+        design,
+        Some(&pictures),
+        &mut nothing_else,
+    )
+    .expect("runs")
+    .summary;
     assert!(s.exit.is_completed(), "{}", s.exit);
     assert!(
         !s.false_alarm_before_onset,
         "{:?}",
         s.peak_normalized_before_onset
     );
-    // The velocity sensor's fault (+0.2 m/s, ramped over 4 s) is isolated as itself, its size
-    // estimated from the position's flat estimate of v, and hidden from the controller.
-    assert_eq!(s.isolated, "Fx2");
+    // The upper level's sensor fault (+5 cm) is isolated as itself, its size estimated from
+    // the lower level's flat estimate of h1, and hidden from the controller.
+    assert_eq!(s.isolated, "Fx1");
     let estimate = s.fault_estimate.expect("estimated").additive;
-    assert!((estimate - 0.2).abs() < 0.02, "estimated {estimate} m/s");
+    assert!((estimate - 0.05).abs() < 0.005, "estimated {estimate} m");
     assert!(s.reconfiguration.is_some());
     // Exactly what `flatbed run` writes.
     for f in [
@@ -79,13 +102,13 @@ fn a_user_system_gets_run_thresholds_and_the_analysis_commands() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary"))
             .expect("json");
-    assert_eq!(summary["scenario"], "mass-spring");
-    assert_eq!(summary["isolated"], "Fx2");
+    assert_eq!(summary["scenario"], "two-tank");
+    assert_eq!(summary["isolated"], "Fx1");
 
-    let scenario = dir.path().join("mass-spring.toml");
-    let system = custom_system::registry().expect("builds");
+    let scenario = dir.path().join("two-tank.toml");
+    let system = registry();
     let text = system
-        .find("mass-spring")
+        .find("two-tank")
         .expect("registered")
         .builtin_scenario();
     std::fs::write(&scenario, text).expect("write scenario");
@@ -101,10 +124,10 @@ fn a_user_system_gets_run_thresholds_and_the_analysis_commands() {
     );
     let d: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&design).expect("design")).expect("json");
-    assert_eq!(d["system"], "mass-spring");
+    assert_eq!(d["system"], "two-tank");
 
-    assert_eq!(command(&["flatness", "mass-spring"]), ExitCode::SUCCESS);
-    assert_eq!(command(&["isolability", "mass-spring"]), ExitCode::SUCCESS);
+    assert_eq!(command(&["flatness", "two-tank"]), ExitCode::SUCCESS);
+    assert_eq!(command(&["isolability", "two-tank"]), ExitCode::SUCCESS);
     assert_eq!(command(&["systems"]), ExitCode::SUCCESS);
     // A built-in system is not in this program's registry.
     assert_eq!(command(&["flatness", "three-tank"]), ExitCode::FAILURE);
@@ -116,10 +139,10 @@ fn a_user_system_gets_a_sharded_campaign_whose_merge_equals_the_unsharded_one() 
     let campaign = dir.path().join("grid.toml");
     std::fs::write(
         &campaign,
-        "name = \"mass-spring-grid\"\nseed = 3\n\n[[plant]]\nbuiltin = \"mass-spring\"\n\
-         mismatch = { mass = [-0.1, 0.1] }\nnoise_seeds = 2\nfault_free = true\nfaults = [\n  \
-         { target = \"v\", kind = \"additive\", amplitude = 0.2, onset_s = 10.0 },\n  \
-         { target = \"force\", kind = \"additive\", amplitude = 2.0, onset_s = 10.0 },\n]\n",
+        "name = \"two-tank-grid\"\nseed = 3\n\n[[plant]]\nbuiltin = \"two-tank\"\n\
+         mismatch = { area = [-0.1, 0.1] }\nnoise_seeds = 2\nfault_free = true\nfaults = [\n  \
+         { target = \"h1\", kind = \"additive\", amplitude = 0.05, onset_s = 250.0 },\n  \
+         { target = \"q\", kind = \"additive\", amplitude = 1e-5, onset_s = 250.0 },\n]\n",
     )
     .expect("write campaign");
     let file = campaign.to_str().expect("utf-8");

@@ -30,7 +30,7 @@ const LAYERS: [(&str, &[&str]); 8] = [
         "drivers",
         &["runner", "experiments", "campaign", "artifacts"],
     ),
-    ("cli", &["cli"]),
+    ("cli", &["cli", "prelude"]),
 ];
 
 /// Files of `src/` that are no module of the layers: the crate root and the binary.

@@ -43,6 +43,24 @@ pub enum FlatError {
     },
 }
 
+impl FlatError {
+    /// `value` when it is positive; else the error naming `quantity`:
+    /// [`NonFinite`](Self::NonFinite), [`Singular`](Self::Singular) at zero,
+    /// [`NegativeRoot`](Self::NegativeRoot) below. For a quantity a flat map takes the root of
+    /// and divides by (a level in a Torricelli outflow).
+    pub fn positive(quantity: &'static str, value: f64) -> Result<f64, Self> {
+        if value > 0.0 && value.is_finite() {
+            Ok(value)
+        } else if !value.is_finite() {
+            Err(Self::NonFinite { quantity })
+        } else if value == 0.0 {
+            Err(Self::Singular { quantity, value })
+        } else {
+            Err(Self::NegativeRoot { quantity, value })
+        }
+    }
+}
+
 /// Errors raised while designing (not running) the FTC layer.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DesignError {
@@ -176,4 +194,28 @@ pub enum AnalysisError {
         /// What is expected.
         why: &'static str,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FlatError;
+
+    #[test]
+    fn only_positive_finite_quantities_pass_and_the_rest_are_named_by_kind() {
+        assert_eq!(FlatError::positive("h", 0.25), Ok(0.25));
+        assert!(matches!(
+            FlatError::positive("h", 0.0),
+            Err(FlatError::Singular { quantity: "h", .. })
+        ));
+        assert!(matches!(
+            FlatError::positive("h", -1e-9),
+            Err(FlatError::NegativeRoot { quantity: "h", .. })
+        ));
+        for v in [f64::NAN, f64::INFINITY] {
+            assert_eq!(
+                FlatError::positive("h", v),
+                Err(FlatError::NonFinite { quantity: "h" })
+            );
+        }
+    }
 }

@@ -39,6 +39,16 @@ pub struct FlatPoint<const NX: usize, const NU: usize> {
     pub u: SVector<f64, NU>,
 }
 
+impl<const NX: usize, const NU: usize> FlatPoint<NX, NU> {
+    /// The point of states `x` and inputs `u`, in state and input order.
+    pub fn new(x: [f64; NX], u: [f64; NU]) -> Self {
+        Self {
+            x: SVector::from(x),
+            u: SVector::from(u),
+        }
+    }
+}
+
 /// One set of flat outputs z = h(x) of a model with `NX` states and `NU` inputs (a flat system
 /// has as many flat outputs as inputs), with its reverse map from a jet of `K` entries per output
 /// (values and `K − 1` derivatives) to every state and input.
@@ -52,8 +62,11 @@ pub trait FlatOutputSet<const NX: usize, const NU: usize, const K: usize>: Send 
     fn outputs(&self) -> &'static str {
         ""
     }
-    /// The flat outputs z = h(x), in jet row order, generic over the scalar.
-    fn h<T: Scalar>(&self, x: &[T; NX]) -> [T; NU];
+    /// The flat outputs z = h(x), in jet row order, generic over the scalar (not callable on a
+    /// `dyn` set: use [`FlatSet::output`] there).
+    fn h<T: Scalar>(&self, x: &[T; NX]) -> [T; NU]
+    where
+        Self: Sized;
     /// The reverse map: states and inputs from a jet of the flat outputs.
     fn reverse(&self, jet: &Jet<NU, K>) -> Result<FlatPoint<NX, NU>, FlatError>;
     /// The reverse map with a guess of the answer (the last tick's), for maps that solve for it
@@ -68,40 +81,22 @@ pub trait FlatOutputSet<const NX: usize, const NU: usize, const K: usize>: Send 
 }
 
 /// The object-safe view of a [`FlatOutputSet`] that the FTC layer and the signature tables hold
-/// (`Box<dyn FlatSet<…>>`); implemented for every [`FlatOutputSet`].
-pub trait FlatSet<const NX: usize, const NU: usize, const K: usize>: Send + Sync {
-    /// Short name of the set.
-    fn name(&self) -> &'static str;
-    /// Units of the outputs.
-    fn output_units(&self) -> [&'static str; NU];
-    /// The outputs written out for people (see [`FlatOutputSet::outputs`]).
-    fn outputs(&self) -> &'static str;
+/// (`Box<dyn FlatSet<…>>`); implemented for every [`FlatOutputSet`]. It adds to the set's own
+/// methods (name, units, reverse maps, callable on the box through the supertrait) the outputs
+/// z = h(x) at `f64` and their Jacobian; it has no methods of the same names, so a type that
+/// implements [`FlatOutputSet`] can be used with both traits in scope.
+pub trait FlatSet<const NX: usize, const NU: usize, const K: usize>:
+    FlatOutputSet<NX, NU, K>
+{
     /// z = h(x).
     fn output(&self, x: &SVector<f64, NX>) -> SVector<f64, NU>;
     /// ∂h/∂x at `x`, by automatic differentiation (row: output, column: state).
     fn output_jacobian(&self, x: &SVector<f64, NX>) -> SMatrix<f64, NU, NX>;
-    /// The reverse map.
-    fn reverse(&self, jet: &Jet<NU, K>) -> Result<FlatPoint<NX, NU>, FlatError>;
-    /// The reverse map with a guess of the answer.
-    fn reverse_near(
-        &self,
-        jet: &Jet<NU, K>,
-        guess: &FlatPoint<NX, NU>,
-    ) -> Result<FlatPoint<NX, NU>, FlatError>;
 }
 
 impl<S: FlatOutputSet<NX, NU, K>, const NX: usize, const NU: usize, const K: usize>
     FlatSet<NX, NU, K> for S
 {
-    fn name(&self) -> &'static str {
-        FlatOutputSet::name(self)
-    }
-    fn output_units(&self) -> [&'static str; NU] {
-        FlatOutputSet::output_units(self)
-    }
-    fn outputs(&self) -> &'static str {
-        FlatOutputSet::outputs(self)
-    }
     fn output(&self, x: &SVector<f64, NX>) -> SVector<f64, NU> {
         SVector::from(self.h(&x.data.0[0]))
     }
@@ -115,16 +110,6 @@ impl<S: FlatOutputSet<NX, NU, K>, const NX: usize, const NU: usize, const K: usi
             }
         }
         jac
-    }
-    fn reverse(&self, jet: &Jet<NU, K>) -> Result<FlatPoint<NX, NU>, FlatError> {
-        FlatOutputSet::reverse(self, jet)
-    }
-    fn reverse_near(
-        &self,
-        jet: &Jet<NU, K>,
-        guess: &FlatPoint<NX, NU>,
-    ) -> Result<FlatPoint<NX, NU>, FlatError> {
-        FlatOutputSet::reverse_near(self, jet, guess)
     }
 }
 

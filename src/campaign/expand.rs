@@ -108,7 +108,7 @@ pub fn fnv1a64<'a>(parts: impl IntoIterator<Item = &'a [u8]>) -> u64 {
 /// numeric value at a key path (validated again).
 pub fn apply_point(system: &dyn System, sc: &Scenario, key: &str, value: f64) -> Result<Scenario> {
     let path = match system.info().mismatch_key(key) {
-        Some(m) => m.path,
+        Some(m) => m.path.as_str(),
         None => key,
     };
     let kp = KeyPath::parse(path).ok_or_else(|| anyhow!("`{key}` is not a key path"))?;

@@ -1,17 +1,19 @@
 //! The command line, as a library call: [`main_with`] parses the arguments and runs every
 //! command (`run`, `render`, `inspect`, `thresholds`, `reproduce`, `systems`, `flatness`,
-//! `isolability`, `campaign`, `merge`) on the systems of a [`Registry`]. The `flatbed` binary is
+//! `isolability`, `campaign`, `merge`) on the systems of a [`Registry`]; `new` writes a crate
+//! for a system of one's own. The `flatbed` binary is
 //! `main_with(Registry::builtin())`; a user's own crate gets the same commands for its systems:
 //!
 //! ```no_run
 //! use flatbed::systems::Registry;
 //! fn main() -> std::process::ExitCode {
-//!     // `.with(MySystem)` for each of the user's systems (`Typed::new(MyFlatSystem)`).
+//!     // `.with_flat(MySystem)?` for each of the user's systems (a `FlatSystem`).
 //!     flatbed::cli::main_with(Registry::builtin())
 //! }
 //! ```
 
 mod analysis;
+mod new;
 mod runs;
 
 use crate::artifacts;
@@ -116,6 +118,19 @@ enum Command {
     /// Joins the journals of campaign shards into one directory and writes its reports;
     /// refuses an incomplete set unless --allow-incomplete.
     Merge(crate::campaign::MergeArgs),
+    /// Writes a new crate for a system of your own (model, flat map, system description,
+    /// scenario, campaign, test, README) that builds at once and runs every command.
+    New {
+        /// The crate's name, also the system's id (`my-tanks`): lowercase letters, digits and
+        /// `-`, starting with a letter.
+        name: String,
+        /// Where to write it (absent or empty). Default: ./NAME.
+        dir: Option<PathBuf>,
+        /// The flatbed source the crate depends on (by path). Default: the one this program
+        /// was built from.
+        #[arg(long)]
+        flatbed_path: Option<PathBuf>,
+    },
 }
 
 /// A private `XDG_RUNTIME_DIR` for this process, removed again on drop.
@@ -164,12 +179,37 @@ impl Drop for RuntimeDir {
 /// causes). A closed standard output (`flatbed systems | head -1`) ends the command quietly.
 /// Call it first thing in `main`, before any thread is started: it also gives Mesa's Vulkan
 /// driver a private `XDG_RUNTIME_DIR` when the environment has none.
-pub fn main_with(registry: Registry) -> ExitCode {
+pub fn main_with(registry: impl IntoRegistry) -> ExitCode {
     // Parsing first: clap exits the process on --help or a usage error, which would skip the
     // removal of the directory. Both run before any thread is started.
     let cli = Cli::parse();
     let _runtime_dir = RuntimeDir::ensure();
-    execute_quietly(&registry, cli.command)
+    match registry.into_registry() {
+        Ok(registry) => execute_quietly(&registry, cli.command),
+        Err(e) => {
+            eprintln!("error: {}", error_text(&e));
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// What [`main_with`] runs the commands on: a [`Registry`], or the result of making one
+/// (`Registry::builtin().with_flat(MySystem)`), whose error is reported as a command's.
+pub trait IntoRegistry {
+    /// The registry, or why there is none.
+    fn into_registry(self) -> anyhow::Result<Registry>;
+}
+
+impl IntoRegistry for Registry {
+    fn into_registry(self) -> anyhow::Result<Registry> {
+        Ok(self)
+    }
+}
+
+impl IntoRegistry for anyhow::Result<Registry> {
+    fn into_registry(self) -> anyhow::Result<Registry> {
+        self
+    }
 }
 
 /// [`main_with`] on the arguments `args` (the program name first, as `std::env::args_os`
@@ -260,5 +300,10 @@ fn execute(registry: &Registry, command: Command) -> anyhow::Result<bool> {
         Command::Isolability { system, sets } => analysis::isolability(registry, &system, &sets),
         Command::Campaign(args) => crate::campaign::cli_campaign(args, registry),
         Command::Merge(args) => crate::campaign::cli_merge(&args, registry),
+        Command::New {
+            name,
+            dir,
+            flatbed_path,
+        } => new::new_crate(&name, dir.as_deref(), flatbed_path.as_deref()).map(|()| true),
     }
 }

@@ -134,7 +134,7 @@ pub fn plan(
                 let settings: Vec<(&str, f64)> = keys
                     .iter()
                     .zip(unit)
-                    .map(|(m, u)| (m.path, b.range * (2.0 * u - 1.0)))
+                    .map(|(m, u)| (m.path.as_str(), b.range * (2.0 * u - 1.0)))
                     .collect();
                 Variation::new(&name, &settings)
             };

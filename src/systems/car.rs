@@ -51,7 +51,7 @@ use super::plans::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
 };
 use super::{
-    FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, Variation,
+    FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed,
     check_plant_step,
 };
 use crate::closed_loop::StateCheck;
@@ -417,19 +417,9 @@ impl FlatSystem<3, 2, 3, 5, 2> for CarSystem {
     fn mismatch(&self) -> Vec<MismatchKey> {
         vec![MismatchKey {
             name: "wheelbase",
-            path: "car.plant_mismatch.wheelbase",
+            path: "plant_mismatch.wheelbase".to_string(),
             about: "relative change of the simulated car's wheelbase",
         }]
-    }
-
-    /// The thesis protocol (2.5.4) on the model's one parameter: the wheelbase ±10 % (alone and
-    /// "all" coincide).
-    fn calibration(&self) -> Vec<Variation> {
-        let w = "car.plant_mismatch.wheelbase";
-        vec![
-            Variation::new("wheelbase+10%", &[(w, 0.1)]),
-            Variation::new("wheelbase-10%", &[(w, -0.1)]),
-        ]
     }
 
     fn position_states(&self) -> Vec<usize> {

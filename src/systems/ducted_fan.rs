@@ -36,7 +36,7 @@
 
 use super::check_weights;
 use super::plans::{DesignStage, SignatureExperiment, ThesisPlan};
-use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, Variation, check_plant_step};
+use super::{FidelityInfo, FlatSystem, MismatchKey, SystemBox, Typed, check_plant_step};
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_ranges};
@@ -346,28 +346,14 @@ impl FlatSystem<6, 2, 5, 9, 2> for DuctedFanSystem {
         vec![
             MismatchKey {
                 name: "mass",
-                path: "ducted_fan.plant_mismatch.mass",
+                path: "plant_mismatch.mass".to_string(),
                 about: "relative change of the simulated fan's masses m_x, m_y, m_g",
             },
             MismatchKey {
                 name: "inertia",
-                path: "ducted_fan.plant_mismatch.inertia",
+                path: "plant_mismatch.inertia".to_string(),
                 about: "relative change of the simulated fan's moment of inertia J",
             },
-        ]
-    }
-
-    /// Thesis 2.5.4: mass and inertia each ±10 % alone, then both +10 % and both −10 %.
-    fn calibration(&self) -> Vec<Variation> {
-        let m = "ducted_fan.plant_mismatch.mass";
-        let j = "ducted_fan.plant_mismatch.inertia";
-        vec![
-            Variation::new("mass+10%", &[(m, 0.1), (j, 0.0)]),
-            Variation::new("mass-10%", &[(m, -0.1), (j, 0.0)]),
-            Variation::new("inertia+10%", &[(m, 0.0), (j, 0.1)]),
-            Variation::new("inertia-10%", &[(m, 0.0), (j, -0.1)]),
-            Variation::new("all+10%", &[(m, 0.1), (j, 0.1)]),
-            Variation::new("all-10%", &[(m, -0.1), (j, -0.1)]),
         ]
     }
 

@@ -13,7 +13,9 @@
 //! A user's own system (in their own crate) implements [`FlatSystem`] and runs through the same
 //! loop, design, outputs and campaigns: see `examples/custom_system.rs`.
 
+mod flat_system;
 pub mod plans;
+mod reference;
 mod registry;
 mod typed;
 
@@ -27,10 +29,12 @@ pub use crate::system_info::{
     derive_residuals, hypothesis_target, scenario_hypotheses,
 };
 pub use registry::Registry;
-pub use typed::{
-    FlatSystem, PlannedJets, SystemBox, Typed, jets_along_reference, polynomial_jet, reference_fn,
-    region_around_reference,
+pub use flat_system::FlatSystem;
+pub use reference::{
+    PlannedJets, jets_along_reference, polynomial_jet, polynomial_window, probe_times_over,
+    reference_fn, region_around_reference,
 };
+pub use typed::{SystemBox, Typed};
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::summary::RunSummary;
@@ -134,15 +138,16 @@ pub fn check_substeps(key: &str, sc: &Scenario, step_s: f64) -> Result<(), Field
 }
 
 /// The ranges of LQR weights (each element): Q's entries non-negative, R's positive.
-const WEIGHT_RANGES: [KeyRange; 3] = [
+pub const WEIGHT_RANGES: [KeyRange; 3] = [
     KeyRange::closed("controller.q_state", 0.0, 1e15, ""),
     KeyRange::closed("controller.q_integral", 0.0, 1e15, ""),
     KeyRange::positive("controller.r_input", 1e15, ""),
 ];
 
-/// Checks LQR weights: `[states, integrators, inputs]` entries, each in its
-/// [`WEIGHT_RANGES`] range.
-pub(crate) fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), FieldError> {
+/// Checks LQR weights at `controller` (relative to a system's section): `[states, integrators,
+/// inputs]` entries (`NX`, `NI`, `NU`), each in its [`WEIGHT_RANGES`] range. A system whose
+/// [`FlatSystem::lqr_weights`] gives them has them checked so by the scenario's validation.
+pub fn check_weights(w: &LqrWeights, sizes: [usize; 3]) -> Result<(), FieldError> {
     for ((key, v), n) in [
         ("controller.q_state", &w.q_state),
         ("controller.q_integral", &w.q_integral),

@@ -13,7 +13,7 @@ use super::plans::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, StrategyExperiment,
     ThesisPlan,
 };
-use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed, Variation};
+use super::{FidelityInfo, FlatSystem, MismatchKey, PlantTarget, SystemBox, Typed};
 use super::{check_plant_step, check_substeps};
 use crate::closed_loop::StateCheck;
 use crate::design::{DesignOptions, TableKind};
@@ -542,17 +542,9 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
     fn mismatch(&self) -> Vec<MismatchKey> {
         vec![MismatchKey {
             name: "mass",
-            path: "quadrotor.mass_mismatch",
+            path: "mass_mismatch".to_string(),
             about: "relative change of the vehicle's mass",
         }]
-    }
-
-    /// The mass varied ±10 % (the model's only uncertain parameter in the thesis).
-    fn calibration(&self) -> Vec<Variation> {
-        vec![
-            Variation::new("mass+10%", &[("quadrotor.mass_mismatch", 0.1)]),
-            Variation::new("mass-10%", &[("quadrotor.mass_mismatch", -0.1)]),
-        ]
     }
 
     fn table_kind(&self) -> TableKind {

@@ -63,6 +63,19 @@ impl Registry {
         self
     }
 
+    /// This registry with the typed system `sys` added (as [`with`](Self::with) does), its
+    /// description read by [`Typed::new`](super::Typed::new); an error when its built-in scenario
+    /// does not load.
+    pub fn with_flat<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>(
+        self,
+        sys: S,
+    ) -> anyhow::Result<Self>
+    where
+        S: super::FlatSystem<NX, NU, K, N, NI>,
+    {
+        Ok(self.with(super::Typed::new(sys)?))
+    }
+
     /// The system of an id.
     pub fn find(&self, id: &str) -> Option<&dyn System> {
         self.systems

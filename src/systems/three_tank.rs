@@ -349,17 +349,17 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         vec![
             MismatchKey {
                 name: "az1",
-                path: "three_tank.plant_mismatch.az1",
+                path: "plant_mismatch.az1".to_string(),
                 about: "relative change of the plant's outflow coefficient tank 1 → 3",
             },
             MismatchKey {
                 name: "az2",
-                path: "three_tank.plant_mismatch.az2",
+                path: "plant_mismatch.az2".to_string(),
                 about: "relative change of the plant's outflow coefficient of tank 2",
             },
             MismatchKey {
                 name: "az3",
-                path: "three_tank.plant_mismatch.az3",
+                path: "plant_mismatch.az3".to_string(),
                 about: "relative change of the plant's outflow coefficient tank 3 → 2",
             },
         ]
@@ -367,8 +367,8 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
 
     /// Thesis 2.5.4: az1 and az3 each ±10 % alone, then both +10 % and both −10 %.
     fn calibration(&self) -> Vec<Variation> {
-        let a1 = "three_tank.plant_mismatch.az1";
-        let a3 = "three_tank.plant_mismatch.az3";
+        let a1 = "plant_mismatch.az1";
+        let a3 = "plant_mismatch.az3";
         vec![
             Variation::new("az1+10%", &[(a1, 0.1), (a3, 0.0)]),
             Variation::new("az1-10%", &[(a1, -0.1), (a3, 0.0)]),

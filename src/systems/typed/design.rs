@@ -1,0 +1,256 @@
+//! The FTC design of a [`Typed`] system: the structural signature table probed along the
+//! reference, the learned (empirical) table from training runs, and the design assembled from
+//! them and the calibrated thresholds.
+
+use super::Typed;
+use super::super::{
+    FlatSystem, hypothesis_target, scenario_hypotheses,
+};
+use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
+use crate::design::{DesignOptions, FtcDesign, TableKind};
+use crate::record::NoRecorder;
+use crate::scenario::{
+    FaultSection, Scenario,
+};
+use anyhow::{Result, anyhow};
+use flatbed_ftc::decision::DecisionParams;
+use flatbed_ftc::{
+    FaultSite, FlatSet, ReconfigMethod, ResidualSpec, SignatureTable,
+    ThresholdSet, signed_log_evidence,
+};
+
+/// Evidence profiles learned from training runs: per hypothesis and residual, at the sign of
+/// the training fault and, for a rule that reads profiles, at the other sign (see
+/// `Typed::empirical_table`).
+#[derive(Debug)]
+struct LearnedProfiles {
+    profiles: Vec<Vec<f64>>,
+    opposite: Option<Vec<Vec<f64>>>,
+}
+
+/// What every training run of a design shares (see `Typed::empirical_table`).
+struct Training<'a> {
+    nominal: &'a Scenario,
+    thresholds: &'a ThresholdSet,
+    decision: Option<&'a [DecisionParams]>,
+    structural: &'a SignatureTable,
+    seeds: u64,
+}
+
+impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+    Typed<S, NX, NU, K, N, NI>
+where
+    S: FlatSystem<NX, NU, K, N, NI>,
+{
+    /// The structural signature table of a scenario's sets, probed along its reference.
+    pub(super) fn structural_table(
+        &self,
+        cfg: &S::Config,
+        sc: &Scenario,
+        specs: &[ResidualSpec],
+    ) -> Result<SignatureTable> {
+        let all = self.sys.flat_sets(cfg);
+        let names = sc
+            .ftc
+            .set_names(&self.info.set_names())
+            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
+        let jets_all = self.sys.probe_jets(cfg)?;
+        let mut sets: Vec<&dyn FlatSet<NX, NU, K>> = Vec::new();
+        let mut jets = Vec::new();
+        for (s, j) in all.iter().zip(jets_all) {
+            if names.iter().any(|n| n == s.name()) {
+                sets.push(s.as_ref());
+                jets.push(j);
+            }
+        }
+        let hyps = scenario_hypotheses(&self.info, &sc.ftc.extra_hypotheses)
+            .map_err(|m| anyhow!("{}: key `ftc.extra_hypotheses`: {m}", sc.name))?;
+        SignatureTable::structural(&sets, specs, &hyps, &jets)
+            .map_err(|e| anyhow!("probing the flat maps along the reference: {e}"))
+    }
+
+    /// The empirical table: each hypothesis' training fault ([`FlatSystem::training_faults`];
+    /// the thesis' fault of a sensor or actuator) injected in training runs (seeds
+    /// `base + 2000 + i`) with reconfiguration off and the design's decision rule in force
+    /// (`decision`: tuned parameters of a statistical rule; `None`: the thresholds); a cell is
+    /// `1`/`0` when the residual fired in all/none of the runs, `·` otherwise. Beside it the
+    /// evidence profiles of those runs and, when the scenario's isolation rule reads profiles,
+    /// for sensor and actuator hypotheses of runs with the training fault at the other sign
+    /// (same seeds; a plant fault's opposite row is its own profile).
+    fn empirical_table(
+        &self,
+        nominal: &Scenario,
+        onset_s: f64,
+        thresholds: &ThresholdSet,
+        decision: Option<&[DecisionParams]>,
+        structural: &SignatureTable,
+        seeds: u64,
+    ) -> Result<(SignatureTable, LearnedProfiles)> {
+        let cfg = self.config(nominal)?;
+        let hyps = structural.faults.clone();
+        let mut fired = Vec::new();
+        // The runs at the other sign only serve the rules that read profiles.
+        let mut learned = LearnedProfiles {
+            profiles: Vec::new(),
+            opposite: nominal.ftc.isolation_rule.uses_profiles().then(Vec::new),
+        };
+        let training = Training {
+            nominal,
+            thresholds,
+            decision,
+            structural,
+            seeds,
+        };
+        for h in &hyps {
+            let target = hypothesis_target(&self.info, h);
+            let faults = self.sys.training_faults(&cfg, nominal, &target, onset_s)?;
+            let (row, profile) = self.training_runs(&training, &faults)?;
+            if let Some(opposite) = &mut learned.opposite {
+                opposite.push(match h.site {
+                    FaultSite::Plant(_) => profile.clone(),
+                    FaultSite::Sensor(_) | FaultSite::Actuator(_) => {
+                        let other: Vec<FaultSection> =
+                            faults.iter().map(FaultSection::opposite).collect();
+                        self.training_runs(&training, &other)?.1
+                    }
+                });
+            }
+            fired.push(row);
+            learned.profiles.push(profile);
+        }
+        let table = SignatureTable::empirical(hyps, thresholds.residuals.clone(), &fired, 0.0);
+        Ok((table, learned))
+    }
+
+    /// The training runs of `faults` (see [`empirical_table`](Self::empirical_table)): per
+    /// residual, the fraction of runs in which it fired after the onset, and the mean signed
+    /// ln-evidence between detection and isolation.
+    fn training_runs(
+        &self,
+        t: &Training<'_>,
+        faults: &[FaultSection],
+    ) -> Result<(Vec<f64>, Vec<f64>)> {
+        let n = t.thresholds.values.len();
+        let (mut row, mut profile) = (vec![0.0; n], vec![0.0; n]);
+        for i in 0..t.seeds {
+            let mut s = t.nominal.clone();
+            s.seed = t.nominal.seed.wrapping_add(2000 + i);
+            s.ftc.reconfiguration = ReconfigMethod::Off;
+            s.faults = faults.to_vec();
+            let out = self
+                .simulate(
+                    &s,
+                    Some(&t.thresholds.values),
+                    t.decision,
+                    t.structural,
+                    None,
+                    &mut NoRecorder,
+                )?
+                .0;
+            for (v, p) in profile
+                .iter_mut()
+                .zip(out.ftc.signed_peaks_since_detection())
+            {
+                *v += signed_log_evidence(*p) / t.seeds as f64;
+            }
+            for (r, v) in row.iter_mut().enumerate() {
+                if out.fired_after_onset & (1 << r) != 0 {
+                    *v += 1.0 / t.seeds as f64;
+                }
+            }
+        }
+        Ok((row, profile))
+    }
+
+}
+
+impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
+    Typed<S, NX, NU, K, N, NI>
+where
+    S: FlatSystem<NX, NU, K, N, NI>,
+{
+    /// [`System::design`], before its error is located.
+    pub(super) fn make_design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let structural = self.structural_table(&cfg, &nominal, &specs)?;
+        let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
+        let calibrated = calibration::calibrate(&self.info, self, &nominal, options, names, |s| {
+            let mut columns = ResidualColumns::default();
+            let out = self
+                .simulate(s, None, None, &structural, None, &mut columns)?
+                .0;
+            Ok(FaultFreeRun {
+                exit: out.exit,
+                peak_raw: out.peak_raw,
+                columns: columns.columns,
+            })
+        })?;
+        let mut d = self.finish_design(
+            sc,
+            &nominal,
+            specs,
+            structural,
+            (calibrated.thresholds, calibrated.decision),
+            options,
+        )?;
+        d.calibration = Some(calibrated.report);
+        Ok(d)
+    }
+
+    pub(super) fn finish_design(
+        &self,
+        sc: &Scenario,
+        nominal: &Scenario,
+        specs: Vec<ResidualSpec>,
+        structural: SignatureTable,
+        // The decision stage: thresholds, and a statistical rule's tuned parameters.
+        (thresholds, decision): (ThresholdSet, Option<DecisionDesign>),
+        options: &DesignOptions,
+    ) -> Result<FtcDesign> {
+        let learn = || {
+            let onset = sc
+                .first_fault_onset_s()
+                .unwrap_or_else(|| self.sys.training_onset_s());
+            let params = decision.as_ref().map(|d| d.params.as_slice());
+            self.empirical_table(
+                nominal,
+                onset,
+                &thresholds,
+                params,
+                &structural,
+                options.training_seeds,
+            )
+        };
+        // A structural table keeps its cells; a rule that reads profiles still needs them.
+        let (table, learned) = match self.info.table {
+            TableKind::Structural if sc.ftc.isolation_rule.uses_profiles() => {
+                let (_, learned) = learn()?;
+                (structural, Some(learned))
+            }
+            TableKind::Structural => (structural, None),
+            TableKind::Empirical => {
+                let (table, learned) = learn()?;
+                (table, Some(learned))
+            }
+        };
+        let (profiles, opposite_profiles) =
+            learned.map_or((None, None), |l| (Some(l.profiles), l.opposite));
+        Ok(FtcDesign {
+            system: self.info.id.to_string(),
+            sets: sc
+                .ftc
+                .set_names(&self.info.set_names())
+                .map_err(|e| anyhow!("{}: {e}", sc.name))?,
+            residual_specs: specs,
+            thresholds,
+            table,
+            table_kind: self.info.table,
+            profiles,
+            opposite_profiles,
+            decision,
+            calibration: None,
+        })
+    }
+}
