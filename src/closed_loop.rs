@@ -5,7 +5,9 @@
 //! 2. the measured inputs u_m are the last commands (plus flow-meter noise);
 //! 3. the FTC layer ticks on (y_k, u_m) and returns the state the controller may use;
 //! 4. the reference is evaluated at t_k (flat feedforward x_ref, u_ref);
-//! 5. the controller computes u_k from the state it was given;
+//! 5. the controller computes u_k from the state it was given (with `ftc.transfer =
+//!    "conditioned"`, in the tick of a switch its integrators are first conditioned for the
+//!    step from the measurement to the replacement, so that u_k is continuous);
 //! 6. actuators saturate u_k and apply actuator faults;
 //! 7. one [`Tick`] goes to the recorder; peaks and tracking errors are accumulated;
 //! 8. the plant advances by dt and its validity is checked.
@@ -23,10 +25,11 @@
 //! may first act, before step 1 ([`run_forked_at_onsets`]), and each copy takes its faults and
 //! goes on as that run (and forks its own twin at its switch).
 
+use crate::record::quality::{QualitySums, QualityTick};
 use crate::record::summary::{ExitStatus, TrackingSums};
-use crate::record::{NoRecorder, Recorder, RunHeader, Tick};
+use crate::record::{NoRecorder, Recorder, RunHeader, TargetSite, Tick};
 use anyhow::Result;
-use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController};
+use flatbed_ftc::{FlatError, FlatPoint, FtcLayer, LqrController, Transfer};
 use flatbed_physics::{ActuatorChain, FaultProfile, Plant, PlantFailure, PlantReport, SensorChain};
 use nalgebra::SVector;
 
@@ -70,6 +73,8 @@ pub struct LoopParts<
     pub fault_onset_s: Option<f64>,
     /// Indices of the position states (for the position error RMS), if the system has them.
     pub position_states: Vec<usize>,
+    /// How the controller takes a reconfiguration's switch.
+    pub transfer: Transfer,
 }
 
 /// What a run produced, before it is summarised.
@@ -95,6 +100,8 @@ pub struct LoopOutcome<const NX: usize, const NU: usize, const K: usize, const N
     pub tracking: TrackingSums,
     /// What the plant reports about itself at the end (e.g. overflowed volume).
     pub plant_report: PlantReport,
+    /// How the run hid the fault of its first faulted sensor, accumulated per tick.
+    pub quality: QualitySums,
 }
 
 /// Runs the closed loop, handing the header and every tick to `recorder` (whose `finish` the
@@ -138,6 +145,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             steps: (self.duration_s / self.dt_s).round() as usize,
             decision_start_s: self.ftc.settings().decision_start_s,
             position_states: self.position_states,
+            transfer: self.transfer,
         };
         let nres = self.ftc.specs().len();
         let branch = Branch::new(
@@ -149,6 +157,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             self.ftc,
             self.fault_onset_s,
             nres,
+            self.dt_s,
         );
         (fixed, branch)
     }
@@ -163,6 +172,7 @@ pub(crate) struct SharedParts<const NX: usize, const NU: usize> {
     pub(crate) steps: usize,
     pub(crate) decision_start_s: f64,
     pub(crate) position_states: Vec<usize>,
+    pub(crate) transfer: Transfer,
 }
 
 impl<const NX: usize, const NU: usize> SharedParts<NX, NU> {
@@ -175,6 +185,7 @@ impl<const NX: usize, const NU: usize> SharedParts<NX, NU> {
             steps: self.steps,
             decision_start_s: self.decision_start_s,
             position_states: &self.position_states,
+            transfer: self.transfer,
         }
     }
 }
@@ -187,6 +198,7 @@ pub(crate) struct Shared<'a, const NX: usize, const NU: usize> {
     pub(crate) steps: usize,
     pub(crate) decision_start_s: f64,
     pub(crate) position_states: &'a [usize],
+    pub(crate) transfer: Transfer,
 }
 
 /// What a branch of a run owns: the plant, the chains, the controller and what it has
@@ -259,6 +271,102 @@ fn run_forking<
         return Ok((main.out, None));
     }
     main.run_with_twin(&shared, 0, recorder, fork)
+}
+
+/// A run and the two runs its reconfiguration is measured against (see
+/// [`run_with_references`]).
+pub struct WithReferences<const NX: usize, const NU: usize, const K: usize, const N: usize> {
+    /// The run.
+    pub run: LoopOutcome<NX, NU, K, N>,
+    /// Its fault-free twin, up to the run's end.
+    pub fault_free: Option<LoopOutcome<NX, NU, K, N>>,
+    /// The oracle: the run switched at the onset, up to the run's end.
+    pub oracle: Option<LoopOutcome<NX, NU, K, N>>,
+}
+
+/// Runs the closed loop as [`run`] does and, from the tick its fault may first act (before
+/// step 1), two copies in lockstep (unrecorded), for [`crate::record::quality`]: the fault-free
+/// twin (its sensor and actuator faults taken away) and the oracle (the run's reconfiguration
+/// forced at the onset on the first faulted sensor, `FtcLayer::reconfigure_at`). The run is the
+/// run [`run`] makes, bit for bit; each tick it adds the gap between its watched true state and
+/// the twin's. Both copies stop when the run ends (their sums cover the same window). No copies
+/// when the run has no sensor fault, a plant fault, or an onset at t ≤ 0; no oracle when its
+/// method is `off` or every set reads the sensor.
+pub fn run_with_references<
+    const NX: usize,
+    const NU: usize,
+    const K: usize,
+    const N: usize,
+    const NI: usize,
+>(
+    p: LoopParts<NX, NU, K, N, NI>,
+    header: &RunHeader,
+    recorder: &mut dyn Recorder,
+) -> Result<WithReferences<NX, NU, K, N>> {
+    recorder.start(header)?;
+    let plant_fault = header
+        .faults
+        .iter()
+        .any(|f| matches!(f.site, TargetSite::Plant(_)));
+    let (fixed, mut main) = p.split();
+    let shared = fixed.shared();
+    if !main.begin(&shared) {
+        return Ok(WithReferences {
+            run: main.out,
+            fault_free: None,
+            oracle: None,
+        });
+    }
+    let watched = main.sensors.faults.iter().position(Option::is_some);
+    let fork_tick = main
+        .fault_onset_s
+        .map(|on| onset_tick(on, shared.dt_s))
+        .filter(|&k0| k0 > 0 && !plant_fault);
+    // Each copy with the time it ended, once it has.
+    let mut twin: Option<(Branch<NX, NU, K, N, NI>, Option<f64>)> = None;
+    let mut oracle: Option<(Branch<NX, NU, K, N, NI>, Option<f64>)> = None;
+    let mut k = 0;
+    let t_end = loop {
+        if let (Some(kw), true) = (watched, fork_tick == Some(k)) {
+            let mut free = main.clone();
+            free.sensors.faults = [None; NX];
+            free.actuators.faults = [None; NU];
+            free.out.quality.watch(kw);
+            twin = Some((free, None));
+            let mut o = main.clone();
+            if o.out.ftc.reconfigure_at(kw, k as f64 * shared.dt_s) {
+                oracle = Some((o, None));
+            }
+        }
+        let sensed = main.sense(&shared, k);
+        if let (Some(kw), Some((b, None))) = (watched, twin.as_mut()) {
+            let s = b.sense(&shared, k);
+            main.out
+                .quality
+                .add_twin_gap(sensed.x_true[kw] - s.x_true[kw]);
+            if let Next::Ended(t) = b.act(&shared, k, &s, &mut NoRecorder)? {
+                twin.as_mut().expect("stepped above").1 = Some(t);
+            }
+        }
+        if let Some((b, None)) = oracle.as_mut() {
+            let s = b.sense(&shared, k);
+            if let Next::Ended(t) = b.act(&shared, k, &s, &mut NoRecorder)? {
+                oracle.as_mut().expect("stepped above").1 = Some(t);
+            }
+        }
+        if let Next::Ended(t) = main.act(&shared, k, &sensed, recorder)? {
+            break t;
+        }
+        k += 1;
+    };
+    let end = |copy: Option<(Branch<NX, NU, K, N, NI>, Option<f64>)>| {
+        copy.map(|(b, ended)| b.finish(ended.unwrap_or(t_end)))
+    };
+    Ok(WithReferences {
+        fault_free: end(twin),
+        oracle: end(oracle),
+        run: main.finish(t_end),
+    })
 }
 
 /// A faulty run to fork from the fault-free run at its onset: the run's faults (every fault
@@ -395,6 +503,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         ftc: FtcLayer<NX, NU, K, N>,
         fault_onset_s: Option<f64>,
         nres: usize,
+        dt_s: f64,
     ) -> Self {
         Self {
             plant,
@@ -413,6 +522,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
                 t_end_s: 0.0,
                 tracking: TrackingSums::new(NX),
                 plant_report: PlantReport::default(),
+                quality: QualitySums::new(dt_s),
                 ftc,
             },
             u_cmd: SVector::zeros(),
@@ -498,6 +608,15 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         if let Command::ReferenceOffset(dx) = &self.command {
             reference.x += dx;
         }
+        if shared.transfer == Transfer::Conditioned
+            && out.ftc.reconfiguration().is_some_and(|rc| rc.t_s == t)
+        {
+            // The switch's tick: the integrators re-initialised so that the command for the
+            // replacement is the last one applied.
+            let last = self.actuators.saturate(&self.u_cmd);
+            self.controller
+                .condition_to(&sensed.x_used, &reference.x, &reference.u, &last);
+        }
         self.u_cmd = self
             .controller
             .step(&sensed.x_used, &reference.x, &reference.u);
@@ -526,6 +645,23 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
                 out.fired_before_onset |= ftc.fired_now();
             }
         }
+        if out.quality.watched().is_none()
+            && let Some(k) = self.sensors.faults.iter().position(Option::is_some)
+        {
+            out.quality.watch(k);
+        }
+        out.quality.add(&QualityTick {
+            t_s: t,
+            after_onset: after,
+            switched: ftc.reconfiguration().is_some(),
+            x_true: sensed.x_true.as_slice(),
+            x_ref: reference.x.as_slice(),
+            y: sensed.y.as_slice(),
+            x_used: sensed.x_used.as_slice(),
+            u_cmd: self.u_cmd.as_slice(),
+            u_min: &self.actuators.min,
+            u_max: &self.actuators.max,
+        });
         out.tracking.add(
             sensed
                 .x_true

@@ -44,10 +44,10 @@ pub mod systems;
 pub mod toml_path;
 
 pub use design::calibration;
-pub use record::summary;
 /// The FTC layer (models, flat sets, residuals, decision, isolation, reconfiguration).
 pub use flatbed_ftc as ftc;
 /// The plants (analytical, Rapier, fluid columns), sensor and actuator chains, faults.
 pub use flatbed_physics as physics;
 pub use nalgebra;
 pub use num_dual;
+pub use record::summary;

@@ -15,8 +15,7 @@ pub use crate::scenario::{
 };
 pub use crate::scene::SceneSpec;
 pub use crate::systems::{
-    FidelityInfo, FlatSystem, MismatchKey, PlantTarget, Registry, Typed, Variation,
-    check_weights,
+    FidelityInfo, FlatSystem, MismatchKey, PlantTarget, Registry, Typed, Variation, check_weights,
 };
 pub use anyhow::{Result, bail};
 pub use flatbed_ftc::{

@@ -6,6 +6,7 @@
 //! object-safe view every [`FlatOutputSet`] gets for free.
 
 use crate::error::FlatError;
+use crate::forward::TimeSeries;
 use crate::jet::Jet;
 use nalgebra::{SMatrix, SVector};
 use num_dual::{Dual64, DualNum};
@@ -92,6 +93,9 @@ pub trait FlatSet<const NX: usize, const NU: usize, const K: usize>:
     fn output(&self, x: &SVector<f64, NX>) -> SVector<f64, NU>;
     /// ∂h/∂x at `x`, by automatic differentiation (row: output, column: state).
     fn output_jacobian(&self, x: &SVector<f64, NX>) -> SMatrix<f64, NU, NX>;
+    /// z = h(x(t)) for states given as functions of time, for the forward map
+    /// ([`forward_jet`](crate::forward::forward_jet)).
+    fn output_series(&self, x: &[TimeSeries; NX]) -> [TimeSeries; NU];
 }
 
 impl<S: FlatOutputSet<NX, NU, K>, const NX: usize, const NU: usize, const K: usize>
@@ -110,6 +114,9 @@ impl<S: FlatOutputSet<NX, NU, K>, const NX: usize, const NU: usize, const K: usi
             }
         }
         jac
+    }
+    fn output_series(&self, x: &[TimeSeries; NX]) -> [TimeSeries; NU] {
+        self.h(x)
     }
 }
 
@@ -218,5 +225,21 @@ mod tests {
         let at_zero = output_reads(&Skewed, &[SVector::<f64, 3>::new(0.7, 0.1, 0.0)]);
         assert_eq!(at_zero[0], [false, true, true]);
         assert_eq!(plain_state_outputs(&Skewed), [None, Some(2)]);
+    }
+
+    #[test]
+    fn both_traits_in_scope_call_one_reverse_on_a_set_and_its_box() {
+        // With `FlatOutputSet` and `FlatSet` both imported (as here), `reverse` and `name` on a
+        // set and on its box are one method each (no E0034).
+        let jet = Jet::<2, 1>::zeros();
+        assert!(Skewed.reverse(&jet).is_err());
+        let boxed: Box<dyn FlatSet<3, 2, 1>> = Box::new(Skewed);
+        assert!(
+            boxed
+                .reverse_near(&jet, &FlatPoint::new([0.0; 3], [0.0; 2]))
+                .is_err()
+        );
+        assert_eq!(boxed.name(), Skewed.name());
+        assert_eq!(boxed.output(&SVector::from([0.7, 0.1, 0.0]))[0], 0.1);
     }
 }

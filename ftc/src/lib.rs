@@ -24,6 +24,7 @@ pub mod decision;
 pub mod error;
 pub mod estimator;
 pub mod flat;
+pub mod forward;
 pub mod jet;
 pub mod lqr;
 pub mod models;
@@ -34,14 +35,18 @@ pub mod thresholds;
 pub mod trajectory;
 
 pub use analysis::{
-    CandidateTable, FlatnessReport, FlatnessSettings, IsolabilityReport, NumericFlatSet, Outputs,
-    Region, StateSubset, StructuralModel, candidate_table, test_flatness,
+    CandidateSensor, CandidateTable, DisturbanceChannel, DisturbanceReport, FlatnessReport,
+    FlatnessSettings, IsolabilityReport, NumericFlatSet, Outputs, Region, StateSubset,
+    StructuralModel, UnknownInputs, candidate_table, test_flatness,
 };
-pub use controller::{LqrController, LqrWeights};
+pub use controller::{DelayMargin, LqrController, LqrWeights, Transfer};
 pub use decision::{DecisionParams, DecisionRule, Detector, FalseAlarmTarget, FalseAlarms};
-pub use error::{AnalysisError, DesignError, FlatError};
+pub use error::{AnalysisError, DesignError, FlatError, ForwardError};
 pub use estimator::{DerivativeEstimator, EstimatorTuning};
 pub use flat::{FlatOutputSet, FlatPoint, FlatSet, Model, Scalar};
+pub use forward::{
+    AddedRate, JetPerturbation, TimeSeries, forward_jet, perturbed_jet, series_value, time_series,
+};
 pub use jet::Jet;
 pub use monitor::{
     FaultEstimate, FtcLayer, FtcSettings, IsolationRule, ReconfigMethod, Reconfiguration, Strategy,

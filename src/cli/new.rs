@@ -20,9 +20,9 @@ const EXAMPLE_ID: &str = "two-tank";
 const RESERVED: [&str; 48] = [
     "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum", "extern",
     "false", "fn", "for", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub",
-    "ref", "return", "self", "static", "struct", "super", "trait", "true", "type", "unsafe",
-    "use", "where", "while", "abstract", "become", "box", "do", "final", "macro", "test", "core",
-    "std", "alloc", "flatbed",
+    "ref", "return", "self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use",
+    "where", "while", "abstract", "become", "box", "do", "final", "macro", "test", "core", "std",
+    "alloc", "flatbed",
 ];
 
 /// Checks a crate (and system) name: 1 to 64 of lowercase ASCII letters, digits, `-` and `_`,
@@ -86,8 +86,14 @@ fn files(name: &str, flatbed: &Path) -> Result<Vec<(&'static str, String)>> {
          # Units: SI.\n{body}\n"
     );
     for (from, to) in [
-        (format!("name = \"{EXAMPLE_ID}\""), format!("name = \"{name}\"")),
-        (format!("plant = \"{EXAMPLE_ID}\""), format!("plant = \"{name}\"")),
+        (
+            format!("name = \"{EXAMPLE_ID}\""),
+            format!("name = \"{name}\""),
+        ),
+        (
+            format!("plant = \"{EXAMPLE_ID}\""),
+            format!("plant = \"{name}\""),
+        ),
         (format!("[{example_section}]"), format!("[{section}]")),
     ] {
         scenario = replace_once(&scenario, &from, &to)?;
@@ -110,7 +116,9 @@ fn files(name: &str, flatbed: &Path) -> Result<Vec<(&'static str, String)>> {
          {{ target = \"q\", kind = \"additive\", amplitude = 1e-5, onset_s = 250.0 }},\n]\n"
     );
     let test = TEST.replace("{name}", name);
-    let readme = README.replace("{name}", name).replace("{section}", &section);
+    let readme = README
+        .replace("{name}", name)
+        .replace("{section}", &section);
     Ok(vec![
         ("Cargo.toml", cargo),
         ("src/main.rs", main),
@@ -207,15 +215,27 @@ pub(super) fn new_crate(name: &str, dir: Option<&Path>, flatbed: Option<&Path>) 
         let mut entries = std::fs::read_dir(&dir)
             .with_context(|| format!("{}: not a directory one can write into", dir.display()))?;
         if entries.next().is_some() {
-            bail!("{} exists and is not empty: give a new or empty directory", dir.display());
+            bail!(
+                "{} exists and is not empty: give a new or empty directory",
+                dir.display()
+            );
         }
     }
-    let flatbed = flatbed.map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), Path::to_path_buf);
+    let flatbed = flatbed.map_or_else(
+        || PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+        Path::to_path_buf,
+    );
     let flatbed = flatbed.canonicalize().with_context(|| {
-        format!("{}: no flatbed source there (give --flatbed-path)", flatbed.display())
+        format!(
+            "{}: no flatbed source there (give --flatbed-path)",
+            flatbed.display()
+        )
     })?;
     if !flatbed.join("Cargo.toml").is_file() || !flatbed.join("src/lib.rs").is_file() {
-        bail!("{}: no flatbed source there (give --flatbed-path)", flatbed.display());
+        bail!(
+            "{}: no flatbed source there (give --flatbed-path)",
+            flatbed.display()
+        );
     }
     let mut written = files(name, &flatbed)?;
     if let Ok(lock) = std::fs::read_to_string(flatbed.join("Cargo.lock")) {
@@ -272,12 +292,26 @@ mod tests {
     fn the_template_is_renamed_everywhere_it_names_the_example() {
         let files = files("my-tanks", Path::new("/src/flatbed")).expect("template");
         for (path, text) in &files {
-            assert!(!text.contains("two-tank\""), "{path} still names the example");
-            assert!(!text.contains("[two_tank]"), "{path} still names the section");
+            assert!(
+                !text.contains("two-tank\""),
+                "{path} still names the example"
+            );
+            assert!(
+                !text.contains("[two_tank]"),
+                "{path} still names the section"
+            );
         }
-        let main = &files.iter().find(|(p, _)| *p == "src/main.rs").expect("main").1;
+        let main = &files
+            .iter()
+            .find(|(p, _)| *p == "src/main.rs")
+            .expect("main")
+            .1;
         assert!(main.contains("\"my-tanks\"") && main.contains("../scenario.toml"));
-        let cargo = &files.iter().find(|(p, _)| *p == "Cargo.toml").expect("manifest").1;
+        let cargo = &files
+            .iter()
+            .find(|(p, _)| *p == "Cargo.toml")
+            .expect("manifest")
+            .1;
         assert!(cargo.contains("path = \"/src/flatbed\""), "{cargo}");
     }
 }

@@ -6,6 +6,7 @@ use crate::scenario::{Fidelity, Scenario};
 use crate::systems::{self, Registry, System};
 use crate::{artifacts, runner};
 use anyhow::{Result, bail};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 fn load_scenario(registry: &Registry, path: Option<&Path>) -> Result<Scenario> {
@@ -20,12 +21,14 @@ pub(super) fn run(
     registry: &Registry,
     scenario: Option<&Path>,
     out: Option<&Path>,
-    pictures: &artifacts::PictureArgs,
+    pictures: Option<&artifacts::PictureArgs>,
 ) -> Result<bool> {
     let sc = load_scenario(registry, scenario)?;
     let system = registry.system_of(&sc)?;
     // Refused before the design's work (run_into_dir checks it again).
-    pictures.check_frames(sc.duration_s)?;
+    if let Some(p) = pictures {
+        p.check_frames(sc.duration_s)?;
+    }
     let out_dir = out.map_or_else(|| PathBuf::from("out").join(&sc.name), Path::to_path_buf);
     if sc.ftc.thresholds.is_none() {
         eprintln!("making the FTC design (no `ftc.thresholds` file given)…");
@@ -35,13 +38,14 @@ pub(super) fn run(
         &sc,
         &out_dir,
         || runner::design_for(system, &sc, scenario),
-        Some(pictures),
+        pictures,
         &mut crate::record::NoRecorder,
     )?;
     if let Some(line) = done
         .pictures
         .as_ref()
-        .and_then(|p| p.frames_line(&out_dir, pictures.fps))
+        .zip(pictures)
+        .and_then(|(p, args)| p.frames_line(&out_dir, args.fps))
     {
         eprintln!("{line}");
     }
@@ -119,6 +123,9 @@ pub(super) fn thresholds(
             None => println!("no held-out runs (the thesis protocol)"),
         }
     }
+    if let Some(c) = &design.reconfiguration_check {
+        print!("{}", c.report());
+    }
     println!("saved {}", path.display());
     Ok(true)
 }
@@ -145,26 +152,26 @@ pub(super) fn reproduce(
             }
         }
     };
-    let mut rep: Option<Reproduction> = None;
-    for s in chosen {
-        let f = if fidelity == Fidelity::ANALYTICAL {
-            Fidelity::analytical()
-        } else if system == "all" {
-            s.info()
-                .high_fidelity
-                .map_or_else(Fidelity::analytical, Fidelity::named)
-        } else if s.info().has_fidelity(fidelity) {
-            Fidelity::named(fidelity)
-        } else {
-            bail!("--fidelity {fidelity} does not apply to {}", s.info().id);
-        };
-        let base = systems::scenario_of(s)?;
-        let r = experiments::reproduce(s, &base, &f)?;
-        rep = Some(match rep {
-            None => r,
-            Some(acc) => acc.join(r),
-        });
-    }
+    // The systems in parallel (each reproduction is deterministic), joined in registry order.
+    let reps = chosen
+        .par_iter()
+        .map(|&s| {
+            let f = if fidelity == Fidelity::ANALYTICAL {
+                Fidelity::analytical()
+            } else if system == "all" {
+                s.info()
+                    .high_fidelity
+                    .map_or_else(Fidelity::analytical, Fidelity::named)
+            } else if s.info().has_fidelity(fidelity) {
+                Fidelity::named(fidelity)
+            } else {
+                bail!("--fidelity {fidelity} does not apply to {}", s.info().id);
+            };
+            let base = systems::scenario_of(s)?;
+            experiments::reproduce(s, &base, &f)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let rep = reps.into_iter().reduce(Reproduction::join);
     let Some(rep) = rep else {
         bail!("no system to reproduce");
     };

@@ -51,8 +51,7 @@ use super::plans::{
     DesignStage, ReconfigExperiment, ReconfigMetric, SignatureExperiment, ThesisPlan,
 };
 use super::{
-    FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed,
-    check_plant_step,
+    FidelityInfo, FlatSystem, MismatchKey, PlannedJets, SystemBox, Typed, check_plant_step,
 };
 use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;

@@ -12,7 +12,7 @@ use crate::design::TableKind;
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario};
 use crate::scene::SceneSpec;
 use anyhow::{Result, anyhow, bail};
-use flatbed_ftc::analysis::{Candidate, Region};
+use flatbed_ftc::analysis::{Candidate, Region, UnknownInputs};
 use flatbed_ftc::{
     FlatPoint, FlatSet, Jet, LqrController, LqrWeights, Model, Polynomial, StrategyBand,
 };
@@ -275,7 +275,10 @@ pub trait FlatSystem<
         onset_s: f64,
     ) -> Result<FaultSection> {
         let Some((sensors, actuators)) = self.fault_sizes(cfg) else {
-            bail!("system `{}` gives no `fault_sizes` (nor its own `thesis_fault`)", self.id());
+            bail!(
+                "system `{}` gives no `fault_sizes` (nor its own `thesis_fault`)",
+                self.id()
+            );
         };
         let model = self.model(cfg);
         let size = model
@@ -285,7 +288,12 @@ pub trait FlatSystem<
             .chain(model.input_names().iter().zip(actuators))
             .find_map(|(name, size)| (*name == target).then_some(size))
             .ok_or_else(|| anyhow!("system `{}` has no fault size for `{target}`", self.id()))?;
-        Ok(FaultSection::step(target, FaultKind::Additive, size, onset_s))
+        Ok(FaultSection::step(
+            target,
+            FaultKind::Additive,
+            size,
+            onset_s,
+        ))
     }
     /// The faults a training run of the learned signature table injects for the hypothesis of
     /// `target` at `onset_s`. Default: the thesis' fault ([`thesis_fault`](Self::thesis_fault)).
@@ -324,6 +332,11 @@ pub trait FlatSystem<
     /// system's own sets whose outputs are not plain states). Default: none.
     fn candidates(&self, _cfg: &Self::Config) -> Vec<Box<dyn Candidate<Self::Model, NX, NU>>> {
         Vec::new()
+    }
+    /// The plant's disturbance channels (unknown inputs: how each enters ẋ) and the sensors the
+    /// system could add, for `flatbed isolability`. Default: none declared.
+    fn unknown_inputs(&self, _cfg: &Self::Config) -> Option<Box<dyn UnknownInputs<NX, NU>>> {
+        None
     }
     /// The flat-output sets with reverse maps solved numerically from f and h (Newton, warm
     /// started; `ftc.reverse_map = "numeric"`), named like [`flat_sets`](Self::flat_sets).

@@ -13,6 +13,7 @@
 //! A user's own system (in their own crate) implements [`FlatSystem`] and runs through the same
 //! loop, design, outputs and campaigns: see `examples/custom_system.rs`.
 
+mod flat_maps;
 mod flat_system;
 pub mod plans;
 mod reference;
@@ -28,12 +29,13 @@ pub use crate::system_info::{
     FidelityInfo, MismatchKey, PlantTarget, SetInfo, SystemInfo, Variation, derive_hypotheses,
     derive_residuals, hypothesis_target, scenario_hypotheses,
 };
-pub use registry::Registry;
+pub use flat_maps::FlatMaps;
 pub use flat_system::FlatSystem;
 pub use reference::{
     PlannedJets, jets_along_reference, polynomial_jet, polynomial_window, probe_times_over,
     reference_fn, region_around_reference,
 };
+pub use registry::Registry;
 pub use typed::{SystemBox, Typed};
 
 use crate::design::{DesignOptions, FtcDesign, TableKind};
@@ -98,6 +100,9 @@ pub struct IsolabilityCase {
     pub table: flatbed_ftc::SignatureTable,
     /// Detectable, isolable, ambiguity classes.
     pub report: flatbed_ftc::IsolabilityReport,
+    /// Each fault against each declared disturbance, and what candidate sensors change (`None`:
+    /// the system declares no disturbance).
+    pub disturbances: Option<flatbed_ftc::DisturbanceReport>,
 }
 
 /// A system's isolability study: per combination of sets, and the structural (MSO) analysis of
@@ -188,6 +193,14 @@ pub trait System: SystemCheck + Send + Sync {
     fn residual_specs(&self, sc: &Scenario) -> Result<Vec<ResidualSpec>>;
     /// Makes the FTC design of a scenario on its nominal analytical model.
     fn design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign>;
+    /// The stability check of the reconfigurations a scenario's design allows (every sensor a
+    /// set stands in for: the loop's delay margin against each method's lag), with the
+    /// scenario's `ftc.reconfiguration` resolved; an error with the numbers when the check
+    /// refuses it. Part of [`design`](Self::design).
+    fn reconfiguration_check(
+        &self,
+        sc: &Scenario,
+    ) -> Result<crate::design::stability::ReconfigurationCheck>;
     /// Completes a thresholds-only design file with the scenario's table (no calibration).
     fn design_with_thresholds(
         &self,
@@ -197,6 +210,15 @@ pub trait System: SystemCheck + Send + Sync {
     ) -> Result<FtcDesign>;
     /// Runs a scenario with a design, handing its records to `recorder`.
     fn run(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary>;
+    /// Runs a scenario as [`run`](Self::run) does (the same summary and records) and beside
+    /// it its fault-free twin and an oracle switched at the onset, whose numbers complete the
+    /// summary's `reconfiguration_quality` (`closed_loop::run_with_references`).
+    fn run_with_references(
         &self,
         sc: &Scenario,
         design: &FtcDesign,
@@ -244,6 +266,9 @@ pub trait System: SystemCheck + Send + Sync {
         sc: &Scenario,
         settings: &flatbed_ftc::FlatnessSettings,
     ) -> Result<FlatnessTable>;
+    /// The forward and reverse maps of every flat-output set (analytical reverse maps), in the
+    /// system's set order, with the scenario's nominal model parameters.
+    fn flat_maps(&self, sc: &Scenario) -> Result<Vec<Box<dyn FlatMaps>>>;
     /// The structural signature table and isolability of each combination of sets, and the MSO
     /// analysis of the model.
     fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy>;
@@ -269,7 +294,8 @@ pub fn scenario_of(system: &dyn System) -> Result<Scenario, ScenarioError> {
 
 /// A system's description for people (`flatbed systems`): states and inputs with units, sets
 /// and what they read, fidelities, residuals and fault hypotheses of its built-in scenario,
-/// plant targets, mismatch parameters and the calibration protocol.
+/// plant targets, disturbance channels and candidate sensors, mismatch parameters and the
+/// calibration protocol.
 pub fn describe(system: &dyn System) -> Result<String> {
     use std::fmt::Write;
     let info = system.info();
@@ -348,6 +374,33 @@ pub fn describe(system: &dyn System) -> Result<String> {
         .map(|m| format!("{} = {}", m.name, m.path))
         .collect();
     let _ = writeln!(s, "  mismatch keys: {}", mm.join(", "));
+    for d in &info.disturbances {
+        let frame = if d.frame.is_empty() {
+            String::new()
+        } else {
+            format!(", {} frame", d.frame)
+        };
+        let _ = writeln!(
+            s,
+            "  disturbance {} [{}{frame}]: {}",
+            d.name, d.unit, d.about
+        );
+    }
+    for c in &info.candidate_sensors {
+        let outs: Vec<String> = c
+            .outputs
+            .iter()
+            .zip(&c.units)
+            .map(|(o, u)| format!("{o} [{u}]"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  candidate sensor {}: {} ({})",
+            c.name,
+            c.about,
+            outs.join(", ")
+        );
+    }
     let cal: Vec<&str> = info.calibration.iter().map(|v| v.name.as_str()).collect();
     let _ = writeln!(s, "  calibration variations: {}", cal.join(", "));
     let _ = writeln!(s, "  value ranges (every number must also be finite):");

@@ -145,9 +145,11 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
 /// The window (start, end), s, that reference polynomials plan over: the earliest start and the
 /// latest end of their manoeuvres.
 pub fn polynomial_window(polys: &[Polynomial]) -> (f64, f64) {
-    polys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-        (a.min(p.t0_s), b.max(p.t0_s + p.duration_s))
-    })
+    polys
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.t0_s), b.max(p.t0_s + p.duration_s))
+        })
 }
 
 /// The default probe times (s) over a window (start, end): 11 times from 5 % to 95 % of it.

@@ -66,7 +66,14 @@ impl Registry {
     /// This registry with the typed system `sys` added (as [`with`](Self::with) does), its
     /// description read by [`Typed::new`](super::Typed::new); an error when its built-in scenario
     /// does not load.
-    pub fn with_flat<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>(
+    pub fn with_flat<
+        S,
+        const NX: usize,
+        const NU: usize,
+        const K: usize,
+        const N: usize,
+        const NI: usize,
+    >(
         self,
         sys: S,
     ) -> anyhow::Result<Self>

@@ -1,16 +1,12 @@
 //! A [`Typed`] system's check of its part of a scenario.
 
-use super::Typed;
 use super::super::check_weights;
-use crate::scenario::check_ranges;
-use super::super::reference::{reference_fn};
-use super::super::{
-    FlatSystem, scenario_hypotheses,
-};
+use super::super::reference::reference_fn;
+use super::super::{FlatSystem, scenario_hypotheses};
+use super::Typed;
 use crate::record::TargetSite;
-use crate::scenario::{
-    FieldError, Scenario, SystemCheck, section_key, typed,
-};
+use crate::scenario::check_ranges;
+use crate::scenario::{FieldError, Scenario, SystemCheck, section_key, typed};
 use anyhow::Result;
 
 impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>

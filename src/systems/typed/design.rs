@@ -2,21 +2,19 @@
 //! reference, the learned (empirical) table from training runs, and the design assembled from
 //! them and the calibrated thresholds.
 
+use super::super::reference::{jets_along_reference, reference_fn};
+use super::super::{FlatSystem, System, derive_hypotheses, hypothesis_target, scenario_hypotheses};
 use super::Typed;
-use super::super::{
-    FlatSystem, hypothesis_target, scenario_hypotheses,
-};
 use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::NoRecorder;
-use crate::scenario::{
-    FaultSection, Scenario,
-};
+use crate::scenario::{FaultSection, Scenario};
 use anyhow::{Result, anyhow};
+use flatbed_ftc::analysis::DisturbanceProblem;
 use flatbed_ftc::decision::DecisionParams;
 use flatbed_ftc::{
-    FaultSite, FlatSet, ReconfigMethod, ResidualSpec, SignatureTable,
-    ThresholdSet, signed_log_evidence,
+    FaultSite, FlatSet, Jet, ReconfigMethod, ResidualSpec, SignatureTable, ThresholdSet,
+    signed_log_evidence,
 };
 
 /// Evidence profiles learned from training runs: per hypothesis and residual, at the sign of
@@ -67,6 +65,63 @@ where
             .map_err(|m| anyhow!("{}: key `ftc.extra_hypotheses`: {m}", sc.name))?;
         SignatureTable::structural(&sets, specs, &hyps, &jets)
             .map_err(|e| anyhow!("probing the flat maps along the reference: {e}"))
+    }
+
+    /// Each monitored fault against each declared disturbance with the sets `names` and their
+    /// residuals `specs`, at the operating points: the reference at the probe times and at the
+    /// training fault onset ([`FlatSystem::training_onset_s`], where the thesis' faults start).
+    pub(super) fn disturbance_report(
+        &self,
+        cfg: &S::Config,
+        names: &[String],
+        specs: &[ResidualSpec],
+    ) -> Result<Option<flatbed_ftc::DisturbanceReport>> {
+        let Some(inputs) = self.sys.unknown_inputs(cfg) else {
+            return Ok(None);
+        };
+        let mut times = self.sys.probe_times(cfg);
+        times.push(self.sys.training_onset_s());
+        let all = self.sys.flat_sets(cfg);
+        let planned = self.sys.reference_jets(cfg)?;
+        let first: Vec<Jet<NU, K>> = times.iter().map(|&t| planned(t)).collect();
+        let reference = reference_fn::<NX, NU, K>(self.sys.flat_sets(cfg), planned);
+        let mut sets: Vec<&dyn FlatSet<NX, NU, K>> = Vec::new();
+        let mut jets = Vec::new();
+        for (i, set) in all.iter().enumerate() {
+            if !names.iter().any(|n| n == set.name()) {
+                continue;
+            }
+            sets.push(set.as_ref());
+            jets.push(if i == 0 {
+                first.clone()
+            } else {
+                jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?
+            });
+        }
+        let suffixes: Vec<String> = names
+            .iter()
+            .map(|n| {
+                if self.info.sets.len() > 1 {
+                    format!("_{n}")
+                } else {
+                    String::new()
+                }
+            })
+            .collect();
+        let model = self.sys.model(cfg);
+        let faults = derive_hypotheses(&self.info);
+        let problem = DisturbanceProblem {
+            model: &model,
+            sets: &sets,
+            residuals: specs,
+            faults: &faults,
+            inputs: inputs.as_ref(),
+            jets: &jets,
+            suffixes: &suffixes,
+        };
+        Ok(Some(problem.analyse().map_err(|e| {
+            anyhow!("the disturbance analysis along the reference: {e}")
+        })?))
     }
 
     /// The empirical table: each hypothesis' training fault ([`FlatSystem::training_faults`];
@@ -161,7 +216,6 @@ where
         }
         Ok((row, profile))
     }
-
 }
 
 impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize>
@@ -237,6 +291,7 @@ where
         };
         let (profiles, opposite_profiles) =
             learned.map_or((None, None), |l| (Some(l.profiles), l.opposite));
+        let check = self.reconfiguration_check(sc)?;
         Ok(FtcDesign {
             system: self.info.id.to_string(),
             sets: sc
@@ -251,6 +306,7 @@ where
             opposite_profiles,
             decision,
             calibration: None,
+            reconfiguration_check: Some(check),
         })
     }
 }

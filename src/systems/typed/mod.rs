@@ -8,23 +8,19 @@ mod check;
 mod design;
 mod system;
 
-use super::reference::{reference_fn};
-use super::{
-    FlatSystem, MismatchKey, Variation, SetInfo, System,
-    SystemInfo, derive_residuals,
-};
+use super::reference::reference_fn;
+use super::{FlatSystem, MismatchKey, SetInfo, System, SystemInfo, Variation, derive_residuals};
 use crate::closed_loop::{self, LoopOutcome, LoopParts};
 use crate::design::{FtcDesign, IsolationProfiles};
+use crate::record::quality::References;
 use crate::record::summary::RunSummary;
 use crate::record::{InjectedFault, Recorder, RunHeader, Signal, TargetSite};
-use crate::scenario::{
-    Scenario, section_key, typed,
-};
+use crate::scenario::{Scenario, section_key, typed};
 use crate::toml_path::KeyPath;
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::decision::DecisionParams;
 use flatbed_ftc::{
-    FlatSet, FtcLayer, Measured, Model, ResidualSpec, SignatureTable,
+    FlatSet, FtcLayer, Measured, Model, ReconfigMethod, ResidualSpec, SignatureTable,
 };
 use flatbed_physics::{ActuatorChain, SensorChain};
 
@@ -129,7 +125,14 @@ where
                 })
                 .collect(),
             table: sys.table_kind(),
+            disturbances: Vec::new(),
+            candidate_sensors: Vec::new(),
         };
+        let mut info = info;
+        if let Some(inputs) = sys.unknown_inputs(&cfg) {
+            info.disturbances = inputs.channels();
+            info.candidate_sensors = inputs.candidate_sensors();
+        }
         Ok(Self { sys, info })
     }
 
@@ -182,6 +185,10 @@ where
         let mut s = sc.clone();
         s.fidelity = crate::scenario::Fidelity::analytical();
         s.faults.clear();
+        if s.ftc.reconfiguration == ReconfigMethod::Auto {
+            // Resolved by the design's check; its own runs stop at the isolation.
+            s.ftc.reconfiguration = ReconfigMethod::Off;
+        }
         for m in &self.info.mismatch {
             let path = KeyPath::parse(&m.path)
                 .ok_or_else(|| anyhow!("mismatch key `{}` has a bad path", m.name))?;
@@ -191,7 +198,6 @@ where
         }
         Ok(s)
     }
-
 
     fn header(
         &self,
@@ -272,7 +278,7 @@ where
         let specs = self.specs(sc)?;
         design.check_for(&self.info, &specs, &sc.ftc.decision)?;
         self.loop_parts(
-            sc,
+            &*design.scenario_for_run(sc)?,
             Some(&design.thresholds.values),
             design.decision_params(),
             &design.table,
@@ -366,11 +372,21 @@ where
             duration_s: sc.duration_s,
             fault_onset_s: sc.first_fault_onset_s(),
             position_states: self.sys.position_states(),
+            transfer: sc.ftc.transfer,
         };
         Ok((parts, header))
     }
 
     fn summarize(out: &LoopOutcome<NX, NU, K, N>, header: RunHeader) -> RunSummary {
+        Self::summarize_against(out, header, References::default())
+    }
+
+    /// [`summarize`](Self::summarize) with the reference runs' numbers in the quality.
+    fn summarize_against(
+        out: &LoopOutcome<NX, NU, K, N>,
+        header: RunHeader,
+        references: References,
+    ) -> RunSummary {
         let names: Vec<String> = header.residuals.iter().map(|r| r.name.clone()).collect();
         let onset = header.first_fault_onset_s();
         let detection = out.ftc.detection_t_s();
@@ -403,6 +419,10 @@ where
             flat_map_failures: out.ftc.map_failures(),
             strategy: out.ftc.strategy(),
             plant_report: out.plant_report.quantities.clone(),
+            reconfiguration_quality: out.quality.watched().and_then(|k| {
+                let state = header.states.get(k).map_or("", |s| s.name.as_str());
+                out.quality.quality(state, references)
+            }),
             residuals: names,
             header,
         }

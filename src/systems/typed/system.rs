@@ -1,28 +1,26 @@
 //! A [`Typed`] system as the object-safe [`System`]: designs, runs, forks, steppers, thesis
 //! plans and the flatness and isolability analyses.
 
-use super::Typed;
+use super::super::flat_maps::{self, FlatMaps};
 use super::super::plans::{MotionPlan, ThesisPlan};
-use super::super::reference::{reference_fn};
+use super::super::reference::reference_fn;
 use super::super::{
-    FlatSystem, FlatnessRow, FlatnessTable, IsolabilityCase, IsolabilityStudy, System,
-    SystemInfo, derive_hypotheses,
+    FlatSystem, FlatnessRow, FlatnessTable, IsolabilityCase, IsolabilityStudy, System, SystemInfo,
+    derive_hypotheses,
 };
+use super::Typed;
 use crate::closed_loop::{self, LoopOutcome};
+use crate::design::stability::ReconfigurationCheck;
 use crate::design::{DesignOptions, FtcDesign};
+use crate::record::quality::References;
 use crate::record::summary::RunSummary;
 use crate::record::{NoRecorder, Recorder, TargetSite};
-use crate::scenario::{
-    FaultSection, KeyRange, Scenario,
-};
+use crate::scenario::{FaultSection, KeyRange, Scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{
     Candidate, FlatnessSettings, IsolabilityReport, StructuralModel, candidate_table,
 };
-use flatbed_ftc::{
-    FaultSite, ResidualSpec,
-    ThresholdSet,
-};
+use flatbed_ftc::{FaultSite, ResidualSpec, ThresholdSet};
 
 impl<S, const NX: usize, const NU: usize, const K: usize, const N: usize, const NI: usize> System
     for Typed<S, NX, NU, K, N, NI>
@@ -51,6 +49,26 @@ where
     fn design(&self, sc: &Scenario, options: &DesignOptions) -> Result<FtcDesign> {
         self.make_design(sc, options)
             .with_context(|| format!("{}: making the FTC design", sc.name))
+    }
+
+    fn reconfiguration_check(&self, sc: &Scenario) -> Result<ReconfigurationCheck> {
+        let nominal = self.nominal(sc)?;
+        let cfg = self.config(&nominal)?;
+        let specs = self.specs(&nominal)?;
+        let table = self.structural_table(&cfg, &nominal, &specs)?;
+        let (parts, _) = self.loop_parts(&nominal, None, None, &table, None)?;
+        let mut times = self.sys.probe_times(&cfg);
+        times.extend([0.0, nominal.duration_s]);
+        crate::design::stability::check(
+            &self.info,
+            &self.sys.model(&cfg),
+            &parts.controller,
+            &parts.ftc,
+            &parts.reference,
+            &times,
+            sc.ftc.reconfiguration,
+        )
+        .with_context(|| format!("{}: the stability check of reconfiguration", sc.name))
     }
 
     fn design_with_thresholds(
@@ -92,6 +110,27 @@ where
         let (parts, header) = self.designed_loop(sc, design)?;
         let out = closed_loop::run(parts, &header, recorder)?;
         let summary = Self::summarize(&out, header);
+        recorder.finish(&summary)?;
+        Ok(summary)
+    }
+
+    fn run_with_references(
+        &self,
+        sc: &Scenario,
+        design: &FtcDesign,
+        recorder: &mut dyn Recorder,
+    ) -> Result<RunSummary> {
+        let (parts, header) = self.designed_loop(sc, design)?;
+        let out = closed_loop::run_with_references(parts, &header, recorder)?;
+        let references = References {
+            iae_fault_free: out.fault_free.as_ref().map(|o| o.quality.iae()),
+            iae_oracle: out.oracle.as_ref().map(|o| o.quality.iae()),
+            peak_deviation_oracle: out
+                .oracle
+                .as_ref()
+                .map(|o| o.quality.peak_deviation_after_onset()),
+        };
+        let summary = Self::summarize_against(&out.run, header, references);
         recorder.finish(&summary)?;
         Ok(summary)
     }
@@ -248,6 +287,14 @@ where
         })
     }
 
+    fn flat_maps(&self, sc: &Scenario) -> Result<Vec<Box<dyn FlatMaps>>> {
+        let cfg = self.config(sc)?;
+        Ok(flat_maps::of_sets(
+            || self.sys.model(&cfg),
+            self.sys.flat_sets(&cfg),
+        ))
+    }
+
     fn isolability(&self, sc: &Scenario, combinations: &[Vec<String>]) -> Result<IsolabilityStudy> {
         let cfg = self.config(sc)?;
         let mut cases = Vec::new();
@@ -257,13 +304,16 @@ where
             s.ftc.sets = Some(sets.clone());
             let specs = self.specs(&s)?;
             let table = self.structural_table(&cfg, &s, &specs)?;
+            let names = s
+                .ftc
+                .set_names(&self.info.set_names())
+                .map_err(|e| anyhow!("{}", e.message))?;
+            let disturbances = self.disturbance_report(&cfg, &names, &specs)?;
             cases.push(IsolabilityCase {
-                sets: s
-                    .ftc
-                    .set_names(&self.info.set_names())
-                    .map_err(|e| anyhow!("{}", e.message))?,
+                sets: names,
                 report: IsolabilityReport::of(&table),
                 table,
+                disturbances,
             });
         }
         let region = self.sys.operating_region(&cfg)?;
