@@ -177,3 +177,51 @@ fn a_user_system_gets_a_sharded_campaign_whose_merge_equals_the_unsharded_one() 
     assert_eq!(unsharded.lines().count(), 1 + 12, "{unsharded}");
     assert!(merged.join("report.md").is_file());
 }
+
+#[test]
+fn flatbed_new_writes_a_crate_made_of_the_example_and_refuses_to_overwrite() {
+    let dir = Scratch::new("custom-new");
+    let krate = dir.path().join("my-tanks");
+    let krate_s = krate.to_str().expect("utf-8");
+    assert_eq!(command(&["new", "my-tanks", krate_s]), ExitCode::SUCCESS);
+    let read = |rel: &str| {
+        std::fs::read_to_string(krate.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+    };
+    // The program is the example with the system's id and scenario renamed.
+    let main = read("src/main.rs");
+    let example = include_str!("../examples/custom_system.rs");
+    assert_eq!(main.lines().count(), example.lines().count());
+    assert!(main.contains("\"my-tanks\"") && !main.contains("\"two-tank\""));
+    assert!(main.contains("include_str!(\"../scenario.toml\")"));
+    let scenario: toml::Table = toml::from_str(&read("scenario.toml")).expect("scenario parses");
+    assert_eq!(scenario["plant"].as_str(), Some("my-tanks"));
+    assert!(scenario.contains_key("my_tanks"), "{scenario:?}");
+    let campaign: toml::Table = toml::from_str(&read("campaign.toml")).expect("campaign parses");
+    assert_eq!(campaign["plant"][0]["builtin"].as_str(), Some("my-tanks"));
+    // It depends on this flatbed by path and starts from its lock file.
+    let manifest: toml::Table = toml::from_str(&read("Cargo.toml")).expect("manifest parses");
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .canonicalize()
+        .expect("flatbed source");
+    assert_eq!(
+        manifest["dependencies"]["flatbed"]["path"].as_str(),
+        here.to_str()
+    );
+    assert_eq!(
+        read("Cargo.lock"),
+        std::fs::read_to_string(here.join("Cargo.lock")).expect("flatbed's lock")
+    );
+    for rel in ["tests/commands.rs", "README.md", ".gitignore"] {
+        assert!(!read(rel).is_empty(), "{rel} empty");
+    }
+    // A second time into the same (now full) directory, or with a bad name: an error, and the
+    // files are kept.
+    assert_eq!(command(&["new", "my-tanks", krate_s]), ExitCode::FAILURE);
+    let other = dir.path().join("other");
+    assert_eq!(
+        command(&["new", "My Tanks", other.to_str().expect("utf-8")]),
+        ExitCode::FAILURE
+    );
+    assert!(!other.exists());
+    assert_eq!(read("src/main.rs"), main);
+}
