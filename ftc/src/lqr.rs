@@ -132,7 +132,7 @@ pub fn riccati_residual(
 /// verdict, not in an endless loop). nalgebra's QR iteration has no exceptional shifts and
 /// stalls on sampled loops with poles clustered near 1 (the quadrotor's LQR loop at 0.30,
 /// 0.40, 0.55, 0.60, 0.70 kg did, at ε and 1000 sweeps per row): so the matrix is balanced
-/// first ([`balance`], as LAPACK does), and a stalled iteration is retried with the deflation
+/// first (`balance`, as LAPACK does), and a stalled iteration is retried with the deflation
 /// tolerance 4, 16, 64, 256·ε (each still moves an eigenvalue by about tolerance·‖M‖; the
 /// radii found agree to 1e-11 where several converge).
 pub fn spectral_radius(m: &DMatrix<f64>) -> f64 {
