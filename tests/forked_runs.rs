@@ -10,22 +10,9 @@ use flatbed::scenario::{FaultSection, Scenario};
 use flatbed::summary::RunSummary;
 use flatbed_ftc::ReconfigMethod;
 use flatbed_physics::{FaultKind, FaultProfile, FaultShape};
-use std::path::Path;
+mod common;
 
-fn shipped(name: &str) -> (Scenario, flatbed::design::FtcDesign) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenarios")
-        .join(name);
-    let sc = Scenario::load(&path, &flatbed::systems::Registry::builtin())
-        .expect("shipped scenario loads");
-    let design = flatbed::runner::design_for(
-        flatbed::systems::builtin_of(&sc).expect("built-in system"),
-        &sc,
-        Some(&path),
-    )
-    .expect("design");
-    (sc, design)
-}
+use common::shipped;
 
 fn json(s: &RunSummary) -> String {
     serde_json::to_string(s).expect("summary serialises")

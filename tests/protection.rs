@@ -7,18 +7,9 @@ use flatbed::record::NoRecorder;
 use flatbed::scenario::Scenario;
 use flatbed::summary::RunSummary;
 use flatbed_ftc::{Protection, Transfer};
-use std::path::Path;
+mod common;
 
-fn shipped(name: &str) -> (Scenario, flatbed::design::FtcDesign) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenarios")
-        .join(name);
-    let sc = Scenario::load(&path, &flatbed::systems::Registry::builtin())
-        .expect("shipped scenario loads");
-    let system = flatbed::systems::builtin_of(&sc).expect("built-in system");
-    let design = flatbed::runner::design_for(system, &sc, Some(&path)).expect("design");
-    (sc, design)
-}
+use common::shipped;
 
 fn run(sc: &Scenario, design: &flatbed::design::FtcDesign, protection: Protection) -> RunSummary {
     let mut s = sc.clone();

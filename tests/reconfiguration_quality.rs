@@ -5,20 +5,10 @@
 //! the command continuous where the hard one steps it.
 
 use flatbed::record::{NoRecorder, Records};
-use flatbed::scenario::Scenario;
 use flatbed::summary::RunSummary;
-use std::path::Path;
+mod common;
 
-fn shipped(name: &str) -> (Scenario, flatbed::design::FtcDesign) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenarios")
-        .join(name);
-    let sc = Scenario::load(&path, &flatbed::systems::Registry::builtin())
-        .expect("shipped scenario loads");
-    let system = flatbed::systems::builtin_of(&sc).expect("built-in system");
-    let design = flatbed::runner::design_for(system, &sc, Some(&path)).expect("design");
-    (sc, design)
-}
+use common::shipped;
 
 fn without_references(s: &RunSummary) -> String {
     let mut s = s.clone();

@@ -45,26 +45,18 @@ fn table(specs: &[ResidualSpec], faults: usize) -> SignatureTable {
     }
 }
 
-fn spec(name: &str, set: usize, measured: Measured) -> ResidualSpec {
-    ResidualSpec {
-        name: name.into(),
-        set,
-        measured,
-    }
-}
-
 fn three_tank(c: &mut Criterion) {
     const NW: usize = jet_unknowns(3, 2, 3);
     const NJ: usize = jet_equations(2, 3);
     let p = ThreeTankParams::default();
     let ss = p.steady_state_alpha(0.45, 0.40).expect("steady state");
     let specs = vec![
-        spec("r1x_alpha", 0, Measured::State(1)),
-        spec("r1u_alpha", 0, Measured::Input(0)),
-        spec("r2u_alpha", 0, Measured::Input(1)),
-        spec("r1x_beta", 1, Measured::State(0)),
-        spec("r1u_beta", 1, Measured::Input(0)),
-        spec("r2u_beta", 1, Measured::Input(1)),
+        ResidualSpec::new("r1x_alpha", 0, Measured::State(1)),
+        ResidualSpec::new("r1u_alpha", 0, Measured::Input(0)),
+        ResidualSpec::new("r2u_alpha", 0, Measured::Input(1)),
+        ResidualSpec::new("r1x_beta", 1, Measured::State(0)),
+        ResidualSpec::new("r1u_beta", 1, Measured::Input(0)),
+        ResidualSpec::new("r2u_beta", 1, Measured::Input(1)),
     ];
     let numeric = |outputs: [usize; 2], name| -> Box<dyn FlatSet<3, 2, 3>> {
         Box::new(
@@ -131,7 +123,7 @@ fn quadrotor(c: &mut Criterion) {
         ("r4u", Measured::Input(3)),
     ]
     .into_iter()
-    .map(|(n, m)| spec(n, 0, m))
+    .map(|(n, m)| ResidualSpec::new(n, 0, m))
     .collect();
     let numeric: Box<dyn FlatSet<12, 4, 5>> = Box::new(
         NumericFlatSet::<_, _, 12, 4, 5, NW, NJ>::new(

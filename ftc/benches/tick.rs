@@ -33,14 +33,6 @@ fn settings(cutoff: f64, eps: f64, decision: DecisionRule) -> FtcSettings {
     }
 }
 
-fn spec(name: &str, set: usize, measured: Measured) -> ResidualSpec {
-    ResidualSpec {
-        name: name.into(),
-        set,
-        measured,
-    }
-}
-
 /// Each rule with parameters of the size of the thresholds; the GLR window is three estimator
 /// delays (`delay_s`, s) and the adaptive time constant ten.
 fn rules(
@@ -102,12 +94,12 @@ fn rules(
 fn three_tank(c: &mut Criterion) {
     let p = ThreeTankParams::default();
     let specs = vec![
-        spec("r1x_alpha", 0, Measured::State(1)),
-        spec("r1u_alpha", 0, Measured::Input(0)),
-        spec("r2u_alpha", 0, Measured::Input(1)),
-        spec("r1x_beta", 1, Measured::State(0)),
-        spec("r1u_beta", 1, Measured::Input(0)),
-        spec("r2u_beta", 1, Measured::Input(1)),
+        ResidualSpec::new("r1x_alpha", 0, Measured::State(1)),
+        ResidualSpec::new("r1u_alpha", 0, Measured::Input(0)),
+        ResidualSpec::new("r2u_alpha", 0, Measured::Input(1)),
+        ResidualSpec::new("r1x_beta", 1, Measured::State(0)),
+        ResidualSpec::new("r1u_beta", 1, Measured::Input(0)),
+        ResidualSpec::new("r2u_beta", 1, Measured::Input(1)),
     ];
     let faults: Vec<FaultHypothesis> = (0..3)
         .map(|k| FaultHypothesis {
@@ -164,12 +156,12 @@ fn three_tank(c: &mut Criterion) {
 fn quadrotor(c: &mut Criterion) {
     let p = QuadrotorParams::default();
     let specs = vec![
-        spec("r1x", 0, Measured::State(idx::THETA)),
-        spec("r2x", 0, Measured::State(idx::PHI)),
-        spec("r1u", 0, Measured::Input(0)),
-        spec("r2u", 0, Measured::Input(1)),
-        spec("r3u", 0, Measured::Input(2)),
-        spec("r4u", 0, Measured::Input(3)),
+        ResidualSpec::new("r1x", 0, Measured::State(idx::THETA)),
+        ResidualSpec::new("r2x", 0, Measured::State(idx::PHI)),
+        ResidualSpec::new("r1u", 0, Measured::Input(0)),
+        ResidualSpec::new("r2u", 0, Measured::Input(1)),
+        ResidualSpec::new("r3u", 0, Measured::Input(2)),
+        ResidualSpec::new("r4u", 0, Measured::Input(3)),
     ];
     let faults: Vec<FaultHypothesis> = [idx::X, idx::Y, idx::Z, idx::PSI, idx::THETA, idx::PHI]
         .iter()

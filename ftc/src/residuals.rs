@@ -24,6 +24,17 @@ pub struct ResidualSpec {
     pub measured: Measured,
 }
 
+impl ResidualSpec {
+    /// The residual `name` of `measured` against its estimate from set number `set`.
+    pub fn new(name: &str, set: usize, measured: Measured) -> Self {
+        Self {
+            name: name.to_string(),
+            set,
+            measured,
+        }
+    }
+}
+
 /// A fault the isolation stage can name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -77,15 +77,10 @@ fn a_tick_with_numeric_flat_sets_does_not_allocate() {
         Box::new(tank_set([0, 2], "alpha")),
         Box::new(tank_set([1, 2], "beta")),
     ];
-    let spec = |n: &str, set, m| ResidualSpec {
-        name: n.into(),
-        set,
-        measured: m,
-    };
     let specs = vec![
-        spec("r1x_alpha", 0, Measured::State(1)),
-        spec("r1u_alpha", 0, Measured::Input(0)),
-        spec("r1x_beta", 1, Measured::State(0)),
+        ResidualSpec::new("r1x_alpha", 0, Measured::State(1)),
+        ResidualSpec::new("r1u_alpha", 0, Measured::Input(0)),
+        ResidualSpec::new("r1x_beta", 1, Measured::State(0)),
     ];
     let faults = vec![
         FaultHypothesis {

@@ -25,21 +25,16 @@ fn tank_region() -> Region<3, 2> {
 
 /// The residuals of the thesis' eq. 3.44 (case A) and 3.45 (case B).
 fn residuals(case_b: bool) -> Vec<ResidualSpec> {
-    let spec = |name: &str, set, measured| ResidualSpec {
-        name: name.to_string(),
-        set,
-        measured,
-    };
     let mut v = vec![
-        spec("r1x_alpha", 0, Measured::State(1)),
-        spec("r1u_alpha", 0, Measured::Input(0)),
-        spec("r2u_alpha", 0, Measured::Input(1)),
+        ResidualSpec::new("r1x_alpha", 0, Measured::State(1)),
+        ResidualSpec::new("r1u_alpha", 0, Measured::Input(0)),
+        ResidualSpec::new("r2u_alpha", 0, Measured::Input(1)),
     ];
     if case_b {
         v.extend([
-            spec("r1x_beta", 1, Measured::State(0)),
-            spec("r1u_beta", 1, Measured::Input(0)),
-            spec("r2u_beta", 1, Measured::Input(1)),
+            ResidualSpec::new("r1x_beta", 1, Measured::State(0)),
+            ResidualSpec::new("r1u_beta", 1, Measured::Input(0)),
+            ResidualSpec::new("r2u_beta", 1, Measured::Input(1)),
         ]);
     }
     v

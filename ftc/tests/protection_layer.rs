@@ -20,16 +20,11 @@ const WINDOW: f64 = 20.0;
 fn layer(protection: Protection, cells: Vec<Vec<Expect>>) -> FtcLayer<3, 2, 3, 5> {
     let p = ThreeTankParams::default();
     let sets: Vec<Box<dyn FlatSet<3, 2, 3>>> = vec![Box::new(AlphaSet(p)), Box::new(BetaSet(p))];
-    let spec = |n: &str, set, m| ResidualSpec {
-        name: n.into(),
-        set,
-        measured: m,
-    };
     let specs = vec![
-        spec("r1x_alpha", 0, Measured::State(1)),
-        spec("r1u_alpha", 0, Measured::Input(0)),
-        spec("r1x_beta", 1, Measured::State(0)),
-        spec("r1u_beta", 1, Measured::Input(0)),
+        ResidualSpec::new("r1x_alpha", 0, Measured::State(1)),
+        ResidualSpec::new("r1u_alpha", 0, Measured::Input(0)),
+        ResidualSpec::new("r1x_beta", 1, Measured::State(0)),
+        ResidualSpec::new("r1u_beta", 1, Measured::Input(0)),
     ];
     let table = SignatureTable {
         faults: (0..cells.len())

@@ -66,3 +66,16 @@ pub fn same_records(a: &Records, b: &Records) -> Result<()> {
     }
     Ok(())
 }
+
+/// A shipped scenario (`assets/scenarios/NAME`) and its design (from its `ftc.thresholds` file
+/// when it names one, else made now).
+pub fn shipped(name: &str) -> (flatbed::scenario::Scenario, flatbed::design::FtcDesign) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenarios")
+        .join(name);
+    let sc = flatbed::scenario::Scenario::load(&path, &flatbed::systems::Registry::builtin())
+        .expect("shipped scenario loads");
+    let system = flatbed::systems::builtin_of(&sc).expect("built-in system");
+    let design = flatbed::runner::design_for(system, &sc, Some(&path)).expect("design");
+    (sc, design)
+}
