@@ -26,7 +26,7 @@
 //! may first act, before step 1 ([`run_forked_at_onsets`]), and each copy takes its faults and
 //! goes on as that run (and forks its own twin at its switch).
 
-use crate::record::quality::{QualitySums, QualityTick};
+use crate::record::quality::QualitySums;
 use crate::record::summary::{ExitStatus, TrackingSums};
 use crate::record::{NoRecorder, Recorder, RunHeader, TargetSite, Tick};
 use anyhow::Result;
@@ -651,28 +651,7 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
         {
             out.quality.watch(k);
         }
-        out.quality.add(&QualityTick {
-            t_s: t,
-            after_onset: after,
-            switched: ftc.reconfiguration().is_some(),
-            x_true: sensed.x_true.as_slice(),
-            x_ref: reference.x.as_slice(),
-            y: sensed.y.as_slice(),
-            x_used: sensed.x_used.as_slice(),
-            u_cmd: self.u_cmd.as_slice(),
-            u_min: &self.actuators.min,
-            u_max: &self.actuators.max,
-        });
-        out.tracking.add(
-            sensed
-                .x_true
-                .iter()
-                .zip(reference.x.iter())
-                .map(|(a, b)| a - b),
-            after,
-            shared.position_states,
-        );
-        recorder.tick(&Tick {
+        let tick = Tick {
             t_s: t,
             x_true: sensed.x_true.as_slice(),
             y: sensed.y.as_slice(),
@@ -687,7 +666,19 @@ impl<const NX: usize, const NU: usize, const K: usize, const N: usize, const NI:
             fired: ftc.fired_now(),
             isolated: ftc.isolated(),
             reconfigured: ftc.reconfiguration().is_some(),
-        })?;
+        };
+        out.quality
+            .add(&tick, after, &self.actuators.min, &self.actuators.max);
+        out.tracking.add(
+            sensed
+                .x_true
+                .iter()
+                .zip(reference.x.iter())
+                .map(|(a, b)| a - b),
+            after,
+            shared.position_states,
+        );
+        recorder.tick(&tick)?;
         if k == shared.steps {
             return Ok(Next::Ended(t));
         }

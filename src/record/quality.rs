@@ -21,35 +21,11 @@
 //! the onset (both forked from the run at the onset, `closed_loop::run_with_references`) and
 //! adds their IAE and the run's IAE from the twin's true state.
 
+use super::Tick;
 use serde::{Deserialize, Serialize};
 
 /// Share of the measured fault size that makes the settling band.
 pub const SETTLING_BAND_OF_FAULT: f64 = 0.1;
-
-/// One tick as the quality sums read it (slices in model order, the states' and inputs' units).
-#[derive(Debug, Clone, Copy)]
-pub struct QualityTick<'a> {
-    /// Time, s.
-    pub t_s: f64,
-    /// Whether the tick is at or after the fault onset.
-    pub after_onset: bool,
-    /// Whether a reconfiguration is in force in this tick.
-    pub switched: bool,
-    /// True state.
-    pub x_true: &'a [f64],
-    /// Reference state.
-    pub x_ref: &'a [f64],
-    /// Measured state.
-    pub y: &'a [f64],
-    /// State handed to the controller.
-    pub x_used: &'a [f64],
-    /// Commands.
-    pub u_cmd: &'a [f64],
-    /// Lower limits of the commands.
-    pub u_min: &'a [f64],
-    /// Upper limits of the commands.
-    pub u_max: &'a [f64],
-}
 
 /// Running sums of a run's reconfiguration quality for one watched state.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -100,10 +76,12 @@ impl QualitySums {
         self.watched
     }
 
-    /// Adds one tick.
-    pub fn add(&mut self, q: &QualityTick<'_>) {
+    /// Adds one tick: `after_onset` whether it is at or after the fault onset, `u_min`,
+    /// `u_max` the commands' limits (the inputs' units). A reconfiguration is in force when
+    /// the tick says `reconfigured`.
+    pub fn add(&mut self, q: &Tick<'_>, after_onset: bool, u_min: &[f64], u_max: &[f64]) {
         let step = |a: &[f64], i: usize| {
-            let range = q.u_max[i] - q.u_min[i];
+            let range = u_max[i] - u_min[i];
             let d = (q.u_cmd[i] - a[i]).abs();
             if range > 0.0 && range.is_finite() {
                 d / range
@@ -112,10 +90,10 @@ impl QualitySums {
             }
         };
         let had_prev = self.prev_u.len() == q.u_cmd.len();
-        if let (Some(k), true) = (self.watched, q.after_onset) {
+        if let (Some(k), true) = (self.watched, after_onset) {
             self.t_last_s = q.t_s;
             self.ticks_after_onset += 1;
-            if (0..q.u_cmd.len()).any(|i| q.u_cmd[i] <= q.u_min[i] || q.u_cmd[i] >= q.u_max[i]) {
+            if (0..q.u_cmd.len()).any(|i| q.u_cmd[i] <= u_min[i] || q.u_cmd[i] >= u_max[i]) {
                 self.saturated_ticks += 1;
             }
             let e = q.x_true[k] - q.x_ref[k];
@@ -127,7 +105,7 @@ impl QualitySums {
             } else {
                 0.0
             };
-            if self.switch_t_s.is_none() && q.switched {
+            if self.switch_t_s.is_none() && q.reconfigured {
                 self.switch_t_s = Some(q.t_s);
                 self.peak_fault_before = self.peak_fault_before.max((q.y[k] - q.x_true[k]).abs());
                 self.band = SETTLING_BAND_OF_FAULT * self.peak_fault_before;
@@ -302,18 +280,23 @@ mod tests {
 
     /// Feeds one tick of a one-state, one-input loop (limits 0..10) at time `t` (dt = 0.5 s).
     fn tick(s: &mut QualitySums, t: f64, after: bool, switched: bool, e: f64, meas: f64, u: f64) {
-        s.add(&QualityTick {
+        let tick = Tick {
             t_s: t,
-            after_onset: after,
-            switched,
             x_true: &[1.0 + e],
-            x_ref: &[1.0],
             y: &[1.0 + e + meas],
             x_used: &[1.0 + e + meas / 2.0],
+            x_ref: &[1.0],
             u_cmd: &[u],
-            u_min: &[0.0],
-            u_max: &[10.0],
-        });
+            u_applied: &[u],
+            u_ff: &[0.0],
+            residuals: &[],
+            normalised: &[],
+            thresholds: &[],
+            fired: 0,
+            isolated: 0,
+            reconfigured: switched,
+        };
+        s.add(&tick, after, &[0.0], &[10.0]);
     }
 
     #[test]
