@@ -38,4 +38,4 @@ pub use fluid_tanks::{FluidColumnTanks, FluidTanksParams};
 pub use invalid_param::InvalidParam;
 pub use io_chain::{ActuatorChain, SensorChain, WhiteNoise};
 pub use plant::{Plant, PlantReport};
-pub use rapier_quad::{RapierQuadParams, RapierQuadrotor};
+pub use rapier_quad::{RapierQuadParams, RapierQuadrotor, RotorLoss};

@@ -6,7 +6,9 @@
 
 use flatbed_ftc::models::quadrotor::{Quadrotor, QuadrotorParams};
 use flatbed_physics::rapier_quad::{DragParams, WindParams};
-use flatbed_physics::{AnalyticalPlant, Plant, PlantFailure, RapierQuadParams, RapierQuadrotor};
+use flatbed_physics::{
+    AnalyticalPlant, Plant, PlantFailure, RapierQuadParams, RapierQuadrotor, RotorLoss,
+};
 use nalgebra::{SVector, Vector4};
 
 const DT: f64 = 0.01;
@@ -301,6 +303,40 @@ fn a_weak_rotor_two_pitches_the_vehicle_down_and_yaws_it() {
     // Rotor 2 (at +x) produces +θ̈, and spins clockwise (+ψ̈ reaction).
     assert!(x[7] < -0.01 && x[6] < 0.0 && x[2] < 2.0, "{x}");
     assert_eq!(rq.rotor_effectiveness(), [1.0, 0.7, 1.0, 1.0]);
+}
+
+#[test]
+fn a_scheduled_rotor_loss_starts_at_its_onset_as_if_set_by_hand() {
+    let p = RapierQuadParams::ideal();
+    let u = SVector::<f64, 4>::new(weight(&p), 0.0, 0.0, 0.0);
+    let mut by_hand = RapierQuadrotor::hovering(p.clone(), 2.0).expect("valid params");
+    let mut scheduled = by_hand.clone();
+    scheduled.schedule_rotor_loss(RotorLoss {
+        rotor: 1,
+        // Between the tenth step's start (≈ 0.09 s) and the eleventh's (≈ 0.1 s, which ten
+        // sums of 0.01 s reach only to within round-off).
+        onset_s: 0.095,
+        effectiveness: 0.7,
+    });
+    for k in 0..20 {
+        if k == 10 {
+            assert_eq!(
+                scheduled.rotor_effectiveness(),
+                [1.0; 4],
+                "not before the onset"
+            );
+            by_hand.set_rotor_effectiveness(1, 0.7);
+        }
+        by_hand.step(&u, 0.01).expect("no failure");
+        scheduled.step(&u, 0.01).expect("no failure");
+    }
+    assert_eq!(scheduled.rotor_effectiveness(), [1.0, 0.7, 1.0, 1.0]);
+    assert_eq!(
+        scheduled.state(),
+        by_hand.state(),
+        "the same run, bit for bit"
+    );
+    assert!(scheduled.state()[7] < -1e-3, "and the loss pitched it down");
 }
 
 #[test]

@@ -46,4 +46,4 @@ mod plant;
 
 pub use mixer::{Mixer, REACTION_SIGN, rotor_positions_body};
 pub use params::{DragParams, RapierQuadParams, WindParams};
-pub use plant::RapierQuadrotor;
+pub use plant::{RapierQuadrotor, RotorLoss};

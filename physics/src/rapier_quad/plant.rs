@@ -53,12 +53,26 @@ pub struct RapierQuadrotor {
     ground_collider: ColliderHandle,
     rotor_speed_rad_s: [f64; 4],
     rotor_effectiveness: [f64; 4],
+    /// Rotor losses still to come, switched on at their onsets by [`Plant::step`].
+    rotor_losses: Vec<RotorLoss>,
     gust_m_s: [f64; 3],
     gust_noise: WhiteNoise,
     t_s: f64,
     /// Vertical velocity before the last physics step (the impact speed if it made contact), m/s.
     vz_before: f64,
     failure: Option<PlantFailure>,
+}
+
+/// A loss of effectiveness of one rotor from an onset on (see
+/// [`RapierQuadrotor::schedule_rotor_loss`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorLoss {
+    /// The rotor, 0-based (0..4: rotors 1..4).
+    pub rotor: usize,
+    /// Onset, s of plant time.
+    pub onset_s: f64,
+    /// The effectiveness from the onset on (1: healthy, 0.7: 30 % loss, 0: rotor lost).
+    pub effectiveness: f64,
 }
 
 /// A copy that goes on exactly as the original: every Rapier set is copied, and the physics
@@ -86,6 +100,7 @@ impl Clone for RapierQuadrotor {
             ground_collider: self.ground_collider,
             rotor_speed_rad_s: self.rotor_speed_rad_s,
             rotor_effectiveness: self.rotor_effectiveness,
+            rotor_losses: self.rotor_losses.clone(),
             gust_m_s: self.gust_m_s,
             gust_noise: self.gust_noise.clone(),
             t_s: self.t_s,
@@ -184,6 +199,7 @@ impl RapierQuadrotor {
             ground_collider,
             rotor_speed_rad_s: [hover; 4],
             rotor_effectiveness: [1.0; 4],
+            rotor_losses: Vec::new(),
             gust_m_s,
             gust_noise,
             t_s: 0.0,
@@ -219,6 +235,28 @@ impl RapierQuadrotor {
             } else {
                 1.0
             };
+        }
+    }
+
+    /// Schedules a loss of effectiveness: from the first [`Plant::step`] that starts at or after
+    /// `loss.onset_s`, rotor `loss.rotor` runs at `loss.effectiveness` (as
+    /// [`Self::set_rotor_effectiveness`] sets it). The step-fault profile of a rotor fault.
+    pub fn schedule_rotor_loss(&mut self, loss: RotorLoss) {
+        self.rotor_losses.push(loss);
+    }
+
+    /// Switches on the scheduled losses whose onset has come.
+    fn apply_rotor_losses(&mut self) {
+        let t = self.t_s;
+        let due: Vec<RotorLoss> = self
+            .rotor_losses
+            .iter()
+            .filter(|l| t >= l.onset_s)
+            .copied()
+            .collect();
+        self.rotor_losses.retain(|l| t < l.onset_s);
+        for l in due {
+            self.set_rotor_effectiveness(l.rotor, l.effectiveness);
         }
     }
 
@@ -442,6 +480,7 @@ impl Plant<12, 4> for RapierQuadrotor {
         if let Some(f) = &self.failure {
             return Err(f.clone());
         }
+        self.apply_rotor_losses();
         let n = (dt_s / self.params.physics_dt_s).round().max(1.0) as usize;
         let h = dt_s / n as f64;
         let t0 = self.t_s;
