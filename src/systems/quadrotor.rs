@@ -19,7 +19,7 @@ use crate::closed_loop::StateCheck;
 use crate::design::{DesignOptions, TableKind};
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_range, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{
     Candidate, NumericFlatSet, Region, SetOutputs, StateSubset, jet_equations, jet_unknowns,
 };
@@ -31,7 +31,7 @@ use flatbed_ftc::{
     ReconfigMethod, StrategyBand, TimeSeries, UnknownInputs,
 };
 use flatbed_physics::{
-    AnalyticalPlant, FaultKind, Plant, PlantFailure, PlantReport, RapierQuadParams, RapierQuadrotor,
+    AnalyticalPlant, FaultKind, Plant, PlantFailure, RapierQuadParams, RapierQuadrotor, RotorLoss,
 };
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -177,7 +177,7 @@ pub fn max_reference_input(q: &QuadrotorConfig, duration_s: f64, l: usize) -> Re
         let t = duration_s * f64::from(i) / f64::from(n);
         let p = set
             .reverse(&jet_from_polynomials(&polys, t))
-            .map_err(|e| anyhow!("reference infeasible at {t} s: {e}"))?;
+            .with_context(|| format!("reference infeasible at {t} s"))?;
         max = max.max(p.u[l].abs());
     }
     Ok(max)
@@ -486,12 +486,15 @@ impl FlatSystem<12, 4, 5, 9, 3> for QuadrotorSystem {
                     mass_kg: plant_model.mass_kg,
                     ..cfg.rapier.clone()
                 };
-                let inner = RapierQuadrotor::new(params, &start.x)?;
-                let faults = plant_faults
-                    .iter()
-                    .map(|(i, f)| (*i, f.onset_s(), 1.0 + f.amplitude().unwrap_or(0.0)))
-                    .collect();
-                Ok(Box::new(RotorFaults { inner, faults }))
+                let mut quad = RapierQuadrotor::new(params, &start.x)?;
+                for (rotor, f) in plant_faults {
+                    quad.schedule_rotor_loss(RotorLoss {
+                        rotor: *rotor,
+                        onset_s: f.onset_s(),
+                        effectiveness: 1.0 + f.amplitude().unwrap_or(0.0),
+                    });
+                }
+                Ok(Box::new(quad))
             }
             (other, _) => bail!("quadrotor has no `{other}` plant"),
         }
@@ -894,37 +897,5 @@ impl UnknownInputs<12, 4> for QuadDisturbances {
         let p_ddot = Vector3::new(x_dot[idx::VX], x_dot[idx::VY], x_dot[idx::VZ]);
         let f = body_from_world * (p_ddot + g);
         vec![f.x, f.y, f.z]
-    }
-}
-
-/// The Rapier quadrotor with loss-of-effectiveness faults of single rotors switched on at their
-/// onset: (rotor, onset s, remaining effectiveness).
-#[derive(Clone)]
-struct RotorFaults {
-    inner: RapierQuadrotor,
-    faults: Vec<(usize, f64, f64)>,
-}
-
-impl Plant<12, 4> for RotorFaults {
-    fn step(&mut self, u: &SVector<f64, 4>, dt_s: f64) -> Result<(), PlantFailure> {
-        let t = self.inner.time_s();
-        for &(rotor, onset_s, effectiveness) in &self.faults {
-            if t >= onset_s && self.inner.rotor_effectiveness()[rotor] != effectiveness {
-                self.inner.set_rotor_effectiveness(rotor, effectiveness);
-            }
-        }
-        self.inner.step(u, dt_s)
-    }
-    fn state(&self) -> SVector<f64, 12> {
-        self.inner.state()
-    }
-    fn sensed_state(&self) -> SVector<f64, 12> {
-        self.inner.sensed_state()
-    }
-    fn time_s(&self) -> f64 {
-        self.inner.time_s()
-    }
-    fn report(&self) -> PlantReport {
-        self.inner.report()
     }
 }
