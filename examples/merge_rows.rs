@@ -11,7 +11,8 @@
 //! `summary.csv`, `report.md` and the charts) REPEATS times and prints the median, the journal
 //! bytes per row and the peak resident memory.
 
-use flatbed::campaign::{self, FaultTruth, Manifest, RunRow, Shard};
+use flatbed::campaign::{self, Executions, FaultTruth, Manifest, RunExit, RunRow, Shard};
+use flatbed_ftc::Isolation;
 use flatbed_physics::FaultKind;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -46,20 +47,28 @@ fn row(i: usize, hash: &str) -> RunRow {
             onset_s: 250.0,
             ramp_s: 0.0,
         }),
-        exit: "completed".into(),
+        exit: RunExit::Completed,
         exit_detail: String::new(),
         detected: u(1) < 0.9,
         detection_t_s: Some(250.0 + 40.0 * u(2)),
         detection_delay_s: faulty.then(|| 40.0 * u(2)),
-        isolated: if faulty { "Fx1" } else { "none" }.into(),
+        isolated: if faulty {
+            Isolation::of(["Fx1"])
+        } else {
+            Isolation::none()
+        },
         correct: u(3) < 0.8,
         false_alarm: u(4) < 0.1,
         reconfiguration_t_s: faulty.then(|| 260.0 + 30.0 * u(5)),
         estimated_size: faulty.then(|| 0.08 * (1.0 + 0.01 * u(6))),
-        executions: if faulty { "with+off" } else { "with" }.into(),
+        executions: if faulty {
+            Executions::WithAndOff
+        } else {
+            Executions::With
+        },
         rms_with: Some(0.003 * u(7)),
         rms_without: faulty.then(|| 0.08 * u(8)),
-        exit_without: faulty.then(|| "completed".into()),
+        exit_without: faulty.then_some(RunExit::Completed),
         reconfiguration_quality: None,
     }
 }

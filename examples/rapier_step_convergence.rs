@@ -28,6 +28,7 @@ use flatbed::record::Records;
 use flatbed::scenario::{FaultSection, Scenario};
 use flatbed::summary::RunSummary;
 use flatbed::toml_path::KeyPath;
+use flatbed_ftc::Isolation;
 use flatbed_physics::FaultKind;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -102,7 +103,7 @@ fn errors(a: &Records, r: &Records) -> (f64, f64) {
     })
 }
 
-fn fdi(s: &RunSummary) -> (bool, String) {
+fn fdi(s: &RunSummary) -> (bool, Isolation) {
     (s.detection_t_s.is_some(), s.isolated.clone())
 }
 
@@ -233,7 +234,7 @@ fn main() -> Result<()> {
         .filter(|r| r.fidelity.as_str() == "rapier" && r.replicate < seeds)
         .cloned()
         .collect();
-    let mut outcomes: Vec<Vec<(bool, String)>> = Vec::new();
+    let mut outcomes: Vec<Vec<(bool, Isolation)>> = Vec::new();
     for &s in &all {
         let mut c = camp.clone();
         for b in 0..c.bases.len() {
@@ -241,7 +242,7 @@ fn main() -> Result<()> {
                 c.bases[b] = with_setting(&c.bases[b], s)?;
             }
         }
-        let o: Vec<(bool, String)> = rows
+        let o: Vec<(bool, Isolation)> = rows
             .par_iter()
             .map(|r| {
                 let t = ths
@@ -287,7 +288,7 @@ fn main() -> Result<()> {
                             .map(|sys| (sys, f))
                     })
                     .map(|(sys, f)| campaign::FaultTruth::of(sys, f, &r.fidelity).label);
-                label.as_deref() == Some(o.1.as_str())
+                label.is_some_and(|l| o.1.is_exactly(&l))
             })
             .count();
         println!(

@@ -45,9 +45,9 @@ fn main() -> Result<()> {
                 });
                 print!("  {}: {fired}/{seeds} ({lo:.2}–{hi:.2})", exp.residuals[r]);
             }
-            let isolated: Vec<&str> = reps
+            let isolated: Vec<String> = reps
                 .iter()
-                .map(|rep| rep.experiments[e].isolated[f].as_str())
+                .map(|rep| rep.experiments[e].isolated[f].to_string())
                 .collect();
             println!("  isolated {isolated:?}");
         }

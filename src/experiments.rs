@@ -2,7 +2,6 @@
 //! ([`ThesisPlan`]) and run by one driver ([`reproduce`]); the signature tables in the thesis'
 //! layout, the reconfiguration comparisons and the strategy choices, as text, JSON and charts.
 
-use crate::design::stability::method_name;
 use crate::record::Records;
 use crate::record::summary::RunSummary;
 use crate::scenario::{FaultSection, Fidelity, Scenario};
@@ -12,7 +11,7 @@ pub use crate::systems::plans::{
     StrategyExperiment, ThesisPlan,
 };
 use anyhow::{Context, Result};
-use flatbed_ftc::{ReconfigMethod, SignatureTable, Strategy};
+use flatbed_ftc::{Isolation, ReconfigMethod, SignatureTable, Strategy};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write;
@@ -33,7 +32,7 @@ pub struct Experiment {
     /// Whether any residual fired before the onset in any of the runs.
     pub false_alarm_before_onset: bool,
     /// The isolation decision per fault row.
-    pub isolated: Vec<String>,
+    pub isolated: Vec<Isolation>,
     /// Detection delay per fault row, s (null: not detected).
     pub detection_delay_s: Vec<Option<f64>>,
     /// Estimated fault size per row (additive units, or fraction for multiplicative faults).
@@ -528,12 +527,12 @@ impl Reproduction {
             );
             chart.fault_onset = Some(c.onset_s);
             let rows = u32::try_from(c.states.len()).unwrap_or(3);
-            let image = state_chart(&chart, (1280, 120 + 260 * rows))
-                .map_err(|e| anyhow::anyhow!("{}: {e}", c.id))?;
+            let image =
+                state_chart(&chart, (1280, 120 + 260 * rows)).with_context(|| c.id.to_string())?;
             let path = dir.join(format!("{}.png", c.id.replace('/', "_")));
             image
                 .write_png(&path)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+                .with_context(|| path.display().to_string())?;
             files.push(path);
         }
         Ok(files)
@@ -563,12 +562,12 @@ impl Reproduction {
                 .collect();
             let chart = StateChart::new(format!("{}: {}", p.id, p.about), &p.time_s, panels);
             let rows = u32::try_from(p.names.len()).unwrap_or(5);
-            let image = state_chart(&chart, (1280, 120 + 200 * rows))
-                .map_err(|e| anyhow::anyhow!("{}: {e}", p.id))?;
+            let image =
+                state_chart(&chart, (1280, 120 + 200 * rows)).with_context(|| p.id.to_string())?;
             let path = dir.join(format!("{}.png", p.id.replace('/', "_")));
             image
                 .write_png(&path)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+                .with_context(|| path.display().to_string())?;
             files.push(path);
         }
         Ok(files)
@@ -734,9 +733,9 @@ pub fn reproduce(
                 error_with: runs[chosen].1.unwrap_or(f64::INFINITY),
                 unit,
                 metric,
-                method: method_name(runs[chosen].0).into(),
+                method: runs[chosen].0.to_string(),
                 switch_t_s: switch(chosen),
-                other_method: Some(method_name(runs[other].0).into()),
+                other_method: Some(runs[other].0.to_string()),
                 other_error: runs[other].1,
                 other_exit: Some(runs[other].2.exit.to_string()),
             });

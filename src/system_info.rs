@@ -40,6 +40,7 @@ pub enum TableKind {
     /// Learned from fault injections in training runs on the design model.
     Empirical,
 }
+serde_plain::derive_display_from_serialize!(TableKind);
 
 /// A named change of a scenario for the calibration protocol: values set at key paths (e.g.
 /// `three_tank.plant_mismatch.az1 = 0.1`).

@@ -64,8 +64,7 @@ fn case_b_signatures_match_table_3_5() {
 #[test]
 fn isolation_names_the_faults_the_thesis_isolates() {
     for e in &reproduction().experiments {
-        let iso =
-            |f: &str| e.isolated[e.faults.iter().position(|x| x == f).expect("fault row")].as_str();
+        let iso = |f: &str| &e.isolated[e.faults.iter().position(|x| x == f).expect("fault row")];
         if e.id.contains("case-b") {
             for f in ["Fx1", "Fx2", "Fx3", "Fu1", "Fu2"] {
                 assert_eq!(iso(f), f, "{}: {f} isolated as {}", e.id, iso(f));

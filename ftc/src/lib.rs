@@ -53,6 +53,6 @@ pub use monitor::{
     Reconfiguration, Strategy, StrategyBand,
 };
 pub use residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
-pub use signature::{Expect, SignatureTable, signed_log_evidence};
+pub use signature::{Expect, Isolation, SignatureTable, signed_log_evidence};
 pub use thresholds::ThresholdSet;
 pub use trajectory::Polynomial;

@@ -52,6 +52,9 @@ pub enum ReconfigMethod {
     Auto,
 }
 
+// `Display` writes the scenario key's spelling (`flat-estimate`), from the serde names.
+serde_plain::derive_display_from_serialize!(ReconfigMethod);
+
 /// How the fired pattern is matched against the signature table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]

@@ -5,6 +5,8 @@ use crate::flat::{FlatSet, output_reads};
 use crate::jet::Jet;
 use crate::residuals::{FaultHypothesis, FaultSite, Measured, ResidualSpec};
 use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
 
 /// What a fault is expected to do to one residual.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -284,20 +286,15 @@ impl SignatureTable {
         }
     }
 
-    /// The label of an isolation result: `"Fx2"`, `"Fx1|Fx3"`, or `"none"`.
-    pub fn label(&self, mask: u64) -> String {
-        let names: Vec<&str> = self
-            .faults
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| mask & (1 << i) != 0)
-            .map(|(_, f)| f.label.as_str())
-            .collect();
-        if names.is_empty() {
-            "none".to_string()
-        } else {
-            names.join("|")
-        }
+    /// The hypotheses an isolation mask names (bit f: hypothesis f), in table order.
+    pub fn isolation(&self, mask: u64) -> Isolation {
+        Isolation::of(
+            self.faults
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| mask & (1 << i) != 0)
+                .map(|(_, f)| f.label.as_str()),
+        )
     }
 
     /// The cells as 0/1/· strings, for printing.
@@ -383,6 +380,90 @@ fn output_dependence<const NX: usize, const NU: usize, const K: usize>(
         }
     }
     Ok(deps)
+}
+
+/// What an isolation names: no fault, one fault, or an ambiguity class of several (labels of
+/// [`FaultHypothesis::label`](crate::FaultHypothesis), in table order). Written in files and
+/// printed as `none`, `Fx1` or `Fx1|Fx3`; parsed back from the same text.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub struct Isolation(Vec<String>);
+
+impl Isolation {
+    /// Names no fault.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Names `labels` (none if empty).
+    pub fn of<S: Into<String>>(labels: impl IntoIterator<Item = S>) -> Self {
+        Self(labels.into_iter().map(Into::into).collect())
+    }
+
+    /// The labels named, in table order (empty: none).
+    pub fn labels(&self) -> &[String] {
+        &self.0
+    }
+
+    /// Whether no fault is named.
+    pub fn is_none(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// Whether exactly the fault `label` is named (not an ambiguity class holding it).
+    pub fn is_exactly(&self, label: &str) -> bool {
+        matches!(self.0.as_slice(), [only] if only == label)
+    }
+}
+
+impl fmt::Display for Isolation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.is_empty() {
+            f.write_str("none")
+        } else {
+            f.write_str(&self.0.join("|"))
+        }
+    }
+}
+
+impl FromStr for Isolation {
+    type Err = String;
+
+    /// `none`, or labels joined by `|`; an empty label is an error.
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "none" {
+            return Ok(Self::none());
+        }
+        let labels: Vec<&str> = s.split('|').collect();
+        if labels.iter().any(|l| l.trim().is_empty()) {
+            return Err(format!(
+                "`{s}` is no isolation (expected `none`, a fault label like `Fx1`, or labels \
+                 joined by `|`)"
+            ));
+        }
+        Ok(Self::of(labels))
+    }
+}
+
+serde_plain::derive_serialize_from_display!(Isolation);
+serde_plain::derive_deserialize_from_fromstr!(Isolation, "an isolation: none, Fx1 or Fx1|Fx3");
+
+impl PartialEq<str> for Isolation {
+    /// Compares with the written form (`"Fx1|Fx3"`, `"none"`).
+    fn eq(&self, other: &str) -> bool {
+        other.parse::<Isolation>().is_ok_and(|o| o == *self)
+    }
+}
+
+impl PartialEq<&str> for Isolation {
+    fn eq(&self, other: &&str) -> bool {
+        *self == **other
+    }
+}
+
+impl PartialEq<String> for Isolation {
+    fn eq(&self, other: &String) -> bool {
+        *self == *other.as_str()
+    }
 }
 
 #[cfg(test)]
@@ -548,5 +629,26 @@ mod tests {
             sensors.isolate_nearest_profile(&peaks, &signed, &profiles, &opposite),
             0b01
         );
+    }
+
+    #[test]
+    fn an_isolation_reads_back_what_it_writes() {
+        for text in ["none", "Fx1", "Fx1|Fx3", "Fu1|Fx5|Fx6"] {
+            let iso: Isolation = text.parse().expect("a written isolation");
+            assert_eq!(iso.to_string(), text);
+            let json = serde_json_free(&iso);
+            assert_eq!(json, text);
+        }
+        assert!(Isolation::none().is_none());
+        assert!(Isolation::of(["Fx1"]).is_exactly("Fx1"));
+        assert!(!Isolation::of(["Fx1", "Fx3"]).is_exactly("Fx1"));
+        assert_eq!(Isolation::of(["Fx1", "Fx3"]), "Fx1|Fx3");
+        assert!("Fx1||Fx3".parse::<Isolation>().is_err());
+        assert!("".parse::<Isolation>().is_err());
+    }
+
+    /// The serde form, through serde_plain (ftc has no JSON dependency).
+    fn serde_json_free(iso: &Isolation) -> String {
+        serde_plain::to_string(iso).expect("a plain string")
     }
 }

@@ -1,7 +1,7 @@
 //! Executing a campaign: thresholds, parallel runs (rayon), the journal (resume), shards.
 
 use super::expand::{Campaign, FaultTruth, RunSpec, splitmix64};
-use super::journal::{self, Manifest, RunRow};
+use super::journal::{self, Executions, Manifest, RunExit, RunRow};
 use super::schedule::Schedule;
 use super::spec::Calibration;
 use crate::design::{DesignFile, DesignOptions, FtcDesign};
@@ -10,7 +10,7 @@ use crate::record::summary::{ExitStatus, RunSummary};
 use crate::scenario::{Fidelity, Scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use cpu_time::ProcessTime;
-use flatbed_ftc::{ReconfigMethod, ThresholdSet};
+use flatbed_ftc::{Isolation, ReconfigMethod, ThresholdSet};
 use flatbed_physics::FaultKind;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -220,16 +220,14 @@ pub fn fmt_point(point: &[(String, f64)]) -> String {
         .join(" ")
 }
 
-/// The journal's exit name (`completed`, `plant_failed:<kind>`, `reference_failed`) and detail.
-fn exit_name(e: &ExitStatus) -> (String, String) {
-    match e {
-        ExitStatus::Completed => ("completed".into(), String::new()),
-        ExitStatus::PlantFailed(failure) => (
-            format!("plant_failed:{}", failure.kind()),
-            failure.to_string(),
-        ),
-        ExitStatus::ReferenceFailed { .. } => ("reference_failed".into(), e.to_string()),
-    }
+/// The journal's exit and its detail (empty for a completed run).
+fn exit_of(e: &ExitStatus) -> (RunExit, String) {
+    let detail = if e.is_completed() {
+        String::new()
+    } else {
+        e.to_string()
+    };
+    (RunExit::from(e), detail)
 }
 
 /// RMS over states of the per-state RMS tracking error after the onset.
@@ -251,23 +249,23 @@ fn guarded(
     c: &Campaign,
     sc: &Scenario,
     design: &FtcDesign,
-) -> Result<RunSummary, (String, String)> {
+) -> Result<RunSummary, (RunExit, String)> {
     guard(|| c.registry.system_of(sc)?.run(sc, design, &mut NoRecorder))
 }
 
 /// Calls `f`, turning its errors and panics into an exit status.
-fn guard<T>(f: impl FnOnce() -> Result<T>) -> Result<T, (String, String)> {
+fn guard<T>(f: impl FnOnce() -> Result<T>) -> Result<T, (RunExit, String)> {
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
     match r {
         Ok(Ok(s)) => Ok(s),
-        Ok(Err(e)) => Err(("error".into(), format!("{e:#}"))),
+        Ok(Err(e)) => Err((RunExit::Error, format!("{e:#}"))),
         Err(p) => {
             let msg = p
                 .downcast_ref::<String>()
                 .cloned()
                 .or_else(|| p.downcast_ref::<&str>().map(|s| (*s).to_string()))
                 .unwrap_or_else(|| "panic".into());
-            Err(("panic".into(), msg))
+            Err((RunExit::Panic, msg))
         }
     }
 }
@@ -303,17 +301,17 @@ fn prepare(c: &Campaign, run: &RunSpec) -> Prepared {
         fidelity: run.fidelity.to_string(),
         mismatch: run.mismatch.iter().cloned().collect(),
         fault: truth.clone(),
-        exit: String::new(),
+        exit: RunExit::Error,
         exit_detail: String::new(),
         detected: false,
         detection_t_s: None,
         detection_delay_s: None,
-        isolated: "none".into(),
+        isolated: Isolation::none(),
         correct: false,
         false_alarm: false,
         reconfiguration_t_s: None,
         estimated_size: None,
-        executions: String::new(),
+        executions: Executions::With,
         rms_with: None,
         rms_without: None,
         exit_without: None,
@@ -322,7 +320,7 @@ fn prepare(c: &Campaign, run: &RunSpec) -> Prepared {
     let sc = match c.scenario(run) {
         Ok(sc) => sc,
         Err(e) => {
-            row.exit = "error".into();
+            row.exit = RunExit::Error;
             row.exit_detail = format!("{e:#}");
             return Prepared {
                 row,
@@ -334,9 +332,9 @@ fn prepare(c: &Campaign, run: &RunSpec) -> Prepared {
     let method = sc.ftc.reconfiguration;
     let with_off = runs_without_reconfiguration(c, method, truth.is_some());
     row.executions = match (method, with_off) {
-        (ReconfigMethod::Off, _) => "off".into(),
-        (_, true) => "with+off".into(),
-        (_, false) => "with".into(),
+        (ReconfigMethod::Off, _) => Executions::Off,
+        (_, true) => Executions::WithAndOff,
+        (_, false) => Executions::With,
     };
     Prepared {
         row,
@@ -347,7 +345,7 @@ fn prepare(c: &Campaign, run: &RunSpec) -> Prepared {
 
 /// What a row's execution gave: its summary and, when its run without reconfiguration was
 /// forked and parted from it, that run's summary; or the exit and detail of an error or panic.
-type Executed = Result<(RunSummary, Option<RunSummary>), (String, String)>;
+type Executed = Result<(RunSummary, Option<RunSummary>), (RunExit, String)>;
 
 /// Runs a scenario on its own from t = 0, with its run without reconfiguration forked from it
 /// at its first switch when `with_off`.
@@ -375,7 +373,7 @@ fn fill(c: &Campaign, p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow
     };
     match runs {
         Ok((s, off)) => {
-            (row.exit, row.exit_detail) = exit_name(&s.exit);
+            (row.exit, row.exit_detail) = exit_of(&s.exit);
             row.detection_t_s = s.detection_t_s;
             row.isolated = s.isolated.clone();
             row.false_alarm = s.false_alarm_before_onset;
@@ -385,7 +383,7 @@ fn fill(c: &Campaign, p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow
                 Some(f) => {
                     row.detected = !s.fired_after_onset.is_empty();
                     row.detection_delay_s = s.detection_delay_s.filter(|d| *d >= 0.0);
-                    row.correct = s.isolated == f.label;
+                    row.correct = s.isolated.is_exactly(&f.label);
                     row.estimated_size = s.fault_estimate.map(|e| match f.kind {
                         Some(FaultKind::Multiplicative) => e.relative,
                         _ => e.additive,
@@ -393,7 +391,7 @@ fn fill(c: &Campaign, p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow
                 }
                 None => {
                     row.detected = s.detection_t_s.is_some();
-                    row.correct = s.isolated == "none";
+                    row.correct = s.isolated.is_none();
                 }
             }
             let rms = tracking_rms(&s);
@@ -406,7 +404,7 @@ fn fill(c: &Campaign, p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow
                 // A run that never switched is also the run without reconfiguration (the
                 // method acts only through the switch).
                 (row.exit_without, row.rms_without) = match off {
-                    Some(o) => (Some(exit_name(&o.exit).0), tracking_rms(&o)),
+                    Some(o) => (Some(RunExit::from(&o.exit)), tracking_rms(&o)),
                     None => (Some(row.exit.clone()), rms),
                 };
             }
@@ -421,7 +419,7 @@ fn fill(c: &Campaign, p: Prepared, design: &FtcDesign, runs: Executed) -> RunRow
                 match guarded(c, &off, design) {
                     Ok(s) => {
                         row.rms_without = tracking_rms(&s);
-                        row.exit_without = Some(exit_name(&s.exit).0);
+                        row.exit_without = Some(RunExit::from(&s.exit));
                     }
                     Err((exit, _)) => row.exit_without = Some(exit),
                 }
@@ -740,7 +738,7 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         ProgressStyle::with_template(
             "{elapsed_precise} [{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}",
         )
-        .map_err(|e| anyhow!("progress bar template: {e}"))?
+        .context("progress bar template")?
         .progress_chars("=> "),
     );
     let on_row = |row: RunRow| {
@@ -795,7 +793,7 @@ pub fn run(c: &Campaign, opts: &ExecOptions) -> Result<ExecReport> {
         in_shard: mine.len(),
         skipped: mine.len() - todo.len(),
         executed: executed.load(Ordering::Relaxed),
-        failed: rows.iter().filter(|r| r.exit != "completed").count(),
+        failed: rows.iter().filter(|r| !r.exit.is_completed()).count(),
         rows: rows.len(),
         throughput,
     })

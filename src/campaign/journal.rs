@@ -7,10 +7,14 @@ use super::exec::Shard;
 use super::expand::FaultTruth;
 use crate::output::write_atomic;
 use crate::record::quality::ReconfigQuality;
+use crate::record::summary::ExitStatus;
 use anyhow::{Context, Result, anyhow, bail};
+use flatbed_ftc::Isolation;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::fmt;
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 
 /// File name of the journal in a campaign directory.
 pub const JOURNAL: &str = "runs.jsonl";
@@ -116,6 +120,94 @@ pub fn write_shared(path: &Path, bytes: &[u8], writer: &str) -> Result<()> {
     Ok(())
 }
 
+/// How a campaign run ended, as the journal and `summary.csv` write it: `completed`,
+/// `plant_failed:<kind>` (the plant failure's kind: `crashed`, `flipped`, `diverged`, …),
+/// `reference_failed`, `error` (the run could not be set up or stopped with an error) or
+/// `panic`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RunExit {
+    /// The run reached its duration.
+    Completed,
+    /// The plant could no longer be simulated; the failure's kind.
+    PlantFailed(String),
+    /// The reference could not be evaluated.
+    ReferenceFailed,
+    /// The run returned an error.
+    Error,
+    /// The run panicked.
+    Panic,
+}
+
+impl RunExit {
+    /// Whether the run reached its duration.
+    pub fn is_completed(&self) -> bool {
+        *self == Self::Completed
+    }
+}
+
+impl From<&ExitStatus> for RunExit {
+    fn from(e: &ExitStatus) -> Self {
+        match e {
+            ExitStatus::Completed => Self::Completed,
+            ExitStatus::PlantFailed(f) => Self::PlantFailed(f.kind().to_string()),
+            ExitStatus::ReferenceFailed { .. } => Self::ReferenceFailed,
+        }
+    }
+}
+
+impl fmt::Display for RunExit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Completed => f.write_str("completed"),
+            Self::PlantFailed(kind) => write!(f, "plant_failed:{kind}"),
+            Self::ReferenceFailed => f.write_str("reference_failed"),
+            Self::Error => f.write_str("error"),
+            Self::Panic => f.write_str("panic"),
+        }
+    }
+}
+
+impl FromStr for RunExit {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ok(match s {
+            "completed" => Self::Completed,
+            "reference_failed" => Self::ReferenceFailed,
+            "error" => Self::Error,
+            "panic" => Self::Panic,
+            _ => match s.strip_prefix("plant_failed:") {
+                Some(kind) if !kind.is_empty() => Self::PlantFailed(kind.to_string()),
+                _ => {
+                    return Err(format!(
+                        "`{s}` is no run exit (expected completed, plant_failed:<kind>, \
+                         reference_failed, error or panic)"
+                    ));
+                }
+            },
+        })
+    }
+}
+
+serde_plain::derive_serialize_from_display!(RunExit);
+serde_plain::derive_deserialize_from_fromstr!(RunExit, "a run exit such as completed");
+
+/// Which executions a campaign row combines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Executions {
+    /// The run with the scenario's reconfiguration method only.
+    #[serde(rename = "with")]
+    With,
+    /// That run and one with reconfiguration off, same seed.
+    #[serde(rename = "with+off")]
+    WithAndOff,
+    /// A run with reconfiguration off only.
+    #[serde(rename = "off")]
+    Off,
+}
+
+serde_plain::derive_display_from_serialize!(Executions);
+
 /// One finished run: a row of `summary.csv`. A run that failed is a row too (see `exit`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -134,9 +226,8 @@ pub struct RunRow {
     pub mismatch: BTreeMap<String, f64>,
     /// Injected fault (none: a fault-free run).
     pub fault: Option<FaultTruth>,
-    /// How the run ended: `completed`, `plant_failed:<kind>`, `reference_failed`, `error`,
-    /// `panic`.
-    pub exit: String,
+    /// How the run ended.
+    pub exit: RunExit,
     /// Details of a non-completed exit (empty otherwise).
     pub exit_detail: String,
     /// Faulty runs: a residual fired after the onset. Fault-free runs: anything fired.
@@ -145,8 +236,8 @@ pub struct RunRow {
     pub detection_t_s: Option<f64>,
     /// Detection delay after the onset, s (none when undetected or first fired before onset).
     pub detection_delay_s: Option<f64>,
-    /// Isolated label (`"Fx1"`, `"Fx1|Fx3"`, `"none"`).
-    pub isolated: String,
+    /// What the isolation named (written `"Fx1"`, `"Fx1|Fx3"`, `"none"`).
+    pub isolated: Isolation,
     /// Whether the isolation names the true fault (`"none"` for fault-free runs).
     pub correct: bool,
     /// A residual fired before the onset (fault-free runs: at any time), after the start-up
@@ -156,16 +247,15 @@ pub struct RunRow {
     pub reconfiguration_t_s: Option<f64>,
     /// Estimated fault size (additive units, or fraction for multiplicative faults).
     pub estimated_size: Option<f64>,
-    /// Which executions the row combines: `with` (the scenario's reconfiguration method),
-    /// `with+off` (also one with reconfiguration off, same seed), or `off`.
-    pub executions: String,
+    /// Which executions the row combines.
+    pub executions: Executions,
     /// Tracking error of the run with reconfiguration: RMS over time after the onset (whole run
     /// when fault-free) of the state error vector's RMS over states, in the states' units.
     pub rms_with: Option<f64>,
     /// The same for the run with reconfiguration off.
     pub rms_without: Option<f64>,
     /// Exit of the run without reconfiguration.
-    pub exit_without: Option<String>,
+    pub exit_without: Option<RunExit>,
     /// How the run with reconfiguration hid its sensor fault (as `summary.json`'s
     /// `reconfiguration_quality`, without the fault-free twin's and the oracle's IAE, which
     /// only `flatbed run` computes); `null` for fault-free, actuator and plant faults, and in
@@ -302,17 +392,17 @@ mod tests {
             fidelity: "analytical".into(),
             mismatch: [("az1".to_string(), x)].into(),
             fault: None,
-            exit: "completed".into(),
+            exit: RunExit::Completed,
             exit_detail: String::new(),
             detected: true,
             detection_t_s: Some(x * 1e3),
             detection_delay_s: Some(x / 7.0),
-            isolated: "Fx1".into(),
+            isolated: Isolation::of(["Fx1"]),
             correct: true,
             false_alarm: false,
             reconfiguration_t_s: None,
             estimated_size: Some(-x),
-            executions: "with".into(),
+            executions: Executions::With,
             rms_with: Some(x * 1e-9),
             rms_without: Some(x),
             exit_without: None,

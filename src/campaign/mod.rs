@@ -61,7 +61,7 @@ pub use exec::{
     execute_one, fmt_point, fork_groups, run, thresholds,
 };
 pub use expand::{Campaign, FaultTruth, RunSpec, apply_point, fnv1a64, noise_seed, splitmix64};
-pub use journal::{JOURNAL, MANIFEST, Manifest, RunRow, SHARDS, THRESHOLDS};
+pub use journal::{Executions, JOURNAL, MANIFEST, Manifest, RunExit, RunRow, SHARDS, THRESHOLDS};
 pub use merge::{MergeReport, merge};
 pub use report::{amount, percentile, report_md, summary_csv};
 pub use shard::{ShardError, ShardSource, resolve as resolve_shard};

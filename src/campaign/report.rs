@@ -6,7 +6,7 @@ use super::exec::ThresholdEntry;
 use super::journal::{Manifest, RunRow};
 use crate::output::write_atomic;
 use crate::record::quality::ReconfigQuality;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use flatbed_render::{
     Heatmap, HeatmapPanel, Panel, Series, StateChart, heatmap, palette, state_chart,
 };
@@ -97,7 +97,7 @@ pub fn summary_csv(rows: &[RunRow]) -> String {
             Some(ft) => f.extend([
                 ft.target.clone(),
                 ft.label.clone(),
-                ft.kind.map_or("", kind_name).to_string(),
+                ft.kind.map_or_else(String::new, |k| k.to_string()),
                 ft.amplitude.map_or_else(String::new, |a| a.to_string()),
                 ft.onset_s.to_string(),
             ]),
@@ -107,16 +107,20 @@ pub fn summary_csv(rows: &[RunRow]) -> String {
             r.detected.to_string(),
             opt(r.detection_t_s),
             opt(r.detection_delay_s),
-            csv_field(&r.isolated),
+            csv_field(&r.isolated.to_string()),
             r.correct.to_string(),
             r.false_alarm.to_string(),
             opt(r.reconfiguration_t_s),
             opt(r.estimated_size),
-            r.executions.clone(),
+            r.executions.to_string(),
             opt(r.rms_with),
             opt(r.rms_without),
-            csv_field(&r.exit),
-            csv_field(r.exit_without.as_deref().unwrap_or("")),
+            csv_field(&r.exit.to_string()),
+            csv_field(
+                &r.exit_without
+                    .as_ref()
+                    .map_or_else(String::new, |e| e.to_string()),
+            ),
             csv_field(&r.exit_detail),
         ]);
         f.extend(
@@ -155,13 +159,6 @@ const QUALITY_COLUMNS: [(&str, QualityField); 8] = [
     }),
     ("iae_after_onset", |q| Some(q.iae_after_onset)),
 ];
-
-fn kind_name(k: flatbed_physics::FaultKind) -> &'static str {
-    match k {
-        flatbed_physics::FaultKind::Additive => "additive",
-        flatbed_physics::FaultKind::Multiplicative => "multiplicative",
-    }
-}
 
 /// The amount of mismatch of a run: the largest |relative deviation| over its parameters.
 pub fn amount(r: &RunRow) -> f64 {
@@ -209,7 +206,7 @@ fn fault_group(r: &RunRow) -> String {
             format!(
                 "{} {}{profile} {} @ {} s",
                 f.label,
-                f.kind.map_or("", kind_name),
+                f.kind.map_or_else(String::new, |k| k.to_string()),
                 f.amplitude
                     .map_or_else(|| "—".to_string(), |a| a.to_string()),
                 f.onset_s
@@ -252,7 +249,7 @@ fn point_name(r: &RunRow) -> String {
 /// The `report.md` text.
 pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> String {
     let mut s = String::new();
-    let failed: Vec<&RunRow> = rows.iter().filter(|r| r.exit != "completed").collect();
+    let failed: Vec<&RunRow> = rows.iter().filter(|r| !r.exit.is_completed()).collect();
     let _ = writeln!(s, "# Campaign `{}`\n", m.name);
     let _ = writeln!(
         s,
@@ -321,7 +318,7 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
             let e = by.entry(Key(amount(r))).or_default();
             e.0 += 1;
             e.1 += usize::from(r.false_alarm);
-            e.2 += usize::from(r.isolated != "none");
+            e.2 += usize::from(!r.isolated.is_none());
         }
         for (a, (n, fa, iso)) in by {
             let _ = writeln!(
@@ -429,7 +426,7 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
                 .iter()
                 .map(|r| r.fault.as_ref().map_or("none".into(), |f| f.label.clone()))
                 .collect();
-            let iso: BTreeSet<String> = sub.iter().map(|r| r.isolated.clone()).collect();
+            let iso: BTreeSet<String> = sub.iter().map(|r| r.isolated.to_string()).collect();
             let _ = writeln!(
                 s,
                 "**{p} / {f}, {}** (runs: {})\n",
@@ -448,7 +445,7 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
                     .map(|i| {
                         sub.iter()
                             .filter(|r| {
-                                &r.isolated == i
+                                r.isolated == i.as_str()
                                     && r.fault.as_ref().map_or("none", |f| f.label.as_str()) == t
                             })
                             .count()
@@ -688,7 +685,7 @@ pub fn comparison(ths: &[ThresholdEntry], rows: &[RunRow]) -> Vec<Comparison> {
                     *confusion
                         .entry(truth.label.clone())
                         .or_default()
-                        .entry(r.isolated.clone())
+                        .entry(r.isolated.to_string())
                         .or_default() += 1;
                 }
             }
@@ -1028,10 +1025,8 @@ fn grid_heatmaps(cdir: &Path, rows: &[RunRow], a: &str, b: &str) -> Result<()> {
             panels,
             max: 100.0,
         };
-        let img = heatmap(&map, size).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
-        let png = img
-            .encode_png()
-            .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        let img = heatmap(&map, size).with_context(|| file.to_string())?;
+        let png = img.encode_png().with_context(|| file.to_string())?;
         write_atomic(&cdir.join(&file), &png)?;
     }
     Ok(())
@@ -1047,10 +1042,8 @@ fn draw(
 ) -> Result<()> {
     let mut c = StateChart::new(title, xs, panels);
     c.time_label = "relative mismatch δ [-]".into();
-    let img = state_chart(&c, size).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
-    let png = img
-        .encode_png()
-        .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let img = state_chart(&c, size).with_context(|| file.to_string())?;
+    let png = img.encode_png().with_context(|| file.to_string())?;
     write_atomic(&cdir.join(file), &png)
 }
 

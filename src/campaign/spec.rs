@@ -30,7 +30,7 @@
 //! ```
 
 use crate::scenario::Fidelity;
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use flatbed_physics::FaultKind;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
@@ -265,8 +265,7 @@ impl FaultAxis {
                 ),
             );
         }
-        let fault: crate::scenario::FaultSection =
-            crate::scenario::typed(toml::Value::Table(t)).map_err(|e| anyhow!("{e}"))?;
+        let fault: crate::scenario::FaultSection = crate::scenario::typed(toml::Value::Table(t))?;
         check_as_scenario_fault(&fault)?;
         Ok(fault)
     }
@@ -401,8 +400,8 @@ impl CampaignFile {
     /// Parses campaign TOML; `origin` names the file in errors (toml's messages carry the key,
     /// the line and the column).
     pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
-        let c: CampaignFile = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
-        c.validate(text).map_err(|e| anyhow!("{origin}: {e:#}"))?;
+        let c: CampaignFile = toml::from_str(text).with_context(|| origin.to_string())?;
+        c.validate(text).with_context(|| origin.to_string())?;
         Ok(c)
     }
 

@@ -40,7 +40,7 @@ use crate::scenario::SystemCheck;
 pub use crate::scenario::{BoxProtocol, CalibrationProtocol, MAX_CALIBRATION_RUNS, check_protocol};
 use crate::seeds::splitmix64;
 use crate::system_info::{SystemInfo, Variation};
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use flatbed_ftc::ThresholdSet;
 use flatbed_ftc::decision::{
     DecisionParams, DecisionRule, FalseAlarmTarget, FalseAlarms, evaluate, tune,
@@ -266,9 +266,7 @@ impl FalseAlarmRate {
             runs: f.runs(),
             alarmed: f.alarmed_runs(),
             rate: f.rate(),
-            upper_bound: f
-                .upper_bound(CONFIDENCE)
-                .map_err(|e| anyhow!("false-alarm bound: {e}"))?,
+            upper_bound: f.upper_bound(CONFIDENCE).context("false-alarm bound")?,
             alarmed_runs,
         })
     }
@@ -378,7 +376,7 @@ pub fn calibrate(
             // enough runs for the target to allow some, the tuned quantile.
             if (ftc.target_far * train_cols.len() as f64).floor() >= 1.0 {
                 let tuned = tune(&rule, &train_cols, target, nominal.dt_s)
-                    .map_err(|e| anyhow!("tuning the fixed thresholds: {e}"))?;
+                    .context("tuning the fixed thresholds")?;
                 for (v, p) in thresholds.values.iter_mut().zip(&tuned) {
                     if let DecisionParams::Fixed { threshold } = p {
                         *v = *threshold;
@@ -391,12 +389,10 @@ pub fn calibrate(
                 .map(|&threshold| DecisionParams::Fixed { threshold })
                 .collect()
         }
-        _ => tune(&rule, &train_cols, target, nominal.dt_s)
-            .map_err(|e| anyhow!("tuning the decision rule: {e}"))?,
+        _ => tune(&rule, &train_cols, target, nominal.dt_s).context("tuning the decision rule")?,
     };
     let rate = |cols: &[Vec<Vec<f64>>], runs: &[(String, Scenario)]| -> Result<FalseAlarmRate> {
-        let f = evaluate(&params, cols, nominal.dt_s)
-            .map_err(|e| anyhow!("evaluating the decision rule: {e}"))?;
+        let f = evaluate(&params, cols, nominal.dt_s).context("evaluating the decision rule")?;
         let names: Vec<String> = runs.iter().map(|(n, _)| n.clone()).collect();
         FalseAlarmRate::of(&f, &names, &thresholds.residuals)
     };

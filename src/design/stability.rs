@@ -18,7 +18,7 @@
 
 use crate::closed_loop::Reference;
 use crate::system_info::SystemInfo;
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use flatbed_ftc::{DelayMargin, FaultSite, FtcLayer, LqrController, Model, ReconfigMethod};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -109,7 +109,7 @@ where
         .map(|&t| {
             reference(t)
                 .map(|p| (t, p))
-                .map_err(|e| anyhow!("the reference at t = {t} s: {e}"))
+                .with_context(|| format!("the reference at t = {t} s"))
         })
         .collect::<Result<Vec<_>>>()?;
     let names = ftc.set_names();
@@ -236,8 +236,8 @@ impl ReconfigurationCheck {
                 bail!(
                     "key `ftc.reconfiguration`: `{}` would make the loop unstable{why}; use a \
                      method the check accepts, or `auto` (picks `{}`)",
-                    method_name(m),
-                    method_name(self.resolve(ReconfigMethod::Auto)?)
+                    m,
+                    self.resolve(ReconfigMethod::Auto)?
                 )
             }
         }
@@ -249,16 +249,16 @@ impl ReconfigurationCheck {
         let lags: Vec<String> = self
             .lags
             .iter()
-            .map(|l| format!("{} {:.3} s", method_name(l.method), l.lag_s))
+            .map(|l| format!("{} {:.3} s", l.method, l.lag_s))
             .collect();
         let _ = writeln!(
             s,
             "reconfiguration check (substitute lags: {}); runs with `{}`",
             lags.join(", "),
-            method_name(self.method)
+            self.method
         );
         for m in &self.sensors {
-            let accepted: Vec<&str> = m.accepted.iter().map(|&a| method_name(a)).collect();
+            let accepted: Vec<String> = m.accepted.iter().map(|a| a.to_string()).collect();
             let _ = writeln!(
                 s,
                 "  {} (from set {}): delay margin {} at t = {:.1} s; spectral radius through \
@@ -284,15 +284,5 @@ fn margin_text(m: &SensorMargin) -> String {
         (None, _) => "unbounded (no gain crossover)".to_string(),
         (Some(d), Some(w)) => format!("{d:.3} s (crossover {w:.3} rad/s)"),
         (Some(d), None) => format!("{d:.3} s (unstable without lag)"),
-    }
-}
-
-/// The scenario key's spelling of a method.
-pub fn method_name(m: ReconfigMethod) -> &'static str {
-    match m {
-        ReconfigMethod::Off => "off",
-        ReconfigMethod::FlatEstimate => "flat-estimate",
-        ReconfigMethod::MeasurementMinusFault => "measurement-minus-fault",
-        ReconfigMethod::Auto => "auto",
     }
 }

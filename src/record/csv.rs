@@ -90,7 +90,8 @@ impl Recorder for CsvRecorder {
             .with_context(|| format!("{}: finished before it started", self.path.display()))?;
         let f = out
             .into_inner()
-            .map_err(|e| anyhow::anyhow!("flushing {}: {}", tmp.display(), e.error()))?;
+            .map_err(std::io::IntoInnerError::into_error)
+            .with_context(|| format!("flushing {}", tmp.display()))?;
         f.sync_all()
             .with_context(|| format!("flushing {}", tmp.display()))?;
         std::fs::rename(&tmp, &self.path)

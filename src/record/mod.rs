@@ -22,7 +22,7 @@ pub use memory::{Events, Peaks, Records};
 use crate::scenario::{FaultSection, Fidelity};
 use crate::scene::SceneSpec;
 use anyhow::Result;
-use flatbed_ftc::{FaultHypothesis, ResidualSpec};
+use flatbed_ftc::{FaultHypothesis, Isolation, ResidualSpec};
 use serde::{Deserialize, Serialize};
 use summary::RunSummary;
 
@@ -90,20 +90,20 @@ impl RunHeader {
             .reduce(f64::min)
     }
 
-    /// The label of an isolation mask over the hypotheses: `"Fx2"`, `"Fx1|Fx3"`, `"none"`.
+    /// What an isolation mask over the hypotheses names (bit f: hypothesis f).
+    pub fn isolation(&self, mask: u64) -> Isolation {
+        Isolation::of(
+            self.hypotheses
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| mask & (1 << i) != 0)
+                .map(|(_, h)| h.label.as_str()),
+        )
+    }
+
+    /// [`Self::isolation`] as written: `"Fx2"`, `"Fx1|Fx3"`, `"none"`.
     pub fn isolated_label(&self, mask: u64) -> String {
-        let names: Vec<&str> = self
-            .hypotheses
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| mask & (1 << i) != 0)
-            .map(|(_, h)| h.label.as_str())
-            .collect();
-        if names.is_empty() {
-            "none".into()
-        } else {
-            names.join("|")
-        }
+        self.isolation(mask).to_string()
     }
 
     /// Names of the residuals in a bit mask.

@@ -5,7 +5,7 @@
 use crate::record::RunHeader;
 use crate::record::quality::ReconfigQuality;
 use crate::scenario::Fidelity;
-use flatbed_ftc::{FaultEstimate, FlatError, Reconfiguration, Strategy};
+use flatbed_ftc::{FaultEstimate, FlatError, Isolation, Reconfiguration, Strategy};
 use flatbed_physics::PlantFailure;
 use serde::ser::SerializeStruct;
 use serde::{Serialize, Serializer};
@@ -227,8 +227,8 @@ pub struct RunSummary {
     pub detection_delay_s: Option<f64>,
     /// Isolation decision time, s.
     pub isolation_t_s: Option<f64>,
-    /// Isolated fault label (`"Fx2"`, `"Fx1|Fx3"`, `"none"`).
-    pub isolated: String,
+    /// What the isolation named (written `"Fx2"`, `"Fx1|Fx3"`, `"none"`).
+    pub isolated: Isolation,
     /// Isolation result as a bit mask over the header's hypotheses.
     pub isolated_mask: u64,
     /// Per residual, the evidence the isolation rule matched: the peak evidence (> 1: past the

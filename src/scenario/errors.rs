@@ -55,6 +55,8 @@ impl fmt::Display for FieldError {
     }
 }
 
+impl std::error::Error for FieldError {}
+
 impl FieldError {
     /// An error at key path `key` (dotted, e.g. `noise.level_sigma_m`).
     pub fn new(key: &str, message: impl Into<String>) -> Self {

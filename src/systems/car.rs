@@ -57,7 +57,7 @@ use crate::closed_loop::StateCheck;
 use crate::design::DesignOptions;
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario, check_positive, check_ranges};
 use crate::scene::{Attitude, Body, Coord, SceneSpec};
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{Candidate, SetOutputs};
 use flatbed_ftc::models::car::{
     Car, CarAlphaSet, CarBetaSet, CarBoundary, CarParams, CarPath, idx,
@@ -539,7 +539,7 @@ impl FlatOutputSet<3, 2, 3> for ForwardAlpha {
 fn operating_point(path: &CarPath, cfg: &CarConfig) -> Result<FlatPoint<3, 2>> {
     let t = 0.5 * (path.t0_s() + path.t_end_s());
     FlatOutputSet::reverse(&CarAlphaSet(cfg.model), &path.alpha_jet(t))
-        .map_err(|e| anyhow!("the reference is infeasible at t = {t} s: {e}"))
+        .with_context(|| format!("the reference is infeasible at t = {t} s"))
 }
 
 /// The largest |φ| and |θ| (rad) of the reference over [0, duration_s], sampled every 10 ms,
@@ -551,7 +551,7 @@ fn reference_extremes(path: &CarPath, cfg: &CarConfig, duration_s: f64) -> Resul
     for i in 0..=n {
         let t = duration_s * i as f64 / n as f64;
         let p = FlatOutputSet::reverse(&alpha, &path.alpha_jet(t))
-            .map_err(|e| anyhow!("the reference is infeasible at t = {t:.2} s: {e}"))?;
+            .with_context(|| format!("the reference is infeasible at t = {t:.2} s"))?;
         steering = steering.max(p.u[idx::PHI].abs());
         heading = heading.max(p.x[idx::THETA].abs());
     }

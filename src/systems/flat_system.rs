@@ -11,7 +11,7 @@ use crate::closed_loop::StateCheck;
 use crate::design::TableKind;
 use crate::scenario::{FaultSection, FieldError, KeyRange, Scenario};
 use crate::scene::SceneSpec;
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{Candidate, Region, UnknownInputs};
 use flatbed_ftc::{
     FlatPoint, FlatSet, Jet, LqrController, LqrWeights, Model, Polynomial, StrategyBand,
@@ -147,7 +147,7 @@ pub trait FlatSystem<
         };
         let (_, t_end) = polynomial_window(&self.reference_polynomials(cfg)?);
         let end = reference_fn(self.flat_sets(cfg), self.reference_jets(cfg)?)(t_end)
-            .map_err(|e| anyhow!("the reference's final point (t = {t_end} s): {e}"))?;
+            .with_context(|| format!("the reference's final point (t = {t_end} s)"))?;
         let (u_min, u_max) = self.input_limits(cfg);
         Ok(LqrController::design(
             &self.model(cfg),

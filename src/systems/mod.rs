@@ -39,13 +39,13 @@ pub use reference::{
 pub use registry::Registry;
 pub use typed::{SystemBox, Typed};
 
-use crate::design::{DesignOptions, FtcDesign, TableKind};
+use crate::design::{DesignOptions, FtcDesign};
 use crate::record::summary::RunSummary;
 use crate::record::{Recorder, Signal};
 use crate::scenario::{
     FaultSection, FieldError, KeyRange, Scenario, ScenarioError, SystemCheck, check_ranges,
 };
-use anyhow::Result;
+use anyhow::{Context, Result};
 use flatbed_ftc::{FaultSite, LqrWeights, Measured, ResidualSpec};
 use serde::Serialize;
 
@@ -332,7 +332,7 @@ pub fn describe(system: &dyn System) -> Result<String> {
     let sets = sc
         .ftc
         .set_names(&info.set_names())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", sc.name))?;
+        .with_context(|| sc.name.to_string())?;
     let res: Vec<String> = specs
         .iter()
         .map(|r| {
@@ -357,11 +357,12 @@ pub fn describe(system: &dyn System) -> Result<String> {
             FaultSite::Plant(i) => format!("{} = plant {}", h.label, info.plant_targets[i].name),
         })
         .collect();
-    let table = match info.table {
-        TableKind::Structural => "structural",
-        TableKind::Empirical => "empirical",
-    };
-    let _ = writeln!(s, "  fault hypotheses ({table} table): {}", hyps.join(", "));
+    let _ = writeln!(
+        s,
+        "  fault hypotheses ({} table): {}",
+        info.table,
+        hyps.join(", ")
+    );
     for p in &info.plant_targets {
         let _ = writeln!(
             s,

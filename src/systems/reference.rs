@@ -4,7 +4,7 @@
 
 use super::FlatSystem;
 use crate::closed_loop::Reference;
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use flatbed_ftc::analysis::Region;
 use flatbed_ftc::{FlatSet, Jet, Polynomial};
 use nalgebra::SVector;
@@ -47,7 +47,7 @@ where
     let mut last: Option<SVector<f64, NU>> = None;
     for i in 0..=n {
         let t = t0 + step * f64::from(i);
-        let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
+        let p = reference(t).with_context(|| format!("reference infeasible at t = {t} s"))?;
         for k in 0..NX {
             x_min[k] = x_min[k].min(p.x[k]);
             x_max[k] = x_max[k].max(p.x[k]);
@@ -121,7 +121,7 @@ pub fn jets_along_reference<const NX: usize, const NU: usize, const K: usize>(
         );
     }
     let z = |t: f64| -> Result<SVector<f64, NU>> {
-        let p = reference(t).map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))?;
+        let p = reference(t).with_context(|| format!("reference infeasible at t = {t} s"))?;
         Ok(set.output(&p.x))
     };
     times

@@ -21,7 +21,7 @@ use crate::scenario::{
     FaultSection, FieldError, FlatCase, KeyRange, Scenario, check_range, check_ranges,
 };
 use crate::scene::SceneSpec;
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use flatbed_ftc::analysis::{
     Candidate, NumericFlatSet, Region, SetOutputs, StateSubset, jet_equations, jet_unknowns,
 };
@@ -233,7 +233,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         let x2 = |t: f64| {
             flatbed_ftc::FlatOutputSet::reverse(&alpha, &jet(t))
                 .map(|p| p.x[1])
-                .map_err(|e| anyhow!("reference infeasible at t = {t} s: {e}"))
+                .with_context(|| format!("reference infeasible at t = {t} s"))
         };
         let (mut ja, mut jb) = (Vec::new(), Vec::new());
         for t in self.probe_times(cfg) {
@@ -259,7 +259,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         let tr = &cfg.trajectory;
         let end = m
             .steady_state_alpha(tr.x1_m[1], tr.x3_m[1])
-            .map_err(|e| anyhow!("final levels infeasible: {e}"))?;
+            .context("final levels infeasible")?;
         let (u_min, u_max) = self.input_limits(cfg);
         Ok(LqrController::<3, 2, 2>::design(
             &ThreeTank(m),
@@ -414,15 +414,14 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
             let mut signature = Vec::new();
             let mut reconfiguration = Vec::new();
             for kind in [FaultKind::Additive, FaultKind::Multiplicative] {
-                let kind_name = kind_name(kind);
                 signature.push(SignatureExperiment {
-                    id: format!("three-tank/{name}/{kind_name}"),
+                    id: format!("three-tank/{name}/{kind}"),
                     rows: targets.iter().map(|t| fault(t, kind, onset)).collect(),
                     relative_size: kind == FaultKind::Multiplicative,
                 });
                 let label = if reconf == "x2" { "Fx2" } else { "Fx1" };
                 reconfiguration.push(ReconfigExperiment {
-                    id: format!("three-tank/{name}/{kind_name}/{label}"),
+                    id: format!("three-tank/{name}/{kind}/{label}"),
                     fault: fault(reconf, kind, onset),
                     metric: ReconfigMetric::FinalAbsError {
                         state: if reconf == "x2" { 1 } else { 0 },
@@ -493,7 +492,7 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
         let nominal = cfg
             .model
             .steady_state_alpha(tr.x1_m[1], tr.x3_m[1])
-            .map_err(|e| anyhow!("final levels infeasible: {e}"))?;
+            .context("final levels infeasible")?;
         let mut sets: Vec<Box<dyn FlatSet<3, 2, 3>>> = Vec::new();
         for (name, outputs) in [("alpha", [0, 2]), ("beta", [1, 2])] {
             let set = NumericFlatSet::<_, _, 3, 2, 3, NW, NJ>::new(
@@ -528,13 +527,6 @@ fn fluid_params(cfg: &ThreeTankConfig) -> FluidTanksParams {
     FluidTanksParams {
         tank: plant_params(cfg),
         ..cfg.fluid_column.clone()
-    }
-}
-
-fn kind_name(k: FaultKind) -> &'static str {
-    match k {
-        FaultKind::Additive => "additive",
-        FaultKind::Multiplicative => "multiplicative",
     }
 }
 

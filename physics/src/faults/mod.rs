@@ -76,15 +76,8 @@ pub enum FaultKind {
     Multiplicative,
 }
 
-impl std::fmt::Display for FaultKind {
-    /// The name as written in files: `additive`, `multiplicative`.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            FaultKind::Additive => "additive",
-            FaultKind::Multiplicative => "multiplicative",
-        })
-    }
-}
+// `Display` writes the name as written in files (`additive`, `multiplicative`): the serde name.
+serde_plain::derive_display_from_serialize!(FaultKind);
 
 impl FaultKind {
     /// The fault value of size `f` of this kind.

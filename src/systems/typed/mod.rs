@@ -161,7 +161,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
+            .with_context(|| sc.name.to_string())?;
         let sets = match sc.ftc.reverse_map {
             crate::scenario::ReverseMap::HandWritten => self.sys.flat_sets(cfg),
             crate::scenario::ReverseMap::Numeric => self.sys.numeric_sets(cfg)?,
@@ -176,7 +176,7 @@ where
         let names = sc
             .ftc
             .set_names(&self.info.set_names())
-            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
+            .with_context(|| sc.name.to_string())?;
         Ok(derive_residuals(&self.info, &names))
     }
 
@@ -225,7 +225,7 @@ where
         let names = sc
             .ftc
             .set_names(&info.set_names())
-            .map_err(|e| anyhow!("{}: {e}", sc.name))?;
+            .with_context(|| sc.name.to_string())?;
         Ok(RunHeader {
             system: info.id.to_string(),
             scenario: sc.name.clone(),
@@ -403,7 +403,7 @@ where
             detection_t_s: detection,
             detection_delay_s: detection.zip(onset).map(|(d, o)| d - o),
             isolation_t_s: out.ftc.isolation_t_s(),
-            isolated: out.ftc.table().label(out.ftc.isolated()),
+            isolated: out.ftc.table().isolation(out.ftc.isolated()),
             isolated_mask: out.ftc.isolated(),
             isolation_evidence: out.ftc.signed_peaks_since_detection().to_vec(),
             fired_after_onset: header.residual_names(out.fired_after_onset),

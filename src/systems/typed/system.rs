@@ -229,7 +229,7 @@ where
             .iter()
             .map(|&t| {
                 let p = reference(t)
-                    .map_err(|e| anyhow!("the planned motion is infeasible at t = {t} s: {e}"))?;
+                    .with_context(|| format!("the planned motion is infeasible at t = {t} s"))?;
                 Ok(p.x.iter().chain(p.u.iter()).copied().collect())
             })
             .collect::<Result<Vec<Vec<f64>>>>()?;
