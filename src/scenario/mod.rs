@@ -429,3 +429,120 @@ pub fn check_name(key: &str, name: &str) -> Result<(), FieldError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A system check that knows one system, `toy`, whose section needs a positive `gain`.
+    struct Toy;
+
+    impl SystemCheck for Toy {
+        fn knows(&self, id: &str) -> Result<(), String> {
+            if id == "toy" {
+                Ok(())
+            } else {
+                Err(format!("no system `{id}`; known systems: toy"))
+            }
+        }
+
+        fn validate(&self, sc: &Scenario) -> Result<(), FieldError> {
+            match sc.system.get("gain").and_then(toml::Value::as_float) {
+                Some(g) if g > 0.0 => Ok(()),
+                _ => Err(FieldError::new("toy.gain", "must be a positive number")),
+            }
+        }
+    }
+
+    const TOY: &str = "name = \"toy-run\"\nplant = \"toy\"\nseed = 7\nduration_s = 10.0\n\
+        dt_s = 0.1\n\n[toy]\ngain = 2.0\n\n[ftc]\n\
+        estimator = { cutoff_rad_s = 1.0, epsilon_s = 0.1 }\n\
+        decision_start_s = 1.0\nisolation_window_s = 2.0\n";
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::from_toml(text, "toy.toml", &Toy)
+    }
+
+    #[test]
+    fn a_scenario_keeps_the_system_section_as_written_and_fills_the_defaults() {
+        let sc = parse(TOY).expect("a valid scenario");
+        assert_eq!((sc.name.as_str(), sc.plant.as_str()), ("toy-run", "toy"));
+        assert!(sc.fidelity.is_analytical());
+        assert_eq!((sc.seed, sc.duration_s, sc.dt_s), (7, 10.0, 0.1));
+        assert_eq!(sc.system.get("gain"), Some(&toml::Value::Float(2.0)));
+        assert_eq!(sc.ftc.margin, 1.25);
+        assert_eq!(
+            sc.ftc.reconfiguration,
+            flatbed_ftc::ReconfigMethod::FlatEstimate
+        );
+        assert!(sc.faults.is_empty() && sc.first_fault_onset_s().is_none());
+    }
+
+    #[test]
+    fn a_scenario_reads_back_from_its_own_table() {
+        let sc = parse(TOY).expect("a valid scenario");
+        let again = Scenario::from_table(sc.to_table(), "again", None, &Toy).expect("valid");
+        assert_eq!(again, sc);
+        let text = parse(&sc.to_toml()).expect("its TOML text is valid too");
+        assert_eq!(text, sc);
+    }
+
+    #[test]
+    fn an_unknown_system_is_named_at_the_plant_key_and_its_line() {
+        let e = parse(&TOY.replace("plant = \"toy\"", "plant = \"two-tank\""))
+            .expect_err("no such system");
+        assert_eq!(e.key.as_deref(), Some("plant"));
+        assert_eq!(e.line, Some(2));
+        assert!(e.message.contains("known systems: toy"), "{e}");
+        assert!(
+            e.to_string().starts_with("toy.toml: line 2: key `plant`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_missing_system_section_says_which_section() {
+        let e = parse(&TOY.replace("[toy]\ngain = 2.0\n", "")).expect_err("no section");
+        assert_eq!(e.key.as_deref(), Some("toy"));
+        assert!(e.message.contains("needs a [toy] section"), "{e}");
+    }
+
+    #[test]
+    fn the_systems_own_check_is_located_at_its_key() {
+        let e = parse(&TOY.replace("gain = 2.0", "gain = -1.0")).expect_err("negative gain");
+        assert_eq!(e.key.as_deref(), Some("toy.gain"));
+        assert_eq!(e.line, Some(8));
+    }
+
+    #[test]
+    fn common_keys_are_checked_against_each_other_and_unknown_keys_refused() {
+        let e = parse(&TOY.replace("dt_s = 0.1", "dt_s = 20.0")).expect_err("dt > duration");
+        assert_eq!(e.key.as_deref(), Some("dt_s"));
+        assert_eq!(e.line, Some(5));
+        let e = parse(&TOY.replace("decision_start_s = 1.0", "decision_start_s = 10.0"))
+            .expect_err("deciding after the end");
+        assert_eq!(e.key.as_deref(), Some("ftc.decision_start_s"));
+        let e = parse(&TOY.replace("seed = 7", "seed = 7\nsede = 8")).expect_err("a typo");
+        assert!(e.to_string().contains("sede"), "{e}");
+        let e = parse(&TOY.replace("duration_s = 10.0", "duration_s = -1.0"))
+            .expect_err("a negative duration");
+        assert_eq!(e.key.as_deref(), Some("duration_s"));
+    }
+
+    #[test]
+    fn with_value_changes_one_key_and_validates_again() {
+        let sc = parse(TOY).expect("a valid scenario");
+        let path = KeyPath::parse("toy.gain").expect("a key path");
+        let changed = sc
+            .with_value(&Toy, &path, toml::Value::Float(3.5))
+            .expect("still valid");
+        assert_eq!(changed.system.get("gain"), Some(&toml::Value::Float(3.5)));
+        let e = sc
+            .with_value(&Toy, &path, toml::Value::Float(0.0))
+            .expect_err("checked again");
+        assert_eq!(
+            (e.file.as_str(), e.key.as_deref()),
+            ("toy-run", Some("toy.gain"))
+        );
+    }
+}
