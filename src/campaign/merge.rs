@@ -6,9 +6,10 @@
 //! index and sorted, and floats round-trip exactly through the journal (serde_json's
 //! `float_roundtrip`).
 
-use super::exec::{Shard, ThresholdEntry, fmt_point};
+use super::exec::Shard;
 use super::expand::{Campaign, FaultTruth, RunSpec};
 use super::journal::{self, Manifest, RunRow};
+use super::training::{ThresholdEntry, fmt_point};
 use crate::output::write_atomic;
 use crate::systems::Registry;
 use anyhow::{Context, Result, bail};

@@ -51,24 +51,25 @@ mod expand;
 mod journal;
 mod merge;
 mod report;
+mod rows;
 pub mod sbatch;
 mod schedule;
 mod shard;
 mod spec;
+mod training;
 
-pub use exec::{
-    ExecOptions, ExecReport, Shard, ThresholdEntry, Throughput, execute, execute_group,
-    execute_one, fmt_point, fork_groups, run, thresholds,
-};
+pub use exec::{ExecOptions, ExecReport, Shard, Throughput, execute, run};
 pub use expand::{Campaign, FaultTruth, RunSpec, apply_point, fnv1a64, noise_seed, splitmix64};
 pub use journal::{Executions, JOURNAL, MANIFEST, Manifest, RunExit, RunRow, SHARDS, THRESHOLDS};
 pub use merge::{MergeReport, merge};
 pub use report::{amount, percentile, report_md, summary_csv};
+pub use rows::{execute_group, execute_one, fork_groups};
 pub use shard::{ShardError, ShardSource, resolve as resolve_shard};
 pub use spec::{
     Calibration, CampaignFile, FaultAxis, NoiseSeeds, OneOrMany, PlantGrid, RunOptions,
     ThresholdPolicy,
 };
+pub use training::{ThresholdEntry, fmt_point, thresholds};
 
 use crate::systems::Registry;
 use std::path::PathBuf;

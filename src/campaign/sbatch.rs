@@ -13,8 +13,9 @@
 //! [`MIN_MEM_MB`]. The merge: [`MERGE_S_PER_ROW`] and [`MERGE_BYTES_PER_ROW`] × runs, with the
 //! same safety factor and slack. Edit the `#SBATCH` lines to taste: the scripts are plain text.
 
-use super::exec::{ThresholdEntry, execute_one, thresholds};
 use super::expand::{Campaign, RunSpec};
+use super::rows::execute_one;
+use super::training::{ThresholdEntry, thresholds};
 use crate::output::write_atomic;
 use anyhow::{Context, Result, anyhow, bail};
 use std::fmt::Write;

@@ -12,8 +12,8 @@ pub use comparison::comparison;
 pub use csv::summary_csv;
 pub use markdown::report_md;
 
-use super::exec::ThresholdEntry;
 use super::journal::{Manifest, RunRow};
+use super::training::ThresholdEntry;
 use crate::output::write_atomic;
 use anyhow::Result;
 use std::collections::BTreeSet;
