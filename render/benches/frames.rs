@@ -14,7 +14,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Image, LegendEntry, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle, palette,
+    Image, LegendEntry, Marker, Polyline, RenderSize, Renderer, Vehicle, VehicleScene, palette,
 };
 
 fn paths() -> Vec<Vec<Vec3>> {
@@ -36,8 +36,8 @@ fn paths() -> Vec<Vec<Vec3>> {
         .collect()
 }
 
-fn scene(p: &[Vec<Vec3>]) -> QuadScene<'_> {
-    let mut s = QuadScene::default();
+fn scene(p: &[Vec<Vec3>]) -> VehicleScene<'_> {
+    let mut s = VehicleScene::default();
     s.paths.push(Polyline::reference(&p[0][..]));
     for (k, run) in p[1..].iter().enumerate() {
         s.paths.push(Polyline::run(&run[..], k));
@@ -82,18 +82,18 @@ fn frames(c: &mut Criterion) {
             }
         };
         let name = format!("{}x{}_msaa{samples}", size.width, size.height);
-        let mut g = c.benchmark_group(format!("quad_scene_{name}"));
+        let mut g = c.benchmark_group(format!("vehicle_scene_{name}"));
         g.throughput(Throughput::Elements(1));
         g.sample_size(20);
         g.warm_up_time(std::time::Duration::from_secs(1));
         g.measurement_time(std::time::Duration::from_secs(4));
         g.bench_function("render_only", |b| {
-            b.iter(|| r.draw_quad(&s).expect("draw"));
+            b.iter(|| r.draw_vehicles(&s).expect("draw"));
         });
         let mut img = Image::default();
         g.bench_function("render_readback_png", |b| {
             b.iter(|| {
-                r.render_quad_into(&s, &mut img).expect("render");
+                r.render_vehicles_into(&s, &mut img).expect("render");
                 img.encode_png().expect("png")
             });
         });
@@ -117,7 +117,7 @@ fn frames(c: &mut Criterion) {
                 b.iter(|| {
                     let mut w = r.frame_writer(encoders);
                     for k in 0..n {
-                        w.push_quad(&s, dir.join(format!("frame_{k:06}.png")))
+                        w.push_vehicles(&s, dir.join(format!("frame_{k:06}.png")))
                             .expect("frame");
                     }
                     w.finish().expect("written")

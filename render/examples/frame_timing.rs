@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Annotations, Grid, Image, LegendEntry, Polyline, QuadScene, RenderSize, Renderer, Vehicle,
+    Annotations, Grid, Image, LegendEntry, Polyline, RenderSize, Renderer, Vehicle, VehicleScene,
     palette,
 };
 
@@ -28,15 +28,15 @@ fn cpu_s() -> f64 {
     f.iter().sum::<f64>() / 100.0
 }
 
-fn time(label: &str, r: &mut Renderer, s: &QuadScene<'_>) {
+fn time(label: &str, r: &mut Renderer, s: &VehicleScene<'_>) {
     let mut img = Image::default();
-    r.render_quad_into(s, &mut img).expect("warm-up");
+    r.render_vehicles_into(s, &mut img).expect("warm-up");
     let n = 60;
     let (mut draw, mut read, mut png) = (0.0, 0.0, 0.0);
     let cpu0 = cpu_s();
     for _ in 0..n {
         let t0 = Instant::now();
-        r.draw_quad(s).expect("draw");
+        r.draw_vehicles(s).expect("draw");
         let t1 = Instant::now();
         r.read_into(&mut img).expect("read");
         let t2 = Instant::now();
@@ -87,7 +87,7 @@ fn main() {
                 .collect()
         })
         .collect();
-    let cam = QuadScene {
+    let cam = VehicleScene {
         paths: vec![Polyline::new(&p[0][..], palette(0))],
         ..Default::default()
     }
@@ -96,18 +96,18 @@ fn main() {
         visible: false,
         ..Default::default()
     };
-    let empty = QuadScene {
+    let empty = VehicleScene {
         camera: Some(cam),
         grid: nogrid,
         ..Default::default()
     };
     time("empty", &mut r, &empty);
-    let grid = QuadScene {
+    let grid = VehicleScene {
         camera: Some(cam),
         ..Default::default()
     };
     time("grid", &mut r, &grid);
-    let mut paths = QuadScene {
+    let mut paths = VehicleScene {
         camera: Some(cam),
         grid: nogrid,
         ..Default::default()
@@ -116,7 +116,7 @@ fn main() {
         paths.paths.push(Polyline::run(&q[..], k));
     }
     time("paths", &mut r, &paths);
-    let mut veh = QuadScene {
+    let mut veh = VehicleScene {
         camera: Some(cam),
         grid: nogrid,
         ..Default::default()
@@ -144,7 +144,7 @@ fn main() {
         ..Default::default()
     };
     time("full, no text", &mut r, &bare);
-    let big_grid = QuadScene {
+    let big_grid = VehicleScene {
         camera: Some(cam),
         grid: Grid {
             extent: Some(full.grid_extent()),
@@ -153,7 +153,7 @@ fn main() {
         ..Default::default()
     };
     time("grid (full)", &mut r, &big_grid);
-    let ground_only = QuadScene {
+    let ground_only = VehicleScene {
         camera: Some(cam),
         grid: Grid {
             extent: Some(full.grid_extent()),

@@ -9,7 +9,7 @@ use glam::Vec2;
 
 use crate::color::Color;
 use crate::overlay::{Overlay, Rect};
-use crate::quad::{LineStyle, Marker, MarkerShape, Polyline};
+use crate::vehicles::{LineStyle, Marker, MarkerShape, Polyline};
 
 /// A corner of the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -124,7 +124,7 @@ pub struct Annotations {
     pub legend: Vec<LegendEntry>,
     /// Corner of the legend box, or `None` (default) for the scene's choice: the quadrotor
     /// view takes the corner with the least of the scene in it
-    /// ([`QuadScene::resolved_legend_corner`](crate::QuadScene::resolved_legend_corner)),
+    /// ([`VehicleScene::resolved_legend_corner`](crate::VehicleScene::resolved_legend_corner)),
     /// the tank view its top right, which its framing leaves free.
     pub legend_corner: Option<Corner>,
     /// Scale labels in metres (default true): the quadrotor view numbers the ground grid's

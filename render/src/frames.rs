@@ -14,9 +14,9 @@ use std::thread::JoinHandle;
 use crate::error::{RenderError, Result};
 use crate::image::{Image, PngSpeed};
 use crate::overlay::Overlay;
-use crate::quad::QuadScene;
 use crate::renderer::{Frame, Renderer};
 use crate::tanks::TankScene;
+use crate::vehicles::VehicleScene;
 
 /// A frame submitted to the GPU and not yet read back.
 struct InFlight {
@@ -108,8 +108,12 @@ impl Renderer {
 
 impl FrameWriter<'_> {
     /// Renders `scene` as the next frame, written to `path` (PNG) in the background.
-    pub fn push_quad(&mut self, scene: &QuadScene<'_>, path: impl Into<PathBuf>) -> Result<()> {
-        let frame = self.renderer.quad_frame(scene);
+    pub fn push_vehicles(
+        &mut self,
+        scene: &VehicleScene<'_>,
+        path: impl Into<PathBuf>,
+    ) -> Result<()> {
+        let frame = self.renderer.vehicle_frame(scene);
         self.push(frame, path.into())
     }
 

@@ -2,13 +2,13 @@
 //!
 //! ```no_run
 //! use flatbed_render::{
-//!     Color, LegendEntry, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle,
+//!     Color, LegendEntry, Marker, Polyline, VehicleScene, RenderSize, Renderer, Vehicle,
 //! };
 //! use flatbed_render::glam::{Quat, Vec3};
 //!
 //! let mut renderer = Renderer::new(RenderSize::HD)?; // device + pipelines, once
 //! let reference: Vec<Vec3> = (0..200).map(|i| Vec3::new(0.05 * i as f32, 0.0, 1.0)).collect();
-//! let mut scene = QuadScene {
+//! let mut scene = VehicleScene {
 //!     vehicles: vec![Vehicle::new(Vec3::new(10.0, 0.0, 1.0), Quat::IDENTITY, Color::srgb(31, 119, 180))],
 //!     paths: vec![Polyline::reference(&reference[..])],
 //!     markers: vec![Marker::fault_onset(Vec3::new(5.0, 0.0, 1.0))],
@@ -19,7 +19,7 @@
 //!     LegendEntry::path("reference", &scene.paths[0]),
 //!     LegendEntry::marker("fault onset", &scene.markers[0]),
 //! ];
-//! renderer.render_quad(&scene)?.write_png("out/quad.png")?;
+//! renderer.render_vehicles(&scene)?.write_png("out/quad.png")?;
 //! # Ok::<(), flatbed_render::RenderError>(())
 //! ```
 //!
@@ -65,10 +65,10 @@ mod frames;
 mod image;
 mod mesh;
 mod overlay;
-mod quad;
 mod renderer;
 mod tanks;
 mod text;
+mod vehicles;
 
 pub use annotations::{Annotations, Corner, LegendEntry, LegendKey};
 pub use camera::{Bounds, Camera, FRAMING_AZIMUTH_DEG, FRAMING_ELEVATION_DEG, Projection};
@@ -80,12 +80,12 @@ pub use color::{Color, palette};
 pub use error::{RenderError, Result};
 pub use frames::FrameWriter;
 pub use image::Image;
-pub use quad::{
-    Grid, GridExtent, GridPlane, LineStyle, Marker, MarkerShape, Polyline, QuadScene, Vehicle,
-    VehicleShape, WALL_AZIMUTH_DEG, WALL_ELEVATION_DEG,
-};
 pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};
 pub use tanks::{PumpId, TankComponent, TankGeometry, TankId, TankScene};
+pub use vehicles::{
+    Grid, GridExtent, GridPlane, LineStyle, Marker, MarkerShape, Polyline, Vehicle, VehicleScene,
+    VehicleShape, WALL_AZIMUTH_DEG, WALL_ELEVATION_DEG,
+};
 
 /// The glam version used in the public API (positions, rotations).
 pub use glam;

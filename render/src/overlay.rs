@@ -11,8 +11,8 @@ use glam::Vec2;
 
 use crate::color::Color;
 use crate::image::Image;
-use crate::quad::MarkerShape;
 use crate::text::{measure, rasterize};
+use crate::vehicles::MarkerShape;
 
 /// An axis-aligned pixel rectangle (min inclusive, max exclusive, fractional).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -3,8 +3,8 @@
 
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Annotations, Color, Corner, Grid, Image, LegendEntry, Polyline, QuadScene, RenderError,
-    RenderSize, Renderer, TankId, TankScene, Vehicle, palette,
+    Annotations, Color, Corner, Grid, Image, LegendEntry, Polyline, RenderError, RenderSize,
+    Renderer, TankId, TankScene, Vehicle, VehicleScene, palette,
 };
 
 fn renderer(size: RenderSize) -> Option<Renderer> {
@@ -58,7 +58,7 @@ fn vehicle_colour_appears_at_its_projection_and_background_elsewhere() {
     let pos = Vec3::new(2.0, -1.0, 1.5);
     let mut v = Vehicle::new(pos, Quat::from_rotation_z(0.3), Color::srgb(230, 0, 230));
     v.size = 0.3;
-    let scene = QuadScene {
+    let scene = VehicleScene {
         vehicles: vec![v],
         grid: no_grid(),
         // Frame a larger area so the vehicle is small and far from the corners.
@@ -68,7 +68,7 @@ fn vehicle_colour_appears_at_its_projection_and_background_elsewhere() {
         )],
         ..Default::default()
     };
-    let img = r.render_quad(&scene).expect("render");
+    let img = r.render_vehicles(&scene).expect("render");
     assert_eq!((img.width, img.height), (640, 480));
     assert_eq!(img.rgba.len(), 640 * 480 * 4);
     let cam = scene.resolved_camera(size);
@@ -117,7 +117,7 @@ fn reference_and_actual_paths_are_drawn_along_their_projection() {
     let actual: Vec<Vec3> = reference.iter().map(|p| *p * 0.6 + Vec3::Z * 0.8).collect();
     let ref_color = Color::srgb(0, 0, 255);
     let act_color = Color::srgb(255, 0, 0);
-    let scene = QuadScene {
+    let scene = VehicleScene {
         paths: vec![
             Polyline::new(&reference[..], ref_color).with_width(4.0),
             Polyline::new(&actual[..], act_color).with_width(4.0),
@@ -125,7 +125,7 @@ fn reference_and_actual_paths_are_drawn_along_their_projection() {
         grid: no_grid(),
         ..Default::default()
     };
-    let img = r.render_quad(&scene).expect("render");
+    let img = r.render_vehicles(&scene).expect("render");
     let cam = scene.resolved_camera(size);
     for (pts, col) in [(&reference, ref_color), (&actual, act_color)] {
         let want = col.to_srgba8();
@@ -156,8 +156,8 @@ fn reference_and_actual_paths_are_drawn_along_their_projection() {
     }
 }
 
-fn full_scene(points: &[Vec<Vec3>]) -> QuadScene<'_> {
-    let mut scene = QuadScene::default();
+fn full_scene(points: &[Vec<Vec3>]) -> VehicleScene<'_> {
+    let mut scene = VehicleScene::default();
     scene.paths.push(Polyline::reference(&points[0][..]));
     for (k, run) in points[1..].iter().enumerate() {
         scene.paths.push(Polyline::run(&run[..], k));
@@ -198,10 +198,10 @@ fn two_renders_of_the_same_scene_agree_within_tolerance() {
     let Some(mut r) = renderer(size) else { return };
     let paths = test_paths();
     let scene = full_scene(&paths);
-    let a = r.render_quad(&scene).expect("first");
-    let b = r.render_quad(&scene).expect("second");
+    let a = r.render_vehicles(&scene).expect("first");
+    let b = r.render_vehicles(&scene).expect("second");
     let mut r2 = renderer(size).expect("second renderer");
-    let c = r2.render_quad(&scene).expect("third");
+    let c = r2.render_vehicles(&scene).expect("third");
     for other in [&b, &c] {
         let diff: u64 = a
             .rgba
@@ -234,12 +234,12 @@ fn frames_with_a_growing_path_reuse_the_image_and_change() {
     let mut img = Image::default();
     let mut last: Option<Vec<u8>> = None;
     for k in [50, 200, 499] {
-        let camera = QuadScene {
+        let camera = VehicleScene {
             paths: vec![Polyline::new(&paths[1][..], Color::BLACK)],
             ..Default::default()
         }
         .resolved_camera(size);
-        let mut scene = QuadScene {
+        let mut scene = VehicleScene {
             camera: Some(camera),
             ..Default::default()
         };
@@ -249,7 +249,7 @@ fn frames_with_a_growing_path_reuse_the_image_and_change() {
         scene
             .vehicles
             .push(Vehicle::new(paths[1][k - 1], Quat::IDENTITY, palette(1)));
-        r.render_quad_into(&scene, &mut img).expect("frame");
+        r.render_vehicles_into(&scene, &mut img).expect("frame");
         assert_eq!(img.rgba.len(), 320 * 240 * 4);
         if let Some(prev) = &last {
             let changed = prev
@@ -364,13 +364,13 @@ fn legend_box_and_metre_labels_are_drawn_and_absent_without_annotations() {
     scene.camera = Some(scene.resolved_camera(size));
     scene.grid.extent = Some(scene.grid_extent());
     let corner = scene.resolved_legend_corner(size);
-    let with = r.render_quad(&scene).expect("render");
+    let with = r.render_vehicles(&scene).expect("render");
     let mut plain_scene = scene.clone();
     plain_scene.annotations = Annotations {
         labels: false,
         ..Default::default()
     };
-    let plain = r.render_quad(&plain_scene).expect("render");
+    let plain = r.render_vehicles(&plain_scene).expect("render");
 
     // The legend: a white box with text ink in the chosen corner (3 rows of 11 px text
     // fill at least 100×60 px next to the 10 px margin).
@@ -480,10 +480,10 @@ fn frame_writer_files_match_single_renders_labels_included() {
     let paths = test_paths();
     let dir = std::env::temp_dir().join(format!("flatbed-render-frames-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
-    let scenes: Vec<QuadScene<'_>> = [60, 180, 300, 420, 499]
+    let scenes: Vec<VehicleScene<'_>> = [60, 180, 300, 420, 499]
         .iter()
         .map(|&k| {
-            let mut s = QuadScene::default();
+            let mut s = VehicleScene::default();
             s.paths.push(Polyline::reference(&paths[0][..]));
             s.paths.push(Polyline::run(&paths[1][..k], 0));
             s.vehicles
@@ -494,12 +494,13 @@ fn frame_writer_files_match_single_renders_labels_included() {
         .collect();
     let mut w = r.frame_writer(2);
     for (j, s) in scenes.iter().enumerate() {
-        w.push_quad(s, dir.join(format!("f{j}.png"))).expect("push");
+        w.push_vehicles(s, dir.join(format!("f{j}.png")))
+            .expect("push");
     }
     assert_eq!(w.finish().expect("finish"), scenes.len());
     for (j, s) in scenes.iter().enumerate() {
         let file = decode_png(&dir.join(format!("f{j}.png")));
-        let single = r.render_quad(s).expect("render");
+        let single = r.render_vehicles(s).expect("render");
         assert_eq!((file.width, file.height), (320, 240));
         let diff: u64 = file
             .rgba
@@ -522,7 +523,7 @@ fn frame_writer_files_match_single_renders_labels_included() {
     // A frame that cannot be written is reported by `finish`, naming the file.
     let mut w = r.frame_writer(1);
     let bad = dir.join("missing").join("f.png");
-    w.push_quad(&scenes[0], &bad).expect("push");
+    w.push_vehicles(&scenes[0], &bad).expect("push");
     let err = w.finish().expect_err("unwritable frame");
     assert!(err.to_string().contains("missing"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -565,7 +566,7 @@ fn car_body_appears_at_its_projection_and_only_the_front_wheels_turn_with_the_st
         )
         .with_shape(VehicleShape::Car { steering_rad }, 2.5)
     };
-    let scene = |v: Vehicle| QuadScene {
+    let scene = |v: Vehicle| VehicleScene {
         vehicles: vec![v],
         grid: no_grid(),
         paths: vec![Polyline::new(
@@ -576,7 +577,7 @@ fn car_body_appears_at_its_projection_and_only_the_front_wheels_turn_with_the_st
     };
     let straight = scene(car(0.0));
     let cam = straight.resolved_camera(size);
-    let img = r.render_quad(&straight).expect("render");
+    let img = r.render_vehicles(&straight).expect("render");
     let v = car(0.0);
     let is_body = |c: [u8; 4]| c[0] > 90 && c[2] > 90 && c[1] < 60;
     // The bonnet (ahead of the cabin, on top of the chassis) and the cabin roof.
@@ -608,7 +609,7 @@ fn car_body_appears_at_its_projection_and_only_the_front_wheels_turn_with_the_st
     }
     // Steering moves pixels at the front wheels only.
     let steered = r
-        .render_quad(&QuadScene {
+        .render_vehicles(&VehicleScene {
             camera: Some(cam),
             ..scene(car(0.5))
         })
@@ -650,7 +651,7 @@ fn ducted_fan_on_a_wall_shows_its_pod_and_both_ducts_and_tilts_with_its_roll() {
         .map(|i| Vec3::new(0.0, i as f32 / 100.0, 1.0 + i as f32 / 100.0))
         .collect();
     let scene = |v: Vehicle| {
-        let mut s = QuadScene {
+        let mut s = VehicleScene {
             vehicles: vec![v],
             paths: vec![Polyline::new(&path[..], Color::srgb(0, 200, 0))],
             ..Default::default()
@@ -666,7 +667,7 @@ fn ducted_fan_on_a_wall_shows_its_pod_and_both_ducts_and_tilts_with_its_roll() {
     let y1 = cam.project(Vec3::Y, 640, 480).expect("front");
     let z1 = cam.project(Vec3::Z, 640, 480).expect("front");
     assert!(y1.x > o.x + 50.0 && z1.y < o.y - 50.0, "{o} {y1} {z1}");
-    let img = r.render_quad(&level).expect("render");
+    let img = r.render_vehicles(&level).expect("render");
     let v = fan(0.0);
     let is_pod = |c: [u8; 4]| c[0] > 90 && c[2] > 90 && c[1] < 60;
     // The light duct (+y): the body colour mixed with white; the dark one (−y): darkened.
@@ -695,7 +696,7 @@ fn ducted_fan_on_a_wall_shows_its_pod_and_both_ducts_and_tilts_with_its_roll() {
     // side turned): found at their new projections, and the picture changes.
     let tilted = fan(0.6);
     let img2 = r
-        .render_quad(&QuadScene {
+        .render_vehicles(&VehicleScene {
             camera: Some(cam),
             ..scene(tilted)
         })

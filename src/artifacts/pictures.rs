@@ -8,10 +8,10 @@ use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Bounds, Color, GridPlane, Image, LegendEntry, Marker, Panel, QuadScene, RenderError,
-    RenderSize, Renderer, ResidualChart, Series, SeriesStyle, Signature, SignatureTable,
-    StateChart, TankComponent, TankScene, Vehicle, VehicleShape, palette, residual_chart,
-    signature_table, state_chart,
+    Bounds, Color, GridPlane, Image, LegendEntry, Marker, Panel, RenderError, RenderSize, Renderer,
+    ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart, TankComponent,
+    TankScene, Vehicle, VehicleScene, VehicleShape, palette, residual_chart, signature_table,
+    state_chart,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -420,7 +420,7 @@ impl SceneData {
 }
 
 /// The vehicle scene pieces that do not change between frames.
-struct QuadParts {
+struct VehicleParts {
     reference: Vec<Vec3>,
     run: Vec<Vec3>,
     body: Body,
@@ -434,7 +434,7 @@ struct QuadParts {
     isolation: Option<(usize, Vec3)>,
 }
 
-impl QuadParts {
+impl VehicleParts {
     fn new(d: &SceneData) -> Result<Self> {
         let SceneSpec::Vehicle {
             body,
@@ -478,7 +478,7 @@ impl QuadParts {
         })
     }
 
-    fn scene(&self, d: &SceneData, k: usize) -> QuadScene<'_> {
+    fn scene(&self, d: &SceneData, k: usize) -> VehicleScene<'_> {
         let mut markers = Vec::new();
         if let Some((ko, p)) = self.onset
             && ko <= k
@@ -510,7 +510,7 @@ impl QuadParts {
             let label = format!("isolated {} (t = {t:.1} s)", d.isolated);
             legend.push(LegendEntry::marker(label, &Marker::fault_isolated(p)));
         }
-        let mut scene = QuadScene {
+        let mut scene = VehicleScene {
             vehicles: vec![vehicle],
             paths,
             markers,
@@ -546,8 +546,8 @@ fn render_final(r: &mut Renderer, data: &Records) -> Result<Image> {
             r.render_tanks(&s)?
         }
         SceneSpec::Vehicle { .. } => {
-            let parts = QuadParts::new(&d)?;
-            r.render_quad(&parts.scene(&d, last))?
+            let parts = VehicleParts::new(&d)?;
+            r.render_vehicles(&parts.scene(&d, last))?
         }
         SceneSpec::None => bail!("system `{}` has no 3D scene", data.header.system),
     })
@@ -610,12 +610,12 @@ pub fn write_frames(
     }
     bar.set_prefix("rendering");
 
-    let quad = match d.scene {
-        SceneSpec::Vehicle { .. } => Some(QuadParts::new(&d)?),
+    let vehicles = match d.scene {
+        SceneSpec::Vehicle { .. } => Some(VehicleParts::new(&d)?),
         SceneSpec::Tanks { .. } | SceneSpec::None => None,
     };
     // A fixed camera and grid for the whole sequence: framed on the full run.
-    let (camera, grid_extent, legend_corner) = match &quad {
+    let (camera, grid_extent, legend_corner) = match &vehicles {
         Some(q) => {
             let full = q.scene(&d, d.rows() - 1);
             (
@@ -638,13 +638,13 @@ pub fn write_frames(
                 k += 1;
             }
             let path = frames_dir.join(format!("frame_{:06}.png", j + 1));
-            match &quad {
+            match &vehicles {
                 Some(q) => {
                     let mut s = q.scene(&d, k);
                     s.camera = camera;
                     s.grid.extent = grid_extent;
                     s.annotations.legend_corner = legend_corner;
-                    writer.push_quad(&s, path)?;
+                    writer.push_vehicles(&s, path)?;
                 }
                 None => writer.push_tanks(&d.tank_scene(k), path)?,
             }

@@ -1,4 +1,4 @@
-//! The quadrotor scene: ground grid, vehicles, paths, markers.
+//! The vehicle scene: ground grid (or a wall), vehicles of any shape, paths, markers.
 
 use std::borrow::Cow;
 
@@ -310,7 +310,7 @@ pub enum GridPlane {
 impl GridPlane {
     /// A direction towards the light (world) that lights what the auto camera sees of this
     /// plane's scenes from the front, above and one side: from above-front-right of the
-    /// ground view ([`QuadScene`]'s default), from +x, −y and above for a wall.
+    /// ground view ([`VehicleScene`]'s default), from +x, −y and above for a wall.
     pub fn light_dir(self) -> Vec3 {
         match self {
             Self::Ground => Vec3::new(-0.35, -0.5, 1.0),
@@ -338,7 +338,7 @@ pub struct Grid {
     /// round values: every 5th line for spacings of 1 and 2 × 10ⁿ m, every 2nd for 5 × 10ⁿ.
     pub major_every: Option<u32>,
     /// Extent and spacing, or `None` to derive them from the scene bounds (see
-    /// [`QuadScene::grid_extent`]); set it (with [`QuadScene::camera`]) to keep the grid
+    /// [`VehicleScene::grid_extent`]); set it (with [`VehicleScene::camera`]) to keep the grid
     /// still over a frame sequence.
     pub extent: Option<GridExtent>,
     /// Ground (or wall) colour.
@@ -416,10 +416,10 @@ impl GridExtent {
     }
 }
 
-/// Everything the quadrotor view shows. Plain data; the world frame is x forward, y left,
+/// Everything the vehicle view shows (paths, markers and bodies of any [`VehicleShape`]). Plain data; the world frame is x forward, y left,
 /// z up, in metres.
 #[derive(Debug, Clone, PartialEq)]
-pub struct QuadScene<'a> {
+pub struct VehicleScene<'a> {
     /// Vehicles (any number).
     pub vehicles: Vec<Vehicle>,
     /// Polylines in draw order (later ones on top): reference, then the runs.
@@ -428,7 +428,7 @@ pub struct QuadScene<'a> {
     pub markers: Vec<Marker>,
     /// Ground grid.
     pub grid: Grid,
-    /// Explicit camera, or `None` to frame [`QuadScene::bounds`] with
+    /// Explicit camera, or `None` to frame [`VehicleScene::bounds`] with
     /// [`Camera::framing_aspect`].
     pub camera: Option<Camera>,
     /// Sky colour.
@@ -443,7 +443,7 @@ pub struct QuadScene<'a> {
     pub annotations: Annotations,
 }
 
-impl Default for QuadScene<'_> {
+impl Default for VehicleScene<'_> {
     fn default() -> Self {
         Self {
             vehicles: Vec::new(),
@@ -459,7 +459,7 @@ impl Default for QuadScene<'_> {
     }
 }
 
-impl QuadScene<'_> {
+impl VehicleScene<'_> {
     /// Bounds of everything in the scene (vehicles with their size, paths, markers),
     /// always including the ground level z = 0; a 2 m box at the origin if empty.
     pub fn bounds(&self) -> Bounds {
@@ -484,7 +484,7 @@ impl QuadScene<'_> {
         self.grid.visible && self.grid.plane == GridPlane::Ground
     }
 
-    /// The camera used for an image of `size`: [`QuadScene::camera`] or the auto framing.
+    /// The camera used for an image of `size`: [`VehicleScene::camera`] or the auto framing.
     ///
     /// The auto framing fits a sample of the path points, the markers and the vehicles
     /// (with their size and ground shadow), not the loose bounding box, centred in the
@@ -569,7 +569,7 @@ impl QuadScene<'_> {
     }
 
     /// The corner for the legend seen through `camera` (see
-    /// [`QuadScene::resolved_legend_corner`]).
+    /// [`VehicleScene::resolved_legend_corner`]).
     fn emptiest_corner(&self, camera: &Camera, size: RenderSize) -> Corner {
         let (w, h) = (size.width, size.height);
         let project = |p: Vec3| camera.project(p, w, h);
@@ -1094,7 +1094,7 @@ struct AxesLayout {
 }
 
 impl AxesLayout {
-    fn new(scene: &QuadScene<'_>, camera: &Camera, size: RenderSize) -> Self {
+    fn new(scene: &VehicleScene<'_>, camera: &Camera, size: RenderSize) -> Self {
         let e = scene.grid_extent();
         let c = e.centre();
         let ([x0, y0], [x1, y1]) = (e.min, e.max);
@@ -1314,13 +1314,13 @@ fn three_quarter_azimuth_deg(points: &[Vec3]) -> f32 {
 impl Renderer {
     /// Draws `scene` and waits for the GPU, without reading the image back
     /// (see [`Renderer::read_into`]). Useful to time rendering alone.
-    pub fn draw_quad(&mut self, scene: &QuadScene<'_>) -> Result<()> {
-        let frame = self.quad_frame(scene);
+    pub fn draw_vehicles(&mut self, scene: &VehicleScene<'_>) -> Result<()> {
+        let frame = self.vehicle_frame(scene);
         self.draw_frame(frame)
     }
 
     /// The draw list, labels and camera of `scene`.
-    pub(crate) fn quad_frame(&mut self, scene: &QuadScene<'_>) -> Frame {
+    pub(crate) fn vehicle_frame(&mut self, scene: &VehicleScene<'_>) -> Frame {
         let mut list = self.take_list();
         let camera = scene.resolved_camera(self.size());
         scene.fill(&mut list, &camera, self.size());
@@ -1333,15 +1333,19 @@ impl Renderer {
     }
 
     /// Renders `scene` into a new [`Image`].
-    pub fn render_quad(&mut self, scene: &QuadScene<'_>) -> Result<Image> {
+    pub fn render_vehicles(&mut self, scene: &VehicleScene<'_>) -> Result<Image> {
         let mut img = Image::default();
-        self.render_quad_into(scene, &mut img)?;
+        self.render_vehicles_into(scene, &mut img)?;
         Ok(img)
     }
 
     /// Renders `scene` into `image`, reusing its allocation (for many frames).
-    pub fn render_quad_into(&mut self, scene: &QuadScene<'_>, image: &mut Image) -> Result<()> {
-        self.draw_quad(scene)?;
+    pub fn render_vehicles_into(
+        &mut self,
+        scene: &VehicleScene<'_>,
+        image: &mut Image,
+    ) -> Result<()> {
+        self.draw_vehicles(scene)?;
         self.read_into(image)
     }
 }
@@ -1366,7 +1370,7 @@ mod tests {
         let size = RenderSize::HD;
         let mut v = Vehicle::new(path[300], Quat::IDENTITY, palette(0));
         v.size = Vehicle::legible_arm_length(Bounds::new(path[0], path[300]));
-        let scene = QuadScene {
+        let scene = VehicleScene {
             vehicles: vec![v],
             paths: vec![Polyline::reference(&path[..])],
             ..Default::default()
@@ -1407,7 +1411,7 @@ mod tests {
         let size = RenderSize::HD;
         let fan = Vehicle::new(path[100], Quat::IDENTITY, palette(0))
             .with_shape(VehicleShape::DuctedFan, 0.5);
-        let mut scene = QuadScene {
+        let mut scene = VehicleScene {
             vehicles: vec![fan],
             paths: vec![Polyline::reference(&path[..])],
             ..Default::default()
@@ -1473,7 +1477,7 @@ mod tests {
             end + Vec3::new(j(1), j(2), j(3))
         }));
         let size = RenderSize::HD;
-        let scene = QuadScene {
+        let scene = VehicleScene {
             paths: vec![Polyline::new(&path[..], Color::BLACK)],
             grid: Grid {
                 visible: false,
@@ -1514,7 +1518,7 @@ mod tests {
     fn legend_goes_to_a_corner_away_from_the_vehicle() {
         let path = climb();
         let size = RenderSize::HD;
-        let mut scene = QuadScene {
+        let mut scene = VehicleScene {
             vehicles: vec![Vehicle::new(path[300], Quat::IDENTITY, palette(0))],
             paths: vec![Polyline::reference(&path[..])],
             ..Default::default()

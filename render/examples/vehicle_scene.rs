@@ -1,10 +1,11 @@
-//! Renders a few quadrotor scenes to PNG: `cargo run -p flatbed-render --example quad_scene [OUT_DIR]`.
+//! Renders a few quadrotor scenes to PNG: `cargo run -p flatbed-render --example vehicle_scene [OUT_DIR]`.
 
 use std::path::PathBuf;
 
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Bounds, Color, LegendEntry, Marker, Polyline, QuadScene, RenderSize, Renderer, Vehicle, palette,
+    Bounds, Color, LegendEntry, Marker, Polyline, RenderSize, Renderer, Vehicle, VehicleScene,
+    palette,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -53,7 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let k_fault = (0.4 * n as f32) as usize;
     let k_iso = (0.47 * n as f32) as usize;
     let upto = n * 3 / 4;
-    let mut scene = QuadScene::default();
+    let mut scene = VehicleScene::default();
     scene.paths.push(Polyline::reference(&reference[..]));
     for (k, run) in runs.iter().enumerate() {
         scene.paths.push(Polyline::run(&run[..upto], k));
@@ -78,15 +79,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         LegendEntry::marker("fault isolated", &scene.markers[1]),
     ];
     let t0 = std::time::Instant::now();
-    let img = renderer.render_quad(&scene)?;
-    img.write_png(out.join("quad_scene.png"))?;
+    let img = renderer.render_vehicles(&scene)?;
+    img.write_png(out.join("vehicle_scene.png"))?;
     println!(
-        "quad_scene.png in {:.1} ms",
+        "vehicle_scene.png in {:.1} ms",
         t0.elapsed().as_secs_f64() * 1e3
     );
 
     // Close-up of one vehicle with an explicit camera.
-    let mut close = QuadScene {
+    let mut close = VehicleScene {
         vehicles: vec![Vehicle::new(
             Vec3::new(0.0, 0.0, 1.0),
             Quat::from_rotation_z(0.5) * Quat::from_rotation_x(0.2),
@@ -99,7 +100,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         RenderSize::HD.aspect(),
     ));
     renderer
-        .render_quad(&close)?
+        .render_vehicles(&close)?
         .write_png(out.join("quad_closeup.png"))?;
     // The default scenario's shape: a straight flight (0,0,1) → (4,3,3) that the actual
     // path follows closely, then a hover where a fault starts and is isolated. Checks the
@@ -115,7 +116,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     let mut v = Vehicle::new(short_run[200], Quat::from_rotation_z(0.3), palette(0));
     v.size = Vehicle::legible_arm_length(Bounds::new(short_ref[0], short_ref[200]));
-    let mut short = QuadScene {
+    let mut short = VehicleScene {
         vehicles: vec![v],
         paths: vec![
             Polyline::reference(&short_ref[..]),
@@ -134,7 +135,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         LegendEntry::marker("isolated Fx5 (t = 50.5 s)", &short.markers[1]),
     ];
     renderer
-        .render_quad(&short)?
+        .render_vehicles(&short)?
         .write_png(out.join("quad_short.png"))?;
     println!("wrote {}", out.display());
     Ok(())
