@@ -138,6 +138,9 @@ impl FlatSystem<2, 1, 3, 5, 1> for TwoTankSystem {
     fn fault_sizes(&self, _cfg: &Config) -> Option<([f64; 2], [f64; 1])> {
         Some(([0.05, 0.05], [1e-5]))
     }
+    fn scene(&self, _cfg: &Config) -> SceneSpec {
+        SceneSpec::Tanks(Vessels::new(vec![0, 1], &[(0, 0)], 1.0))
+    }
 }
 
 /// Every `flatbed` command for this system (`Registry::builtin().with_flat(…)` would add it

@@ -13,7 +13,7 @@ pub use crate::closed_loop::StateCheck;
 pub use crate::scenario::{
     FaultSection, FieldError, KeyRange, Scenario, check_positive, check_range,
 };
-pub use crate::scene::SceneSpec;
+pub use crate::scene::{SceneSpec, Vessels};
 pub use crate::systems::{
     FidelityInfo, FlatSystem, MismatchKey, PlantTarget, Registry, Typed, Variation, check_weights,
 };

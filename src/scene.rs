@@ -3,8 +3,8 @@
 //! from it and the recorded states.
 
 use flatbed_ftc::{FaultHypothesis, FaultSite};
+use flatbed_render::TankComponent;
 use flatbed_render::glam::DQuat;
-use flatbed_render::{PumpId, TankComponent, TankId};
 use serde::{Deserialize, Serialize};
 
 /// Where a coordinate of the drawn body comes from.
@@ -89,13 +89,199 @@ pub enum Body {
     DuctedFan,
 }
 
+/// A pump of a [`Vessels`] scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PumpSpec {
+    /// Input holding its flow, m³/s.
+    pub input: usize,
+    /// The vessel it feeds (index into [`Vessels::levels`]).
+    pub feeds: usize,
+}
+
+/// A row of vessels with water columns: neighbours joined by a pipe near the floor, the last
+/// with the outlet, pumps lifting water from a reservoir into the vessels they feed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "VesselsFile")]
+pub struct Vessels {
+    /// States holding the vessels' levels (m above the floor), left to right. The vessels are
+    /// numbered in the order of these states ("tank 1" reads the lowest state index).
+    pub levels: Vec<usize>,
+    /// The pumps.
+    pub pumps: Vec<PumpSpec>,
+    /// Vessel height, m.
+    pub height_m: f64,
+}
+
+/// A [`Vessels`] scene as written in run headers, now or before any number of vessels.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum VesselsFile {
+    Row {
+        levels: Vec<usize>,
+        pumps: Vec<PumpSpec>,
+        height_m: f64,
+    },
+    /// The three-tank process as headers wrote it before: the level states of tanks 1, 2, 3
+    /// and the flow inputs of pumps 1, 2 (into tanks 1, 2); tank 3 sits in the middle.
+    ThreeTank {
+        levels: [usize; 3],
+        pumps: [usize; 2],
+        height_m: f64,
+    },
+}
+
+impl From<VesselsFile> for Vessels {
+    fn from(f: VesselsFile) -> Self {
+        match f {
+            VesselsFile::Row {
+                levels,
+                pumps,
+                height_m,
+            } => Self {
+                levels,
+                pumps,
+                height_m,
+            },
+            VesselsFile::ThreeTank {
+                levels: [l1, l2, l3],
+                pumps: [p1, p2],
+                height_m,
+            } => Self::three_tank([l1, l2, l3], [p1, p2], height_m),
+        }
+    }
+}
+
+impl Vessels {
+    /// Vessels whose levels (m) are the states `levels`, left to right, with pumps given as
+    /// (flow input (m³/s), vessel it feeds (index into `levels`)), `height_m` tall.
+    pub fn new(levels: Vec<usize>, pumps: &[(usize, usize)], height_m: f64) -> Self {
+        Self {
+            levels,
+            pumps: pumps
+                .iter()
+                .map(|&(input, feeds)| PumpSpec { input, feeds })
+                .collect(),
+            height_m,
+        }
+    }
+
+    /// The three-tank process: the level states of tanks 1, 2, 3 (m), the flow inputs of pumps
+    /// 1 and 2 (m³/s, into tanks 1 and 2) and the tank height (m); left to right the tanks are
+    /// 1, 3, 2.
+    pub fn three_tank(levels: [usize; 3], pumps: [usize; 2], height_m: f64) -> Self {
+        let [l1, l2, l3] = levels;
+        Self::new(vec![l1, l3, l2], &[(pumps[0], 0), (pumps[1], 2)], height_m)
+    }
+
+    /// The vessels' numbers (1, 2, …), left to right: their places in the order of their
+    /// level states.
+    pub fn numbers(&self) -> Vec<usize> {
+        self.levels
+            .iter()
+            .map(|&k| 1 + self.levels.iter().filter(|&&o| o < k).count())
+            .collect()
+    }
+
+    /// The vessel (index into [`levels`](Self::levels)) a component belongs to (a pump: the
+    /// vessel it feeds).
+    pub fn vessel_of(&self, c: TankComponent) -> Option<usize> {
+        match c {
+            TankComponent::LevelSensor(i) | TankComponent::Tank(i) => Some(i),
+            TankComponent::Pump(j) => self.pumps.get(j).map(|p| p.feeds),
+        }
+    }
+}
+
+/// The values a column of the generic view ([`SceneSpec::Columns`]) is drawn against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColumnRange {
+    lo: f64,
+    hi: f64,
+}
+
+impl Default for ColumnRange {
+    fn default() -> Self {
+        Self {
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
+        }
+    }
+}
+
+impl ColumnRange {
+    /// The range of the finite values among `values`.
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Self {
+        let mut r = Self::default();
+        for v in values {
+            r.include(v);
+        }
+        r
+    }
+
+    /// Widens the range to hold `v` (non-finite values are ignored).
+    pub fn include(&mut self, v: f64) {
+        if v.is_finite() {
+            self.lo = self.lo.min(v);
+            self.hi = self.hi.max(v);
+        }
+    }
+
+    /// The drawn span (bottom, top of a column), in the values' unit: the values' range
+    /// widened by a tenth of it on each side; around a single value ±10 % of it (at least
+    /// ±1e-6); (0, 1) without values.
+    pub fn span(&self) -> (f64, f64) {
+        if self.lo > self.hi {
+            return (0.0, 1.0);
+        }
+        let pad = if self.hi > self.lo {
+            0.1 * (self.hi - self.lo)
+        } else {
+            (0.1 * self.lo.abs()).max(1e-6)
+        };
+        (self.lo - pad, self.hi + pad)
+    }
+
+    /// Where `v` sits in the [`span`](Self::span), 0 (bottom) to 1 (top), clamped; NaN for a
+    /// non-finite value.
+    pub fn fraction(&self, v: f64) -> f64 {
+        if !v.is_finite() {
+            return f64::NAN;
+        }
+        let (lo, hi) = self.span();
+        ((v - lo) / (hi - lo)).clamp(0.0, 1.0)
+    }
+}
+
+/// The states the generic view draws as columns (and `states.png` charts): those whose
+/// sensors the fault `hypotheses` name, in state order; every one of the `n_states` when none
+/// does.
+pub fn monitored_states(hypotheses: &[FaultHypothesis], n_states: usize) -> Vec<usize> {
+    let mut monitored: Vec<usize> = hypotheses
+        .iter()
+        .filter_map(|f| match f.site {
+            FaultSite::Sensor(k) if k < n_states => Some(k),
+            _ => None,
+        })
+        .collect();
+    monitored.sort_unstable();
+    monitored.dedup();
+    if monitored.is_empty() {
+        return (0..n_states).collect();
+    }
+    monitored
+}
+
 /// The scene of a system.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SceneSpec {
-    /// Nothing to draw in 3D (charts only).
+    /// No body of its own (the default; headers before it wrote `none`): each
+    /// [monitored state](monitored_states) drawn as a column filled to the true value's place
+    /// in the [range](ColumnRange) its true and reference values span (over the whole run in
+    /// the pictures, so far in the Foxglove scene), with the reference as a ring.
     #[default]
-    None,
+    #[serde(alias = "none")]
+    Columns,
     /// A vehicle moving in space: its paths (reference and actual) and the body at the end.
     Vehicle {
         /// What to draw.
@@ -112,43 +298,47 @@ pub enum SceneSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         steering: Option<usize>,
     },
-    /// The three-tank process: vessels with water columns, pipes and pumps.
-    Tanks {
-        /// States holding the levels of tanks 1, 2, 3, m.
-        levels: [usize; 3],
-        /// Inputs holding the pump flows of pumps 1, 2, m³/s.
-        pumps: [usize; 2],
-        /// Tank height, m.
-        height_m: f64,
-    },
+    /// Vessels with water columns, pipes and pumps (the three-tank process, a cascade, …).
+    Tanks(Vessels),
 }
 
 impl SceneSpec {
-    /// The parts of a tank scene that the hypotheses set in `mask` name (bit f: hypothesis f):
-    /// the level sensor of an isolated sensor fault, the pump of an isolated actuator fault.
-    /// Empty for other scenes and for plant targets.
-    pub fn isolated_tank_parts(
+    /// The parts that the hypotheses set in `mask` name (bit f: hypothesis f), in a run
+    /// with `n_states` states: in a vessels scene the level sensor of an isolated sensor
+    /// fault and the pump of an isolated actuator fault; in the columns view the column of an
+    /// isolated sensor fault's state ([`TankComponent::Tank`], index in
+    /// [`monitored_states`]). Empty for vehicles and for plant targets.
+    pub fn isolated_parts(
         &self,
         hypotheses: &[FaultHypothesis],
+        n_states: usize,
         mask: u64,
     ) -> Vec<TankComponent> {
-        let SceneSpec::Tanks { levels, pumps, .. } = self else {
-            return Vec::new();
+        let columns = match self {
+            Self::Columns => monitored_states(hypotheses, n_states),
+            Self::Vehicle { .. } => return Vec::new(),
+            Self::Tanks(_) => Vec::new(),
         };
         hypotheses
             .iter()
             .enumerate()
             .filter(|(i, _)| mask & (1 << i) != 0)
-            .filter_map(|(_, h)| match h.site {
-                FaultSite::Sensor(k) => levels
+            .filter_map(|(_, h)| match (self, h.site) {
+                (Self::Tanks(v), FaultSite::Sensor(k)) => v
+                    .levels
                     .iter()
                     .position(|&l| l == k)
-                    .map(|i| TankComponent::LevelSensor(TankId::ALL[i])),
-                FaultSite::Actuator(l) => pumps
+                    .map(TankComponent::LevelSensor),
+                (Self::Tanks(v), FaultSite::Actuator(l)) => v
+                    .pumps
                     .iter()
-                    .position(|&p| p == l)
-                    .map(|i| TankComponent::Pump([PumpId::P1, PumpId::P2][i])),
-                FaultSite::Plant(_) => None,
+                    .position(|p| p.input == l)
+                    .map(TankComponent::Pump),
+                (Self::Columns, FaultSite::Sensor(k)) => columns
+                    .iter()
+                    .position(|&c| c == k)
+                    .map(TankComponent::Tank),
+                _ => None,
             })
             .collect()
     }
@@ -158,7 +348,7 @@ impl SceneSpec {
     /// does not.
     pub fn check_indices(&self, states: usize, inputs: usize) -> Result<(), String> {
         let (xs, us): (Vec<usize>, Vec<usize>) = match self {
-            Self::None => (Vec::new(), Vec::new()),
+            Self::Columns => (Vec::new(), Vec::new()),
             Self::Vehicle {
                 position,
                 attitude,
@@ -175,7 +365,16 @@ impl SceneSpec {
                 xs.extend(attitude.states());
                 (xs, steering.iter().copied().collect())
             }
-            Self::Tanks { levels, pumps, .. } => (levels.to_vec(), pumps.to_vec()),
+            Self::Tanks(v) => {
+                if let Some(p) = v.pumps.iter().find(|p| p.feeds >= v.levels.len()) {
+                    return Err(format!(
+                        "a pump feeds vessel {}, but the scene has {} vessels",
+                        p.feeds,
+                        v.levels.len()
+                    ));
+                }
+                (v.levels.clone(), v.pumps.iter().map(|p| p.input).collect())
+            }
         };
         if let Some(k) = xs.iter().find(|&&k| k >= states) {
             return Err(format!(
@@ -196,33 +395,65 @@ mod tests {
     use super::*;
 
     #[test]
-    fn an_isolation_names_the_level_sensor_or_pump_of_its_hypotheses_and_nothing_else() {
+    fn an_isolation_names_the_level_sensor_pump_or_column_of_its_hypotheses_and_nothing_else() {
         let hyp = |label: &str, site| FaultHypothesis {
             label: label.into(),
             site,
         };
-        // Tank 3's level is state 2, pump 2 is input 1.
-        let scene = SceneSpec::Tanks {
-            levels: [0, 1, 2],
-            pumps: [0, 1],
-            height_m: 0.62,
-        };
+        // Tank 3's level is state 2 (the middle vessel), pump 2 is input 1.
+        let scene = SceneSpec::Tanks(Vessels::three_tank([0, 1, 2], [0, 1], 0.62));
         let hyps = [
             hyp("Fx3", FaultSite::Sensor(2)),
             hyp("Fu2", FaultSite::Actuator(1)),
             hyp("Fr1", FaultSite::Plant(0)),
         ];
         assert_eq!(
-            scene.isolated_tank_parts(&hyps, 0b111),
-            [
-                TankComponent::LevelSensor(TankId::T3),
-                TankComponent::Pump(PumpId::P2)
-            ]
+            scene.isolated_parts(&hyps, 3, 0b111),
+            [TankComponent::LevelSensor(1), TankComponent::Pump(1)]
         );
-        assert!(scene.isolated_tank_parts(&hyps, 0).is_empty());
-        assert!(SceneSpec::None.isolated_tank_parts(&hyps, 0b11).is_empty());
-        // A pump is highlighted in Foxglove as the tank it feeds.
-        assert_eq!(TankComponent::Pump(PumpId::P2).tank(), TankId::T2);
+        assert!(scene.isolated_parts(&hyps, 3, 0).is_empty());
+        // A pump is highlighted in Foxglove as the tank it feeds: tank 2, the right one.
+        let SceneSpec::Tanks(v) = &scene else {
+            unreachable!()
+        };
+        assert_eq!(v.vessel_of(TankComponent::Pump(1)), Some(2));
+        assert_eq!(v.numbers(), [1, 3, 2]);
+        // The columns view draws the monitored state 2 alone, and highlights it.
+        assert_eq!(monitored_states(&hyps, 3), [2]);
+        assert_eq!(
+            SceneSpec::Columns.isolated_parts(&hyps, 3, 0b011),
+            [TankComponent::Tank(0)]
+        );
+    }
+
+    #[test]
+    fn headers_written_before_any_number_of_vessels_load_as_the_same_three_tank_row() {
+        let old = r#"{"kind":"tanks","levels":[0,1,2],"pumps":[0,1],"height_m":0.62}"#;
+        let scene: SceneSpec = serde_json::from_str(old).expect("old header loads");
+        let want = SceneSpec::Tanks(Vessels::three_tank([0, 1, 2], [0, 1], 0.62));
+        assert_eq!(scene, want);
+        let json = serde_json::to_string(&want).expect("serialises");
+        assert_eq!(
+            json,
+            r#"{"kind":"tanks","levels":[0,2,1],"pumps":[{"input":0,"feeds":0},{"input":1,"feeds":2}],"height_m":0.62}"#
+        );
+        assert_eq!(
+            serde_json::from_str::<SceneSpec>(&json).expect("loads"),
+            want
+        );
+        let none: SceneSpec = serde_json::from_str(r#"{"kind":"none"}"#).expect("old none");
+        assert_eq!(none, SceneSpec::Columns);
+    }
+
+    #[test]
+    fn a_column_range_spans_its_values_with_a_margin() {
+        let r = ColumnRange::of([1.0, 3.0, f64::NAN]);
+        assert_eq!(r.span(), (0.8, 3.2));
+        assert!((r.fraction(2.0) - 0.5).abs() < 1e-12);
+        assert_eq!(r.fraction(10.0), 1.0);
+        assert!(r.fraction(f64::INFINITY).is_nan());
+        assert_eq!(ColumnRange::of([2.0]).span(), (1.8, 2.2));
+        assert_eq!(ColumnRange::default().span(), (0.0, 1.0));
     }
 
     #[test]

@@ -8,7 +8,8 @@
 #[path = "../examples/custom_system.rs"]
 mod custom_system;
 
-use flatbed::systems::Registry;
+use flatbed::prelude::*;
+use flatbed::record::mcap::{TOPIC_SCENE, TOPIC_TF};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -80,6 +81,14 @@ fn a_system_defined_outside_the_crate_runs_end_to_end() {
     let estimate = s.fault_estimate.expect("estimated").additive;
     assert!((estimate - 0.05).abs() < 0.005, "estimated {estimate} m");
     assert!(s.reconfiguration.is_some());
+    // Drawn as it declares: two vessels, the pump into the upper one.
+    let header = flatbed::artifacts::replay::read_mcap(&out.join("run.mcap"))
+        .expect("run.mcap")
+        .header;
+    assert_eq!(
+        header.scene,
+        SceneSpec::Tanks(Vessels::new(vec![0, 1], &[(0, 0)], 1.0))
+    );
     // Exactly what `flatbed run` writes.
     for f in [
         "timeseries.csv",
@@ -224,4 +233,77 @@ fn flatbed_new_writes_a_crate_made_of_the_example_and_refuses_to_overwrite() {
     );
     assert!(!other.exists());
     assert_eq!(read("src/main.rs"), main);
+}
+
+/// The example's cascade without its `scene`: drawn by the `FlatSystem` default.
+struct Undrawn;
+
+impl FlatSystem<2, 1, 3, 5, 1> for Undrawn {
+    type Config = custom_system::Config;
+    type Model = custom_system::TwoTank;
+    fn id(&self) -> &'static str {
+        custom_system::TwoTankSystem.id()
+    }
+    fn builtin_scenario(&self) -> &'static str {
+        custom_system::TwoTankSystem.builtin_scenario()
+    }
+    fn model(&self, cfg: &Self::Config) -> Self::Model {
+        custom_system::TwoTankSystem.model(cfg)
+    }
+    fn flat_sets(&self, cfg: &Self::Config) -> Vec<Box<dyn FlatSet<2, 1, 3>>> {
+        custom_system::TwoTankSystem.flat_sets(cfg)
+    }
+    fn reference_polynomials(&self, cfg: &Self::Config) -> Result<[Polynomial; 1]> {
+        custom_system::TwoTankSystem.reference_polynomials(cfg)
+    }
+    fn lqr_weights<'a>(&self, cfg: &'a Self::Config) -> Option<&'a LqrWeights> {
+        custom_system::TwoTankSystem.lqr_weights(cfg)
+    }
+    fn input_limits(&self, cfg: &Self::Config) -> ([f64; 1], [f64; 1]) {
+        custom_system::TwoTankSystem.input_limits(cfg)
+    }
+    fn sensor_noise(&self, cfg: &Self::Config) -> [f64; 2] {
+        custom_system::TwoTankSystem.sensor_noise(cfg)
+    }
+    fn fault_sizes(&self, cfg: &Self::Config) -> Option<([f64; 2], [f64; 1])> {
+        custom_system::TwoTankSystem.fault_sizes(cfg)
+    }
+}
+
+#[test]
+fn a_system_that_declares_no_scene_gets_a_picture_and_a_foxglove_scene_of_its_states() {
+    let dir = Scratch::new("custom-columns");
+    let out = dir.path().join("run");
+    let registry = Registry::empty().with_flat(Undrawn).expect("builds");
+    let sc = registry.default_scenario().expect("its scenario");
+    let system = registry.system_of(&sc).expect("registered");
+    let pictures = flatbed::artifacts::PictureArgs::default();
+    let run = flatbed::runner::run_into_dir(
+        system,
+        &sc,
+        out.as_path(),
+        || flatbed::runner::design_for(system, &sc, None),
+        Some(&pictures),
+        &mut flatbed::record::NoRecorder,
+    )
+    .expect("runs");
+    let mcap = out.join("run.mcap");
+    let header = flatbed::artifacts::replay::read_mcap(&mcap)
+        .expect("run.mcap")
+        .header;
+    assert_eq!(header.scene, SceneSpec::Columns);
+    let report = flatbed::mcap_log::inspect(&mcap).expect("inspect");
+    let count = |t: &str| report.topic(t).map_or(0, |i| i.message_count);
+    assert!(count(TOPIC_SCENE) > 0, "no {TOPIC_SCENE}");
+    assert_eq!(count(TOPIC_TF), 0, "columns do not move");
+    match run.pictures.and_then(|p| p.skipped_3d) {
+        Some(why) if why.contains("no graphics adapter") => {
+            eprintln!("skipping trajectory.png: {why}");
+        }
+        Some(why) => panic!("trajectory.png skipped: {why}"),
+        None => assert!(
+            out.join("trajectory.png").is_file(),
+            "trajectory.png missing"
+        ),
+    }
 }

@@ -1,8 +1,8 @@
 //! `run.mcap` is written as the run goes and is a complete record of it: for every built-in
 //! system, the typed records rebuilt from the log alone (`replay::read_mcap`, from its `header`
 //! metadata and per-tick topics) equal the run's in-memory records bit for bit, every per-tick
-//! topic has one message per tick, and every system with a 3D scene has `/scene` (and, for
-//! vehicles — quadrotor, car, ducted fan — `/tf`).
+//! topic has one message per tick, and every system has `/scene` (and, for vehicles —
+//! quadrotor, car, ducted fan — `/tf`).
 
 use anyhow::{Context, Result, ensure};
 use flatbed::artifacts::replay;
@@ -51,11 +51,13 @@ fn every_systems_live_log_rebuilds_its_records_and_vehicles_have_a_scene_and_tf(
                 ensure!(tf.schema_name == "foxglove.FrameTransform");
                 ensure!(tf.message_encoding == "protobuf");
             }
-            SceneSpec::Tanks { .. } => {
+            SceneSpec::Tanks(_) | SceneSpec::Columns => {
                 ensure!(count(TOPIC_SCENE) > 0, "{id}: no {TOPIC_SCENE}");
-                ensure!(count(TOPIC_TF) == 0, "{id}: tanks do not move");
+                ensure!(
+                    count(TOPIC_TF) == 0,
+                    "{id}: vessels and columns do not move"
+                );
             }
-            SceneSpec::None => ensure!(count(TOPIC_SCENE) == 0),
         }
         // The last scene is the last tick's.
         let last_scene = report.topic(TOPIC_SCENE).and_then(|t| t.last_log_time_ns);

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use flatbed_render::{LegendEntry, PumpId, RenderSize, Renderer, TankComponent, TankId, TankScene};
+use flatbed_render::{LegendEntry, RenderSize, Renderer, Tank, TankComponent, TankScene};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out".into()));
@@ -14,11 +14,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             std::process::exit(2);
         }
     };
-    let mut scene = TankScene {
-        levels: [0.50, 0.30, 0.40],
-        references: [Some(0.50), Some(0.30), Some(0.40)],
-        ..Default::default()
-    };
+    let mut scene = TankScene::three_tank([0.50, 0.30, 0.40]);
+    for t in &mut scene.tanks {
+        t.reference = Some(t.level);
+    }
     scene.annotations.legend = vec![
         LegendEntry::patch("water (true level)", scene.water),
         LegendEntry::line("reference level", scene.reference_color, 4.0, false),
@@ -26,8 +25,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     renderer
         .render_tanks(&scene)?
         .write_png(out.join("tanks.png"))?;
-    scene.levels = [0.46, 0.33, 0.38];
-    scene.highlight = vec![TankComponent::LevelSensor(TankId::T3)];
+    // Left to right: tanks 1, 3, 2.
+    for (t, level) in scene.tanks.iter_mut().zip([0.46, 0.38, 0.33]) {
+        *t = Tank {
+            reference: t.reference,
+            ..Tank::new(t.name.clone(), level)
+        };
+    }
+    scene.highlight = vec![TankComponent::LevelSensor(1)];
     scene.annotations.legend.push(LegendEntry::patch(
         "isolated Fx3 (t = 400.0 s)",
         scene.highlight_color,
@@ -35,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     renderer
         .render_tanks(&scene)?
         .write_png(out.join("tanks_sensor_fault.png"))?;
-    scene.highlight = vec![TankComponent::Pump(PumpId::P2)];
+    scene.highlight = vec![TankComponent::Pump(1)];
     renderer
         .render_tanks(&scene)?
         .write_png(out.join("tanks_pump_fault.png"))?;

@@ -117,7 +117,7 @@ impl FrameWriter<'_> {
         self.push(frame, path.into())
     }
 
-    /// Renders the three-tank `scene` as the next frame, written to `path` (PNG) in the
+    /// Renders the vessels `scene` as the next frame, written to `path` (PNG) in the
     /// background.
     pub fn push_tanks(&mut self, scene: &TankScene, path: impl Into<PathBuf>) -> Result<()> {
         let frame = self.renderer.tank_frame(scene);

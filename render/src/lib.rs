@@ -81,7 +81,7 @@ pub use error::{RenderError, Result};
 pub use frames::FrameWriter;
 pub use image::Image;
 pub use renderer::{RenderSize, Renderer, SAMPLE_COUNT};
-pub use tanks::{PumpId, TankComponent, TankGeometry, TankId, TankScene};
+pub use tanks::{Pump, Tank, TankComponent, TankGeometry, TankScene};
 pub use vehicles::{
     Grid, GridExtent, GridPlane, LineStyle, Marker, MarkerShape, Polyline, Vehicle, VehicleScene,
     VehicleShape, WALL_AZIMUTH_DEG, WALL_ELEVATION_DEG,

@@ -1,4 +1,5 @@
-//! The three-tank scene (DTS200-like): vessels, water columns, pipes, pumps, sensors.
+//! The vessels scene (the three-tank DTS200 and any row of vessels): vessels, water columns,
+//! pipes between neighbours, pumps, sensors; without the plumbing, bare columns.
 
 use glam::{Mat4, Quat, Vec2, Vec3};
 
@@ -10,79 +11,58 @@ use crate::image::Image;
 use crate::overlay::{Overlay, Rect};
 use crate::renderer::{DrawList, Frame, MeshInstance, MeshKind, RenderSize, Renderer};
 
-/// A tank, numbered as in the three-tank literature. Tank 3 sits between tanks 1 and 2:
-/// left to right in the image the order is **T1, T3, T2**.
+/// One vessel of a [`TankScene`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tank {
+    /// Name written above it (`"tank 1"`).
+    pub name: String,
+    /// Water level above the floor (m); clamped to 0..=height when drawn, NaN draws none.
+    pub level: f64,
+    /// Reference level (m), drawn as a thin ring of [`TankScene::reference_color`], or `None`.
+    pub reference: Option<f64>,
+    /// Text beside the water surface (`"0.445 m"`), or empty for none.
+    pub value: String,
+}
+
+impl Tank {
+    /// A vessel named `name` with water at `level_m` (m), no reference, and the level written
+    /// beside the surface in metres.
+    pub fn new(name: impl Into<String>, level_m: f64) -> Self {
+        Self {
+            name: name.into(),
+            level: level_m,
+            reference: None,
+            value: format!("{level_m:.3} m"),
+        }
+    }
+
+    /// The same vessel with a reference level (m).
+    pub fn with_reference(self, reference_m: f64) -> Self {
+        Self {
+            reference: Some(reference_m),
+            ..self
+        }
+    }
+}
+
+/// A pump of a [`TankScene`]: it lifts water from the reservoir into one vessel, from the
+/// vessel's outer side (left of the first vessel, right of the others).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum TankId {
-    /// Tank 1 (left, fed by pump 1).
-    T1,
-    /// Tank 2 (right, fed by pump 2, has the outlet).
-    T2,
-    /// Tank 3 (middle, connected to both).
-    T3,
+pub struct Pump {
+    /// The vessel it feeds (index into [`TankScene::tanks`]).
+    pub feeds: usize,
 }
 
-impl TankId {
-    /// All tanks in the index order of [`TankScene::levels`]: T1, T2, T3.
-    pub const ALL: [TankId; 3] = [TankId::T1, TankId::T2, TankId::T3];
-
-    /// Index into [`TankScene::levels`] (T1 → 0, T2 → 1, T3 → 2).
-    pub fn index(self) -> usize {
-        match self {
-            TankId::T1 => 0,
-            TankId::T2 => 1,
-            TankId::T3 => 2,
-        }
-    }
-
-    /// The tank's number (1, 2, 3).
-    pub fn number(self) -> u8 {
-        match self {
-            TankId::T1 => 1,
-            TankId::T2 => 2,
-            TankId::T3 => 3,
-        }
-    }
-
-    /// Horizontal slot: −1 left, 0 middle, +1 right.
-    fn slot(self) -> f32 {
-        match self {
-            TankId::T1 => -1.0,
-            TankId::T3 => 0.0,
-            TankId::T2 => 1.0,
-        }
-    }
-}
-
-/// A pump: pump 1 feeds tank 1, pump 2 feeds tank 2.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PumpId {
-    /// Pump 1 (into tank 1).
-    P1,
-    /// Pump 2 (into tank 2).
-    P2,
-}
-
-/// A component that can be highlighted (e.g. after fault isolation).
+/// A component that can be highlighted (e.g. after fault isolation); indices into
+/// [`TankScene::tanks`] and [`TankScene::pumps`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TankComponent {
-    /// The level sensor of a tank.
-    LevelSensor(TankId),
+    /// The level sensor of a vessel.
+    LevelSensor(usize),
     /// A pump.
-    Pump(PumpId),
+    Pump(usize),
     /// A vessel itself (e.g. a leak).
-    Tank(TankId),
-}
-
-impl TankComponent {
-    /// The tank this component belongs to (a pump: the tank it feeds).
-    pub fn tank(self) -> TankId {
-        match self {
-            TankComponent::LevelSensor(t) | TankComponent::Tank(t) => t,
-            TankComponent::Pump(PumpId::P1) => TankId::T1,
-            TankComponent::Pump(PumpId::P2) => TankId::T2,
-        }
-    }
+    Tank(usize),
 }
 
 /// Tank dimensions. Defaults are the DTS200: height 0.62 m, cross-section 0.0154 m²
@@ -113,22 +93,27 @@ impl TankGeometry {
         (self.cross_section / std::f64::consts::PI).sqrt()
     }
 
-    /// Centre of the floor of `tank` in the scene frame (m) (x to the right, y into the
-    /// image, z up; floors at z = 0).
-    pub fn floor_center(&self, tank: TankId) -> Vec3 {
-        Vec3::new(tank.slot() * self.spacing as f32, 0.0, 0.0)
+    /// Centre of the floor of vessel `i` of `n` in a row centred on x = 0, in the scene frame
+    /// (m) (x to the right, y into the image, z up; floors at z = 0).
+    pub fn floor_center(&self, i: usize, n: usize) -> Vec3 {
+        let slot = i as f32 - 0.5 * (n.max(1) - 1) as f32;
+        Vec3::new(slot * self.spacing as f32, 0.0, 0.0)
     }
 }
 
-/// Everything the three-tank view shows. Plain data, metres.
+/// Everything the vessels view shows. Plain data, metres.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TankScene {
-    /// Water levels above each tank floor (m), index order T1, T2, T3 (see
-    /// [`TankId::index`]); clamped to 0..=height when drawn.
-    pub levels: [f64; 3],
-    /// Reference level per tank (m) (drawn as a thin ring of [`TankScene::reference_color`]),
-    /// index order T1, T2, T3.
-    pub references: [Option<f64>; 3],
+    /// The vessels, left to right; neighbours are joined by a pipe near the floor and the
+    /// last one has the outlet.
+    pub tanks: Vec<Tank>,
+    /// The pumps.
+    pub pumps: Vec<Pump>,
+    /// Whether the reservoir, pipes, outlet, pumps and level sensors are drawn (default true);
+    /// without them the vessels are bare columns on a plinth.
+    pub plumbing: bool,
+    /// Title of the scale left of the vessels (default `"level [m]"`).
+    pub scale_label: String,
     /// Components drawn in [`TankScene::highlight_color`] with a halo (e.g. the isolated
     /// fault).
     pub highlight: Vec<TankComponent>,
@@ -154,8 +139,10 @@ pub struct TankScene {
 impl Default for TankScene {
     fn default() -> Self {
         Self {
-            levels: [0.0; 3],
-            references: [None; 3],
+            tanks: Vec::new(),
+            pumps: Vec::new(),
+            plumbing: true,
+            scale_label: "level [m]".into(),
             highlight: Vec::new(),
             geometry: TankGeometry::default(),
             camera: None,
@@ -169,6 +156,32 @@ impl Default for TankScene {
 }
 
 impl TankScene {
+    /// The three-tank process (DTS200) with the levels of tanks 1, 2, 3 (m): tank 3 sits
+    /// between tanks 1 and 2, so left to right the vessels are **T1, T3, T2**
+    /// ([`TankScene::tanks`] indices 0, 1, 2); pump 0 feeds tank 1, pump 1 tank 2.
+    pub fn three_tank(levels_m: [f64; 3]) -> Self {
+        let [h1, h2, h3] = levels_m;
+        Self {
+            tanks: vec![
+                Tank::new("tank 1", h1),
+                Tank::new("tank 3", h3),
+                Tank::new("tank 2", h2),
+            ],
+            pumps: vec![Pump { feeds: 0 }, Pump { feeds: 2 }],
+            ..Default::default()
+        }
+    }
+
+    /// Centre of the floor of vessel `i` (index into [`TankScene::tanks`]), m.
+    pub fn floor_center(&self, i: usize) -> Vec3 {
+        self.geometry.floor_center(i, self.tanks.len())
+    }
+
+    /// Half the distance between the outer vessels' axes, m.
+    fn half_span(&self) -> f32 {
+        0.5 * (self.tanks.len().max(1) - 1) as f32 * self.geometry.spacing as f32
+    }
+
     /// Default camera: orthographic, looking along +y at the front of the plant, z up; with
     /// labels on, it leaves room for the tank names above, the level scale on the left and
     /// the legend at the top right.
@@ -180,7 +193,7 @@ impl TankScene {
         let h = g.height as f32;
         let labels = self.annotations.labels || !self.annotations.legend.is_empty();
         let (z_lo, z_hi) = (-0.2f32, h + if labels { 0.27 } else { 0.13 });
-        let x_half = g.spacing as f32 + if labels { 0.58 } else { 0.33 };
+        let x_half = self.half_span() + if labels { 0.58 } else { 0.33 };
         let height = ((z_hi - z_lo) * 1.06).max(2.0 * x_half * 1.04 / size.aspect());
         let target = Vec3::new(0.0, 0.0, 0.5 * (z_lo + z_hi));
         Camera {
@@ -223,54 +236,57 @@ impl TankScene {
         let pipe_r = 0.011;
         let pipe_z = 0.035;
 
-        // Reservoir under the plant, with some water.
-        let res_w = 2.0 * s + 0.5;
-        list.opaque.push((
-            MeshKind::Cube,
-            lit(
-                boxm(Vec3::new(0.0, 0.0, -0.175), Vec3::new(res_w, 0.2, 0.03)),
-                dark,
-            ),
-        ));
-        list.opaque.push((
-            MeshKind::Cube,
-            lit(
-                boxm(
-                    Vec3::new(0.0, 0.0, -0.12),
-                    Vec3::new(res_w - 0.02, 0.18, 0.08),
+        let span = self.half_span();
+        let n = self.tanks.len();
+
+        if self.plumbing {
+            // Reservoir under the plant, with some water.
+            let res_w = 2.0 * span + 0.5;
+            list.opaque.push((
+                MeshKind::Cube,
+                lit(
+                    boxm(Vec3::new(0.0, 0.0, -0.175), Vec3::new(res_w, 0.2, 0.03)),
+                    dark,
                 ),
-                self.water.with_alpha(1.0),
-            ),
-        ));
-        list.translucent.push((
-            MeshKind::Cube,
-            lit(
-                boxm(Vec3::new(0.0, 0.0, -0.11), Vec3::new(res_w, 0.2, 0.1)),
-                Color::srgba(200, 214, 232, 60),
-            ),
-        ));
+            ));
+            list.opaque.push((
+                MeshKind::Cube,
+                lit(
+                    boxm(
+                        Vec3::new(0.0, 0.0, -0.12),
+                        Vec3::new(res_w - 0.02, 0.18, 0.08),
+                    ),
+                    self.water.with_alpha(1.0),
+                ),
+            ));
+            list.translucent.push((
+                MeshKind::Cube,
+                lit(
+                    boxm(Vec3::new(0.0, 0.0, -0.11), Vec3::new(res_w, 0.2, 0.1)),
+                    Color::srgba(200, 214, 232, 60),
+                ),
+            ));
+        }
         // Plinth the tanks stand on.
         list.opaque.push((
             MeshKind::Cube,
             lit(
                 boxm(
                     Vec3::new(0.0, 0.0, -0.03),
-                    Vec3::new(2.0 * s + 0.26, 0.2, 0.02),
+                    Vec3::new(2.0 * span + 0.26, 0.2, 0.02),
                 ),
                 dark,
             ),
         ));
 
-        for tank in TankId::ALL {
-            let base = g.floor_center(tank);
-            let i = tank.index();
-            let level = self.levels[i];
-            let level = if level.is_finite() {
-                level.clamp(0.0, g.height)
+        for (i, tank) in self.tanks.iter().enumerate() {
+            let base = self.floor_center(i);
+            let level = if tank.level.is_finite() {
+                tank.level.clamp(0.0, g.height)
             } else {
                 0.0
             } as f32;
-            let tank_hi = is_hi(TankComponent::Tank(tank));
+            let tank_hi = is_hi(TankComponent::Tank(i));
             // Water column.
             if level > 0.0 {
                 list.opaque.push((
@@ -304,7 +320,7 @@ impl TankScene {
                 lit(cyl(base + Vec3::Z * h, 1.1 * r, 0.01, Quat::IDENTITY), rim),
             ));
             // Reference ring.
-            if let Some(rf) = self.references[i].filter(|v| v.is_finite()) {
+            if let Some(rf) = tank.reference.filter(|v| v.is_finite()) {
                 let z = rf.clamp(0.0, g.height) as f32;
                 list.opaque.push((
                     MeshKind::Cylinder,
@@ -320,8 +336,11 @@ impl TankScene {
                     ),
                 ));
             }
+            if !self.plumbing {
+                continue;
+            }
             // Level sensor: head on the lid, probe rod behind the water's front.
-            let sensor_hi = is_hi(TankComponent::LevelSensor(tank));
+            let sensor_hi = is_hi(TankComponent::LevelSensor(i));
             let head = base + Vec3::new(0.0, 0.0, h + 0.03);
             let sensor_color = if sensor_hi {
                 self.highlight_color
@@ -355,17 +374,32 @@ impl TankScene {
                 );
             }
         }
+        if !self.plumbing || n == 0 {
+            return;
+        }
 
-        // Connecting pipes 1–3 and 3–2 near the floor, and the outlet of tank 2.
+        // Pipes between neighbours near the floor, each with a valve (a small dark disc), and
+        // the outlet of the last vessel.
         let pipe =
             |from: f32, to: f32, z: f32| cyl(Vec3::new(from, 0.0, z), pipe_r, to - from, along_x);
-        list.opaque
-            .push((MeshKind::Cylinder, lit(pipe(-s + r, -r, pipe_z), steel)));
-        list.opaque
-            .push((MeshKind::Cylinder, lit(pipe(r, s - r, pipe_z), steel)));
-        let out_x = s + r + 0.12;
-        list.opaque
-            .push((MeshKind::Cylinder, lit(pipe(s + r, out_x, pipe_z), steel)));
+        let valve = |x: f32| {
+            lit(
+                cyl(Vec3::new(x - 0.012, 0.0, pipe_z), 0.022, 0.024, along_x),
+                dark,
+            )
+        };
+        for i in 1..n {
+            let (a, b) = (self.floor_center(i - 1).x, self.floor_center(i).x);
+            list.opaque
+                .push((MeshKind::Cylinder, lit(pipe(a + r, b - r, pipe_z), steel)));
+            list.opaque.push((MeshKind::Cylinder, valve(0.5 * (a + b))));
+        }
+        let last = self.floor_center(n - 1).x;
+        let out_x = last + r + 0.12;
+        list.opaque.push((
+            MeshKind::Cylinder,
+            lit(pipe(last + r, out_x, pipe_z), steel),
+        ));
         list.opaque.push((
             MeshKind::Cylinder,
             lit(
@@ -378,25 +412,22 @@ impl TankScene {
                 steel,
             ),
         ));
-        // Valves (small dark discs) in the three pipes.
-        for x in [-0.5 * s, 0.5 * s, s + r + 0.06] {
-            list.opaque.push((
-                MeshKind::Cylinder,
-                lit(
-                    cyl(Vec3::new(x - 0.012, 0.0, pipe_z), 0.022, 0.024, along_x),
-                    dark,
-                ),
-            ));
-        }
+        list.opaque
+            .push((MeshKind::Cylinder, valve(last + r + 0.06)));
 
-        // Pumps: from the reservoir up, over, and down into tanks 1 and 2.
-        for (pump, tank, side) in [
-            (PumpId::P1, TankId::T1, -1.0f32),
-            (PumpId::P2, TankId::T2, 1.0),
-        ] {
-            let hi = is_hi(TankComponent::Pump(pump));
-            let x_tank = g.floor_center(tank).x;
-            let x_pump = x_tank + side * (r + 0.13);
+        // Pumps: from the reservoir up, over, and down into the vessel they feed; outside
+        // the row for the outer vessels, in the gap to the right neighbour for inner ones.
+        for (j, pump) in self.pumps.iter().enumerate() {
+            if pump.feeds >= n {
+                continue;
+            }
+            let hi = is_hi(TankComponent::Pump(j));
+            let x_tank = self.floor_center(pump.feeds).x;
+            let (side, x_pump) = match pump.feeds {
+                0 => (-1.0f32, x_tank - (r + 0.13)),
+                f if f + 1 == n => (1.0, x_tank + r + 0.13),
+                _ => (1.0, x_tank + 0.5 * s),
+            };
             let z_pump = 0.09;
             let pump_color = if hi {
                 self.highlight_color
@@ -493,9 +524,9 @@ impl TankScene {
 }
 
 impl TankScene {
-    /// x of the level scale (m), left of pump 1.
+    /// x of the level scale (m), left of the first vessel's pump.
     fn scale_x(&self) -> f32 {
-        -(self.geometry.spacing as f32) - 0.46
+        -self.half_span() - 0.46
     }
 
     /// Records the legend, tank names, level values and the level scale into `o`.
@@ -519,28 +550,26 @@ impl TankScene {
         let g = &self.geometry;
         let (height, r) = (g.height as f32, g.radius() as f32);
         let centre = Vec2::splat(0.5);
-        for tank in TankId::ALL {
-            let base = g.floor_center(tank);
-            let name = format!("tank {}", tank.number());
+        for (i, tank) in self.tanks.iter().enumerate() {
+            let base = self.floor_center(i);
             placed.label(
                 o,
-                &name,
+                &tank.name,
                 em,
                 at(base + Vec3::Z * (height + 0.15)),
                 centre,
                 (w, h),
             );
-            let level = self.levels[tank.index()];
-            if level.is_finite() {
-                let z = level.clamp(0.0, g.height) as f32;
-                let text = format!("{level:.3} m");
+            if tank.level.is_finite() && !tank.value.is_empty() {
+                let z = tank.level.clamp(0.0, g.height) as f32;
+                let text = &tank.value;
                 // Beside the tank wall at the water surface, on a light box over the pipes.
                 let p = at(base + Vec3::new(1.2 * r, 0.0, z)) + Vec2::new(3.0, 0.0);
                 let anchor = Vec2::new(0.0, 0.5);
-                let bx = Rect::anchored(p, crate::text::measure(&text, em).size(), anchor);
+                let bx = Rect::anchored(p, crate::text::measure(text, em).size(), anchor);
                 if placed.fits(&bx, 0.25 * em, w, h) {
                     o.fill(bx.grown(2.0), [246, 247, 250, 210]);
-                    placed.label(o, &text, em, p, anchor, (w, h));
+                    placed.label(o, text, em, p, anchor, (w, h));
                 }
             }
         }
@@ -566,7 +595,7 @@ impl TankScene {
         }
         placed.label(
             o,
-            "level [m]",
+            &self.scale_label,
             em,
             top - Vec2::new(0.0, 1.2 * em),
             centre,
@@ -576,7 +605,7 @@ impl TankScene {
 }
 
 impl Renderer {
-    /// Draws the three-tank `scene` and waits for the GPU, without reading it back.
+    /// Draws the vessels `scene` and waits for the GPU, without reading it back.
     pub fn draw_tanks(&mut self, scene: &TankScene) -> Result<()> {
         let frame = self.tank_frame(scene);
         self.draw_frame(frame)
@@ -596,14 +625,14 @@ impl Renderer {
         }
     }
 
-    /// Renders the three-tank `scene` into a new [`Image`].
+    /// Renders the vessels `scene` into a new [`Image`].
     pub fn render_tanks(&mut self, scene: &TankScene) -> Result<Image> {
         let mut img = Image::default();
         self.render_tanks_into(scene, &mut img)?;
         Ok(img)
     }
 
-    /// Renders the three-tank `scene` into `image`, reusing its allocation.
+    /// Renders the vessels `scene` into `image`, reusing its allocation.
     pub fn render_tanks_into(&mut self, scene: &TankScene, image: &mut Image) -> Result<()> {
         self.draw_tanks(scene)?;
         self.read_into(image)

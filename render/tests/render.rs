@@ -3,8 +3,8 @@
 
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Annotations, Color, Corner, Grid, Image, LegendEntry, Polyline, RenderError, RenderSize,
-    Renderer, TankId, TankScene, Vehicle, VehicleScene, palette,
+    Annotations, Color, Corner, Grid, Image, LegendEntry, Polyline, Pump, RenderError, RenderSize,
+    Renderer, Tank, TankScene, Vehicle, VehicleScene, palette,
 };
 
 fn renderer(size: RenderSize) -> Option<Renderer> {
@@ -263,42 +263,43 @@ fn frames_with_a_growing_path_reuse_the_image_and_change() {
     }
 }
 
+/// Whether a pixel is water-blue.
+fn is_water(p: [u8; 4]) -> bool {
+    i32::from(p[2]) > i32::from(p[0]) + 60 && i32::from(p[2]) > i32::from(p[1]) + 30
+}
+
 /// Length in pixels of the longest vertical run of water-blue pixels in column `x`.
 fn water_run(img: &Image, x: u32) -> u32 {
     let (mut best, mut run) = (0, 0);
     for y in 0..img.height {
-        let p = img.pixel(x, y).expect("inside");
-        let blue = i32::from(p[2]) > i32::from(p[0]) + 60 && i32::from(p[2]) > i32::from(p[1]) + 30;
+        let blue = is_water(img.pixel(x, y).expect("inside"));
         run = if blue { run + 1 } else { 0 };
         best = best.max(run);
     }
     best
 }
 
+/// The water column of each vessel of `scene` in `img`, px, left to right, sampled left of
+/// the axis so the level-sensor rod (behind, right of the axis) is avoided.
+fn water_columns_px<const N: usize>(img: &Image, scene: &TankScene, size: RenderSize) -> [u32; N] {
+    let cam = scene.resolved_camera(size);
+    std::array::from_fn(|i| {
+        let c = scene.floor_center(i) - Vec3::X * 0.3 * scene.geometry.radius() as f32;
+        let s = cam.project(c, size.width, size.height).expect("in front");
+        water_run(img, s.x as u32)
+    })
+}
+
 #[test]
 fn tank_water_column_height_in_pixels_is_proportional_to_level() {
     let size = RenderSize::HD;
     let Some(mut r) = renderer(size) else { return };
-    let scene = TankScene {
-        levels: [0.2, 0.4, 0.3],
-        ..Default::default()
-    };
+    let scene = TankScene::three_tank([0.2, 0.4, 0.3]);
     let img = r.render_tanks(&scene).expect("render");
     let cam = scene.resolved_camera(size);
-    let mut px = [0u32; 3];
-    for t in TankId::ALL {
-        let c = scene.geometry.floor_center(t);
-        // Sample left of the axis so the level-sensor rod (behind, right of the axis) is avoided.
-        let s = cam
-            .project(
-                c - Vec3::X * 0.3 * scene.geometry.radius() as f32,
-                size.width,
-                size.height,
-            )
-            .expect("in front");
-        px[t.index()] = water_run(&img, s.x as u32);
-    }
-    let [h1, h2, h3] = px.map(|p| p as f64);
+    // Left to right: tanks 1, 3, 2.
+    let [h1, h3, h2] = water_columns_px(&img, &scene, size).map(|p| p as f64);
+    let px = [h1, h2, h3];
     assert!(h1 > 50.0, "water column of tank 1 only {h1} px");
     let r21 = h2 / h1;
     let r31 = h3 / h1;
@@ -318,21 +319,57 @@ fn tank_water_column_height_in_pixels_is_proportional_to_level() {
 }
 
 #[test]
+fn every_vessel_of_a_row_of_two_or_four_is_filled_to_its_own_level() {
+    let size = RenderSize::new(640, 360);
+    let Some(mut r) = renderer(size) else { return };
+    for levels in [&[0.15, 0.45][..], &[0.1, 0.5, 0.3, 0.2]] {
+        let n = levels.len();
+        let scene = TankScene {
+            tanks: (0..n)
+                .map(|i| Tank::new(format!("tank {}", i + 1), levels[i]))
+                .collect(),
+            pumps: vec![Pump { feeds: 0 }, Pump { feeds: n - 1 }],
+            ..Default::default()
+        };
+        let img = r.render_tanks(&scene).expect("render");
+        let cam = scene.resolved_camera(size);
+        for (i, &level) in levels.iter().enumerate() {
+            // Left of the axis, clear of the level-sensor rod.
+            let foot = scene.floor_center(i) - Vec3::X * 0.3 * scene.geometry.radius() as f32;
+            let at = |z: f32| {
+                let p = cam
+                    .project(foot + Vec3::Z * z, size.width, size.height)
+                    .expect("in front");
+                (p.x as u32, p.y as u32)
+            };
+            let water = |(x, y): (u32, u32)| is_water(img.pixel(x, y).expect("inside"));
+            let (x, surface) = at(level as f32);
+            let (_, floor) = at(0.0);
+            assert!(
+                water((x, surface + 3)) && water((x, floor - 3)),
+                "{n} vessels: vessel {i} has no water below its level {level} m"
+            );
+            assert!(
+                !water((x, surface - 3)),
+                "{n} vessels: vessel {i} has water above its level {level} m"
+            );
+        }
+    }
+}
+
+#[test]
 fn highlighted_sensor_is_red() {
     let size = RenderSize::new(640, 360);
     let Some(mut r) = renderer(size) else { return };
-    let mut scene = TankScene {
-        levels: [0.3, 0.3, 0.3],
-        ..Default::default()
-    };
+    let mut scene = TankScene::three_tank([0.3; 3]);
     let cam = scene.resolved_camera(size);
-    let head =
-        scene.geometry.floor_center(TankId::T3) + Vec3::Z * (scene.geometry.height as f32 + 0.03);
+    // Tank 3, the middle vessel.
+    let head = scene.floor_center(1) + Vec3::Z * (scene.geometry.height as f32 + 0.03);
     let s = cam.project(head, size.width, size.height).expect("front");
     let red = |c: [u8; 4]| c[0] > 150 && c[1] < 80 && c[2] < 80;
     let plain = r.render_tanks(&scene).expect("render");
     assert!(!any_near(&plain, s.x, s.y, 3, red));
-    scene.highlight = vec![flatbed_render::TankComponent::LevelSensor(TankId::T3)];
+    scene.highlight = vec![flatbed_render::TankComponent::LevelSensor(1)];
     let hi = r.render_tanks(&scene).expect("render");
     assert!(any_near(&hi, s.x, s.y, 3, red));
 }
@@ -431,10 +468,7 @@ fn legend_box_and_metre_labels_are_drawn_and_absent_without_annotations() {
 fn tank_names_are_written_above_the_tanks() {
     let size = RenderSize::new(960, 540);
     let Some(mut r) = renderer(size) else { return };
-    let scene = TankScene {
-        levels: [0.2, 0.4, 0.3],
-        ..Default::default()
-    };
+    let scene = TankScene::three_tank([0.2, 0.4, 0.3]);
     let cam = scene.resolved_camera(size);
     let with = r.render_tanks(&scene).expect("render");
     let plain = r
@@ -447,8 +481,8 @@ fn tank_names_are_written_above_the_tanks() {
             ..scene.clone()
         })
         .expect("render");
-    for t in TankId::ALL {
-        let top = scene.geometry.floor_center(t) + Vec3::Z * (scene.geometry.height as f32 + 0.15);
+    for t in 0..scene.tanks.len() {
+        let top = scene.floor_center(t) + Vec3::Z * (scene.geometry.height as f32 + 0.15);
         let s = cam.project(top, size.width, size.height).expect("front");
         assert!(any_near(&with, s.x, s.y, 12, is_ink), "no name above {t:?}");
         assert!(

@@ -3,15 +3,15 @@
 
 use super::{ADAPTER_HINT, CHARTS_DIR, FRAMES_DIR, FrameSize, PictureArgs, TRAJECTORY_FILE};
 use crate::record::{Records, RunHeader};
-use crate::scene::{Body, SceneSpec};
+use crate::scene::{Body, ColumnRange, SceneSpec, monitored_states};
 use anyhow::{Context, Result, bail};
 use flatbed_render::Polyline;
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
     Bounds, Color, GridPlane, Image, LegendEntry, Marker, Panel, RenderError, RenderSize, Renderer,
-    ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart, TankComponent,
-    TankScene, Vehicle, VehicleScene, VehicleShape, palette, residual_chart, signature_table,
-    state_chart,
+    ResidualChart, Series, SeriesStyle, Signature, SignatureTable, StateChart, Tank, TankComponent,
+    TankGeometry, TankScene, Vehicle, VehicleScene, VehicleShape, palette, residual_chart,
+    signature_table, state_chart,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -85,7 +85,7 @@ pub fn write_pictures(
         eprintln!("note: the run recorded no ticks; skipping {TRAJECTORY_FILE} and frames");
         return Ok(report);
     }
-    // A run without a 3D scene is skipped like a missing adapter.
+    // A header whose scene does not fit its states is skipped like a missing adapter.
     match drawable(&data.header).and_then(|()| trajectory_renderer(args.size, 4)) {
         Ok(mut r) => {
             let path = dir.join(TRAJECTORY_FILE);
@@ -202,23 +202,9 @@ pub fn write_charts(dir: &Path, data: &Records) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
-/// States drawn in `states.png` (indices): those whose sensors are monitored (the fault
-/// hypotheses' sensors), in state order; every state when none is.
+/// States drawn in `states.png` (indices): the [monitored ones](monitored_states).
 fn chart_states(h: &RunHeader) -> Vec<usize> {
-    let mut monitored: Vec<usize> = h
-        .hypotheses
-        .iter()
-        .filter_map(|f| match f.site {
-            flatbed_ftc::FaultSite::Sensor(k) if k < h.states.len() => Some(k),
-            _ => None,
-        })
-        .collect();
-    monitored.sort_unstable();
-    monitored.dedup();
-    if monitored.is_empty() {
-        return (0..h.states.len()).collect();
-    }
-    monitored
+    monitored_states(&h.hypotheses, h.states.len())
 }
 
 /// A state's panel title: its name, in Greek where the name spells a Greek letter.
@@ -278,9 +264,6 @@ fn final_isolated(data: &Records) -> u64 {
 
 /// Whether the 3D pictures can draw a run with this header, or why not.
 fn drawable(header: &RunHeader) -> Result<(), String> {
-    if header.scene == SceneSpec::None {
-        return Err(format!("system `{}` has no 3D scene", header.system));
-    }
     header
         .scene
         .check_indices(header.states.len(), header.inputs.len())
@@ -291,7 +274,8 @@ fn drawable(header: &RunHeader) -> Result<(), String> {
 struct SceneData {
     scene: SceneSpec,
     t: Vec<f64>,
-    /// Tanks: true levels, reference levels. Vehicle: true and reference world x, y, z (m).
+    /// Tanks: true levels, reference levels (m), left to right. Columns: true and reference
+    /// values of the drawn states. Vehicle: true and reference world x, y, z (m).
     truth: Vec<Vec<f64>>,
     reference: Vec<Vec<f64>>,
     /// Vehicle: world_from_body per tick (true states).
@@ -303,6 +287,8 @@ struct SceneData {
     /// The isolated fault's label (e.g. "Fx5"), empty if none.
     isolated: String,
     highlight: Vec<TankComponent>,
+    /// Columns: the drawn states and the range of each one's values over the run.
+    columns: Vec<(usize, ColumnRange)>,
 }
 
 impl SceneData {
@@ -312,10 +298,18 @@ impl SceneData {
         let t = data.t();
         let (mut truth, mut reference, mut attitude, mut steering) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut columns = Vec::new();
         match &h.scene {
-            SceneSpec::None => {}
-            SceneSpec::Tanks { levels, .. } => {
-                for &k in levels {
+            SceneSpec::Columns => {
+                for k in chart_states(h) {
+                    let (x, r) = (data.true_state(k), data.reference(k));
+                    columns.push((k, ColumnRange::of(x.iter().chain(&r).copied())));
+                    truth.push(x);
+                    reference.push(r);
+                }
+            }
+            SceneSpec::Tanks(v) => {
+                for &k in &v.levels {
                     truth.push(data.true_state(k));
                     reference.push(data.reference(k));
                 }
@@ -363,7 +357,7 @@ impl SceneData {
             }
         }
         let last = final_isolated(data);
-        let highlight = h.scene.isolated_tank_parts(&h.hypotheses, last);
+        let highlight = h.scene.isolated_parts(&h.hypotheses, h.states.len(), last);
         Ok(Self {
             scene: h.scene.clone(),
             t,
@@ -375,6 +369,7 @@ impl SceneData {
             onset_t: h.first_fault_onset_s(),
             isolated: h.isolated_label(last),
             highlight,
+            columns,
         })
     }
 
@@ -382,20 +377,69 @@ impl SceneData {
         self.t.len()
     }
 
-    fn tank_scene(&self, k: usize) -> TankScene {
+    /// The vessels (or the generic view's columns) at tick `k`, or `None` for a vehicle.
+    fn tank_scene(&self, h: &RunHeader, k: usize) -> Option<TankScene> {
         let isolated = self.isolation_t.is_some_and(|ti| self.t[k] >= ti);
-        let mut s = TankScene {
-            levels: [self.truth[0][k], self.truth[1][k], self.truth[2][k]],
-            references: [0, 1, 2].map(|i| Some(self.reference[i][k]).filter(|v| v.is_finite())),
-            highlight: if isolated {
-                self.highlight.clone()
-            } else {
-                Vec::new()
+        let reference = |i: usize| Some(self.reference[i][k]).filter(|v| v.is_finite());
+        let mut s = match &self.scene {
+            SceneSpec::Vehicle { .. } => return None,
+            SceneSpec::Tanks(v) => TankScene {
+                tanks: v
+                    .numbers()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, n)| Tank {
+                        reference: reference(i),
+                        ..Tank::new(format!("tank {n}"), self.truth[i][k])
+                    })
+                    .collect(),
+                pumps: v
+                    .pumps
+                    .iter()
+                    .map(|p| flatbed_render::Pump { feeds: p.feeds })
+                    .collect(),
+                geometry: TankGeometry {
+                    height: v.height_m,
+                    ..Default::default()
+                },
+                ..Default::default()
             },
-            ..Default::default()
+            SceneSpec::Columns => TankScene {
+                tanks: self
+                    .columns
+                    .iter()
+                    .enumerate()
+                    .map(|(i, (state, range))| {
+                        let s = &h.states[*state];
+                        let (lo, hi) = range.span();
+                        let value = self.truth[i][k];
+                        Tank {
+                            name: format!("{} ({lo:.3} … {hi:.3})", state_title(&s.name)),
+                            level: range.fraction(value),
+                            reference: reference(i).map(|r| range.fraction(r)),
+                            value: format!("{value:.3} {}", s.unit),
+                        }
+                    })
+                    .collect(),
+                plumbing: false,
+                scale_label: "place in range".into(),
+                geometry: TankGeometry {
+                    height: 1.0,
+                    spacing: 0.7,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+        };
+        if isolated {
+            s.highlight = self.highlight.clone();
+        }
+        let truth = match self.scene {
+            SceneSpec::Columns => "true value (its place in the range)",
+            _ => "water (true level)",
         };
         s.annotations.legend = vec![
-            LegendEntry::patch("water (true level)", s.water),
+            LegendEntry::patch(truth, s.water),
             LegendEntry::line("reference level", s.reference_color, 4.0, false),
         ];
         if let (false, Some(t)) = (self.highlight.is_empty(), self.isolation_t) {
@@ -404,7 +448,7 @@ impl SceneData {
                 .legend
                 .push(LegendEntry::patch(label, s.highlight_color));
         }
-        s
+        Some(s)
     }
 
     fn points(cols: &[Vec<f64>]) -> Vec<Vec3> {
@@ -536,20 +580,18 @@ fn shape(body: Body, steering_rad: f32) -> VehicleShape {
 fn render_final(r: &mut Renderer, data: &Records) -> Result<Image> {
     let d = SceneData::new(data)?;
     let last = d.rows() - 1;
-    Ok(match d.scene {
-        SceneSpec::Tanks { .. } => {
-            let mut s = d.tank_scene(last);
+    Ok(match d.tank_scene(&data.header, last) {
+        Some(mut s) => {
             // The final picture shows the isolated component whenever there was a decision.
             if d.isolation_t.is_some() {
                 s.highlight = d.highlight.clone();
             }
             r.render_tanks(&s)?
         }
-        SceneSpec::Vehicle { .. } => {
+        None => {
             let parts = VehicleParts::new(&d)?;
             r.render_vehicles(&parts.scene(&d, last))?
         }
-        SceneSpec::None => bail!("system `{}` has no 3D scene", data.header.system),
     })
 }
 
@@ -612,7 +654,7 @@ pub fn write_frames(
 
     let vehicles = match d.scene {
         SceneSpec::Vehicle { .. } => Some(VehicleParts::new(&d)?),
-        SceneSpec::Tanks { .. } | SceneSpec::None => None,
+        SceneSpec::Tanks(_) | SceneSpec::Columns => None,
     };
     // A fixed camera and grid for the whole sequence: framed on the full run.
     let (camera, grid_extent, legend_corner) = match &vehicles {
@@ -646,7 +688,10 @@ pub fn write_frames(
                     s.annotations.legend_corner = legend_corner;
                     writer.push_vehicles(&s, path)?;
                 }
-                None => writer.push_tanks(&d.tank_scene(k), path)?,
+                None => match d.tank_scene(&data.header, k) {
+                    Some(s) => writer.push_tanks(&s, path)?,
+                    None => bail!("a vehicle scene without its parts"),
+                },
             }
             bar.inc(1);
         }

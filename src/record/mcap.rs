@@ -16,7 +16,7 @@
 //! | `/reconfiguration` * | `flatbed.Reconfiguration` | `active` |
 //! | `/fault_truth` * | `flatbed.FaultTruth` | per injected fault `<target>_target`, `<target>_active`, `<target>_size` |
 //! | `/tf` | `foxglove.FrameTransform` (protobuf) | vehicles: `world` → `base_link`, ≤ 100 Hz |
-//! | `/scene` | `foxglove.SceneUpdate` (protobuf) | tanks: vessels, water columns, reference rings; vehicles (quadrotor, car, ducted fan): reference and actual paths so far, body, event spheres; ≤ 4 Hz and the last tick |
+//! | `/scene` | `foxglove.SceneUpdate` (protobuf) | every run: vessels (tanks) or the generic view's columns (one per monitored state, filled to its place in the range seen so far), water columns, reference rings; vehicles (quadrotor, car, ducted fan): reference and actual paths so far, body, event spheres; ≤ 4 Hz and the last tick |
 //! | `/log` | `foxglove.Log` (protobuf) | fault injected, detected, isolated, reconfigured, run end |
 //! | `/exit_status` | `flatbed.ExitStatus` | the last message |
 //!
@@ -177,7 +177,7 @@ struct Live {
     tf_stride: usize,
     scene_stride: usize,
     /// The scene with its `/scene` and (vehicles) `/tf` channels.
-    scene: Option<(SceneBuilder, ChannelId, Option<ChannelId>)>,
+    scene: (SceneBuilder, ChannelId, Option<ChannelId>),
     /// Log time of the last tick, ns, and whether its scene was written.
     last_t_ns: u64,
     last_scene_written: bool,
@@ -341,18 +341,17 @@ impl Live {
         }
         let truth = FlatMsg::new(&mut log, TOPIC_FAULT_TRUTH, "flatbed.FaultTruth", &fields)?;
 
-        let scene = match SceneBuilder::new(header, stride(header.dt_s, PATH_RATE_HZ)) {
-            Some(b) => {
-                let tf = if b.has_body() {
-                    Some(log.add_encoded_channel::<FrameTransform>(TOPIC_TF)?)
-                } else {
-                    None
-                };
-                let ch = log.add_encoded_channel::<SceneUpdate>(TOPIC_SCENE)?;
-                Some((b, ch, tf))
-            }
-            None => None,
+        let scene = SceneBuilder::new(header, stride(header.dt_s, PATH_RATE_HZ));
+        let tf = if scene.has_body() {
+            Some(log.add_encoded_channel::<FrameTransform>(TOPIC_TF)?)
+        } else {
+            None
         };
+        let scene = (
+            scene,
+            log.add_encoded_channel::<SceneUpdate>(TOPIC_SCENE)?,
+            tf,
+        );
 
         log.add_metadata(
             META_HEADER,
@@ -491,17 +490,16 @@ impl Live {
         }
 
         self.last_scene_written = false;
-        if let Some((scene, ch, tf)) = &mut self.scene {
-            scene.observe(k);
-            if let (Some(tf), Some(msg)) = (tf, scene.transform(t_ns))
-                && self.ticks.is_multiple_of(self.tf_stride)
-            {
-                log.log_encoded(*tf, t_ns, &msg)?;
-            }
-            if self.ticks.is_multiple_of(self.scene_stride) {
-                log.log_encoded(*ch, t_ns, &scene.update(t_ns))?;
-                self.last_scene_written = true;
-            }
+        let (scene, ch, tf) = &mut self.scene;
+        scene.observe(k);
+        if let (Some(tf), Some(msg)) = (tf, scene.transform(t_ns))
+            && self.ticks.is_multiple_of(self.tf_stride)
+        {
+            log.log_encoded(*tf, t_ns, &msg)?;
+        }
+        if self.ticks.is_multiple_of(self.scene_stride) {
+            log.log_encoded(*ch, t_ns, &scene.update(t_ns))?;
+            self.last_scene_written = true;
         }
         self.last_t_ns = t_ns;
         self.ticks += 1;
@@ -510,10 +508,8 @@ impl Live {
 
     fn finish(mut self, summary: &RunSummary, scenario: &str) -> Result<PathBuf> {
         let log = &mut self.log;
-        if let Some((scene, ch, _)) = &self.scene
-            && self.ticks > 0
-            && !self.last_scene_written
-        {
+        let (scene, ch, _) = &self.scene;
+        if self.ticks > 0 && !self.last_scene_written {
             log.log_encoded(*ch, self.last_t_ns, &scene.update(self.last_t_ns))?;
         }
         let exit = exit_status_record(&summary.exit, summary.t_end_s);

@@ -2,13 +2,14 @@
 //! [`SceneSpec`] and the true and reference states, with the Foxglove SDK's well-known types.
 //!
 //! Frames: `world` (x forward, y left, z up, metres) and, for vehicles, `base_link` (the
-//! body), published on `/tf` as `world_from_body`.
+//! body), published on `/tf` as `world_from_body`. Vessels and the columns of the generic
+//! view stand in a row along x on the plane z = 0.
 
 use super::{RunHeader, Tick};
 use crate::mcap_log::timestamp;
-use crate::scene::{Attitude, Body, Coord, SceneSpec};
+use crate::scene::{Attitude, Body, ColumnRange, Coord, SceneSpec, Vessels, monitored_states};
+use flatbed_render::TankGeometry;
 use flatbed_render::glam::{DQuat, DVec3};
-use flatbed_render::{TankComponent, TankGeometry, TankId};
 use foxglove::messages::{
     ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, Duration, FrameTransform,
     KeyValuePair, LinePrimitive, Point3, Pose, Quaternion, SceneEntity, SceneEntityDeletion,
@@ -85,10 +86,19 @@ impl VehicleSpec {
     }
 }
 
+/// Height of a column of the generic view in the Foxglove scene, m.
+const COLUMN_HEIGHT_M: f64 = 1.0;
+
 /// The scene's kind with its numbers.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 enum Kind {
-    Tanks { levels: [usize; 3], height_m: f64 },
+    Tanks(Vessels),
+    /// The generic view: the states drawn and the range of each one's true and reference
+    /// values so far.
+    Columns {
+        states: Vec<usize>,
+        ranges: Vec<ColumnRange>,
+    },
     Vehicle(VehicleSpec),
 }
 
@@ -114,13 +124,15 @@ pub struct SceneBuilder {
 }
 
 impl SceneBuilder {
-    /// The builder of a run's scene; `None` for a system without one.
-    pub fn new(header: &RunHeader, path_stride: usize) -> Option<Self> {
+    /// The builder of a run's scene.
+    pub fn new(header: &RunHeader, path_stride: usize) -> Self {
         let kind = match header.scene {
-            SceneSpec::None => return None,
-            SceneSpec::Tanks {
-                levels, height_m, ..
-            } => Kind::Tanks { levels, height_m },
+            SceneSpec::Columns => {
+                let states = monitored_states(&header.hypotheses, header.states.len());
+                let ranges = vec![ColumnRange::default(); states.len()];
+                Kind::Columns { states, ranges }
+            }
+            SceneSpec::Tanks(ref v) => Kind::Tanks(v.clone()),
             SceneSpec::Vehicle {
                 body,
                 position,
@@ -135,7 +147,7 @@ impl SceneBuilder {
                 steering,
             }),
         };
-        Some(Self {
+        Self {
             kind,
             header: header.clone(),
             path_stride: path_stride.max(1),
@@ -150,7 +162,7 @@ impl SceneBuilder {
             onset_s: header.first_fault_onset_s(),
             onset_at: None,
             isolation_at: None,
-        })
+        }
     }
 
     /// Whether the scene has a moving body (and so a `/tf` transform).
@@ -166,6 +178,12 @@ impl SceneBuilder {
         self.x_ref.extend_from_slice(tick.x_ref);
         self.t_s = tick.t_s;
         self.isolated = tick.isolated;
+        if let Kind::Columns { states, ranges } = &mut self.kind {
+            for (&k, r) in states.iter().zip(ranges) {
+                r.include(tick.x_true[k]);
+                r.include(tick.x_ref[k]);
+            }
+        }
         if let Kind::Vehicle(v) = self.kind {
             self.steering_rad = v
                 .steering
@@ -188,7 +206,7 @@ impl SceneBuilder {
 
     /// The `world_from_body` transform of the latest tick (vehicles only).
     pub fn transform(&self, t_ns: u64) -> Option<FrameTransform> {
-        let Kind::Vehicle(v) = self.kind else {
+        let Kind::Vehicle(v) = &self.kind else {
             return None;
         };
         let p = v.position(&self.x);
@@ -203,9 +221,10 @@ impl SceneBuilder {
 
     /// The scene of the latest tick: every entity replaced.
     pub fn update(&self, t_ns: u64) -> SceneUpdate {
-        let entities = match self.kind {
-            Kind::Tanks { levels, height_m } => self.tanks(levels, height_m, t_ns),
-            Kind::Vehicle(v) => self.vehicle(v, t_ns),
+        let entities = match &self.kind {
+            Kind::Tanks(v) => self.tanks(v, t_ns),
+            Kind::Columns { states, ranges } => self.columns(states, ranges, t_ns),
+            Kind::Vehicle(v) => self.vehicle(*v, t_ns),
         };
         SceneUpdate {
             deletions: vec![SceneEntityDeletion {
@@ -228,72 +247,84 @@ impl SceneBuilder {
         }
     }
 
-    fn tanks(&self, levels: [usize; 3], height_m: f64, t_ns: u64) -> Vec<SceneEntity> {
-        let g = TankGeometry::default();
-        let d = 2.0 * g.radius();
-        let highlight: Vec<TankId> = self
-            .header
+    /// The vessels or columns (row indices, through `vessel`) whose parts the latest
+    /// isolation names.
+    fn faulty(
+        &self,
+        vessel: impl Fn(flatbed_render::TankComponent) -> Option<usize>,
+    ) -> Vec<usize> {
+        self.header
             .scene
-            .isolated_tank_parts(&self.header.hypotheses, self.isolated)
+            .isolated_parts(
+                &self.header.hypotheses,
+                self.header.states.len(),
+                self.isolated,
+            )
             .into_iter()
-            .map(TankComponent::tank)
-            .collect();
-        let cylinder = |pose, size, color| CylinderPrimitive {
-            pose,
-            size: Some(size),
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: Some(color),
-        };
-        TankId::ALL
+            .filter_map(vessel)
+            .collect()
+    }
+
+    fn tanks(&self, v: &Vessels, t_ns: u64) -> Vec<SceneEntity> {
+        let faulty = self.faulty(|c| v.vessel_of(c));
+        let n = v.levels.len();
+        v.levels
             .iter()
-            .map(|&tank| {
-                let i = tank.index();
-                let c = g.floor_center(tank);
-                let (cx, cy) = (f64::from(c.x), f64::from(c.y));
-                let level = self.x[levels[i]].clamp(0.0, height_m);
-                let reference = self.x_ref[levels[i]];
-                let faulty = highlight.contains(&tank);
-                let mut e = Self::entity(&format!("tank{}", i + 1), WORLD_FRAME, t_ns);
+            .zip(v.numbers())
+            .enumerate()
+            .map(|(i, (&k, number))| {
+                let level = self.x[k].clamp(0.0, v.height_m);
+                let text = format!("T{number} {} = {level:.3} m", self.header.states[k].name);
+                let mut e = vessel(
+                    Self::entity(&format!("tank{number}"), WORLD_FRAME, t_ns),
+                    [i, n],
+                    [level, v.height_m],
+                    self.x_ref[k],
+                    faulty.contains(&i),
+                    text,
+                );
                 e.metadata = vec![KeyValuePair {
                     key: "level_m".into(),
                     value: format!("{level:.4}"),
                 }];
-                e.cylinders = vec![
-                    cylinder(
-                        pose(cx, cy, level / 2.0),
-                        v3(d * 0.98, d * 0.98, level.max(1e-4)),
-                        WATER,
-                    ),
-                    cylinder(
-                        pose(cx, cy, height_m / 2.0),
-                        v3(d, d, height_m),
-                        if faulty {
-                            Color { a: 0.45, ..RED }
-                        } else {
-                            GREY
-                        },
-                    ),
+                e
+            })
+            .collect()
+    }
+
+    fn columns(&self, states: &[usize], ranges: &[ColumnRange], t_ns: u64) -> Vec<SceneEntity> {
+        let faulty = self.faulty(|c| match c {
+            flatbed_render::TankComponent::Tank(i) => Some(i),
+            _ => None,
+        });
+        let n = states.len();
+        states
+            .iter()
+            .zip(ranges)
+            .enumerate()
+            .map(|(i, (&k, r))| {
+                let s = &self.header.states[k];
+                let value = self.x[k];
+                let text = format!("{} = {value:.3} {}", s.name, s.unit);
+                let mut e = vessel(
+                    Self::entity(&format!("state_{}", s.name), WORLD_FRAME, t_ns),
+                    [i, n],
+                    [r.fraction(value) * COLUMN_HEIGHT_M, COLUMN_HEIGHT_M],
+                    r.fraction(self.x_ref[k]) * COLUMN_HEIGHT_M,
+                    faulty.contains(&i),
+                    text,
+                );
+                let (lo, hi) = r.span();
+                e.metadata = vec![
+                    KeyValuePair {
+                        key: "value".into(),
+                        value: format!("{value:.6}"),
+                    },
+                    KeyValuePair {
+                        key: "range".into(),
+                        value: format!("{lo:.6} .. {hi:.6} {}", s.unit),
+                    },
                 ];
-                if reference.is_finite() {
-                    e.cylinders.push(cylinder(
-                        pose(cx, cy, reference),
-                        v3(d * 1.15, d * 1.15, 0.004),
-                        AMBER,
-                    ));
-                }
-                e.texts = vec![TextPrimitive {
-                    pose: pose(cx, cy, height_m + 0.06),
-                    billboard: true,
-                    font_size: 14.0,
-                    scale_invariant: true,
-                    color: Some(if faulty { RED } else { DARK }),
-                    text: format!(
-                        "T{} {} = {level:.3} m",
-                        i + 1,
-                        self.header.states[levels[i]].name
-                    ),
-                }];
                 e
             })
             .collect()
@@ -336,6 +367,59 @@ impl SceneBuilder {
         }
         vec![paths, events, vehicle]
     }
+}
+
+/// Vessel `i` of `n` in a row along x (the render crate's spacing and radius) into entity
+/// `e`: water to `fill_m` in a grey (red when `faulty`) cylinder `height_m` tall, an amber
+/// ring at `reference_m` (m, none when not finite) and `text` above.
+fn vessel(
+    mut e: SceneEntity,
+    [i, n]: [usize; 2],
+    [fill_m, height_m]: [f64; 2],
+    reference_m: f64,
+    faulty: bool,
+    text: String,
+) -> SceneEntity {
+    let g = TankGeometry::default();
+    let d = 2.0 * g.radius();
+    let c = g.floor_center(i, n);
+    let (cx, cy) = (f64::from(c.x), f64::from(c.y));
+    let fill_m = if fill_m.is_finite() { fill_m } else { 0.0 };
+    e.cylinders = vec![
+        cylinder(
+            DVec3::new(cx, cy, fill_m / 2.0),
+            DQuat::IDENTITY,
+            v3(d * 0.98, d * 0.98, fill_m.max(1e-4)),
+            WATER,
+        ),
+        cylinder(
+            DVec3::new(cx, cy, height_m / 2.0),
+            DQuat::IDENTITY,
+            v3(d, d, height_m),
+            if faulty {
+                Color { a: 0.45, ..RED }
+            } else {
+                GREY
+            },
+        ),
+    ];
+    if reference_m.is_finite() {
+        e.cylinders.push(cylinder(
+            DVec3::new(cx, cy, reference_m),
+            DQuat::IDENTITY,
+            v3(d * 1.15, d * 1.15, 0.004),
+            AMBER,
+        ));
+    }
+    e.texts = vec![TextPrimitive {
+        pose: pose(cx, cy, height_m + 0.06),
+        billboard: true,
+        font_size: 14.0,
+        scale_invariant: true,
+        color: Some(if faulty { RED } else { DARK }),
+        text,
+    }];
+    e
 }
 
 fn cube(p: DVec3, q: DQuat, size: Vector3, color: Color) -> CubePrimitive {

@@ -255,9 +255,10 @@ pub trait FlatSystem<
     fn position_states(&self) -> Vec<usize> {
         Vec::new()
     }
-    /// How the system is drawn. Default: not drawn.
+    /// How the system is drawn. Default: [`SceneSpec::Columns`], each monitored state as a
+    /// column against its reference.
     fn scene(&self, _cfg: &Self::Config) -> SceneSpec {
-        SceneSpec::None
+        SceneSpec::Columns
     }
     /// The one table of fault sizes: the additive step on each state's sensor (state units) and
     /// each input's actuator (input units) that [`thesis_fault`](Self::thesis_fault) injects by

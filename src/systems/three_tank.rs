@@ -20,7 +20,7 @@ use crate::design::DesignOptions;
 use crate::scenario::{
     FaultSection, FieldError, FlatCase, KeyRange, Scenario, check_range, check_ranges,
 };
-use crate::scene::SceneSpec;
+use crate::scene::{SceneSpec, Vessels};
 use anyhow::{Result, anyhow, bail};
 use flatbed_ftc::analysis::{
     Candidate, NumericFlatSet, Region, SetOutputs, StateSubset, jet_equations, jet_unknowns,
@@ -383,11 +383,11 @@ impl FlatSystem<3, 2, 3, 5, 2> for ThreeTankSystem {
     }
 
     fn scene(&self, cfg: &ThreeTankConfig) -> SceneSpec {
-        SceneSpec::Tanks {
-            levels: [0, 1, 2],
-            pumps: [0, 1],
-            height_m: cfg.fluid_column.tank_height_m,
-        }
+        SceneSpec::Tanks(Vessels::three_tank(
+            [0, 1, 2],
+            [0, 1],
+            cfg.fluid_column.tank_height_m,
+        ))
     }
 
     fn thesis_fault(
