@@ -268,6 +268,12 @@ impl FlatSystem<2, 1, 3, 5, 1> for Undrawn {
     fn fault_sizes(&self, cfg: &Self::Config) -> Option<([f64; 2], [f64; 1])> {
         custom_system::TwoTankSystem.fault_sizes(cfg)
     }
+    fn plant_model(&self, cfg: &Self::Config) -> Self::Model {
+        custom_system::TwoTankSystem.plant_model(cfg)
+    }
+    fn mismatch(&self) -> Vec<MismatchKey> {
+        custom_system::TwoTankSystem.mismatch()
+    }
 }
 
 #[test]

@@ -22,6 +22,8 @@ pub struct Tank {
     pub reference: Option<f64>,
     /// Text beside the water surface (`"0.445 m"`), or empty for none.
     pub value: String,
+    /// Text under the vessel (e.g. what its bottom and top stand for), or empty for none.
+    pub caption: String,
 }
 
 impl Tank {
@@ -33,6 +35,7 @@ impl Tank {
             level: level_m,
             reference: None,
             value: format!("{level_m:.3} m"),
+            caption: String::new(),
         }
     }
 
@@ -560,6 +563,10 @@ impl TankScene {
                 centre,
                 (w, h),
             );
+            if !tank.caption.is_empty() {
+                let p = at(base - Vec3::Z * 0.1);
+                placed.label(o, &tank.caption, em, p, centre, (w, h));
+            }
             if tank.level.is_finite() && !tank.value.is_empty() {
                 let z = tank.level.clamp(0.0, g.height) as f32;
                 let text = &tank.value;
@@ -593,11 +600,18 @@ impl TankScene {
                 (w, h),
             );
         }
+        // The title above the ruler, clear of a tick label at its top.
+        let top_tick = at(Vec3::new(x, 0.0, n as f32 * step));
+        let lift = if top_tick.y - top.y < 0.5 * em {
+            2.0
+        } else {
+            1.2
+        };
         placed.label(
             o,
             &self.scale_label,
             em,
-            top - Vec2::new(0.0, 1.2 * em),
+            top - Vec2::new(0.0, lift * em),
             centre,
             (w, h),
         );

@@ -414,10 +414,11 @@ impl SceneData {
                         let (lo, hi) = range.span();
                         let value = self.truth[i][k];
                         Tank {
-                            name: format!("{} ({lo:.3} … {hi:.3})", state_title(&s.name)),
+                            name: state_title(&s.name),
                             level: range.fraction(value),
                             reference: reference(i).map(|r| range.fraction(r)),
                             value: format!("{value:.3} {}", s.unit),
+                            caption: format!("{lo:.3} … {hi:.3} {}", s.unit),
                         }
                     })
                     .collect(),
@@ -425,7 +426,7 @@ impl SceneData {
                 scale_label: "place in range".into(),
                 geometry: TankGeometry {
                     height: 1.0,
-                    spacing: 0.7,
+                    spacing: 0.6,
                     ..Default::default()
                 },
                 ..Default::default()
