@@ -1,8 +1,8 @@
-//! Renders three-tank scenes to PNG: `cargo run -p flatbed-render --example tank_scene [OUT_DIR]`.
+//! Renders three-tank scenes and a row of four vessels to PNG: `cargo run -p flatbed-render --example tank_scene [OUT_DIR]`.
 
 use std::path::PathBuf;
 
-use flatbed_render::{LegendEntry, RenderSize, Renderer, Tank, TankComponent, TankScene};
+use flatbed_render::{LegendEntry, Pump, RenderSize, Renderer, Tank, TankComponent, TankScene};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "out".into()));
@@ -44,6 +44,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     renderer
         .render_tanks(&scene)?
         .write_png(out.join("tanks_pump_fault.png"))?;
+    // Any row of vessels: four, the pumps into the outer ones and into an inner one.
+    let four = TankScene {
+        tanks: [0.12, 0.48, 0.3, 0.2]
+            .iter()
+            .enumerate()
+            .map(|(i, &level)| Tank::new(format!("tank {}", i + 1), level).with_reference(level))
+            .collect(),
+        pumps: [0, 2, 3].map(|feeds| Pump { feeds }).to_vec(),
+        highlight: vec![TankComponent::Pump(1)],
+        ..Default::default()
+    };
+    renderer
+        .render_tanks(&four)?
+        .write_png(out.join("vessels_four.png"))?;
     println!("wrote {}", out.display());
     Ok(())
 }
