@@ -3,8 +3,8 @@
 
 use flatbed_render::glam::{Quat, Vec3};
 use flatbed_render::{
-    Annotations, Color, Corner, Grid, Image, LegendEntry, Polyline, QuadScene, RenderError,
-    RenderSize, Renderer, TankId, TankScene, Vehicle, palette,
+    Annotations, Color, Corner, Grid, Image, LegendEntry, Polyline, Pump, RenderError, RenderSize,
+    Renderer, Tank, TankScene, Vehicle, VehicleScene, palette,
 };
 
 fn renderer(size: RenderSize) -> Option<Renderer> {
@@ -58,7 +58,7 @@ fn vehicle_colour_appears_at_its_projection_and_background_elsewhere() {
     let pos = Vec3::new(2.0, -1.0, 1.5);
     let mut v = Vehicle::new(pos, Quat::from_rotation_z(0.3), Color::srgb(230, 0, 230));
     v.size = 0.3;
-    let scene = QuadScene {
+    let scene = VehicleScene {
         vehicles: vec![v],
         grid: no_grid(),
         // Frame a larger area so the vehicle is small and far from the corners.
@@ -68,7 +68,7 @@ fn vehicle_colour_appears_at_its_projection_and_background_elsewhere() {
         )],
         ..Default::default()
     };
-    let img = r.render_quad(&scene).expect("render");
+    let img = r.render_vehicles(&scene).expect("render");
     assert_eq!((img.width, img.height), (640, 480));
     assert_eq!(img.rgba.len(), 640 * 480 * 4);
     let cam = scene.resolved_camera(size);
@@ -117,7 +117,7 @@ fn reference_and_actual_paths_are_drawn_along_their_projection() {
     let actual: Vec<Vec3> = reference.iter().map(|p| *p * 0.6 + Vec3::Z * 0.8).collect();
     let ref_color = Color::srgb(0, 0, 255);
     let act_color = Color::srgb(255, 0, 0);
-    let scene = QuadScene {
+    let scene = VehicleScene {
         paths: vec![
             Polyline::new(&reference[..], ref_color).with_width(4.0),
             Polyline::new(&actual[..], act_color).with_width(4.0),
@@ -125,7 +125,7 @@ fn reference_and_actual_paths_are_drawn_along_their_projection() {
         grid: no_grid(),
         ..Default::default()
     };
-    let img = r.render_quad(&scene).expect("render");
+    let img = r.render_vehicles(&scene).expect("render");
     let cam = scene.resolved_camera(size);
     for (pts, col) in [(&reference, ref_color), (&actual, act_color)] {
         let want = col.to_srgba8();
@@ -156,8 +156,8 @@ fn reference_and_actual_paths_are_drawn_along_their_projection() {
     }
 }
 
-fn full_scene(points: &[Vec<Vec3>]) -> QuadScene<'_> {
-    let mut scene = QuadScene::default();
+fn full_scene(points: &[Vec<Vec3>]) -> VehicleScene<'_> {
+    let mut scene = VehicleScene::default();
     scene.paths.push(Polyline::reference(&points[0][..]));
     for (k, run) in points[1..].iter().enumerate() {
         scene.paths.push(Polyline::run(&run[..], k));
@@ -198,10 +198,10 @@ fn two_renders_of_the_same_scene_agree_within_tolerance() {
     let Some(mut r) = renderer(size) else { return };
     let paths = test_paths();
     let scene = full_scene(&paths);
-    let a = r.render_quad(&scene).expect("first");
-    let b = r.render_quad(&scene).expect("second");
+    let a = r.render_vehicles(&scene).expect("first");
+    let b = r.render_vehicles(&scene).expect("second");
     let mut r2 = renderer(size).expect("second renderer");
-    let c = r2.render_quad(&scene).expect("third");
+    let c = r2.render_vehicles(&scene).expect("third");
     for other in [&b, &c] {
         let diff: u64 = a
             .rgba
@@ -234,12 +234,12 @@ fn frames_with_a_growing_path_reuse_the_image_and_change() {
     let mut img = Image::default();
     let mut last: Option<Vec<u8>> = None;
     for k in [50, 200, 499] {
-        let camera = QuadScene {
+        let camera = VehicleScene {
             paths: vec![Polyline::new(&paths[1][..], Color::BLACK)],
             ..Default::default()
         }
         .resolved_camera(size);
-        let mut scene = QuadScene {
+        let mut scene = VehicleScene {
             camera: Some(camera),
             ..Default::default()
         };
@@ -249,7 +249,7 @@ fn frames_with_a_growing_path_reuse_the_image_and_change() {
         scene
             .vehicles
             .push(Vehicle::new(paths[1][k - 1], Quat::IDENTITY, palette(1)));
-        r.render_quad_into(&scene, &mut img).expect("frame");
+        r.render_vehicles_into(&scene, &mut img).expect("frame");
         assert_eq!(img.rgba.len(), 320 * 240 * 4);
         if let Some(prev) = &last {
             let changed = prev
@@ -263,42 +263,43 @@ fn frames_with_a_growing_path_reuse_the_image_and_change() {
     }
 }
 
+/// Whether a pixel is water-blue.
+fn is_water(p: [u8; 4]) -> bool {
+    i32::from(p[2]) > i32::from(p[0]) + 60 && i32::from(p[2]) > i32::from(p[1]) + 30
+}
+
 /// Length in pixels of the longest vertical run of water-blue pixels in column `x`.
 fn water_run(img: &Image, x: u32) -> u32 {
     let (mut best, mut run) = (0, 0);
     for y in 0..img.height {
-        let p = img.pixel(x, y).expect("inside");
-        let blue = i32::from(p[2]) > i32::from(p[0]) + 60 && i32::from(p[2]) > i32::from(p[1]) + 30;
+        let blue = is_water(img.pixel(x, y).expect("inside"));
         run = if blue { run + 1 } else { 0 };
         best = best.max(run);
     }
     best
 }
 
+/// The water column of each vessel of `scene` in `img`, px, left to right, sampled left of
+/// the axis so the level-sensor rod (behind, right of the axis) is avoided.
+fn water_columns_px<const N: usize>(img: &Image, scene: &TankScene, size: RenderSize) -> [u32; N] {
+    let cam = scene.resolved_camera(size);
+    std::array::from_fn(|i| {
+        let c = scene.floor_center(i) - Vec3::X * 0.3 * scene.geometry.radius() as f32;
+        let s = cam.project(c, size.width, size.height).expect("in front");
+        water_run(img, s.x as u32)
+    })
+}
+
 #[test]
 fn tank_water_column_height_in_pixels_is_proportional_to_level() {
     let size = RenderSize::HD;
     let Some(mut r) = renderer(size) else { return };
-    let scene = TankScene {
-        levels: [0.2, 0.4, 0.3],
-        ..Default::default()
-    };
+    let scene = TankScene::three_tank([0.2, 0.4, 0.3]);
     let img = r.render_tanks(&scene).expect("render");
     let cam = scene.resolved_camera(size);
-    let mut px = [0u32; 3];
-    for t in TankId::ALL {
-        let c = scene.geometry.floor_center(t);
-        // Sample left of the axis so the level-sensor rod (behind, right of the axis) is avoided.
-        let s = cam
-            .project(
-                c - Vec3::X * 0.3 * scene.geometry.radius() as f32,
-                size.width,
-                size.height,
-            )
-            .expect("in front");
-        px[t.index()] = water_run(&img, s.x as u32);
-    }
-    let [h1, h2, h3] = px.map(|p| p as f64);
+    // Left to right: tanks 1, 3, 2.
+    let [h1, h3, h2] = water_columns_px(&img, &scene, size).map(|p| p as f64);
+    let px = [h1, h2, h3];
     assert!(h1 > 50.0, "water column of tank 1 only {h1} px");
     let r21 = h2 / h1;
     let r31 = h3 / h1;
@@ -318,21 +319,57 @@ fn tank_water_column_height_in_pixels_is_proportional_to_level() {
 }
 
 #[test]
+fn every_vessel_of_a_row_of_two_or_four_is_filled_to_its_own_level() {
+    let size = RenderSize::new(640, 360);
+    let Some(mut r) = renderer(size) else { return };
+    for levels in [&[0.15, 0.45][..], &[0.1, 0.5, 0.3, 0.2]] {
+        let n = levels.len();
+        let scene = TankScene {
+            tanks: (0..n)
+                .map(|i| Tank::new(format!("tank {}", i + 1), levels[i]))
+                .collect(),
+            pumps: vec![Pump { feeds: 0 }, Pump { feeds: n - 1 }],
+            ..Default::default()
+        };
+        let img = r.render_tanks(&scene).expect("render");
+        let cam = scene.resolved_camera(size);
+        for (i, &level) in levels.iter().enumerate() {
+            // Left of the axis, clear of the level-sensor rod.
+            let foot = scene.floor_center(i) - Vec3::X * 0.3 * scene.geometry.radius() as f32;
+            let at = |z: f32| {
+                let p = cam
+                    .project(foot + Vec3::Z * z, size.width, size.height)
+                    .expect("in front");
+                (p.x as u32, p.y as u32)
+            };
+            let water = |(x, y): (u32, u32)| is_water(img.pixel(x, y).expect("inside"));
+            let (x, surface) = at(level as f32);
+            let (_, floor) = at(0.0);
+            assert!(
+                water((x, surface + 3)) && water((x, floor - 3)),
+                "{n} vessels: vessel {i} has no water below its level {level} m"
+            );
+            assert!(
+                !water((x, surface - 3)),
+                "{n} vessels: vessel {i} has water above its level {level} m"
+            );
+        }
+    }
+}
+
+#[test]
 fn highlighted_sensor_is_red() {
     let size = RenderSize::new(640, 360);
     let Some(mut r) = renderer(size) else { return };
-    let mut scene = TankScene {
-        levels: [0.3, 0.3, 0.3],
-        ..Default::default()
-    };
+    let mut scene = TankScene::three_tank([0.3; 3]);
     let cam = scene.resolved_camera(size);
-    let head =
-        scene.geometry.floor_center(TankId::T3) + Vec3::Z * (scene.geometry.height as f32 + 0.03);
+    // Tank 3, the middle vessel.
+    let head = scene.floor_center(1) + Vec3::Z * (scene.geometry.height as f32 + 0.03);
     let s = cam.project(head, size.width, size.height).expect("front");
     let red = |c: [u8; 4]| c[0] > 150 && c[1] < 80 && c[2] < 80;
     let plain = r.render_tanks(&scene).expect("render");
     assert!(!any_near(&plain, s.x, s.y, 3, red));
-    scene.highlight = vec![flatbed_render::TankComponent::LevelSensor(TankId::T3)];
+    scene.highlight = vec![flatbed_render::TankComponent::LevelSensor(1)];
     let hi = r.render_tanks(&scene).expect("render");
     assert!(any_near(&hi, s.x, s.y, 3, red));
 }
@@ -364,13 +401,13 @@ fn legend_box_and_metre_labels_are_drawn_and_absent_without_annotations() {
     scene.camera = Some(scene.resolved_camera(size));
     scene.grid.extent = Some(scene.grid_extent());
     let corner = scene.resolved_legend_corner(size);
-    let with = r.render_quad(&scene).expect("render");
+    let with = r.render_vehicles(&scene).expect("render");
     let mut plain_scene = scene.clone();
     plain_scene.annotations = Annotations {
         labels: false,
         ..Default::default()
     };
-    let plain = r.render_quad(&plain_scene).expect("render");
+    let plain = r.render_vehicles(&plain_scene).expect("render");
 
     // The legend: a white box with text ink in the chosen corner (3 rows of 11 px text
     // fill at least 100×60 px next to the 10 px margin).
@@ -431,10 +468,7 @@ fn legend_box_and_metre_labels_are_drawn_and_absent_without_annotations() {
 fn tank_names_are_written_above_the_tanks() {
     let size = RenderSize::new(960, 540);
     let Some(mut r) = renderer(size) else { return };
-    let scene = TankScene {
-        levels: [0.2, 0.4, 0.3],
-        ..Default::default()
-    };
+    let scene = TankScene::three_tank([0.2, 0.4, 0.3]);
     let cam = scene.resolved_camera(size);
     let with = r.render_tanks(&scene).expect("render");
     let plain = r
@@ -447,8 +481,8 @@ fn tank_names_are_written_above_the_tanks() {
             ..scene.clone()
         })
         .expect("render");
-    for t in TankId::ALL {
-        let top = scene.geometry.floor_center(t) + Vec3::Z * (scene.geometry.height as f32 + 0.15);
+    for t in 0..scene.tanks.len() {
+        let top = scene.floor_center(t) + Vec3::Z * (scene.geometry.height as f32 + 0.15);
         let s = cam.project(top, size.width, size.height).expect("front");
         assert!(any_near(&with, s.x, s.y, 12, is_ink), "no name above {t:?}");
         assert!(
@@ -480,10 +514,10 @@ fn frame_writer_files_match_single_renders_labels_included() {
     let paths = test_paths();
     let dir = std::env::temp_dir().join(format!("flatbed-render-frames-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
-    let scenes: Vec<QuadScene<'_>> = [60, 180, 300, 420, 499]
+    let scenes: Vec<VehicleScene<'_>> = [60, 180, 300, 420, 499]
         .iter()
         .map(|&k| {
-            let mut s = QuadScene::default();
+            let mut s = VehicleScene::default();
             s.paths.push(Polyline::reference(&paths[0][..]));
             s.paths.push(Polyline::run(&paths[1][..k], 0));
             s.vehicles
@@ -494,12 +528,13 @@ fn frame_writer_files_match_single_renders_labels_included() {
         .collect();
     let mut w = r.frame_writer(2);
     for (j, s) in scenes.iter().enumerate() {
-        w.push_quad(s, dir.join(format!("f{j}.png"))).expect("push");
+        w.push_vehicles(s, dir.join(format!("f{j}.png")))
+            .expect("push");
     }
     assert_eq!(w.finish().expect("finish"), scenes.len());
     for (j, s) in scenes.iter().enumerate() {
         let file = decode_png(&dir.join(format!("f{j}.png")));
-        let single = r.render_quad(s).expect("render");
+        let single = r.render_vehicles(s).expect("render");
         assert_eq!((file.width, file.height), (320, 240));
         let diff: u64 = file
             .rgba
@@ -522,7 +557,7 @@ fn frame_writer_files_match_single_renders_labels_included() {
     // A frame that cannot be written is reported by `finish`, naming the file.
     let mut w = r.frame_writer(1);
     let bad = dir.join("missing").join("f.png");
-    w.push_quad(&scenes[0], &bad).expect("push");
+    w.push_vehicles(&scenes[0], &bad).expect("push");
     let err = w.finish().expect_err("unwritable frame");
     assert!(err.to_string().contains("missing"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -565,7 +600,7 @@ fn car_body_appears_at_its_projection_and_only_the_front_wheels_turn_with_the_st
         )
         .with_shape(VehicleShape::Car { steering_rad }, 2.5)
     };
-    let scene = |v: Vehicle| QuadScene {
+    let scene = |v: Vehicle| VehicleScene {
         vehicles: vec![v],
         grid: no_grid(),
         paths: vec![Polyline::new(
@@ -576,7 +611,7 @@ fn car_body_appears_at_its_projection_and_only_the_front_wheels_turn_with_the_st
     };
     let straight = scene(car(0.0));
     let cam = straight.resolved_camera(size);
-    let img = r.render_quad(&straight).expect("render");
+    let img = r.render_vehicles(&straight).expect("render");
     let v = car(0.0);
     let is_body = |c: [u8; 4]| c[0] > 90 && c[2] > 90 && c[1] < 60;
     // The bonnet (ahead of the cabin, on top of the chassis) and the cabin roof.
@@ -608,7 +643,7 @@ fn car_body_appears_at_its_projection_and_only_the_front_wheels_turn_with_the_st
     }
     // Steering moves pixels at the front wheels only.
     let steered = r
-        .render_quad(&QuadScene {
+        .render_vehicles(&VehicleScene {
             camera: Some(cam),
             ..scene(car(0.5))
         })
@@ -650,7 +685,7 @@ fn ducted_fan_on_a_wall_shows_its_pod_and_both_ducts_and_tilts_with_its_roll() {
         .map(|i| Vec3::new(0.0, i as f32 / 100.0, 1.0 + i as f32 / 100.0))
         .collect();
     let scene = |v: Vehicle| {
-        let mut s = QuadScene {
+        let mut s = VehicleScene {
             vehicles: vec![v],
             paths: vec![Polyline::new(&path[..], Color::srgb(0, 200, 0))],
             ..Default::default()
@@ -666,7 +701,7 @@ fn ducted_fan_on_a_wall_shows_its_pod_and_both_ducts_and_tilts_with_its_roll() {
     let y1 = cam.project(Vec3::Y, 640, 480).expect("front");
     let z1 = cam.project(Vec3::Z, 640, 480).expect("front");
     assert!(y1.x > o.x + 50.0 && z1.y < o.y - 50.0, "{o} {y1} {z1}");
-    let img = r.render_quad(&level).expect("render");
+    let img = r.render_vehicles(&level).expect("render");
     let v = fan(0.0);
     let is_pod = |c: [u8; 4]| c[0] > 90 && c[2] > 90 && c[1] < 60;
     // The light duct (+y): the body colour mixed with white; the dark one (−y): darkened.
@@ -695,7 +730,7 @@ fn ducted_fan_on_a_wall_shows_its_pod_and_both_ducts_and_tilts_with_its_roll() {
     // side turned): found at their new projections, and the picture changes.
     let tilted = fan(0.6);
     let img2 = r
-        .render_quad(&QuadScene {
+        .render_vehicles(&VehicleScene {
             camera: Some(cam),
             ..scene(tilted)
         })
