@@ -80,6 +80,7 @@ fn a_system_defined_outside_the_crate_runs_end_to_end() {
     let estimate = s.fault_estimate.expect("estimated").additive;
     assert!((estimate - 0.05).abs() < 0.005, "estimated {estimate} m");
     assert!(s.reconfiguration.is_some());
+    assert_eq!(s.warnings, [], "the shipped fault is detectable and hidden");
     // Exactly what `flatbed run` writes.
     for f in [
         "timeseries.csv",
@@ -91,6 +92,64 @@ fn a_system_defined_outside_the_crate_runs_end_to_end() {
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
+}
+
+/// The lower level's sensor: z = h2 is the only set and reads it, so its fault is detected and
+/// isolated but neither estimated nor hidden; the design says so, and the run warns and keeps
+/// the reason in `summary.json` beside its `fault_estimate: null`.
+#[test]
+fn the_lower_level_sensor_fault_says_why_it_is_neither_estimated_nor_hidden() {
+    let dir = Scratch::new("custom-h2");
+    let out = dir.path().join("run");
+    let registry = registry();
+    let mut sc = registry.default_scenario().expect("its scenario");
+    sc.faults[0].target = "h2".to_string();
+    let system = registry.system_of(&sc).expect("registered");
+    let design = || flatbed::runner::design_for(system, &sc, None);
+    let done = flatbed::runner::run_into_dir(
+        system,
+        &sc,
+        out.as_path(),
+        design,
+        None,
+        &mut flatbed::record::NoRecorder,
+    )
+    .expect("runs");
+    let cap = done
+        .design
+        .capabilities
+        .as_ref()
+        .and_then(|c| c.get("Fx2"))
+        .expect("a row for h2's sensor");
+    assert_eq!(cap.target, "h2");
+    assert!(cap.detectable && cap.isolable, "{cap:?}");
+    assert!(!cap.estimable && !cap.reconfigurable, "{cap:?}");
+    let why = cap.why_not.as_deref().expect("a reason");
+    assert!(why.contains("no set without h2"), "{why}");
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(f)).expect(f)).expect("json")
+    };
+    let summary = read("summary.json");
+    assert!(
+        summary["fault_estimate"].is_null(),
+        "{}",
+        summary["fault_estimate"]
+    );
+    let warnings = summary["warnings"].as_array().expect("a warnings array");
+    assert!(
+        warnings.iter().any(|w| w["kind"] == "not-reconfigurable"
+            && w["label"] == "Fx2"
+            && w["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("no set without h2"))),
+        "{warnings:?}"
+    );
+    let rows = read("design.json")["capabilities"]["faults"].clone();
+    let row = rows
+        .as_array()
+        .and_then(|r| r.iter().find(|f| f["label"] == "Fx2"))
+        .expect("design.json has the row");
+    assert_eq!(row["estimable"], false);
 }
 
 #[test]

@@ -37,7 +37,13 @@ pub(super) fn run(
         system,
         &sc,
         &out_dir,
-        || runner::design_for(system, &sc, scenario),
+        || {
+            let design = runner::design_for(system, &sc, scenario)?;
+            for w in design.fault_warnings(system.info(), &sc) {
+                eprintln!("warning: {w}");
+            }
+            Ok(design)
+        },
         pictures,
         &mut crate::record::NoRecorder,
     )?;
@@ -125,6 +131,12 @@ pub(super) fn thresholds(
     }
     if let Some(c) = &design.reconfiguration_check {
         print!("{}", c.report());
+    }
+    if let Some(c) = &design.capabilities {
+        print!("{}", c.report());
+    }
+    for w in design.fault_warnings(registry.system_of(&sc)?.info(), &sc) {
+        eprintln!("warning: {w}");
     }
     println!("saved {}", path.display());
     Ok(true)

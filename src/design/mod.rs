@@ -8,12 +8,14 @@
 //! [`System::design`]: crate::systems::System::design
 
 pub mod calibration;
+pub mod capability;
 pub mod stability;
 
 use crate::scenario::Scenario;
 use crate::system_info::SystemInfo;
 use anyhow::{Context, Result, anyhow, bail};
 pub use calibration::{CalibrationReport, DecisionDesign};
+use capability::{Capabilities, FaultWarning};
 use flatbed_ftc::decision::{DecisionParams, DecisionRule};
 use flatbed_ftc::{ReconfigMethod, ResidualSpec, SignatureTable, ThresholdSet};
 use serde::{Deserialize, Serialize};
@@ -106,6 +108,10 @@ pub struct FtcDesign {
     /// each method's lag; [`stability`]). Absent in files of older versions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reconfiguration_check: Option<ReconfigurationCheck>,
+    /// Per fault hypothesis: detectable, isolable, estimable, reconfigurable and the smallest
+    /// detectable size ([`capability`]). Absent in files of older versions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub capabilities: Option<Capabilities>,
 }
 
 /// A design's learned isolation profiles (see [`FtcDesign::profiles`]).
@@ -307,6 +313,19 @@ impl FtcDesign {
         let mut s = sc.clone();
         s.ftc.reconfiguration = self.reconfiguration_for(sc)?;
         Ok(Cow::Owned(s))
+    }
+
+    /// The warnings for the faults a scenario requests ([`Capabilities::warnings`]), with the
+    /// scenario's reconfiguration method as this design resolves it (an `auto` it cannot
+    /// resolve counts as asked for). None for a design without the capability table (older
+    /// files).
+    pub fn fault_warnings(&self, system: &SystemInfo, sc: &Scenario) -> Vec<FaultWarning> {
+        let method = self
+            .reconfiguration_for(sc)
+            .unwrap_or(sc.ftc.reconfiguration);
+        self.capabilities
+            .as_ref()
+            .map_or_else(Vec::new, |c| c.warnings(system, sc, method))
     }
 
     /// The tuned decision parameters, if the rule is not `fixed`.

@@ -8,7 +8,7 @@ use crate::scenario::Fidelity;
 use flatbed_ftc::{FaultEstimate, FlatError, Reconfiguration, Strategy};
 use flatbed_physics::PlantFailure;
 use serde::ser::SerializeStruct;
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Serialize, Serializer};
 use std::fmt;
 
 /// How a run ended.
@@ -265,6 +265,46 @@ pub struct RunSummary {
     /// How the run hid the fault of its first faulted sensor (`None` without a sensor fault);
     /// see [`crate::record::quality`].
     pub reconfiguration_quality: Option<ReconfigQuality>,
+    /// The design's warnings about the requested faults: not detectable, below the smallest
+    /// detectable size, or not reconfigurable while reconfiguration is asked for
+    /// ([`FtcDesign::fault_warnings`](crate::design::FtcDesign::fault_warnings)). Absent when
+    /// there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<FaultWarning>,
     /// What the run is (names, units, residuals, hypotheses, faults, scene).
     pub header: RunHeader,
+}
+
+/// The kind of a [`FaultWarning`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WarningKind {
+    /// No residual fires for the fault.
+    Undetectable,
+    /// Its size is below the smallest the thresholds detect in steady state.
+    BelowSmallestDetectable,
+    /// Reconfiguration is asked for, and no set can hide the fault.
+    NotReconfigurable,
+}
+
+/// A warning about a requested fault, from the design's capability table
+/// (`crate::design::capability`): before the run (`flatbed run` prints it) and in
+/// `summary.json` after it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultWarning {
+    /// The fault's target, as written in the scenario.
+    pub target: String,
+    /// The hypothesis that names it.
+    pub label: String,
+    /// What is wrong.
+    pub kind: WarningKind,
+    /// The same for people, with the numbers.
+    pub message: String,
+}
+
+impl fmt::Display for FaultWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
 }

@@ -101,6 +101,11 @@
 //! `Either` cells), the difference between two tables, and — independently of any flat-output
 //! set — the MSO sets of the structural model of f with its sensors and measured inputs.
 //!
+//! # Sensitivities ([`sensitivities`])
+//!
+//! How far each residual moves in steady state per unit of a constant fault, at operating
+//! points: with the thresholds, the smallest fault a fixed-threshold test detects.
+//!
 //! # Disturbances ([`DisturbanceProblem`])
 //!
 //! Which faults the residuals tell apart from which declared disturbance (unknown input),
@@ -114,6 +119,7 @@ mod jet_map;
 mod numeric_set;
 mod outputs;
 mod region;
+mod sensitivity;
 mod span;
 mod structural;
 
@@ -133,5 +139,6 @@ pub use numeric_set::{
 };
 pub use outputs::{Outputs, SetOutputs, StateSubset};
 pub use region::{Region, Sample};
+pub use sensitivity::{Sensitivities, sensitivities};
 pub use span::{DEFAULT_RANK_TOLERANCE, ROUNDING_FLOOR, SpanCheck, span_check};
 pub use structural::{Equation, EquationKind, MAX_STRUCTURE, StructuralAnalysis, StructuralModel};

@@ -6,6 +6,8 @@ use super::super::reference::{jets_along_reference, reference_fn};
 use super::super::{FlatSystem, System, derive_hypotheses, hypothesis_target, scenario_hypotheses};
 use super::Typed;
 use crate::design::calibration::{self, DecisionDesign, FaultFreeRun, ResidualColumns};
+use crate::design::capability::{Capabilities, CapabilityInputs};
+use crate::design::stability::ReconfigurationCheck;
 use crate::design::{DesignOptions, FtcDesign, TableKind};
 use crate::record::NoRecorder;
 use crate::scenario::{FaultSection, Scenario};
@@ -81,23 +83,8 @@ where
         };
         let mut times = self.sys.probe_times(cfg);
         times.push(self.sys.training_onset_s());
-        let all = self.sys.flat_sets(cfg);
-        let planned = self.sys.reference_jets(cfg)?;
-        let first: Vec<Jet<NU, K>> = times.iter().map(|&t| planned(t)).collect();
-        let reference = reference_fn::<NX, NU, K>(self.sys.flat_sets(cfg), planned);
-        let mut sets: Vec<&dyn FlatSet<NX, NU, K>> = Vec::new();
-        let mut jets = Vec::new();
-        for (i, set) in all.iter().enumerate() {
-            if !names.iter().any(|n| n == set.name()) {
-                continue;
-            }
-            sets.push(set.as_ref());
-            jets.push(if i == 0 {
-                first.clone()
-            } else {
-                jets_along_reference(set.as_ref(), &reference, &times, 1e-2)?
-            });
-        }
+        let (all, jets) = self.jets_at(cfg, names, &times)?;
+        let sets: Vec<&dyn FlatSet<NX, NU, K>> = all.iter().map(AsRef::as_ref).collect();
         let suffixes: Vec<String> = names
             .iter()
             .map(|n| {
@@ -122,6 +109,65 @@ where
         Ok(Some(problem.analyse().map_err(|e| {
             anyhow!("the disturbance analysis along the reference: {e}")
         })?))
+    }
+
+    /// The sets `names`, in the system's order, and their jets at `times` (s) along the
+    /// reference: the reference's own for the first set of the system, by central differences
+    /// in time along the reference states for the others.
+    #[allow(clippy::type_complexity)]
+    fn jets_at(
+        &self,
+        cfg: &S::Config,
+        names: &[String],
+        times: &[f64],
+    ) -> Result<(Vec<Box<dyn FlatSet<NX, NU, K>>>, Vec<Vec<Jet<NU, K>>>)> {
+        let planned = self.sys.reference_jets(cfg)?;
+        let first: Vec<Jet<NU, K>> = times.iter().map(|&t| planned(t)).collect();
+        let reference = reference_fn::<NX, NU, K>(self.sys.flat_sets(cfg), planned);
+        let mut sets = Vec::new();
+        let mut jets = Vec::new();
+        for (i, set) in self.sys.flat_sets(cfg).into_iter().enumerate() {
+            if !names.iter().any(|n| n == set.name()) {
+                continue;
+            }
+            jets.push(if i == 0 {
+                first.clone()
+            } else {
+                jets_along_reference(set.as_ref(), &reference, times, 1e-2)?
+            });
+            sets.push(set);
+        }
+        Ok((sets, jets))
+    }
+
+    /// The design's capability table ([`Capabilities`]): the table's hypotheses against the
+    /// residuals' sensitivities at the probe times and at `onset_s` (s), the thresholds and the
+    /// stability check.
+    fn capabilities(
+        &self,
+        nominal: &Scenario,
+        onset_s: f64,
+        d: &FtcDesign,
+        check: &ReconfigurationCheck,
+    ) -> Result<Capabilities> {
+        let cfg = self.config(nominal)?;
+        let mut times = self.sys.probe_times(&cfg);
+        times.push(onset_s);
+        let (all, jets) = self.jets_at(&cfg, &d.sets, &times)?;
+        let sets: Vec<&dyn FlatSet<NX, NU, K>> = all.iter().map(AsRef::as_ref).collect();
+        let sensitivities =
+            flatbed_ftc::analysis::sensitivities(&sets, &d.residual_specs, &d.table.faults, &jets)
+                .map_err(|e| anyhow!("the residuals' sensitivities along the reference: {e}"))?;
+        Ok(Capabilities::of(&CapabilityInputs {
+            info: &self.info,
+            sets: &d.sets,
+            table: &d.table,
+            thresholds: &d.thresholds,
+            fixed_rule: nominal.ftc.decision.is_fixed(),
+            sensitivities: &sensitivities,
+            operating_points_t_s: &times,
+            check,
+        }))
     }
 
     /// The empirical table: each hypothesis' training fault ([`FlatSystem::training_faults`];
@@ -263,10 +309,10 @@ where
         (thresholds, decision): (ThresholdSet, Option<DecisionDesign>),
         options: &DesignOptions,
     ) -> Result<FtcDesign> {
+        let onset = sc
+            .first_fault_onset_s()
+            .unwrap_or_else(|| self.sys.training_onset_s());
         let learn = || {
-            let onset = sc
-                .first_fault_onset_s()
-                .unwrap_or_else(|| self.sys.training_onset_s());
             let params = decision.as_ref().map(|d| d.params.as_slice());
             self.empirical_table(
                 nominal,
@@ -292,7 +338,7 @@ where
         let (profiles, opposite_profiles) =
             learned.map_or((None, None), |l| (Some(l.profiles), l.opposite));
         let check = self.reconfiguration_check(sc)?;
-        Ok(FtcDesign {
+        let mut d = FtcDesign {
             system: self.info.id.to_string(),
             sets: sc
                 .ftc
@@ -306,7 +352,11 @@ where
             opposite_profiles,
             decision,
             calibration: None,
-            reconfiguration_check: Some(check),
-        })
+            reconfiguration_check: None,
+            capabilities: None,
+        };
+        d.capabilities = Some(self.capabilities(nominal, onset, &d, &check)?);
+        d.reconfiguration_check = Some(check);
+        Ok(d)
     }
 }

@@ -424,6 +424,7 @@ where
                 out.quality.quality(state, references)
             }),
             residuals: names,
+            warnings: Vec::new(),
             header,
         }
     }

@@ -14,7 +14,7 @@ use crate::design::stability::ReconfigurationCheck;
 use crate::design::{DesignOptions, FtcDesign};
 use crate::record::quality::References;
 use crate::record::summary::RunSummary;
-use crate::record::{NoRecorder, Recorder, TargetSite};
+use crate::record::{NoRecorder, Recorder, RunHeader, TargetSite};
 use crate::scenario::{FaultSection, KeyRange, Scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use flatbed_ftc::analysis::{
@@ -109,7 +109,8 @@ where
     ) -> Result<RunSummary> {
         let (parts, header) = self.designed_loop(sc, design)?;
         let out = closed_loop::run(parts, &header, recorder)?;
-        let summary = Self::summarize(&out, header);
+        let mut summary = Self::summarize(&out, header);
+        summary.warnings = design.fault_warnings(&self.info, sc);
         recorder.finish(&summary)?;
         Ok(summary)
     }
@@ -130,7 +131,8 @@ where
                 .as_ref()
                 .map(|o| o.quality.peak_deviation_after_onset()),
         };
-        let summary = Self::summarize_against(&out.run, header, references);
+        let mut summary = Self::summarize_against(&out.run, header, references);
+        summary.warnings = design.fault_warnings(&self.info, sc);
         recorder.finish(&summary)?;
         Ok(summary)
     }
@@ -143,8 +145,12 @@ where
         let (parts, header) = self.designed_loop(sc, design)?;
         let (with, off) =
             closed_loop::run_and_without_reconfiguration(parts, &header, &mut NoRecorder)?;
-        let off = off.map(|o| Self::summarize(&o, header.clone()));
-        Ok((Self::summarize(&with, header), off))
+        let warned = |o: &LoopOutcome<NX, NU, K, N>, h: RunHeader| RunSummary {
+            warnings: design.fault_warnings(&self.info, sc),
+            ..Self::summarize(o, h)
+        };
+        let off = off.map(|o| warned(&o, header.clone()));
+        Ok((warned(&with, header), off))
     }
 
     fn run_forked_at_onsets(
@@ -160,6 +166,7 @@ where
         let (trunk, trunk_header) = self.designed_loop(fault_free, design)?;
         let mut forks = Vec::new();
         let mut headers = Vec::new();
+        let mut warnings = Vec::new();
         let mut slots = Vec::new();
         for (sc, without) in faulty {
             let mut same = sc.clone();
@@ -187,6 +194,7 @@ where
                         without_reconfiguration: *without,
                     });
                     headers.push(header);
+                    warnings.push(design.fault_warnings(&self.info, sc));
                 }
                 None => slots.push(None),
             }
@@ -197,8 +205,10 @@ where
             .map(|slot| {
                 let j = (*slot)?;
                 let (with, off) = outs[j].as_ref()?;
-                let summary =
-                    |o: &LoopOutcome<NX, NU, K, N>| Self::summarize(o, headers[j].clone());
+                let summary = |o: &LoopOutcome<NX, NU, K, N>| RunSummary {
+                    warnings: warnings[j].clone(),
+                    ..Self::summarize(o, headers[j].clone())
+                };
                 Some((summary(with), off.as_ref().map(summary)))
             })
             .collect();
