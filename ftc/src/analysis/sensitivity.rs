@@ -44,10 +44,10 @@ pub fn sensitivities<const NX: usize, const NU: usize, const K: usize>(
     faults: &[FaultHypothesis],
     jets: &[Vec<Jet<NU, K>>],
 ) -> Result<Sensitivities, FlatError> {
-    let points = jets.first().map_or(0, Vec::len);
-    let mut additive = Vec::with_capacity(points);
-    let mut signal = Vec::with_capacity(points);
-    for p in 0..points {
+    let first_jets = jets.first().map_or(&[][..], Vec::as_slice);
+    let mut additive = Vec::with_capacity(first_jets.len());
+    let mut signal = Vec::with_capacity(first_jets.len());
+    for (p, first_jet) in first_jets.iter().enumerate() {
         // Per residual: ∂x̂_q/∂x_k for every state k, through the set's outputs.
         let through_outputs = residuals
             .iter()
@@ -62,7 +62,7 @@ pub fn sensitivities<const NX: usize, const NU: usize, const K: usize>(
                 }))
             })
             .collect::<Result<Vec<[f64; NX]>, FlatError>>()?;
-        let first = sets[0].reverse(&jets[0][p])?;
+        let first = sets[0].reverse(first_jet)?;
         additive.push(
             faults
                 .iter()
@@ -132,6 +132,7 @@ fn value_derivatives<const NX: usize, const NU: usize, const K: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flat::FlatOutputSet;
     use crate::models::three_tank::{AlphaSet, BetaSet, ThreeTankParams};
 
     fn hyp(label: &str, site: FaultSite) -> FaultHypothesis {
