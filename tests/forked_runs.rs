@@ -5,6 +5,7 @@
 //! and seed): every fault profile is inert before its onset, so each fork, and its twin, equals
 //! its run made from t = 0, to the bit, on every plant and for every profile.
 
+use flatbed::design::capability::WarningKind;
 use flatbed::record::NoRecorder;
 use flatbed::scenario::{FaultSection, Scenario};
 use flatbed::summary::RunSummary;
@@ -104,7 +105,18 @@ fn a_run_that_never_switched_is_the_run_without_reconfiguration() {
         .expect("built-in system")
         .run(&without_reconfiguration(&sc), &design, &mut NoRecorder)
         .expect("run");
-    assert_eq!(json(&with), json(&fresh));
+    // The same run; only the one that asks for reconfiguration is warned that no set hides a
+    // pump fault.
+    assert_eq!(fresh.warnings, []);
+    assert_eq!(
+        with.warnings.iter().map(|w| w.kind).collect::<Vec<_>>(),
+        [WarningKind::NotReconfigurable]
+    );
+    let unwarned = RunSummary {
+        warnings: Vec::new(),
+        ..with
+    };
+    assert_eq!(json(&unwarned), json(&fresh));
 }
 
 /// The shipped fault with every time profile, on its own signal and on the first input, at the

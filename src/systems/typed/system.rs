@@ -145,12 +145,15 @@ where
         let (parts, header) = self.designed_loop(sc, design)?;
         let (with, off) =
             closed_loop::run_and_without_reconfiguration(parts, &header, &mut NoRecorder)?;
-        let warned = |o: &LoopOutcome<NX, NU, K, N>, h: RunHeader| RunSummary {
-            warnings: design.fault_warnings(&self.info, sc),
+        let warned = |o: &LoopOutcome<NX, NU, K, N>, h: RunHeader, warnings| RunSummary {
+            warnings,
             ..Self::summarize(o, h)
         };
-        let off = off.map(|o| warned(&o, header.clone()));
-        Ok((warned(&with, header), off))
+        let off = off.map(|o| warned(&o, header.clone(), twin_warnings(design, &self.info, sc)));
+        Ok((
+            warned(&with, header, design.fault_warnings(&self.info, sc)),
+            off,
+        ))
     }
 
     fn run_forked_at_onsets(
@@ -194,7 +197,10 @@ where
                         without_reconfiguration: *without,
                     });
                     headers.push(header);
-                    warnings.push(design.fault_warnings(&self.info, sc));
+                    warnings.push((
+                        design.fault_warnings(&self.info, sc),
+                        twin_warnings(design, &self.info, sc),
+                    ));
                 }
                 None => slots.push(None),
             }
@@ -205,11 +211,12 @@ where
             .map(|slot| {
                 let j = (*slot)?;
                 let (with, off) = outs[j].as_ref()?;
-                let summary = |o: &LoopOutcome<NX, NU, K, N>| RunSummary {
-                    warnings: warnings[j].clone(),
+                let summary = |o: &LoopOutcome<NX, NU, K, N>, warnings: &Vec<_>| RunSummary {
+                    warnings: warnings.clone(),
                     ..Self::summarize(o, headers[j].clone())
                 };
-                Some((summary(with), off.as_ref().map(summary)))
+                let (w, twin) = &warnings[j];
+                Some((summary(with, w), off.as_ref().map(|o| summary(o, twin))))
             })
             .collect();
         Ok((free.map(|o| Self::summarize(&o, trunk_header)), rows))
@@ -347,4 +354,16 @@ where
                 .analyse();
         Ok(IsolabilityStudy { cases, mso })
     }
+}
+
+/// The warnings of `sc`'s faults for its twin without reconfiguration (the run with
+/// `ftc.reconfiguration = "off"`, which nothing is asked to hide).
+fn twin_warnings(
+    design: &FtcDesign,
+    info: &SystemInfo,
+    sc: &Scenario,
+) -> Vec<crate::design::capability::FaultWarning> {
+    let mut off = sc.clone();
+    off.ftc.reconfiguration = flatbed_ftc::ReconfigMethod::Off;
+    design.fault_warnings(info, &off)
 }
