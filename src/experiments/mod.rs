@@ -1,7 +1,7 @@
 //! `flatbed reproduce`: the thesis' experiments, described by each system as data
 //! ([`ThesisPlan`]) and run by one driver ([`reproduce`]); the signature tables in the thesis'
-//! layout, the reconfiguration comparisons and the strategy choices, as text ([`text`]), JSON and
-//! charts ([`charts`]).
+//! layout, the reconfiguration comparisons and the strategy choices, as text (`text.rs`), JSON and
+//! charts (`charts.rs`).
 
 use crate::record::Records;
 use crate::record::summary::RunSummary;

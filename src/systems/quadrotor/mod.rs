@@ -4,7 +4,7 @@
 //! rotor forces (motor lag, drag, wind, rotor loss-of-effectiveness faults, a range sensor).
 //! Isolation uses an empirical signature table learned on the design model (the structural one
 //! cannot separate y from z faults: θ̂ reads ẍ, ÿ and z̈). Everything the testbed needs to know
-//! about the quadrotor is in this module (its disturbance channels in [`disturbances`]).
+//! about the quadrotor is in this module (its disturbance channels in `disturbances.rs`).
 //!
 //! Scenario section `[quadrotor]` ([`QuadrotorConfig`]).
 
