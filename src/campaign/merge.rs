@@ -202,14 +202,6 @@ fn ranges(sorted: &[usize]) -> String {
     s
 }
 
-/// The serde name of a unit variant (`fluid-column`, `additive`).
-fn serde_name(v: impl serde::Serialize) -> String {
-    serde_json::to_value(v)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
-}
-
 /// What a run is, for people: plant, fidelity, mismatch, fault and seed.
 fn describe(c: &Campaign, r: &RunSpec) -> String {
     let system = c.registry.system_of(&c.bases[r.block]).ok();
@@ -229,7 +221,7 @@ fn describe(c: &Campaign, r: &RunSpec) -> String {
                 format!(
                     "{}{profile} {} {} at {} s",
                     f.label,
-                    f.kind.map(serde_name).unwrap_or_default(),
+                    f.kind.map(|k| k.to_string()).unwrap_or_default(),
                     f.amplitude.map_or_else(String::new, |a| a.to_string()),
                     f.onset_s
                 )

@@ -135,14 +135,7 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
     }
     for (p, f) in &groups {
         for g in &fault_groups {
-            let mut by: BTreeMap<Key, Vec<&RunRow>> = BTreeMap::new();
-            for r in faulty
-                .iter()
-                .filter(|r| &r.plant == p && &r.fidelity == f && &fault_group(r) == g)
-            {
-                by.entry(Key(amount(r))).or_default().push(r);
-            }
-            for (a, rs) in by {
+            for (a, rs) in by_amount(&faulty, p, f, g) {
                 let n = rs.len();
                 let det = rs.iter().filter(|r| r.detected).count();
                 let mut d: Vec<f64> = rs.iter().filter_map(|r| r.detection_delay_s).collect();
@@ -229,14 +222,7 @@ pub fn report_md(m: &Manifest, ths: &[ThresholdEntry], rows: &[RunRow]) -> Strin
     let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|");
     for (p, f) in &groups {
         for g in &fault_groups {
-            let mut by: BTreeMap<Key, Vec<&RunRow>> = BTreeMap::new();
-            for r in faulty
-                .iter()
-                .filter(|r| &r.plant == p && &r.fidelity == f && &fault_group(r) == g)
-            {
-                by.entry(Key(amount(r))).or_default().push(r);
-            }
-            for (a, rs) in by {
+            for (a, rs) in by_amount(&faulty, p, f, g) {
                 let w: Vec<f64> = rs.iter().filter_map(|r| r.rms_with).collect();
                 let wo: Vec<f64> = rs.iter().filter_map(|r| r.rms_without).collect();
                 let (mw, mwo) = (mean(&w), mean(&wo));
@@ -381,4 +367,21 @@ fn quality_md(
             "\nNo run with a sensor fault and a reconfiguration quality."
         );
     }
+}
+
+/// The faulty rows of one plant, fidelity and fault group, by their amount of mismatch.
+fn by_amount<'a>(
+    faulty: &[&'a RunRow],
+    plant: &str,
+    fidelity: &str,
+    group: &str,
+) -> BTreeMap<Key, Vec<&'a RunRow>> {
+    let mut by: BTreeMap<Key, Vec<&RunRow>> = BTreeMap::new();
+    for r in faulty
+        .iter()
+        .filter(|r| r.plant == plant && r.fidelity == fidelity && fault_group(r) == group)
+    {
+        by.entry(Key(amount(r))).or_default().push(r);
+    }
+    by
 }
